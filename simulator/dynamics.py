@@ -1,0 +1,239 @@
+"""6-DOF rigid-body dynamics of the trirotor with rotor lag and tail servo, fixed-step RK4, ground contact.
+
+Model (model-and-control.md §2.4–§2.6, the corrected eq. 03)::
+
+    f_i = K_t ω_i|ω_i|,  X = f1 cos α,  Y = f1 sin α,  T = X + f2 + f3
+    F_frd = (0, Y, −T)
+    M_x = (√3/2) l (f2 − f3)
+    M_y = (l/2)(f2 + f3) − l X + c Y
+    M_z = −l Y − c X + c (f2 + f3)                 c = K_τ / K_t
+    ṗ_ned = v_ned
+    v̇_ned = g e3 + (R_ned_frd F_frd − k_d (v_ned − wind_ned)) / m
+    q̇ = ½ q ⊗ (0, ω_frd)                          renormalised after every step
+    J ω̇ = M + d_τ − ω × J ω                       (full Euler equations, gyroscopic term included)
+    ω̇_i = (ω_i,cmd − ω_i) / τ_m                   (τ_m up / down)
+    α̇ = sat((α_cmd − α) / τ_s, ±α̇_max)
+
+The 17 states ``[n, e, d, vn, ve, vd, qw, qx, qy, qz, p, q, r, ω1, ω2, ω3, α]`` are integrated together by classic
+RK4, so the thrust varies smoothly inside a step. The step is chosen by the caller; the simulator uses 1 kHz
+(``PHYSICS_DT_US``): the fastest mode is the 0.02 s servo lag (h/τ = 0.05, RK4 error ~1e-8 per step), and the
+closed-loop attitude poles (≤ 25 rad/s) are two orders slower. The code is plain float arithmetic: numpy's
+per-call overhead (~1 µs) on 3-vectors would cost more than the arithmetic itself.
+
+Ground contact is a discrete mode, not a stiff spring: resting on the ground (z = 0) the body is held still
+(the ground supplies the normal and friction forces) until the net vertical force points up; an airborne step that
+ends below the ground is a touchdown, with a crash flag when the vertical speed exceeds ``crash_speed`` or the tilt
+exceeds ``tip_angle``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from simulator.airframe import Airframe
+from simulator.environment import DisturbanceMode, Environment
+from simulator.rotation import Quat, Vec3, quat_from_euler
+
+PHYSICS_DT_US = 1000  # [µs] RK4 step of the simulator (1 kHz)
+
+N_STATES = 17
+IDX_POS, IDX_VEL, IDX_Q, IDX_OMEGA, IDX_ROTOR, IDX_TILT = 0, 3, 6, 10, 13, 16
+
+
+@dataclass(frozen=True, slots=True)
+class TruthState:
+    """A snapshot of the simulated vehicle's true state. For logs, tests and plots only, never the estimator."""
+
+    time_us: int  # [µs] simulation time
+    pos_ned: Vec3  # [m] position of the CG relative to home, NED
+    vel_ned: Vec3  # [m/s] velocity, NED
+    q_ned_frd: Quat  # attitude, body FRD → NED, [w, x, y, z]
+    omega_frd: Vec3  # [rad/s] body angular rate, FRD
+    accel_ned: Vec3  # [m/s²] acceleration of the CG, NED (kinematic, gravity included)
+    specific_force_frd: Vec3  # [m/s²] what an ideal accelerometer at the CG reads, FRD
+    rotor_speed: Vec3  # [rad/s] rotor speeds ω1 (tail), ω2 (front-left), ω3 (front-right)
+    tilt: float  # [rad] tail servo angle α
+    on_ground: bool
+    crashed: bool
+
+
+class Trirotor:
+    """The physical vehicle: state, RK4 step and ground contact. Pure: no I/O, no clock, no randomness."""
+
+    def __init__(self, airframe: Airframe, env: Environment) -> None:
+        self.airframe = airframe.validate()
+        self.env = env.validate()
+        a = airframe
+        c = a.torque_ratio
+        d = env.disturbance
+        if d.mode is DisturbanceMode.TORQUE:
+            dist = (d.axes[0], d.axes[1], d.axes[2])
+        elif d.mode is DisturbanceMode.ACCEL:
+            dist = (d.axes[0] * a.ixx, d.axes[1] * a.iyy, d.axes[2] * a.izz)
+        else:
+            dist = (0.0, 0.0, 0.0)
+        self._dist_on = d.mode is not DisturbanceMode.OFF
+        self._dist = (dist, d.amp1, d.omega1, d.amp2, d.omega2)
+        self._k = (a.k_thrust, a.arm_length, c, math.sqrt(3.0) / 2.0 * a.arm_length, 1.0 / a.mass,
+                   env.gravity, a.drag_coeff, a.ixx, a.iyy, a.izz)
+        self.x: list[float] = [0.0] * N_STATES
+        self.x[IDX_Q] = 1.0
+        self.on_ground = True
+        self.crashed = False
+        self.touchdown_speed = 0.0  # [m/s] vertical speed at the last touchdown
+        self.wind_ned: Vec3 = (0.0, 0.0, 0.0)
+
+    # ------------------------------------------------------------------ state access
+    def reset(self, pos_ned: Vec3 = (0.0, 0.0, 0.0), vel_ned: Vec3 = (0.0, 0.0, 0.0),
+              q_ned_frd: Quat | None = None, omega_frd: Vec3 = (0.0, 0.0, 0.0),
+              rotor_speed: Vec3 = (0.0, 0.0, 0.0), tilt: float = 0.0) -> None:
+        """Place the vehicle. On or touching the ground (pos z >= 0) and at rest it starts resting on the ground."""
+        q = q_ned_frd if q_ned_frd is not None else quat_from_euler(0.0, 0.0, 0.0)
+        self.x = [*pos_ned, *vel_ned, *q, *omega_frd, *rotor_speed, tilt]
+        self.on_ground = pos_ned[2] >= 0.0 and vel_ned[2] >= 0.0
+        if self.on_ground:
+            self.x[IDX_POS + 2] = 0.0
+            self.x[IDX_VEL:IDX_VEL + 3] = [0.0, 0.0, 0.0]
+            self.x[IDX_OMEGA:IDX_OMEGA + 3] = [0.0, 0.0, 0.0]
+        self.crashed = False
+
+    def wrench_frd(self) -> tuple[Vec3, Vec3]:
+        """Rotor force [N] and moment [N m] on the body, FRD, from the current rotor speeds and tilt."""
+        kt, l, c, s, *_ = self._k
+        x = self.x
+        w1, w2, w3, al = x[13], x[14], x[15], x[16]
+        f1, f2, f3 = kt * w1 * abs(w1), kt * w2 * abs(w2), kt * w3 * abs(w3)
+        fx, fy = f1 * math.cos(al), f1 * math.sin(al)
+        return ((0.0, fy, -(fx + f2 + f3)),
+                (s * (f2 - f3), 0.5 * l * (f2 + f3) - l * fx + c * fy, -l * fy - c * fx + c * (f2 + f3)))
+
+    # ------------------------------------------------------------------ dynamics
+    def derivative(self, x: list[float], cmd: tuple[float, float, float, float], t_s: float) -> list[float]:
+        """Time derivative of the 17-state vector under held actuator commands (ω1c, ω2c, ω3c, α_c) at t_s."""
+        kt, l, c, s, inv_m, g, kd, ixx, iyy, izz = self._k
+        vn, ve, vd = x[3], x[4], x[5]
+        qw, qx, qy, qz = x[6], x[7], x[8], x[9]
+        p, q, r = x[10], x[11], x[12]
+        w1, w2, w3, al = x[13], x[14], x[15], x[16]
+        f1, f2, f3 = kt * w1 * abs(w1), kt * w2 * abs(w2), kt * w3 * abs(w3)
+        fx, fy = f1 * math.cos(al), f1 * math.sin(al)
+        s23 = f2 + f3
+        thrust = fx + s23
+        mx = s * (f2 - f3)
+        my = 0.5 * l * s23 - l * fx + c * fy
+        mz = -l * fy - c * fx + c * s23
+        if self._dist_on:
+            (dx, dy, dz), a1, o1, a2, o2 = self._dist
+            dv = a1 * math.sin(o1 * t_s) + a2 * math.sin(o2 * t_s)
+            mx += dx * dv
+            my += dy * dv
+            mz += dz * dv
+        # R_ned_frd columns 2 and 3 (the body y and z axes in NED); F_ned = Y col2 − T col3.
+        c2n, c2e, c2d = 2.0 * (qx * qy - qw * qz), 1.0 - 2.0 * (qx * qx + qz * qz), 2.0 * (qy * qz + qw * qx)
+        c3n, c3e, c3d = 2.0 * (qx * qz + qw * qy), 2.0 * (qy * qz - qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy)
+        wn, we, wd = self.wind_ned
+        an = (fy * c2n - thrust * c3n - kd * (vn - wn)) * inv_m
+        ae = (fy * c2e - thrust * c3e - kd * (ve - we)) * inv_m
+        ad = g + (fy * c2d - thrust * c3d - kd * (vd - wd)) * inv_m
+        a = self.airframe
+        w1c, w2c, w3c, alc = cmd
+        tu, td = a.tau_motor_up, a.tau_motor_down
+        dal = (alc - al) / a.tau_servo
+        rate = a.servo_rate_max
+        dal = rate if dal > rate else (-rate if dal < -rate else dal)
+        return [
+            vn, ve, vd, an, ae, ad,
+            0.5 * (-qx * p - qy * q - qz * r),
+            0.5 * (qw * p + qy * r - qz * q),
+            0.5 * (qw * q - qx * r + qz * p),
+            0.5 * (qw * r + qx * q - qy * p),
+            ((iyy - izz) * q * r + mx) / ixx,
+            ((izz - ixx) * p * r + my) / iyy,
+            ((ixx - iyy) * p * q + mz) / izz,
+            (w1c - w1) / (tu if w1c > w1 else td),
+            (w2c - w2) / (tu if w2c > w2 else td),
+            (w3c - w3) / (tu if w3c > w3 else td),
+            dal,
+        ]
+
+    def clamp_command(self, cmd: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+        """Limit a command (ω1c, ω2c, ω3c [rad/s], α_c [rad]) to what the hardware can do; NaN becomes 0."""
+        a = self.airframe
+        lo, hi, am = a.omega_min, a.omega_max, a.tilt_max
+        out = []
+        for i, v in enumerate(cmd):
+            if v != v:  # NaN
+                v = lo if i < 3 else 0.0
+            out.append(min(max(v, lo), hi) if i < 3 else min(max(v, -am), am))
+        return out[0], out[1], out[2], out[3]
+
+    def step(self, cmd: tuple[float, float, float, float], h_s: float, t_s: float) -> None:
+        """Advance the state by one RK4 step of h_s [s] from time t_s [s] with held commands (already clamped)."""
+        x = self.x
+        if self.crashed:
+            x[IDX_ROTOR:] = [0.0, 0.0, 0.0, x[IDX_TILT]]
+            return
+        f = self.derivative
+        k1 = f(x, cmd, t_s)
+        h2 = 0.5 * h_s
+        k2 = f([a + h2 * b for a, b in zip(x, k1)], cmd, t_s + h2)
+        k3 = f([a + h2 * b for a, b in zip(x, k2)], cmd, t_s + h2)
+        k4 = f([a + h_s * b for a, b in zip(x, k3)], cmd, t_s + h_s)
+        h6 = h_s / 6.0
+        xn = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+        qw, qx, qy, qz = xn[6], xn[7], xn[8], xn[9]
+        inv = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        xn[6], xn[7], xn[8], xn[9] = qw * inv, qx * inv, qy * inv, qz * inv
+        if self.on_ground:
+            if xn[2] < 0.0:  # net force lifts the vehicle off
+                self.on_ground = False
+                self.x = xn
+            else:  # the ground holds the body; only the actuators move
+                x[IDX_ROTOR:] = xn[IDX_ROTOR:]
+            return
+        if xn[2] > 0.0:
+            self._touchdown(xn)
+        self.x = xn
+
+    def _touchdown(self, xn: list[float]) -> None:
+        """The step ended below the ground: stop on it, level on the legs, or flag a crash."""
+        a = self.airframe
+        vd = xn[5]
+        qw, qx, qy, qz = xn[6], xn[7], xn[8], xn[9]
+        cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
+        self.touchdown_speed = vd
+        self.crashed = vd > a.crash_speed or cos_tilt < math.cos(a.tip_angle)
+        xn[2] = 0.0
+        xn[3:6] = [0.0, 0.0, 0.0]
+        xn[10:13] = [0.0, 0.0, 0.0]
+        if not self.crashed:  # resting on its legs: keep the heading, drop roll and pitch
+            yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+            xn[6:10] = [math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0)]
+        self.on_ground = True
+
+    def accel_ned(self, cmd: tuple[float, float, float, float], t_s: float) -> Vec3:
+        """Acceleration of the CG [m/s², NED] at the current state; zero while the ground holds the body."""
+        if self.on_ground or self.crashed:
+            return (0.0, 0.0, 0.0)
+        d = self.derivative(self.x, cmd, t_s)
+        return (d[3], d[4], d[5])
+
+    def truth(self, time_us: int, cmd: tuple[float, float, float, float]) -> TruthState:
+        """Snapshot of the true state at time_us [µs] (for logs and HIL_STATE_QUATERNION only)."""
+        x = self.x
+        acc = self.accel_ned(cmd, time_us * 1e-6)
+        q = (x[6], x[7], x[8], x[9])
+        g = self.env.gravity
+        # specific force = R^T (a − g e3)
+        qw, qx, qy, qz = q
+        r = ((1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)),
+             (2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)),
+             (2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)))
+        an, ae, ad = acc[0], acc[1], acc[2] - g
+        sf = (r[0][0] * an + r[1][0] * ae + r[2][0] * ad,
+              r[0][1] * an + r[1][1] * ae + r[2][1] * ad,
+              r[0][2] * an + r[1][2] * ae + r[2][2] * ad)
+        return TruthState(time_us=time_us, pos_ned=(x[0], x[1], x[2]), vel_ned=(x[3], x[4], x[5]), q_ned_frd=q,
+                          omega_frd=(x[10], x[11], x[12]), accel_ned=acc, specific_force_frd=sf,
+                          rotor_speed=(x[13], x[14], x[15]), tilt=x[16], on_ground=self.on_ground,
+                          crashed=self.crashed)
