@@ -90,7 +90,7 @@ class Trirotor:
         """Place the vehicle. On or touching the ground (pos z >= 0) and at rest it starts resting on the ground."""
         q = q_ned_frd if q_ned_frd is not None else quat_from_euler(0.0, 0.0, 0.0)
         self.x = [*pos_ned, *vel_ned, *q, *omega_frd, *rotor_speed, tilt]
-        self.on_ground = pos_ned[2] >= 0.0 and vel_ned[2] >= 0.0
+        self.on_ground = self.env.ground_contact and pos_ned[2] >= 0.0 and vel_ned[2] >= 0.0
         if self.on_ground:
             self.x[IDX_POS + 2] = 0.0
             self.x[IDX_VEL:IDX_VEL + 3] = [0.0, 0.0, 0.0]
@@ -191,7 +191,7 @@ class Trirotor:
             else:  # the ground holds the body; only the actuators move
                 x[IDX_ROTOR:] = xn[IDX_ROTOR:]
             return
-        if xn[2] > 0.0:
+        if xn[2] > 0.0 and self.env.ground_contact:
             self._touchdown(xn)
         self.x = xn
 

@@ -67,6 +67,7 @@ class Environment:
     home_alt_m: float = 488.0  # [m] AMSL of the ground at home
     wind: Wind = field(default_factory=Wind)
     disturbance: Disturbance = field(default_factory=Disturbance)
+    ground_contact: bool = True  # False: no ground at all (the paper's scenario starts airborne at z = 0)
 
     def validate(self) -> "Environment":
         """Raise ConfigError naming the first impossible field and its allowed range."""

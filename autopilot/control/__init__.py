@@ -1,0 +1,1 @@
+"""Flight-control library (pure): vehicle model, allocation, PID, NDO, attitude/altitude/position laws."""

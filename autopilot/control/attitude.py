@@ -1,0 +1,218 @@
+"""Attitude controllers sharing one interface, selected by name (model-and-control.md §4.3–§4.6).
+
+* ``ndo_pid``: the paper's hybrid law: PID (pole placement, derivative on measurement, anti-windup) plus the
+  NDO, through the exact model inversion M = g⁻¹(v − f − d̂) (corrected eqs. 20 and 30).
+* ``pid``: the same with d̂ ≡ 0 (the NDO is the only difference).
+* ``ndo_bks``: backstepping on η with the same NDO (§4.6 b).
+* ``cascade``: PX4-style quaternion P attitude → PI body rate, no NDO, no inversion (§4.6 c).
+
+Each step: ``moment = ctrl.update(eta_ref, q, eta, omega_frd, dt_s)``, then after allocation
+``ctrl.feedback(achieved_moment, saturated, dt_s)`` feeds the NDO the achieved moment and freezes integrators on
+saturation. Non-finite inputs never reach the output: the controller holds its last output and counts a fault.
+"""
+from __future__ import annotations
+
+import math
+
+from autopilot.control.attitude_model import EulerModel, Vec3, wrap_pi
+from autopilot.control.gains import BksGains, CascadeGains, NdoGains, PidGains
+from autopilot.control.model import VehicleModel
+from autopilot.control.ndo import DisturbanceObserver
+
+Quat = tuple[float, float, float, float]
+ZERO: Vec3 = (0.0, 0.0, 0.0)
+
+
+def _all_finite(values: tuple[float, ...]) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+def _clamp(v: float, lim: float) -> float:
+    return lim if v > lim else (-lim if v < -lim else v)
+
+
+class AttitudeController:
+    """Base: input guard, model evaluation, NDO bookkeeping. Subclasses implement ``_law``."""
+
+    name = "base"
+
+    def __init__(self, model: VehicleModel, ndo: NdoGains | None = None) -> None:
+        self.model = model
+        self.euler = EulerModel(model.ixx, model.iyy, model.izz)
+        self.ndo = DisturbanceObserver(ndo) if ndo is not None else None
+        self.d_hat: Vec3 = ZERO  # [rad/s²] disturbance estimate in the η̈ channel
+        self.last_moment: Vec3 = ZERO  # [N m] last safe output, FRD
+        self.faults = 0  # steps refused for non-finite input
+
+    def reset(self) -> None:
+        if self.ndo is not None:
+            self.ndo.reset()
+        self.d_hat = ZERO
+        self.last_moment = ZERO
+        self._reset_law()
+
+    def _reset_law(self) -> None:
+        pass
+
+    def update(self, eta_ref: Vec3, q: Quat, eta: Vec3, omega_frd: Vec3, dt_s: float) -> Vec3:
+        """Body moment demand [N m, FRD] for reference eta_ref [rad] from attitude q / eta and rate omega_frd."""
+        if not (_all_finite((*eta_ref, *q, *eta, *omega_frd, dt_s)) and dt_s > 0.0):
+            self.faults += 1
+            self._valid = False
+            return self.last_moment
+        self._valid = True
+        em = self.euler
+        em.evaluate(eta, omega_frd)
+        if self.ndo is not None:
+            self.d_hat = self.ndo.estimate(em.eta_dot)
+        m = self._law(eta_ref, q, eta, omega_frd, dt_s)
+        if not _all_finite(m):
+            self.faults += 1
+            self._valid = False
+            return self.last_moment
+        self.last_moment = m
+        return m
+
+    def _law(self, eta_ref: Vec3, q: Quat, eta: Vec3, omega_frd: Vec3, dt_s: float) -> Vec3:
+        raise NotImplementedError
+
+    def _invert(self, v: Vec3) -> Vec3:
+        """M = g⁻¹ (v − f − d̂) (corrected eq. 30)."""
+        f, d = self.euler.f, self.d_hat
+        return self.euler.g_inverse_times((v[0] - f[0] - d[0], v[1] - f[1] - d[1], v[2] - f[2] - d[2]))
+
+    def feedback(self, achieved_moment_frd: Vec3, saturated: bool, dt_s: float) -> None:
+        """After allocation: feed the NDO the achieved moment [N m] and run integrators unless saturated."""
+        if not getattr(self, "_valid", False):
+            return
+        if self.ndo is not None:
+            em = self.euler
+            self.ndo.update(em.eta_dot, em.f, em.g_times(achieved_moment_frd), dt_s)
+        if not saturated:
+            self._integrate(dt_s)
+
+    def _integrate(self, dt_s: float) -> None:
+        pass
+
+
+class NdoPid(AttitudeController):
+    """v = K_P e + K_I ∫e − K_D η̇ (e = η_r − η, ψ wrapped), M = g⁻¹(v − f − d̂)."""
+
+    name = "ndo_pid"
+
+    def __init__(self, model: VehicleModel, pid: PidGains = PidGains(), ndo: NdoGains | None = NdoGains()) -> None:
+        if ndo is not None:
+            ndo.check_rule(pid.omega_n, model.tau_motor)
+        super().__init__(model, ndo)
+        self.gains = pid
+        self._kp, self._ki, self._kd = pid.kp, pid.ki, pid.kd
+        self._i_lim = pid.i_limit / pid.ki if pid.ki > 0.0 else 0.0  # limit on ∫e itself
+        self._int = [0.0, 0.0, 0.0]
+        self._err: Vec3 = ZERO
+
+    def _reset_law(self) -> None:
+        self._int = [0.0, 0.0, 0.0]
+        self._err = ZERO
+
+    def _law(self, eta_ref: Vec3, q: Quat, eta: Vec3, omega_frd: Vec3, dt_s: float) -> Vec3:
+        e = (eta_ref[0] - eta[0], eta_ref[1] - eta[1], wrap_pi(eta_ref[2] - eta[2]))
+        self._err = e
+        kp, ki, kd = self._kp, self._ki, self._kd
+        i, ed = self._int, self.euler.eta_dot
+        v = (kp * e[0] + ki * i[0] - kd * ed[0], kp * e[1] + ki * i[1] - kd * ed[1], kp * e[2] + ki * i[2] - kd * ed[2])
+        return self._invert(v)
+
+    def _integrate(self, dt_s: float) -> None:
+        lim, e, i = self._i_lim, self._err, self._int
+        for k in range(3):
+            i[k] = _clamp(i[k] + e[k] * dt_s, lim)
+
+
+class Pid(NdoPid):
+    """NDO-PID without the observer (d̂ ≡ 0): baseline (a)."""
+
+    name = "pid"
+
+    def __init__(self, model: VehicleModel, pid: PidGains = PidGains()) -> None:
+        super().__init__(model, pid, ndo=None)
+
+
+class NdoBks(AttitudeController):
+    """Backstepping: e1 = η − η_r, ν1 = −c1 e1, e2 = η̇ − ν1, M = g⁻¹(ν̇1 − e1 − c2 e2 − f − d̂)."""
+
+    name = "ndo_bks"
+
+    def __init__(self, model: VehicleModel, bks: BksGains = BksGains(), ndo: NdoGains = NdoGains(),
+                 omega_n_equiv: float = 6.0) -> None:
+        ndo.check_rule(omega_n_equiv, model.tau_motor)
+        super().__init__(model, ndo)
+        self.gains = bks
+
+    def _law(self, eta_ref: Vec3, q: Quat, eta: Vec3, omega_frd: Vec3, dt_s: float) -> Vec3:
+        c1, c2 = self.gains.c1, self.gains.c2
+        ed = self.euler.eta_dot
+        e1 = (eta[0] - eta_ref[0], eta[1] - eta_ref[1], wrap_pi(eta[2] - eta_ref[2]))
+        v = tuple(-c1 * ed[k] - e1[k] - c2 * (ed[k] + c1 * e1[k]) for k in range(3))
+        return self._invert(v)  # type: ignore[arg-type]
+
+
+def quat_from_euler(roll: float, pitch: float, yaw: float) -> Quat:
+    """q_ned_frd from ZYX Euler angles [rad]."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+
+
+class Cascade(AttitudeController):
+    """q_e = q⁻¹ ⊗ q_sp, ω_sp = 2 K_a sgn(q_e,w) q_e,vec, M = J (K_ω (ω_sp − ω) + K_iω ∫(ω_sp − ω))."""
+
+    name = "cascade"
+
+    def __init__(self, model: VehicleModel, gains: CascadeGains = CascadeGains()) -> None:
+        super().__init__(model, None)
+        self.gains = gains
+        self._int = [0.0, 0.0, 0.0]
+        self._rate_err: Vec3 = ZERO
+        self._i_lim = gains.i_limit / gains.ki_rate if gains.ki_rate > 0.0 else 0.0
+
+    def _reset_law(self) -> None:
+        self._int = [0.0, 0.0, 0.0]
+        self._rate_err = ZERO
+
+    def _law(self, eta_ref: Vec3, q: Quat, eta: Vec3, omega_frd: Vec3, dt_s: float) -> Vec3:
+        g = self.gains
+        sw, sx, sy, sz = quat_from_euler(*eta_ref)
+        w, x, y, z = q
+        # q⁻¹ ⊗ q_sp with q⁻¹ = (w, −x, −y, −z)
+        ew = w * sw + x * sx + y * sy + z * sz
+        ex = w * sx - x * sw - y * sz + z * sy
+        ey = w * sy + x * sz - y * sw - z * sx
+        ez = w * sz - x * sy + y * sx - z * sw
+        k = 2.0 * g.k_att * (1.0 if ew >= 0.0 else -1.0)
+        err = (k * ex - omega_frd[0], k * ey - omega_frd[1], k * ez - omega_frd[2])
+        self._rate_err = err
+        i, ki, kr, m = self._int, g.ki_rate, g.k_rate, self.model
+        return (m.ixx * (kr * err[0] + ki * i[0]), m.iyy * (kr * err[1] + ki * i[1]), m.izz * (kr * err[2] + ki * i[2]))
+
+    def _integrate(self, dt_s: float) -> None:
+        lim, e, i = self._i_lim, self._rate_err, self._int
+        for k in range(3):
+            i[k] = _clamp(i[k] + e[k] * dt_s, lim)
+
+
+CONTROLLERS = ("ndo_pid", "pid", "ndo_bks", "cascade")
+
+
+def make_attitude_controller(name: str, model: VehicleModel) -> AttitudeController:
+    """One controller interface, selected by name (ValueError lists the known names)."""
+    if name == "ndo_pid":
+        return NdoPid(model)
+    if name == "pid":
+        return Pid(model)
+    if name == "ndo_bks":
+        return NdoBks(model)
+    if name == "cascade":
+        return Cascade(model)
+    raise ValueError(f"unknown attitude controller {name!r}; known: {', '.join(CONTROLLERS)}")

@@ -1,0 +1,54 @@
+"""Nonlinear disturbance observer in W.-H. Chen's (2004) standard form (model-and-control.md §4.5; the paper's
+eqs. 21–29 once corrected, §1 #16–#20).
+
+For ẋ1 = x2, ẋ2 = f(x) + g(x) u + d choose p(x) = L x2, L = diag(ℓ) > 0::
+
+    ż = −L z − L (L x2 + f(x) + g(x) u),    d̂ = z + L x2,    z(0) = −L x2(0)  (so d̂(0) = 0)
+
+Stability: differentiating, d̂̇ = L (d − d̂), so the error e = d − d̂ obeys ė = −L e + ḋ. For constant d,
+e → 0 exponentially at rate min ℓ_i. With V = ½ eᵀe, V̇ <= −λ_min(L)|e|² + |e||ḋ|, hence
+|e(t)| <= |e(0)| e^(−λ t) + sup|ḋ| / λ: the observer is input-to-state stable with respect to ḋ. With the exact
+inversion u = g⁻¹(v − f − d̂) the attitude loop becomes η̈ = v + e, a Hurwitz loop driven by a decaying or
+bounded input; the cascade is ISS (valid for |θ| < 90° and no actuator saturation: a regional result).
+
+Feed ``u`` = the achieved (post-saturation) commanded moment of the same step. Discretised by forward Euler.
+"""
+from __future__ import annotations
+
+from autopilot.control.gains import NdoGains
+
+Vec3 = tuple[float, float, float]
+
+
+class DisturbanceObserver:
+    """Three-axis NDO on the Euler-angle dynamics; d̂ is in rad/s² (the η̈ channel)."""
+
+    __slots__ = ("gains", "_z", "_initialised")
+
+    def __init__(self, gains: NdoGains) -> None:
+        self.gains = gains
+        self._z = [0.0, 0.0, 0.0]
+        self._initialised = False
+
+    def reset(self) -> None:
+        self._z = [0.0, 0.0, 0.0]
+        self._initialised = False
+
+    def estimate(self, x2: Vec3) -> Vec3:
+        """d̂ = z + L x2 [rad/s²] for the current Euler rates x2 = η̇ [rad/s]."""
+        l = self.gains.l
+        z = self._z
+        if not self._initialised:  # z(0) = −L x2(0): start from d̂ = 0
+            z[0], z[1], z[2] = -l[0] * x2[0], -l[1] * x2[1], -l[2] * x2[2]
+            self._initialised = True
+        return (z[0] + l[0] * x2[0], z[1] + l[1] * x2[1], z[2] + l[2] * x2[2])
+
+    def update(self, x2: Vec3, f: Vec3, gu: Vec3, dt_s: float) -> None:
+        """Advance z by dt_s [s] given x2 = η̇ [rad/s], f [rad/s²] and g(x)u [rad/s²] of the applied moment."""
+        if not self._initialised:
+            self.estimate(x2)
+        l = self.gains.l
+        z = self._z
+        for i in range(3):
+            li = l[i]
+            z[i] += dt_s * (-li * z[i] - li * (li * x2[i] + f[i] + gu[i]))

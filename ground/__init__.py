@@ -1,0 +1,1 @@
+"""Ground side: MAVSDK ground-station scripts, their helpers, and the SITL launcher (spawns both processes)."""

@@ -1,0 +1,118 @@
+"""In-process closed loop: the autopilot's flight controller on the simulator core's true state, no sockets.
+
+Used by the tests and by ``scripts/reproduce_paper.py``. It flies on truth (perfect state, as in the paper and
+model-and-control.md §6.6); the two-process SITL is where the estimator flies on noisy sensors.
+Imports both packages, which is allowed here and only here (and in tests): it is neither process.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from autopilot.control import model as ap_model
+from autopilot.control.flight import FlightController, FlightSetpoint, VehicleStateEstimate
+from simulator import airframe as sim_airframe
+from simulator.dynamics import Trirotor
+from simulator.environment import DisturbanceMode, Environment
+from simulator.rotation import euler_from_quat, quat_from_euler
+from simulator.trim import hover_trim
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """The paper's §4 scenario (model-and-control.md §5.1) by default."""
+
+    controller: str = "ndo_pid"
+    disturbance: str = "torque"  # "torque" | "accel" | "off"
+    duration_s: float = 30.0
+    control_rate_hz: float = 500.0
+    physics_rate_hz: float = 2000.0
+    eta0: tuple[float, float, float] = (-0.01, 0.4, 0.01)  # [rad]
+    h_ref: float = 1.0  # [m]
+    attitude_only: bool = False
+    airframe: str = "table1"
+    plant_tau_motor: float | None = None  # plant lag differing from what the controller assumes (robustness)
+
+
+@dataclass
+class Trace:
+    """Time series of one run; arrays are (n,) or (n, 3), sampled at the control rate after each step."""
+
+    scenario: Scenario
+    t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    eta: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # [rad] truth
+    eta_ref: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    pos_ned: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    vel_ned: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    omega_frd: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    rotor_cmd: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # [rad/s]
+    tilt_cmd: np.ndarray = field(default_factory=lambda: np.zeros(0))  # [rad]
+    thrust: np.ndarray = field(default_factory=lambda: np.zeros(0))  # [N] achieved T
+    moment: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # [N m] achieved M
+    d_hat: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # [rad/s²]
+    d_true: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # [rad/s²] E J⁻¹ d_τ at the sample
+    saturated: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    trim_roll: float = 0.0
+    wall_s: float = 0.0
+
+
+def run(sc: Scenario) -> Trace:
+    """Fly one scenario and return its trace."""
+    import time
+
+    env = Environment(ground_contact=False).with_disturbance(DisturbanceMode(sc.disturbance))
+    af = sim_airframe.by_name(sc.airframe)
+    if sc.plant_tau_motor is not None:
+        af = replace(af, tau_motor_up=sc.plant_tau_motor, tau_motor_down=sc.plant_tau_motor)
+    plant = Trirotor(af, env)
+    trim = hover_trim(af, env.gravity)
+    plant.reset(pos_ned=(0.0, 0.0, 0.0), q_ned_frd=quat_from_euler(*sc.eta0), rotor_speed=trim.rotor_speed,
+                tilt=trim.tilt)
+    plant.on_ground = False
+    fc = FlightController(ap_model.by_name(sc.airframe), sc.controller)
+    setpoint = FlightSetpoint(pos_ned=(0.0, 0.0, -sc.h_ref), yaw=0.0, attitude_only=sc.attitude_only)
+    n_sub = round(sc.physics_rate_hz / sc.control_rate_hz)
+    dt = 1.0 / sc.control_rate_hz
+    h = dt / n_sub
+    n = round(sc.duration_s * sc.control_rate_hz)
+    rows = []
+    cmd = (*trim.rotor_speed, trim.tilt)
+    d_mode = env.disturbance.mode
+    inertia = (af.ixx, af.iyy, af.izz)
+    t0 = time.perf_counter()
+    for k in range(n):
+        t = k * dt
+        x = plant.x
+        est = VehicleStateEstimate(pos_ned=(x[0], x[1], x[2]), vel_ned=(x[3], x[4], x[5]),
+                                   q_ned_frd=(x[6], x[7], x[8], x[9]), omega_frd=(x[10], x[11], x[12]))
+        out = fc.update(est, setpoint, dt)
+        cmd = plant.clamp_command((*out.rotor_speed_cmd, out.tilt_cmd))
+        # the disturbance in the η̈ channel at the sample (for the NDO check): E J⁻¹ d_τ
+        if d_mode is DisturbanceMode.OFF:
+            d_true = (0.0, 0.0, 0.0)
+        else:
+            dv = 0.15 * math.sin(math.pi * t) + 0.15 * math.sin(math.pi * t / 10.0)
+            tau = (dv, dv, dv) if d_mode is DisturbanceMode.TORQUE else (dv * inertia[0], dv * inertia[1], dv * inertia[2])
+            fc.attitude.euler.evaluate(out.eta, est.omega_frd)
+            d_true = fc.attitude.euler.g_times(tau)
+        a = out.allocation
+        rows.append((t, *out.eta, *out.eta_ref, *x[0:6], *x[10:13], *cmd[0:3], cmd[3], a.thrust, *a.moment_frd,
+                     *out.d_hat, *d_true, a.saturated))
+        for j in range(n_sub):
+            plant.step(cmd, h, t + j * h)
+    wall = time.perf_counter() - t0
+    arr = np.array(rows, dtype=float)
+    # eta, eta_ref are recorded before the step; shift the state columns so each row is the state *after* it
+    return Trace(scenario=sc, t=arr[:, 0], eta=arr[:, 1:4], eta_ref=arr[:, 4:7], pos_ned=arr[:, 7:10],
+                 vel_ned=arr[:, 10:13], omega_frd=arr[:, 13:16], rotor_cmd=arr[:, 16:19], tilt_cmd=arr[:, 19],
+                 thrust=arr[:, 20], moment=arr[:, 21:24], d_hat=arr[:, 24:27], d_true=arr[:, 27:30],
+                 saturated=arr[:, 30].astype(bool), trim_roll=fc.trim_roll, wall_s=wall)
+
+
+def euler_of(trace: Trace) -> np.ndarray:
+    return trace.eta
+
+
+__all__ = ["Scenario", "Trace", "run", "euler_from_quat"]
