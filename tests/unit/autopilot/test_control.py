@@ -1,0 +1,197 @@
+"""Flight-control library: NDO, pole placement, gain bounds, NaN guards (GIVEN / WHEN / THEN)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from autopilot.control.attitude import NdoPid, Pid, make_attitude_controller, CONTROLLERS
+from autopilot.control.attitude_model import EulerModel, wrap_pi
+from autopilot.control.flight import FlightController, FlightSetpoint, VehicleStateEstimate
+from autopilot.control.gains import AltitudeGains, BksGains, CascadeGains, GainError, NdoGains, PidGains, PositionGains
+from autopilot.control.model import table1
+from autopilot.control.ndo import DisturbanceObserver
+
+
+def test_ndo_converges_to_constant_disturbance_at_its_gain_rate():
+    # GIVEN an NDO with L = 25 rad/s on a double integrator ẍ = d with a constant unknown d
+    L, dt = 25.0, 0.002
+    ndo = DisturbanceObserver(NdoGains(L, L, L))
+    d = (1.5, -0.7, 0.3)
+    x2 = [0.2, 0.0, -0.1]
+    errors = []
+    # WHEN the observer runs for 0.4 s
+    for k in range(200):
+        dh = ndo.estimate(tuple(x2))
+        errors.append([d[i] - dh[i] for i in range(3)])
+        ndo.update(tuple(x2), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), dt)
+        x2 = [x2[i] + dt * d[i] for i in range(3)]
+    e = np.array(errors)
+    # THEN the estimate starts at 0 and the error decays exactly as the forward-Euler image (1 − L dt)^k of e^{−L t}
+    assert np.allclose(e[0], d)
+    k = np.arange(200)[:, None]
+    assert np.allclose(e, np.array(d) * (1 - L * dt) ** k, atol=1e-12)
+    # AND within 15 % of the continuous rate e^{−L t} after one time constant 1/L
+    k_tau = round(1 / (L * dt))
+    assert e[k_tau, 0] / d[0] == pytest.approx(math.exp(-1.0), rel=0.15)
+
+
+def test_ndo_tracks_sinusoid_within_its_ISS_bound():
+    # GIVEN a sinusoidal disturbance d = A sin(w t), so |ḋ|max = A w
+    L, dt, A, w = 25.0, 0.001, 1.0, math.pi
+    ndo = DisturbanceObserver(NdoGains(L, L, L))
+    x2 = 0.0
+    worst = 0.0
+    # WHEN the observer runs 10 s (transient over after ~1 s = 25 time constants)
+    for k in range(10_000):
+        t = k * dt
+        d = A * math.sin(w * t)
+        dh = ndo.estimate((x2, 0.0, 0.0))[0]
+        if t > 1.0:
+            worst = max(worst, abs(d - dh))
+        ndo.update((x2, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), dt)
+        x2 += dt * d
+    # THEN the error stays below sup|ḋ| / L, and is close to the exact steady amplitude A w / sqrt(L² + w²)
+    assert worst <= A * w / L
+    assert worst == pytest.approx(A * w / math.hypot(L, w), rel=0.05)
+
+
+def test_pid_gains_place_the_requested_poles():
+    # GIVEN the pole-placement gains for ω_n = 6, ζ = 1, p_I = 2
+    g = PidGains(omega_n=6.0, zeta=1.0, p_i=2.0)
+    # THEN the gains are the spec's and s³ + K_D s² + K_P s + K_I has roots −6, −6, −2
+    assert (g.kp, g.ki, g.kd) == pytest.approx((60.0, 72.0, 14.0))
+    roots = np.sort(np.roots([1.0, g.kd, g.kp, g.ki]).real)
+    assert roots == pytest.approx([-6.0, -6.0, -2.0], abs=1e-4)
+
+
+def test_pid_closed_loop_on_double_integrator_matches_placed_poles():
+    # GIVEN the attitude PID (no NDO) on the nominal hover model η̈ = g M with a roll step of 0.1 rad
+    model = table1()
+    ctrl = Pid(model)
+    dt = 0.0005
+    eta, rate = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    ref = (0.1, 0.0, 0.0)
+    g = ctrl.gains
+    # continuous closed loop state [∫e, η, η̇]: d/dt ∫e = r − η, η̈ = K_P (r − η) + K_I ∫e − K_D η̇
+    A = np.array([[0, -1, 0], [0, 0, 1], [g.ki, -g.kp, -g.kd]])
+    B = np.array([1.0, 0.0, g.kp])
+    worst = 0.0
+    # WHEN the loop runs 3 s with the plant integrated exactly over each zero-order-hold step
+    for k in range(6000):
+        t = k * dt
+        m = ctrl.update(ref, (1.0, 0.0, 0.0, 0.0), tuple(eta), tuple(rate), dt)
+        ctrl.feedback(m, False, dt)
+        acc = m[0] / model.ixx
+        eta[0] += rate[0] * dt + 0.5 * acc * dt * dt
+        rate[0] += acc * dt
+        xc = np.linalg.solve(A, (expm(A * (t + dt)) - np.eye(3)) @ B) * ref[0]
+        worst = max(worst, abs(xc[1] - eta[0]))
+    # THEN the response follows the continuous pole-placed loop within 1 % of the step (discretisation only)
+    assert worst < 1e-3
+    assert eta[0] == pytest.approx(0.1, abs=1e-3)
+
+
+@pytest.mark.parametrize("kwargs,needle", [
+    ({"omega_n": -6.0}, "omega_n"), ({"zeta": 0.0}, "zeta"), ({"p_i": -1.0}, "p_i"), ({"omega_n": math.nan}, "omega_n"),
+])
+def test_unstable_pid_gains_are_refused_naming_the_parameter(kwargs, needle):
+    with pytest.raises(GainError, match=needle):
+        PidGains(**kwargs)
+
+
+def test_ndo_gain_breaking_the_rule_is_refused():
+    # GIVEN ω_n = 6 rad/s and τ_m = 0.03 s, the rule needs 18 <= L <= 33.3 rad/s
+    model = table1()
+    # WHEN / THEN too slow an observer, too fast an observer and a non-positive one are refused with a reason
+    with pytest.raises(GainError, match="l_roll.*3 \\* omega_n"):
+        NdoPid(model, PidGains(), NdoGains(10.0, 25.0, 25.0))
+    with pytest.raises(GainError, match="l_pitch.*1 / tau_motor"):
+        NdoPid(model, PidGains(), NdoGains(25.0, 40.0, 25.0))
+    with pytest.raises(GainError, match="l_yaw"):
+        NdoGains(25.0, 25.0, -1.0)
+    # AND the spec's L = 25 is accepted
+    NdoPid(model, PidGains(), NdoGains())
+
+
+def test_other_unstable_gains_are_refused():
+    with pytest.raises(GainError, match="c1"):
+        BksGains(c1=0.0)
+    with pytest.raises(GainError, match="Routh"):
+        CascadeGains(k_att=5.0, k_rate=0.1, ki_rate=50.0)
+    with pytest.raises(GainError, match="kd"):
+        AltitudeGains(kd=-1.0)
+    with pytest.raises(GainError, match="kd_vel"):
+        PositionGains(kd_vel=-0.2)
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_non_finite_input_never_reaches_the_output(name):
+    # GIVEN a controller that produced a valid moment
+    ctrl = make_attitude_controller(name, table1())
+    good = ctrl.update((0.0, 0.1, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.002)
+    ctrl.feedback(good, False, 0.002)
+    # WHEN it is fed NaN and inf in turn
+    bad1 = ctrl.update((0.0, 0.1, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, math.nan, 0.0), (0.0, 0.0, 0.0), 0.002)
+    ctrl.feedback(bad1, False, 0.002)
+    bad2 = ctrl.update((0.0, 0.1, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (math.inf, 0.0, 0.0), 0.002)
+    # THEN it holds its last safe output and counts the faults, and its state was not corrupted
+    assert bad1 == good and bad2 == good and ctrl.faults == 2
+    after = ctrl.update((0.0, 0.1, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.002)
+    assert all(math.isfinite(v) for v in after)
+
+
+def test_flight_controller_holds_on_nan_state():
+    # GIVEN a flight controller after one valid step
+    fc = FlightController(table1(), "ndo_pid")
+    ok = VehicleStateEstimate((0.0, 0.0, -1.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    sp = FlightSetpoint(pos_ned=(0.0, 0.0, -1.0))
+    first = fc.update(ok, sp, 0.002)
+    # WHEN the estimate turns NaN
+    bad = VehicleStateEstimate((0.0, math.nan, -1.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    out = fc.update(bad, sp, 0.002)
+    # THEN the actuators keep the last safe command and the fault is counted
+    assert out.rotor_speed_cmd == first.rotor_speed_cmd and out.tilt_cmd == first.tilt_cmd and fc.faults == 1
+
+
+def test_euler_model_inversion_is_exact(rng):
+    # GIVEN random attitudes and rates away from θ = ±90°
+    m = EulerModel(0.012, 0.015, 0.027)
+    for _ in range(200):
+        eta = (rng.uniform(-1, 1), rng.uniform(-1.2, 1.2), rng.uniform(-3, 3))
+        m.evaluate(eta, tuple(rng.normal(size=3)))
+        a = tuple(rng.normal(size=3))
+        # WHEN g⁻¹ then g are applied THEN the input comes back
+        back = m.g_times(m.g_inverse_times(a))
+        assert np.allclose(back, a, atol=1e-12)
+
+
+def test_euler_model_f_matches_finite_difference_of_euler_rates(rng):
+    # GIVEN a torque-free rigid body, η̈ must equal f(x) (g M = 0): compare with a finite difference of η̇ = E ω
+    from simulator.dynamics import Trirotor  # test-only use of the simulator as an independent rigid body
+    from simulator.airframe import table1 as sim_table1
+    from simulator.environment import Environment
+    from simulator.rotation import euler_from_quat, quat_from_euler
+    plant = Trirotor(sim_table1(), Environment(ground_contact=False))
+    plant.reset(pos_ned=(0, 0, -100), q_ned_frd=quat_from_euler(0.3, -0.4, 0.5), omega_frd=(0.5, -0.8, 1.1))
+    plant.on_ground = False
+    model = EulerModel(0.012, 0.012, 0.027)
+    h = 1e-5
+
+    def eta_dot_of(x):
+        model.evaluate(euler_from_quat(tuple(x[6:10])), tuple(x[10:13]))
+        return np.array(model.eta_dot), np.array(model.f)
+
+    ed0, f0 = eta_dot_of(plant.x)
+    plant.step((0, 0, 0, 0), h, 0.0)
+    ed1, _ = eta_dot_of(plant.x)
+    # THEN (η̇(t+h) − η̇(t)) / h ≈ f
+    assert np.allclose((ed1 - ed0) / h, f0, atol=1e-3)
+
+
+def test_wrap_pi():
+    assert wrap_pi(math.pi + 0.1) == pytest.approx(-math.pi + 0.1)
+    assert wrap_pi(-math.pi) == pytest.approx(math.pi)
+    assert wrap_pi(0.3) == pytest.approx(0.3)
