@@ -1,0 +1,145 @@
+"""The simulator's pure core: vehicle physics, wind and sensors stepped together on integer-µs simulation time.
+
+``SimCore.step(command, dt_us)`` holds the actuator command for ``dt_us``, integrates the physics in RK4 steps of
+at most ``physics_dt_us`` (1 kHz by default), then samples the sensors: the IMU on every call, the magnetometer and
+barometer on their own rates, the GPS on its rate with its latency. All noise comes from generators spawned from
+one seed, one per noise source, so a seed reproduces a run bit for bit and switching one sensor off does not change
+the noise of the others.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from simulator.airframe import Airframe, table1
+from simulator.dynamics import PHYSICS_DT_US, Trirotor, TruthState
+from simulator.environment import Environment, WindField, magnetic_field_ned_gauss
+from simulator.rotation import Quat, Vec3, quat_from_euler
+from simulator.sensors import (BaroNoise, Barometer, BaroSample, Gps, GpsNoise, GpsSample, Imu, ImuNoise,
+                               ImuSample, Magnetometer, MagNoise, MagSample)
+from simulator.trim import HoverTrim, hover_trim
+
+Command = tuple[float, float, float, float]  # (ω1, ω2, ω3 [rad/s], α [rad])
+
+
+@dataclass(frozen=True, slots=True)
+class SensorConfig:
+    imu: ImuNoise = field(default_factory=ImuNoise)
+    mag: MagNoise = field(default_factory=MagNoise)
+    baro: BaroNoise = field(default_factory=BaroNoise)
+    gps: GpsNoise = field(default_factory=GpsNoise)
+    mag_rate_hz: float = 100.0  # Gazebo magnetometer plugin
+    baro_rate_hz: float = 50.0  # Gazebo barometer plugin
+
+    @classmethod
+    def noise_free(cls) -> "SensorConfig":
+        """Ideal sensors (same rates and GPS latency), for tests."""
+        return cls(imu=ImuNoise.zero(), mag=MagNoise.zero(), baro=BaroNoise.zero(), gps=GpsNoise.zero())
+
+
+@dataclass(frozen=True, slots=True)
+class SensorFrame:
+    """What the sensors produced at the end of one step; None where a sensor had no new sample."""
+
+    imu: ImuSample
+    mag: MagSample | None
+    baro: BaroSample | None
+    gps: GpsSample | None
+
+
+class SimCore:
+    """Physics + environment + sensors. Pure: no sockets, no clock, randomness only from the seed."""
+
+    def __init__(self, airframe: Airframe | None = None, env: Environment | None = None, seed: int = 0,
+                 sensors: SensorConfig | None = None, physics_dt_us: int = PHYSICS_DT_US) -> None:
+        self.airframe = (airframe or table1()).validate()
+        self.env = (env or Environment()).validate()
+        self.sensor_config = sensors or SensorConfig()
+        if physics_dt_us <= 0:
+            raise ValueError(f"physics_dt_us = {physics_dt_us} must be > 0")
+        self.physics_dt_us = physics_dt_us
+        self.seed = seed
+        rngs = np.random.default_rng(seed).spawn(5)
+        self.plant = Trirotor(self.airframe, self.env)
+        self.wind = WindField(self.env.wind, rngs[0])
+        sc = self.sensor_config
+        e = self.env
+        self.imu = Imu(sc.imu, rngs[1])
+        self.mag = Magnetometer(sc.mag, magnetic_field_ned_gauss(e.home_lat_deg, e.home_lon_deg, e.home_alt_m),
+                                rngs[2])
+        self.baro = Barometer(sc.baro, e.home_alt_m, rngs[3])
+        self.gps = Gps(sc.gps, e.home_lat_deg, e.home_lon_deg, e.home_alt_m, rngs[4])
+        self.time_us = 0
+        self.command: Command = (0.0, 0.0, 0.0, 0.0)
+        self._last_imu_us = 0
+        self._mag_period_us = round(1e6 / sc.mag_rate_hz)
+        self._baro_period_us = round(1e6 / sc.baro_rate_hz)
+        self._next_mag_us = 0
+        self._next_baro_us = 0
+        self._last_mag_us = 0
+        self._last_baro_us = 0
+
+    @property
+    def trim(self) -> HoverTrim:
+        return hover_trim(self.airframe, self.env.gravity)
+
+    def reset_hover(self, altitude_m: float, roll: float | None = None, pitch: float = 0.0, yaw: float = 0.0) -> None:
+        """Start airborne at altitude_m [m] with actuators at hover trim (roll defaults to the trim roll φ*)."""
+        t = self.trim
+        self.plant.reset(pos_ned=(0.0, 0.0, -altitude_m),
+                         q_ned_frd=quat_from_euler(t.roll if roll is None else roll, pitch, yaw),
+                         rotor_speed=t.rotor_speed, tilt=t.tilt)
+        self.plant.on_ground = altitude_m <= 0.0
+        self.command = (*t.rotor_speed, t.tilt)
+
+    def reset_state(self, pos_ned: Vec3, vel_ned: Vec3, q_ned_frd: Quat, omega_frd: Vec3,
+                    rotor_speed: Vec3, tilt: float, airborne: bool = True) -> None:
+        """Place the vehicle anywhere (for tests and scenarios)."""
+        self.plant.reset(pos_ned=pos_ned, vel_ned=vel_ned, q_ned_frd=q_ned_frd, omega_frd=omega_frd,
+                         rotor_speed=rotor_speed, tilt=tilt)
+        if airborne:
+            self.plant.on_ground = False
+
+    def advance(self, command: Command, dt_us: int) -> None:
+        """Hold ``command`` (clamped to the hardware) for dt_us [µs] of physics; no sensor sampling."""
+        plant = self.plant
+        cmd = plant.clamp_command(command)
+        self.command = cmd
+        h_us = self.physics_dt_us
+        remaining = dt_us
+        # gusts (correlation time ~seconds) are updated once per call, not per RK4 step: same statistics, less cost
+        plant.wind_ned = self.wind.update(dt_us * 1e-6)
+        while remaining > 0:
+            step_us = h_us if remaining >= h_us else remaining
+            h_s = step_us * 1e-6
+            plant.step(cmd, h_s, self.time_us * 1e-6)
+            self.time_us += step_us
+            remaining -= step_us
+
+    def step(self, command: Command, dt_us: int) -> SensorFrame:
+        """Advance dt_us [µs] under ``command``, then sample the sensors at the new time."""
+        self.advance(command, dt_us)
+        return self.sample_sensors()
+
+    def sample_sensors(self) -> SensorFrame:
+        t_us = self.time_us
+        truth = self.truth()
+        dt_imu = max(t_us - self._last_imu_us, 1) * 1e-6
+        self._last_imu_us = t_us
+        imu = self.imu.measure(t_us, truth.specific_force_frd, truth.omega_frd, dt_imu)
+        mag = baro = None
+        if t_us >= self._next_mag_us:
+            mag = self.mag.measure(t_us, truth.q_ned_frd, max(t_us - self._last_mag_us, 1) * 1e-6)
+            self._last_mag_us = t_us
+            self._next_mag_us += self._mag_period_us * max(1, (t_us - self._next_mag_us) // self._mag_period_us + 1)
+        if t_us >= self._next_baro_us:
+            baro = self.baro.measure(t_us, truth.pos_ned[2], max(t_us - self._last_baro_us, 1) * 1e-6)
+            self._last_baro_us = t_us
+            self._next_baro_us += self._baro_period_us * max(1, (t_us - self._next_baro_us) // self._baro_period_us + 1)
+        gps = self.gps.update(t_us, truth.pos_ned, truth.vel_ned)
+        return SensorFrame(imu=imu, mag=mag, baro=baro, gps=gps)
+
+    def truth(self) -> TruthState:
+        """The true state now. For logs, tests and HIL_STATE_QUATERNION only."""
+        return self.plant.truth(self.time_us, self.command)

@@ -1,0 +1,55 @@
+"""SimCore: sensors stepped with the physics on integer-µs time; seeds reproduce runs (GIVEN / WHEN / THEN)."""
+from __future__ import annotations
+
+from simulator.core import SensorConfig, SimCore
+from simulator.environment import Disturbance, DisturbanceMode, Environment, Wind
+
+ENV = Environment(wind=Wind(steady_ned=(2.0, -1.0, 0.0), gust_sigma=(0.5, 0.5, 0.2)),
+                  disturbance=Disturbance(mode=DisturbanceMode.TORQUE))
+
+
+def _fly(seed: int, steps: int = 500) -> list:
+    core = SimCore(env=ENV, seed=seed)
+    core.reset_hover(1.0)
+    out = []
+    for _ in range(steps):
+        frame = core.step(core.command, 4000)
+        out.append((frame, core.truth()))
+    return out
+
+
+def test_a_seed_reproduces_a_run_bit_for_bit():
+    # GIVEN two simulators with the same seed, noise, gusts and disturbance on
+    # WHEN both fly 2 s with the same commands
+    a, b = _fly(7), _fly(7)
+    # THEN every sensor sample and every truth state is identical, to the bit
+    assert a == b
+    # AND another seed gives other noise
+    c = _fly(8)
+    assert [f.imu for f, _ in a] != [f.imu for f, _ in c]
+
+
+def test_sensor_rates_follow_their_configuration():
+    # GIVEN a simulator stepped at 250 Hz for 2 s
+    frames = [f for f, _ in _fly(1, steps=500)]
+    # THEN the IMU comes every step, the magnetometer at 100 Hz, the barometer at 50 Hz, GPS at 5 Hz
+    assert len(frames) == 500
+    n_mag = sum(f.mag is not None for f in frames)
+    n_baro = sum(f.baro is not None for f in frames)
+    n_gps = sum(f.gps is not None for f in frames)
+    assert 199 <= n_mag <= 201 and 99 <= n_baro <= 101
+    # the first fix is sampled at t = 0 and delivered 120 ms later, then one every 200 ms
+    assert n_gps == 10
+    assert all(f.gps.time_us - f.gps.sample_time_us == 120_000 for f in frames if f.gps is not None)
+
+
+def test_noise_free_sensors_read_the_truth_at_hover():
+    # GIVEN ideal sensors and a vehicle at hover trim
+    core = SimCore(sensors=SensorConfig.noise_free(), seed=0)
+    core.reset_hover(2.0)
+    # WHEN one step is taken
+    frame = core.step(core.command, 4000)
+    truth = core.truth()
+    # THEN the IMU reads exactly the ideal specific force and rate
+    assert frame.imu.accel_frd == truth.specific_force_frd
+    assert frame.imu.gyro_frd == truth.omega_frd
