@@ -1,0 +1,101 @@
+"""Accelerometer and gyroscope: the Gazebo Classic IMU error model (mavlink-sitl.md §6).
+
+Per axis and sample: ``meas = true + turn_on_bias + bias + (ND/√dt)·n`` where the bias is a Gauss–Markov walk
+(:func:`simulator.sensors.noise.gauss_markov_step`) and the turn-on bias is drawn once when the IMU is built.
+Body frame FRD. Pure: randomness comes only from the injected ``numpy.random.Generator``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from simulator.airframe import ConfigError
+from simulator.rotation import Vec3
+from simulator.sensors.noise import Vec3Noise
+
+
+@dataclass(frozen=True, slots=True)
+class ImuNoise:
+    """IMU noise parameters. Defaults mix the current Gazebo Classic IMU with the pre-2025 iris bias model."""
+
+    # Current Gazebo Classic default ("for use with IIM42653 IMU", PX4-SITL_gazebo-classic commit 70683dc):
+    accel_noise_density: float = 0.00637  # [m/s²/√Hz] (0.65 mg-rms)
+    # Pre-2025 iris.sdf.jinja (current Gazebo sets 0; a slow walk exercises the estimator's bias states):
+    accel_random_walk: float = 0.006  # [m/s³/√Hz]
+    accel_bias_tau: float = 300.0  # [s] iris.sdf.jinja (also the current Gazebo default)
+    # Current Gazebo default 0 (iris had 0.196): an accel bias the estimator has not yet learnt tilts its
+    # attitude estimate (it reads as a gravity direction error of ~bias/g rad), which only hurts take-off.
+    accel_turn_on_sigma: float = 0.0  # [m/s²]
+    # Current Gazebo Classic default (IIM42653, commit 70683dc): 0.05 deg/s.
+    gyro_noise_density: float = 0.0008726646  # [rad/s/√Hz]
+    gyro_random_walk: float = 3.8785e-05  # [rad/s²/√Hz] pre-2025 iris.sdf.jinja
+    gyro_bias_tau: float = 1000.0  # [s] pre-2025 iris.sdf.jinja (also the current Gazebo default)
+    gyro_turn_on_sigma: float = 0.0087  # [rad/s] pre-2025 iris.sdf.jinja (0.5 deg/s)
+
+    @classmethod
+    def zero(cls) -> "ImuNoise":
+        """All noise off: the IMU reads the truth exactly and draws no random numbers."""
+        return cls(accel_noise_density=0.0, accel_random_walk=0.0, accel_turn_on_sigma=0.0,
+                   gyro_noise_density=0.0, gyro_random_walk=0.0, gyro_turn_on_sigma=0.0)
+
+    def validate(self) -> "ImuNoise":
+        """Raise ConfigError naming the first impossible field; return self when valid."""
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            positive = f.name.endswith("_tau")
+            if not (math.isfinite(v) and (v > 0.0 if positive else v >= 0.0)):
+                bound = "> 0" if positive else ">= 0"
+                raise ConfigError(f"imu noise: {f.name} = {v} must be finite and {bound}")
+        return self
+
+
+@dataclass(frozen=True, slots=True)
+class ImuSample:
+    """One IMU reading."""
+
+    time_us: int  # [µs] simulation time of the sample
+    accel_frd: Vec3  # [m/s²] specific force, body FRD
+    gyro_frd: Vec3  # [rad/s] angular rate, body FRD
+
+
+class Imu:
+    """A 3-axis accelerometer and gyroscope with white noise, bias walk and turn-on bias."""
+
+    def __init__(self, noise: ImuNoise, rng: np.random.Generator) -> None:
+        self.noise = noise.validate()
+        self._rng = rng
+        sa, sg = noise.accel_turn_on_sigma, noise.gyro_turn_on_sigma
+        k_on = (3 if sa > 0.0 else 0) + (3 if sg > 0.0 else 0)
+        on = rng.standard_normal(k_on).tolist() if k_on else []
+        a_on: Vec3 = (sa * on[0], sa * on[1], sa * on[2]) if sa > 0.0 else (0.0, 0.0, 0.0)
+        j = 3 if sa > 0.0 else 0
+        g_on: Vec3 = (sg * on[j], sg * on[j + 1], sg * on[j + 2]) if sg > 0.0 else (0.0, 0.0, 0.0)
+        nz = noise
+        self._accel = Vec3Noise(nz.accel_noise_density, nz.accel_random_walk, nz.accel_bias_tau, a_on)
+        self._gyro = Vec3Noise(nz.gyro_noise_density, nz.gyro_random_walk, nz.gyro_bias_tau, g_on)
+        self._k = self._accel.n_draws + self._gyro.n_draws
+
+    @property
+    def accel_bias_frd(self) -> Vec3:
+        """Current true accelerometer bias (turn-on + walk) [m/s², FRD]."""
+        return self._accel.bias
+
+    @property
+    def gyro_bias_frd(self) -> Vec3:
+        """Current true gyro bias (turn-on + walk) [rad/s, FRD]."""
+        return self._gyro.bias
+
+    def measure(self, time_us: int, specific_force_frd: Vec3, omega_frd: Vec3, dt_s: float) -> ImuSample:
+        """Read the true specific force [m/s², FRD] and rate [rad/s, FRD]; dt_s [s] is the time since the last
+        sample.
+
+        The biases advance by dt_s first, then the reading gets bias plus white noise of σ = ND/√dt_s.
+        """
+        k = self._k
+        n = self._rng.standard_normal(k).tolist() if k else []  # tolist(): Python floats, one C call
+        accel = self._accel.apply(specific_force_frd, n, 0, dt_s)
+        gyro = self._gyro.apply(omega_frd, n, self._accel.n_draws, dt_s)
+        return ImuSample(time_us=time_us, accel_frd=accel, gyro_frd=gyro)

@@ -1,0 +1,73 @@
+"""Magnetometer: the Earth field rotated into the body, plus the Gazebo magnetometer plugin's noise model.
+
+``field_frd = R_ned_frdᵀ · field_ned + bias + (ND/√dt)·n`` with the same Gauss–Markov bias as the IMU
+(``gazebo_magnetometer_plugin.cpp`` uses the IMU plugin's formulas; mavlink-sitl.md §6). Gauss, body FRD.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from simulator.airframe import ConfigError
+from simulator.rotation import Quat, Vec3, dcm_from_quat, rotate_transposed
+from simulator.sensors.noise import Vec3Noise
+
+
+@dataclass(frozen=True, slots=True)
+class MagNoise:
+    """Magnetometer noise parameters; defaults are the Gazebo magnetometer plugin's (iris sets the same)."""
+
+    noise_density: float = 0.4e-3  # [gauss/√Hz] gazebo_magnetometer_plugin.h
+    # gazebo_magnetometer_plugin.h writes the unit as "gauss·√Hz", but the plugin applies it exactly like the
+    # IMU's random walk (Maybeck 4-114), so its meaning is [gauss/s/√Hz].
+    random_walk: float = 6.4e-6
+    bias_tau: float = 600.0  # [s] bias correlation time, gazebo_magnetometer_plugin.h
+
+    @classmethod
+    def zero(cls) -> "MagNoise":
+        """No noise: the magnetometer reads the rotated field exactly and draws no random numbers."""
+        return cls(noise_density=0.0, random_walk=0.0)
+
+    def validate(self) -> "MagNoise":
+        """Raise ConfigError naming the first impossible field; return self when valid."""
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            positive = f.name == "bias_tau"
+            if not (math.isfinite(v) and (v > 0.0 if positive else v >= 0.0)):
+                bound = "> 0" if positive else ">= 0"
+                raise ConfigError(f"mag noise: {f.name} = {v} must be finite and {bound}")
+        return self
+
+
+@dataclass(frozen=True, slots=True)
+class MagSample:
+    """One magnetometer reading."""
+
+    time_us: int  # [µs] simulation time of the sample
+    field_frd_gauss: Vec3  # [gauss] magnetic field, body FRD
+
+
+class Magnetometer:
+    """A 3-axis magnetometer in a constant Earth field (no hard/soft iron; the bias walk stands for both)."""
+
+    def __init__(self, noise: MagNoise, field_ned_gauss: Vec3, rng: np.random.Generator) -> None:
+        self.noise = noise.validate()
+        self.field_ned_gauss: Vec3 = (float(field_ned_gauss[0]), float(field_ned_gauss[1]),
+                                      float(field_ned_gauss[2]))
+        self._rng = rng
+        self._noise = Vec3Noise(noise.noise_density, noise.random_walk, noise.bias_tau)
+
+    @property
+    def bias_frd(self) -> Vec3:
+        """Current true bias [gauss, FRD] (for tests)."""
+        return self._noise.bias
+
+    def measure(self, time_us: int, q_ned_frd: Quat, dt_s: float) -> MagSample:
+        """Read the field at attitude q_ned_frd (body FRD → NED); dt_s [s] is the time since the last one."""
+        body = rotate_transposed(dcm_from_quat(q_ned_frd), self.field_ned_gauss)
+        k = self._noise.n_draws
+        n = self._rng.standard_normal(k).tolist() if k else []
+        return MagSample(time_us=time_us, field_frd_gauss=self._noise.apply(body, n, 0, dt_s))
