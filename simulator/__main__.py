@@ -1,13 +1,7 @@
-"""``trirotor-sim``: the simulator process (its MAVLink HIL link lands with issue 4)."""
+"""``trirotor-sim`` / ``python -m simulator``: the simulator process."""
 from __future__ import annotations
 
-import sys
-
-
-def main(argv: list[str] | None = None) -> int:
-    sys.stderr.write("trirotor-sim: not yet: the MAVLink HIL link is issue 4\n")
-    return 2
-
+from simulator.app import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

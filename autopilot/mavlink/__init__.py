@@ -1,0 +1,1 @@
+"""MAVLink side of the autopilot: the pure HIL codec and the transports behind connection strings."""

@@ -1,0 +1,121 @@
+"""The autopilot's side of the HIL contract (PX4's simulator_mavlink conventions, mavlink-sitl.md §1.3–§1.5). Pure.
+
+Decoding converts wire units once into typed samples and validates every field: a message with a NaN/inf field,
+a value out of physical range, time going backwards or a duplicate is dropped and counted by kind, never fed to the
+estimator. Units: HIL_SENSOR accel [m/s²] and gyro [rad/s] body FRD, mag [gauss] FRD, abs_pressure [hPa] (×100 →
+Pa), temperature [°C]; ``fields_updated`` groups must be complete (PX4 tests ``(bits & GROUP) == GROUP``); bit 31 =
+simulator reset. HIL_GPS lat/lon [degE7], alt [mm], eph/epv [cm] (PX4 reads them ×0.01 m), vn/ve/vd [cm/s].
+
+Encoding HIL_ACTUATOR_CONTROLS (the channel map of simulator/hil.py, checked by tests/contract): controls[0..2] =
+rotors 1 (tail), 2 (front-left), 3 (front-right) as ω/ω_max in [0, 1]; controls[3] = tail tilt α/tilt_max in
+[−1, 1]; mode = 1 | 128 when armed (outputs zero when disarmed); flags = 1 in lockstep.
+"""
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+from autopilot.control.model import VehicleModel
+from autopilot.core.messages import BaroSample, GpsSample, ImuSample, MagSample
+
+ACCEL, GYRO, MAG, BARO, RESET = 0b111, 0b111000, 0b111000000, 0b1101000000000, 1 << 31
+MAX_ACCEL = 16.0 * 9.80665  # [m/s²] ±16 g, PX4's simulated FIFO range
+MAX_GYRO = math.radians(2000.0)  # [rad/s]
+MAX_MAG_GAUSS = 4.0
+PRESSURE_RANGE_HPA = (10.0, 1200.0)
+TEMPERATURE_RANGE_DEGC = (-80.0, 120.0)
+
+
+def _finite(vals: tuple[float, ...]) -> bool:
+    return all(math.isfinite(v) for v in vals)
+
+
+class HilDecoder:
+    """Validating HIL decoder. ``drops`` counts refused messages by reason; ``first_drops`` lists reasons seen
+    for the first time since the caller last read it (so the caller logs the first of each kind)."""
+
+    def __init__(self) -> None:
+        self.drops: Counter[str] = Counter()
+        self.first_drops: list[str] = []
+        self.last_sensor_us = -1
+        self.last_gps_us = -1
+
+    def _drop(self, reason: str) -> None:
+        if reason not in self.drops:
+            self.first_drops.append(reason)
+        self.drops[reason] += 1
+
+    def sensor(self, m: mavlink2.MAVLink_hil_sensor_message) -> tuple[str, ImuSample | None, MagSample | None,
+                                                                     BaroSample | None]:
+        """("ok" | "reset" | "duplicate" | "dropped", imu, mag, baro)."""
+        bits = m.fields_updated
+        t = m.time_usec
+        if getattr(m, "id", 0) != 0:
+            self._drop("sensor_id")
+            return "dropped", None, None, None
+        reset = bool(bits & RESET)
+        if not reset:
+            if t == self.last_sensor_us:
+                return "duplicate", None, None, None
+            if t < self.last_sensor_us:
+                self._drop("time_backwards")
+                return "dropped", None, None, None
+        if (bits & (ACCEL | GYRO)) != (ACCEL | GYRO):
+            self._drop("no_imu")
+            return "dropped", None, None, None
+        acc = (m.xacc, m.yacc, m.zacc)
+        gyr = (m.xgyro, m.ygyro, m.zgyro)
+        if not _finite(acc + gyr):
+            self._drop("imu_not_finite")
+            return "dropped", None, None, None
+        if max(abs(v) for v in acc) > MAX_ACCEL or max(abs(v) for v in gyr) > MAX_GYRO:
+            self._drop("imu_out_of_range")
+            return "dropped", None, None, None
+        mag = baro = None
+        if (bits & MAG) == MAG:
+            f = (m.xmag, m.ymag, m.zmag)
+            if _finite(f) and max(abs(v) for v in f) <= MAX_MAG_GAUSS:
+                mag = MagSample(t, f)
+            else:
+                self._drop("mag_invalid")
+        if (bits & BARO) == BARO:
+            p, temp = m.abs_pressure, m.temperature
+            if (_finite((p, temp)) and PRESSURE_RANGE_HPA[0] <= p <= PRESSURE_RANGE_HPA[1]
+                    and TEMPERATURE_RANGE_DEGC[0] <= temp <= TEMPERATURE_RANGE_DEGC[1]):
+                baro = BaroSample(t, p * 100.0, temp)
+            else:
+                self._drop("baro_invalid")
+        self.last_sensor_us = t
+        return ("reset" if reset else "ok"), ImuSample(t, acc, gyr), mag, baro
+
+    def gps(self, m: mavlink2.MAVLink_hil_gps_message, now_us: int) -> GpsSample | None:
+        """A GpsSample stamped with the autopilot time of arrival now_us, or None (dropped and counted)."""
+        if getattr(m, "id", 0) != 0:
+            self._drop("gps_id")
+            return None
+        lat, lon = m.lat * 1e-7, m.lon * 1e-7
+        if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
+            self._drop("gps_out_of_range")
+            return None
+        if m.time_usec < self.last_gps_us:
+            self._drop("gps_time_backwards")
+            return None
+        self.last_gps_us = m.time_usec
+        eph = m.eph * 0.01 if m.eph != 65535 else math.inf
+        epv = m.epv * 0.01 if m.epv != 65535 else math.inf
+        return GpsSample(time_us=now_us, lat_deg=lat, lon_deg=lon, alt_m=m.alt * 1e-3,
+                         vel_ned=(m.vn * 0.01, m.ve * 0.01, m.vd * 0.01), eph_m=eph, epv_m=epv,
+                         fix_type=m.fix_type, satellites=m.satellites_visible if m.satellites_visible != 255 else 0)
+
+
+def encode_actuators(time_us: int, rotor_speed_cmd: tuple[float, float, float], tilt_cmd: float, armed: bool,
+                     lockstep: bool, model: VehicleModel) -> mavlink2.MAVLink_hil_actuator_controls_message:
+    controls = [0.0] * 16
+    if armed:
+        for i in range(3):
+            controls[i] = min(max(rotor_speed_cmd[i] / model.omega_max, 0.0), 1.0)
+        controls[3] = min(max(tilt_cmd / model.tilt_max, -1.0), 1.0)
+    mode = mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink2.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
+    return mavlink2.MAVLink_hil_actuator_controls_message(time_us, controls, mode, 1 if lockstep else 0)

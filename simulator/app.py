@@ -1,0 +1,239 @@
+"""The simulator process: steps SimCore and speaks HIL MAVLink to an autopilot (I/O shell; the clock lives here).
+
+Lockstep (default): send HIL_SENSOR for time t, wait for the HIL_ACTUATOR_CONTROLS that answers t, step the
+physics to t + dt, repeat. The wait is bounded: after ``lockstep_timeout_ms`` the same HIL_SENSOR is resent (the
+autopilot answers a repeated timestamp from its cache, it does not run twice), and after ``max_resends`` the step
+goes on with the last command and counts a lost exchange. ``speed_factor`` paces simulated time to the wall
+clock (1 = real time, 10 = ten times faster, 0 = as fast as possible). Before the first answer the simulator
+"freewheels" at real time so an autopilot that starts later sees a live sensor stream (like jMAVSim).
+``--no-lockstep`` runs free at the wall clock and never waits.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import select
+import signal
+import time
+from pathlib import Path
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+from simulator.airframe import by_name
+from simulator.core import SensorConfig, SimCore
+from simulator.environment import Disturbance, DisturbanceMode, Environment, Wind
+from simulator.hil import SensorEncoder, decode_actuators, encode_gps, encode_truth
+from simulator.link import SimLink
+from simulator.truthlog import TruthLog
+
+log = logging.getLogger("simulator")
+MOTOR_TIMEOUT_US = 200_000  # [µs] sim time without actuator messages after which the motors stop (Gazebo)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="trirotor-sim", description="Trirotor 6-DOF simulator speaking HIL MAVLink")
+    p.add_argument("--connect", default="udpout:127.0.0.1:14560", help="link to the autopilot (connection string)")
+    p.add_argument("--airframe", default="table1")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--speed-factor", type=float, default=1.0, help="sim seconds per wall second; 0 = max")
+    p.add_argument("--no-lockstep", action="store_true", help="free-running real time, never wait")
+    p.add_argument("--rate", type=float, default=250.0, help="HIL_SENSOR rate [Hz]")
+    p.add_argument("--truth-rate", type=float, default=50.0, help="HIL_STATE_QUATERNION and truth log rate [Hz]")
+    p.add_argument("--duration", type=float, default=0.0, help="simulated seconds to run; 0 = until stopped")
+    p.add_argument("--disturbance", choices=[m.value for m in DisturbanceMode], default="off")
+    p.add_argument("--wind", default="0,0,0", help="steady wind N,E,D [m/s]")
+    p.add_argument("--gust", type=float, default=0.0, help="gust standard deviation [m/s] (horizontal; half vertical)")
+    p.add_argument("--drag", type=float, default=0.3, help="linear drag coefficient [N s/m] (couples the wind in)")
+    p.add_argument("--no-noise", action="store_true", help="ideal sensors")
+    p.add_argument("--log-dir", default="", help="write truth.csv here")
+    p.add_argument("--stats-file", default="", help="write exchange statistics as JSON here at exit")
+    p.add_argument("--lockstep-timeout-ms", type=float, default=20.0)
+    p.add_argument("--max-resends", type=int, default=5)
+    p.add_argument("--cpu", type=int, default=-1, help="pin to this CPU (see performance-notes)")
+    return p
+
+
+class Simulation:
+    def __init__(self, args: argparse.Namespace) -> None:
+        import dataclasses
+        wind = tuple(float(v) for v in args.wind.split(","))
+        env = Environment(wind=Wind(steady_ned=wind, gust_sigma=(args.gust, args.gust, args.gust / 2)),
+                          disturbance=Disturbance(mode=DisturbanceMode(args.disturbance)))
+        airframe = dataclasses.replace(by_name(args.airframe), drag_coeff=args.drag)
+        self.core = SimCore(airframe, env, seed=args.seed,
+                            sensors=SensorConfig.noise_free() if args.no_noise else None)
+        self.args = args
+        self.link = SimLink(args.connect)
+        self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=200)
+        self.encoder = SensorEncoder()
+        self.dt_us = round(1e6 / args.rate)
+        self.truth_every = max(1, round(args.rate / args.truth_rate))
+        self.home = (env.home_lat_deg, env.home_lon_deg, env.home_alt_m)
+        self.cmd = (0.0, 0.0, 0.0, 0.0)
+        self.armed = False
+        self.last_act_us = -1
+        self.got_first = False
+        self.stop = False
+        self.stats = {"steps": 0, "resends": 0, "lost": 0, "bad_datagrams": 0, "actuator_msgs": 0,
+                      "deadline_misses": 0}
+        self.step_wall_us: list[float] = []
+        self.latency_us: list[float] = []
+        self.truth_log = TruthLog(Path(args.log_dir) / "truth.csv") if args.log_dir else None
+
+    def _send(self, msg) -> None:
+        self.link.send(msg.pack(self.mav))
+
+    def _poll(self, want_time_us: int) -> bool:
+        """Read what is pending; True when the actuator answer for want_time_us arrived."""
+        answered = False
+        for data in self.link.recv():
+            parser = mavlink2.MAVLink(None)
+            parser.robust_parsing = True
+            try:
+                msgs = parser.parse_buffer(data) or []
+            except Exception:
+                msgs = []
+            for m in msgs:
+                mid = m.get_msgId()
+                if mid < 0:
+                    self.stats["bad_datagrams"] += 1
+                elif mid == mavlink2.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS:
+                    self.stats["actuator_msgs"] += 1
+                    self.armed, self.cmd = decode_actuators(m, self.core.airframe)
+                    self.last_act_us = self.core.time_us
+                    self.got_first = True
+                    if m.time_usec == want_time_us:
+                        answered = True
+        return answered
+
+    def run(self) -> None:
+        a = self.args
+        core = self.core
+        frame = core.sample_sensors()
+        lockstep = not a.no_lockstep
+        speed = a.speed_factor
+        wall0 = time.monotonic()
+        sim0 = 0
+        last_hb = 0.0
+        k = 0
+        timeout_s = a.lockstep_timeout_ms / 1000.0
+        end_us = round(a.duration * 1e6) if a.duration > 0 else None
+        delay = 0.0
+        while not self.stop and (end_us is None or core.time_us < end_us):
+            t_us = core.time_us
+            w_start = time.perf_counter()
+            self._send(self.encoder.encode(frame))
+            sent = time.perf_counter()
+            gps = encode_gps(frame)
+            if gps is not None:
+                self._send(gps)
+            if k % self.truth_every == 0:
+                truth = core.truth()
+                self._send(encode_truth(truth, self.home, core.env.gravity))
+                if self.truth_log is not None:
+                    self.truth_log.write(truth, self.armed)
+            now = time.monotonic()
+            if now - last_hb >= 1.0:
+                last_hb = now
+                self._send(mavlink2.MAVLink_heartbeat_message(mavlink2.MAV_TYPE_GENERIC, mavlink2.MAV_AUTOPILOT_INVALID,
+                                                              0, 0, mavlink2.MAV_STATE_ACTIVE, 3))
+            if lockstep and self.got_first:
+                answered = self._poll(t_us)
+                tries = 0
+                while not answered and not self.stop:
+                    r, _, _ = select.select([self.link], [], [], timeout_s)
+                    if r:
+                        answered = self._poll(t_us)
+                        continue
+                    if tries >= a.max_resends:
+                        self.stats["lost"] += 1
+                        log.warning("no actuator answer for t=%d us after %d resends: continuing", t_us, tries)
+                        break
+                    tries += 1
+                    self.stats["resends"] += 1
+                    self._send(self.encoder.encode(frame))
+                if answered:
+                    self.latency_us.append((time.perf_counter() - sent) * 1e6)
+                deadline = None
+                if speed > 0:
+                    deadline = wall0 + (t_us + self.dt_us - sim0) * 1e-6 / speed
+                    delay = deadline - time.monotonic()
+                    if delay > 0:
+                        time.sleep(delay)
+            else:
+                # free-running (or freewheeling before the first answer): real time, collect answers until due
+                sp = speed if (speed > 0 and lockstep is False) else 1.0
+                if not lockstep and speed <= 0:
+                    sp = 1.0
+                deadline = wall0 + (t_us + self.dt_us - sim0) * 1e-6 / sp
+                answered = False
+                while not self.stop:
+                    delay = deadline - time.monotonic()
+                    if delay <= 0:
+                        break
+                    r, _, _ = select.select([self.link], [], [], delay)
+                    if r and self._poll(t_us) and not answered:
+                        answered = True
+                        self.latency_us.append((time.perf_counter() - sent) * 1e6)
+                if self.got_first and not answered:
+                    self.stats["deadline_misses"] += 1
+                if lockstep and self.got_first:  # lockstep begins: re-anchor the pacing clock
+                    wall0, sim0 = time.monotonic(), t_us + self.dt_us
+                elif delay < -0.05:  # fell far behind the wall clock: re-anchor instead of racing
+                    wall0, sim0 = time.monotonic(), t_us + self.dt_us
+            if self.armed and self.last_act_us >= 0 and core.time_us - self.last_act_us > MOTOR_TIMEOUT_US:
+                self.cmd = (0.0, 0.0, 0.0, 0.0)
+            frame = core.step(self.cmd, self.dt_us)
+            self.step_wall_us.append((time.perf_counter() - w_start) * 1e6)
+            self.stats["steps"] += 1
+            k += 1
+        self.stats["sim_s"] = core.time_us * 1e-6
+        self.stats["wall_s"] = time.monotonic() - wall0 if sim0 == 0 else None
+
+    def close(self) -> None:
+        if self.truth_log is not None:
+            self.truth_log.close()
+        if self.args.stats_file:
+            Path(self.args.stats_file).write_text(json.dumps(self.summary()))
+        self.link.close()
+
+    def summary(self) -> dict:
+        import statistics
+
+        def pct(xs: list[float], p: float) -> float | None:
+            if not xs:
+                return None
+            s = sorted(xs)
+            return s[min(len(s) - 1, int(p / 100.0 * len(s)))]
+
+        s = dict(self.stats)
+        s.update(step_wall_p50_us=pct(self.step_wall_us, 50), step_wall_p99_us=pct(self.step_wall_us, 99),
+                 latency_p50_us=pct(self.latency_us, 50), latency_p99_us=pct(self.latency_us, 99),
+                 latency_max_us=max(self.latency_us) if self.latency_us else None,
+                 latency_n=len(self.latency_us),
+                 step_wall_mean_us=statistics.fmean(self.step_wall_us) if self.step_wall_us else None)
+        return s
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s sim %(levelname)s %(message)s")
+    if args.cpu >= 0:
+        os.sched_setaffinity(0, {args.cpu})
+    sim = Simulation(args)
+
+    def _stop(signum, frame) -> None:  # noqa: ARG001
+        sim.stop = True
+
+    signal.signal(signal.SIGTERM, _stop)
+    signal.signal(signal.SIGINT, _stop)
+    log.info("simulator: airframe %s, seed %d, %s, speed factor %g, link %s", args.airframe, args.seed,
+             "free-running" if args.no_lockstep else "lockstep", args.speed_factor, args.connect)
+    try:
+        sim.run()
+    finally:
+        sim.close()
+    log.info("simulator stopped at t=%.3f s: %s", sim.core.time_us * 1e-6, json.dumps(sim.stats))
+    return 0

@@ -1,0 +1,113 @@
+"""The simulator's side of the HIL contract, as PX4's simulators speak it (mavlink-sitl.md §1, §5). Pure.
+
+Simulator → autopilot
+* HIL_SENSOR (id 0): ``xacc..zacc`` specific force [m/s²] body FRD; ``xgyro..zgyro`` [rad/s] FRD; ``xmag..zmag``
+  [gauss] FRD; ``abs_pressure`` [hPa]; ``pressure_alt`` [m]; ``temperature`` [°C]. ``fields_updated``: bits 0–2
+  accel, 3–5 gyro (every message), 6–8 mag, 9/11/12 baro (only when that sensor has a new sample: PX4 tests whole
+  groups), bit 31 reset (sent once after a simulator reset). ``time_usec`` is simulation time since start [µs].
+* HIL_GPS: ``lat``/``lon`` [degE7], ``alt`` [mm AMSL], ``eph``/``epv`` [cm] of accuracy (PX4 reads them ×0.01 m),
+  ``vel`` ground speed [cm/s], ``vn/ve/vd`` [cm/s] NED, ``cog`` [cdeg], ``time_usec`` = time it is sent [µs].
+* HIL_STATE_QUATERNION: truth (quaternion w,x,y,z FRD→NED; body rates [rad/s]; lat/lon degE7; alt mm;
+  vx/vy/vz [cm/s] NED; xacc..zacc [mG] specific force). For logs and tests only; never fed to the estimator.
+
+Autopilot → simulator: HIL_ACTUATOR_CONTROLS (the channel map, documented here once)
+* ``controls[0]`` rotor 1 (tail), ``controls[1]`` rotor 2 (front-left), ``controls[2]`` rotor 3 (front-right):
+  rotor speed command as a fraction of ``omega_max`` in [0, 1] (PX4 scales non-reversible motors to [0, 1]).
+* ``controls[3]`` tail tilt servo in [−1, 1], mapped linearly onto [−tilt_max, +tilt_max].
+* all outputs are zero unless ``mode & 128`` (MAV_MODE_FLAG_SAFETY_ARMED); ``flags & 1`` = lockstep.
+"""
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+from simulator.airframe import Airframe
+from simulator.core import SensorFrame
+from simulator.dynamics import TruthState
+from simulator.environment import ned_to_geodetic
+from simulator.rotation import Vec3
+
+FIELDS_ACCEL = 0b111
+FIELDS_GYRO = 0b111000
+FIELDS_MAG = 0b111000000
+FIELDS_BARO = 0b1101000000000
+FIELDS_RESET = 1 << 31
+MODE_ARMED = 128
+FLAG_LOCKSTEP = 1
+
+
+class SensorEncoder:
+    """Builds HIL_SENSOR from a SensorFrame, repeating the last mag/baro values with their bits cleared."""
+
+    def __init__(self) -> None:
+        self._mag: Vec3 = (0.0, 0.0, 0.0)
+        self._baro = (0.0, 0.0, 0.0)  # pressure [hPa], pressure altitude [m], temperature [°C]
+        self._reset_pending = False
+
+    def mark_reset(self) -> None:
+        """Set bit 31 on the next HIL_SENSOR (the simulation was reset)."""
+        self._reset_pending = True
+
+    def encode(self, frame: SensorFrame) -> mavlink2.MAVLink_hil_sensor_message:
+        imu = frame.imu
+        bits = FIELDS_ACCEL | FIELDS_GYRO
+        if frame.mag is not None:
+            self._mag = frame.mag.field_frd_gauss
+            bits |= FIELDS_MAG
+        if frame.baro is not None:
+            b = frame.baro
+            self._baro = (b.pressure_hpa, b.pressure_alt_m, b.temperature_degc)
+            bits |= FIELDS_BARO
+        if self._reset_pending:
+            bits |= FIELDS_RESET
+            self._reset_pending = False
+        a, g, m = imu.accel_frd, imu.gyro_frd, self._mag
+        return mavlink2.MAVLink_hil_sensor_message(
+            imu.time_us, a[0], a[1], a[2], g[0], g[1], g[2], m[0], m[1], m[2],
+            self._baro[0], 0.0, self._baro[1], self._baro[2], bits, 0)
+
+
+def encode_gps(frame: SensorFrame) -> mavlink2.MAVLink_hil_gps_message | None:
+    s = frame.gps
+    if s is None:
+        return None
+    vn, ve, vd = s.vel_ned
+    speed = math.hypot(vn, ve)
+    cog = round(math.degrees(math.atan2(ve, vn)) % 360.0 * 100.0) % 36000 if speed > 0.1 else 65535
+    return mavlink2.MAVLink_hil_gps_message(
+        s.time_us, s.fix_type, round(s.lat_deg * 1e7), round(s.lon_deg * 1e7), round(s.alt_m * 1000.0),
+        min(round(s.eph_m * 100.0), 65534), min(round(s.epv_m * 100.0), 65534), min(round(speed * 100.0), 65534),
+        _i16(vn * 100.0), _i16(ve * 100.0), _i16(vd * 100.0), cog, s.satellites, 0, 0)
+
+
+def encode_truth(t: TruthState, home: tuple[float, float, float], gravity: float) -> mavlink2.MAVLink_hil_state_quaternion_message:
+    lat, lon, alt = ned_to_geodetic(t.pos_ned, *home)
+    sf = t.specific_force_frd
+    mg = 1000.0 / gravity
+    return mavlink2.MAVLink_hil_state_quaternion_message(
+        t.time_us, list(t.q_ned_frd), t.omega_frd[0], t.omega_frd[1], t.omega_frd[2],
+        round(lat * 1e7), round(lon * 1e7), round(alt * 1000.0),
+        _i16(t.vel_ned[0] * 100.0), _i16(t.vel_ned[1] * 100.0), _i16(t.vel_ned[2] * 100.0), 0, 0,
+        _i16(sf[0] * mg), _i16(sf[1] * mg), _i16(sf[2] * mg))
+
+
+def decode_actuators(msg: mavlink2.MAVLink_hil_actuator_controls_message,
+                     airframe: Airframe) -> tuple[bool, tuple[float, float, float, float]]:
+    """(armed, (ω1, ω2, ω3 [rad/s], α [rad])) from HIL_ACTUATOR_CONTROLS; disarmed or non-finite → 0."""
+    armed = bool(msg.mode & MODE_ARMED)
+    if not armed:
+        return False, (0.0, 0.0, 0.0, 0.0)
+    c = msg.controls
+    out = []
+    for i in range(3):
+        u = c[i]
+        u = 0.0 if not math.isfinite(u) else min(max(u, 0.0), 1.0)
+        out.append(u * airframe.omega_max)
+    s = c[3]
+    s = 0.0 if not math.isfinite(s) else min(max(s, -1.0), 1.0)
+    return True, (out[0], out[1], out[2], s * airframe.tilt_max)
+
+
+def _i16(v: float) -> int:
+    return max(-32768, min(32767, round(v)))

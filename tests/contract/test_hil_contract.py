@@ -1,0 +1,119 @@
+"""Contract: the simulator's HIL encoder and the autopilot's decoder agree on every field's unit, frame and scale,
+and the reverse for actuators. Both ends are exercised through real MAVLink 2 bytes (pack → parse)."""
+from __future__ import annotations
+
+import math
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink2
+
+from autopilot.control.model import table1 as ap_table1
+from autopilot.estimation.geomag import field_ned_gauss
+from autopilot.mavlink.hil_codec import HilDecoder, encode_actuators
+from simulator.airframe import table1 as sim_table1
+from simulator.core import SimCore
+from simulator.environment import magnetic_field_ned_gauss
+from simulator.hil import SensorEncoder, decode_actuators, encode_gps
+
+
+def _wire(msg):
+    """Pack on one side, parse on the other, as the processes do."""
+    sender = mavlink2.MAVLink(None, srcSystem=1, srcComponent=200)
+    parser = mavlink2.MAVLink(None)
+    parser.robust_parsing = True
+    out = parser.parse_buffer(msg.pack(sender))
+    assert out is not None and len(out) == 1
+    return out[0]
+
+
+def test_sensor_fields_keep_units_and_frames_across_the_wire():
+    # GIVEN a simulator frame with every sensor present (t = 0: mag, baro and the first GPS sample are due)
+    core = SimCore(seed=3)
+    core.reset_hover(1.0)
+    frames = [core.step(core.command, 4000) for _ in range(40)]
+    frame = next(f for f in frames if f.mag is not None and f.baro is not None)
+    # WHEN it is encoded by the simulator and decoded by the autopilot
+    status, imu, mag, baro = HilDecoder().sensor(_wire(SensorEncoder().encode(frame)))
+    # THEN accel [m/s²] and gyro [rad/s] are body FRD as sent (float32 on the wire), mag in gauss, pressure in Pa
+    assert status == "ok"
+    assert imu.time_us == frame.imu.time_us
+    for a, b in zip(imu.accel_frd + imu.gyro_frd, frame.imu.accel_frd + frame.imu.gyro_frd):
+        assert a == pytest.approx(b, rel=1e-6, abs=1e-6)
+    assert mag.field_frd_gauss == pytest.approx(frame.mag.field_frd_gauss, rel=1e-6)
+    assert baro.pressure_pa == pytest.approx(frame.baro.pressure_hpa * 100.0, rel=1e-6)
+    assert baro.temperature_degc == pytest.approx(frame.baro.temperature_degc, abs=1e-4)
+    # AND a hovering vehicle's accelerometer shows −g along body z (FRD), not +g
+    assert imu.accel_frd[2] < -9.0
+
+
+def test_mag_and_baro_bits_are_group_complete_and_absent_samples_not_decoded():
+    # GIVEN a frame without new mag/baro samples
+    core = SimCore(seed=3)
+    core.reset_hover(1.0)
+    frames = [core.step(core.command, 4000) for _ in range(10)]
+    frame = next(f for f in frames if f.mag is None and f.baro is None)
+    msg = _wire(SensorEncoder().encode(frame))
+    # THEN only the accel and gyro groups are flagged and the autopilot does not take stale mag/baro
+    assert msg.fields_updated == 0b111111
+    _, imu, mag, baro = HilDecoder().sensor(msg)
+    assert imu is not None and mag is None and baro is None
+
+
+def test_gps_fields_keep_units_across_the_wire():
+    core = SimCore(seed=5)
+    core.reset_hover(1.0)
+    frame = next(f for f in (core.step(core.command, 4000) for _ in range(100)) if f.gps is not None)
+    s = HilDecoder().gps(_wire(encode_gps(frame)), now_us=frame.gps.time_us)
+    g = frame.gps
+    # degE7 → deg (1e-7 deg ≈ 1 cm), mm → m, cm/s → m/s, eph/epv cm → m
+    assert s.lat_deg == pytest.approx(g.lat_deg, abs=1e-7) and s.lon_deg == pytest.approx(g.lon_deg, abs=1e-7)
+    assert s.alt_m == pytest.approx(g.alt_m, abs=1e-3)
+    assert s.vel_ned == pytest.approx(g.vel_ned, abs=0.006)
+    assert s.eph_m == pytest.approx(g.eph_m, abs=0.01) and s.epv_m == pytest.approx(g.epv_m, abs=0.01)
+    assert s.fix_type == g.fix_type and s.satellites == g.satellites
+
+
+@pytest.mark.parametrize("armed", [True, False])
+def test_actuator_channel_map_round_trips(armed):
+    # GIVEN rotor speed and tilt commands in SI
+    model, airframe = ap_table1(), sim_table1()
+    assert (model.omega_max, model.tilt_max) == (airframe.omega_max, airframe.tilt_max)
+    rotors, tilt = (15.5, 11.7, 11.9), math.radians(15.3)
+    # WHEN the autopilot encodes and the simulator decodes
+    got_armed, cmd = decode_actuators(_wire(encode_actuators(123, rotors, tilt, armed, True, model)), airframe)
+    # THEN the same rotor speeds [rad/s] and tilt [rad] arrive, or zeros when disarmed
+    assert got_armed is armed
+    if armed:
+        assert cmd == pytest.approx((*rotors, tilt), rel=1e-6)
+    else:
+        assert cmd == (0.0, 0.0, 0.0, 0.0)
+
+
+def test_both_world_magnetic_models_agree():
+    # GIVEN the simulator's Gauss-coefficient dipole and the autopilot's vector-form dipole
+    for lat, lon, alt in [(47.397742, 8.545594, 488.0), (-33.9, 151.2, 10.0), (64.8, -147.7, 150.0), (0.0, 0.0, 0.0)]:
+        # THEN they give the same field to 1e-9 gauss, so the declination the autopilot uses is the simulator's
+        assert field_ned_gauss(lat, lon, alt) == pytest.approx(magnetic_field_ned_gauss(lat, lon, alt), abs=1e-9)
+
+
+@pytest.mark.parametrize("field,value,reason", [
+    ("xacc", math.nan, "imu_not_finite"), ("zgyro", math.inf, "imu_not_finite"), ("yacc", 200.0, "imu_out_of_range"),
+])
+def test_invalid_sensor_messages_are_dropped_and_counted(field, value, reason):
+    core = SimCore(seed=1)
+    msg = SensorEncoder().encode(core.step(core.command, 4000))
+    setattr(msg, field, value)
+    dec = HilDecoder()
+    status, imu, _, _ = dec.sensor(_wire(msg))
+    assert status == "dropped" and imu is None and dec.drops[reason] == 1 and dec.first_drops == [reason]
+
+
+def test_time_going_backwards_is_dropped_and_a_repeat_is_a_duplicate():
+    core = SimCore(seed=1)
+    enc = SensorEncoder()
+    m1 = _wire(enc.encode(core.step(core.command, 4000)))
+    m2 = _wire(enc.encode(core.step(core.command, 4000)))
+    dec = HilDecoder()
+    assert dec.sensor(m2)[0] == "ok"
+    assert dec.sensor(m2)[0] == "duplicate"
+    assert dec.sensor(m1)[0] == "dropped" and dec.drops["time_backwards"] == 1
