@@ -6,7 +6,7 @@ Imports both packages, which is allowed here and only here (and in tests): it is
 """
 from __future__ import annotations
 
-import math
+import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -15,8 +15,8 @@ from autopilot.control import model as ap_model
 from autopilot.control.flight import FlightController, FlightSetpoint, VehicleStateEstimate
 from simulator import airframe as sim_airframe
 from simulator.dynamics import Trirotor
-from simulator.environment import DisturbanceMode, Environment
-from simulator.rotation import euler_from_quat, quat_from_euler
+from simulator.environment import DisturbanceMode, Environment, disturbance_torque_frd
+from simulator.rotation import quat_from_euler
 from simulator.trim import hover_trim
 
 
@@ -38,7 +38,8 @@ class Scenario:
 
 @dataclass
 class Trace:
-    """Time series of one run; arrays are (n,) or (n, 3), sampled at the control rate after each step."""
+    """Time series of one run; arrays are (n,) or (n, 3), sampled at the control rate: row k is the state at t_k
+    (before the zero-order-hold step that follows it) and the controller output computed from it."""
 
     scenario: Scenario
     t: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -60,8 +61,6 @@ class Trace:
 
 def run(sc: Scenario) -> Trace:
     """Fly one scenario and return its trace."""
-    import time
-
     env = Environment(ground_contact=False).with_disturbance(DisturbanceMode(sc.disturbance))
     af = sim_airframe.by_name(sc.airframe)
     if sc.plant_tau_motor is not None:
@@ -93,8 +92,7 @@ def run(sc: Scenario) -> Trace:
         if d_mode is DisturbanceMode.OFF:
             d_true = (0.0, 0.0, 0.0)
         else:
-            dv = 0.15 * math.sin(math.pi * t) + 0.15 * math.sin(math.pi * t / 10.0)
-            tau = (dv, dv, dv) if d_mode is DisturbanceMode.TORQUE else (dv * inertia[0], dv * inertia[1], dv * inertia[2])
+            tau = disturbance_torque_frd(env.disturbance, t, inertia)
             fc.attitude.euler.evaluate(out.eta, est.omega_frd)
             d_true = fc.attitude.euler.g_times(tau)
         a = out.allocation
@@ -104,15 +102,8 @@ def run(sc: Scenario) -> Trace:
             plant.step(cmd, h, t + j * h)
     wall = time.perf_counter() - t0
     arr = np.array(rows, dtype=float)
-    # eta, eta_ref are recorded before the step; shift the state columns so each row is the state *after* it
     return Trace(scenario=sc, t=arr[:, 0], eta=arr[:, 1:4], eta_ref=arr[:, 4:7], pos_ned=arr[:, 7:10],
                  vel_ned=arr[:, 10:13], omega_frd=arr[:, 13:16], rotor_cmd=arr[:, 16:19], tilt_cmd=arr[:, 19],
                  thrust=arr[:, 20], moment=arr[:, 21:24], d_hat=arr[:, 24:27], d_true=arr[:, 27:30],
                  saturated=arr[:, 30].astype(bool), trim_roll=fc.trim_roll, wall_s=wall)
 
-
-def euler_of(trace: Trace) -> np.ndarray:
-    return trace.eta
-
-
-__all__ = ["Scenario", "Trace", "run", "euler_from_quat"]
