@@ -1,13 +1,7 @@
-"""``trirotor-autopilot``: the autopilot process (its MAVLink HIL link lands with issue 4)."""
+"""``trirotor-autopilot`` / ``python -m autopilot``: the autopilot process."""
 from __future__ import annotations
 
-import sys
-
-
-def main(argv: list[str] | None = None) -> int:
-    sys.stderr.write("trirotor-autopilot: not yet: the MAVLink HIL link is issue 4\n")
-    return 2
-
+from autopilot.app import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -68,6 +68,8 @@ class Simulation:
         self.link = SimLink(args.connect)
         self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=200)
         self.encoder = SensorEncoder()
+        self._stream_parser = mavlink2.MAVLink(None)
+        self._stream_parser.robust_parsing = True
         self.dt_us = round(1e6 / args.rate)
         self.truth_every = max(1, round(args.rate / args.truth_rate))
         self.home = (env.home_lat_deg, env.home_lon_deg, env.home_alt_m)
@@ -75,6 +77,7 @@ class Simulation:
         self.armed = False
         self.last_act_us = -1
         self.got_first = False
+        self._linked_at: tuple[float, int] | None = None  # (wall, sim µs) of the first actuator answer
         self.stop = False
         self.stats = {"steps": 0, "resends": 0, "lost": 0, "bad_datagrams": 0, "actuator_msgs": 0,
                       "deadline_misses": 0}
@@ -89,8 +92,11 @@ class Simulation:
         """Read what is pending; True when the actuator answer for want_time_us arrived."""
         answered = False
         for data in self.link.recv():
-            parser = mavlink2.MAVLink(None)
-            parser.robust_parsing = True
+            if self.link.is_stream:
+                parser = self._stream_parser
+            else:
+                parser = mavlink2.MAVLink(None)
+                parser.robust_parsing = True
             try:
                 msgs = parser.parse_buffer(data) or []
             except Exception:
@@ -103,7 +109,9 @@ class Simulation:
                     self.stats["actuator_msgs"] += 1
                     self.armed, self.cmd = decode_actuators(m, self.core.airframe)
                     self.last_act_us = self.core.time_us
-                    self.got_first = True
+                    if not self.got_first:
+                        self.got_first = True
+                        self._linked_at = (time.monotonic(), self.core.time_us)
                     if m.time_usec == want_time_us:
                         answered = True
         return answered
@@ -190,7 +198,12 @@ class Simulation:
             self.stats["steps"] += 1
             k += 1
         self.stats["sim_s"] = core.time_us * 1e-6
-        self.stats["wall_s"] = time.monotonic() - wall0 if sim0 == 0 else None
+        if self._linked_at is not None:
+            w, t = self._linked_at
+            self.stats["linked_sim_s"] = (core.time_us - t) * 1e-6
+            self.stats["linked_wall_s"] = time.monotonic() - w
+            if self.stats["linked_wall_s"] > 0:
+                self.stats["real_time_factor"] = self.stats["linked_sim_s"] / self.stats["linked_wall_s"]
 
     def close(self) -> None:
         if self.truth_log is not None:

@@ -31,11 +31,14 @@ class GpsNoise:
     # White position noise per fix [m] (our choice: u-blox-class short-term jitter).
     pos_sigma_xy: float = 0.05
     pos_sigma_z: float = 0.10
-    # Slow position wander: stationary σ [m] and correlation time of a first-order Gauss–Markov bias.
-    # τ = 60 s is Gazebo's; the σ values are ours (Gazebo gives a random-walk density instead).
+    # Slow position wander: stationary σ [m] and correlation time of a first-order Gauss–Markov bias (our
+    # choice). τ = 300 s makes the short-term wander ≈ σ √(2Δt/τ) ≈ 0.08 m per axis over 10 s (≈ 1 cm/s, a
+    # u-blox-class receiver's short-term stability) while keeping a 0.3 m absolute error. PX4's Gazebo GPS,
+    # integrated per 4 ms physics step with its 60-"step" decay, has a bias of only a few mm. τ = 60 s (first
+    # choice here) gave 0.17 m per axis in 10 s, more wander than a real receiver shows.
     bias_sigma_xy: float = 0.3
     bias_sigma_z: float = 0.5
-    bias_tau: float = 60.0  # [s]
+    bias_tau: float = 300.0  # [s]
     # White velocity noise per fix [m/s], u-blox class speed accuracy. Gazebo's 0.2 (m/s)/√Hz density gives
     # 0.2/√0.2 s ≈ 0.45 m/s per 5 Hz fix, far noisier than a real receiver's Doppler velocity.
     vel_sigma_xy: float = 0.05

@@ -1,0 +1,96 @@
+#!/usr/bin/env python3
+"""SITL benchmark with both real processes over UDP on 127.0.0.1.
+
+Lockstep mode (default): a 30 s simulated takeoff and hover as fast as possible; prints the real-time factor
+(simulated s per wall s), per-step wall time of each process (p50/p99) and lost HIL exchanges, for both processes
+on one core and on two cores, side by side (performance-notes.md: cross-core wake-ups cost ~100 µs here).
+``--realtime``: free-running at 250 Hz for 60 s: sensor-to-actuator latency p50/p99 and deadline misses.
+``--json``: the last line is a JSON object with at least ``real_time_factor`` (of the default placement).
+
+    python scripts/bench_sitl.py [--json] [--realtime] [--duration S]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import random
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run_pair(duration: float, realtime: bool, cpus: tuple[int, int] | None) -> dict:
+    port = random.randint(20000, 40000)
+    with tempfile.TemporaryDirectory() as d:
+        ap_stats, sim_stats = Path(d) / "ap.json", Path(d) / "sim.json"
+        ap = [sys.executable, "-m", "autopilot", "--sim", f"udpin:127.0.0.1:{port}", "--auto-takeoff", "1.0",
+              "--stats-file", str(ap_stats)]
+        sim = [sys.executable, "-m", "simulator", "--connect", f"udpout:127.0.0.1:{port}", "--duration",
+               str(duration), "--stats-file", str(sim_stats), "--wind", "0.5,0.3,0", "--gust", "0.2"]
+        if realtime:
+            sim += ["--no-lockstep", "--speed-factor", "1"]
+        else:
+            sim += ["--speed-factor", "0"]
+        if cpus is not None:
+            ap += ["--cpu", str(cpus[0])]
+            sim += ["--cpu", str(cpus[1])]
+        pa = subprocess.Popen(ap, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(0.5)
+        t0 = time.monotonic()
+        subprocess.run(sim, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True,
+                       timeout=600)
+        wall = time.monotonic() - t0
+        pa.terminate()
+        pa.wait(timeout=10)
+        s = json.loads(sim_stats.read_text())
+        a = json.loads(ap_stats.read_text())
+    return {"wall_s": wall, "sim": s, "ap": a}
+
+
+def fmt(v, unit="", nd=1) -> str:
+    return "-" if v is None else f"{v:.{nd}f}{unit}"
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--realtime", action="store_true")
+    p.add_argument("--duration", type=float, default=None)
+    args = p.parse_args()
+    if args.realtime:
+        dur = args.duration or 60.0
+        r = run_pair(dur, True, None)
+        s = r["sim"]
+        print(f"real-time mode, 250 Hz, {dur:.0f} s: latency p50 {fmt(s['latency_p50_us'], ' µs')}, "
+              f"p99 {fmt(s['latency_p99_us'], ' µs')}, max {fmt(s['latency_max_us'], ' µs')}, "
+              f"deadline misses {s['deadline_misses']} of {s['steps']} steps, autopilot loop p50/p99 "
+              f"{fmt(r['ap']['loop_p50_us'])}/{fmt(r['ap']['loop_p99_us'])} µs")
+        out = {"mode": "realtime", "latency_p50_us": s["latency_p50_us"], "latency_p99_us": s["latency_p99_us"],
+               "deadline_misses": s["deadline_misses"], "steps": s["steps"]}
+    else:
+        dur = args.duration or 30.0
+        results = {"one core": run_pair(dur, False, (0, 0)), "two cores": run_pair(dur, False, (0, 1)),
+                   "unpinned": run_pair(dur, False, None)}
+        print(f"lockstep, {dur:.0f} s simulated, as fast as possible")
+        print(f"{'placement':<12}{'RTF':>8}{'sim step p50/p99 [µs]':>26}{'autopilot loop p50/p99 [µs]':>30}"
+              f"{'lost':>6}{'resends':>9}")
+        for name, r in results.items():
+            s, a = r["sim"], r["ap"]
+            print(f"{name:<12}{fmt(s.get('real_time_factor'), 'x'):>8}"
+                  f"{fmt(s['step_wall_p50_us']) + ' / ' + fmt(s['step_wall_p99_us']):>26}"
+                  f"{fmt(a['loop_p50_us']) + ' / ' + fmt(a['loop_p99_us']):>30}{s['lost']:>6}{s['resends']:>9}")
+        best = max(results, key=lambda k: results[k]["sim"].get("real_time_factor") or 0)
+        s = results["unpinned"]["sim"]
+        out = {"mode": "lockstep", "real_time_factor": s.get("real_time_factor"), "lost": s["lost"],
+               "best_placement": best, "by_placement": {k: v["sim"].get("real_time_factor") for k, v in results.items()}}
+    if args.json:
+        print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
