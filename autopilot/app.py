@@ -1,16 +1,19 @@
-"""The autopilot process: HIL link in, estimator → commander → flight controller → allocation, HIL actuators out.
+"""The autopilot process (I/O shell): simulator link, GCS/API links, the loop, logs. The vehicle logic is pure
+(``autopilot.vehicle``); this file only moves bytes, reads clocks and writes files.
 
-Time is HIL_SENSOR ``time_usec`` (lockstep: the autopilot's clock stands still between sensor messages). Each
+Time: the control loop runs once per HIL_SENSOR and its clock is HIL_SENSOR ``time_usec`` (lockstep). Each
 HIL_SENSOR is answered at once with the HIL_ACTUATOR_CONTROLS for that timestamp; a repeated timestamp (the
-simulator resending after a lost reply) is answered from the cache without running the loop again. Each datagram
-is parsed with fresh parser state; garbage and invalid messages are counted and dropped.
+simulator resending after a lost reply) is answered from the cache without running the loop again. Links to people
+(telemetry rates, heartbeats, the duplicate-command window) run on the wall clock.
 """
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import logging
 import math
+import os
 import select
 import signal
 import time
@@ -19,29 +22,38 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.commander.commander import Commander, CommanderParams
+from autopilot.commander.checks import BatteryState
 from autopilot.commander.modes import Mode
-from autopilot.control.flight import FlightController, VehicleStateEstimate
+from autopilot.control.attitude_model import euler_from_quat
+from autopilot.control.flight import FlightSetpoint
 from autopilot.control.model import by_name
-from autopilot.estimation import Estimator, EstimatorParams
-from autopilot.estimation.geomag import declination_deg
+from autopilot.core.params import ParamStore
 from autopilot.flightlog import FlightLog
+from autopilot.mavlink import telemetry
+from autopilot.mavlink.commands import CommandHandler, from_command_int, from_command_long
+from autopilot.mavlink.gcs import GcsLink
 from autopilot.mavlink.hil_codec import HilDecoder, encode_actuators
+from autopilot.mavlink.param_protocol import ParamProtocol
 from autopilot.mavlink.transport import open_transport
+from autopilot.vehicle import Vehicle, vehicle_params
 
 log = logging.getLogger("autopilot")
+M = mavlink2
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="trirotor-autopilot", description="Trirotor NDO-PID autopilot (HIL MAVLink)")
     p.add_argument("--sim", default="udpin:127.0.0.1:14560", help="link to the simulator (connection string)")
+    p.add_argument("--gcs", action="append", default=None,
+                   help="ground-station / API link (repeatable); default udpout:127.0.0.1:14550 and "
+                        "udpout:127.0.0.1:14540 like PX4 SITL; 'none' for no GCS link")
     p.add_argument("--airframe", default="table1", help="vehicle model the controller assumes")
-    p.add_argument("--controller", default="ndo_pid", choices=["ndo_pid", "pid", "ndo_bks", "cascade"])
+    p.add_argument("--params-file", default="", help="persist parameters here (JSON); empty = not persisted")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="set a parameter at start")
     p.add_argument("--auto-takeoff", type=float, default=0.0, help="arm and take off to this altitude [m] once healthy")
     p.add_argument("--auto-land-after", type=float, default=0.0, help="land this many seconds after the takeoff")
     p.add_argument("--log-dir", default="", help="write flight.csv here")
     p.add_argument("--stats-file", default="", help="write loop statistics as JSON here at exit")
-    p.add_argument("--no-lockstep-flag", action="store_true", help="do not set the lockstep flag in replies")
     p.add_argument("--cpu", type=int, default=-1)
     return p
 
@@ -50,30 +62,51 @@ class Autopilot:
     def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
         self.model = by_name(args.airframe)
+        self.params = ParamStore(vehicle_params())
+        problems = self.params.load(Path(args.params_file)) if args.params_file else []
+        for pr in problems:
+            log.warning("%s", pr)
+        for item in args.param:
+            name, _, value = item.partition("=")
+            self.params.set(name.strip(), float(value))
+        self.vehicle = Vehicle(self.model, self.params)
+        sysid, compid = int(self.params["MAV_SYS_ID"]), int(self.params["MAV_COMP_ID"])
+        self.sysid, self.compid = sysid, compid
+        self.px4_identity = self.params["MAV_IDENTITY"] == 1
         self.sim = open_transport(args.sim)
-        self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+        self.sim_mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        gcs_urls = args.gcs if args.gcs is not None else ["udpout:127.0.0.1:14550", "udpout:127.0.0.1:14540"]
+        self.gcs = [GcsLink(u, sysid, compid) for u in gcs_urls if u != "none"]
+        self.scheduler = telemetry.StreamScheduler()
+        self.commands = CommandHandler(self.vehicle, self.scheduler)
+        self.param_proto = ParamProtocol(self.params, self.vehicle.check_param)
         self.decoder = HilDecoder()
         self._stream_parser = mavlink2.MAVLink(None)
         self._stream_parser.robust_parsing = True
-        self.fc = FlightController(self.model, args.controller)
-        self.commander = Commander(CommanderParams())
-        self.estimator: Estimator | None = None
-        self.pending_gps = None
-        self.last_time_us = -1
+        self._sim_key: tuple[int, int] | None = None  # (sysid, compid) of the simulator
+        self._sim_src: object = None  # its address (None on a serial line)
+        self._sim_heard = 0.0  # [s] wall time it was last heard
         self.cached_reply: bytes | None = None
         self.stop = False
         self.counts: Counter[str] = Counter()
         self.loop_us: list[float] = []
         self.log = FlightLog(Path(args.log_dir) / "flight.csv") if args.log_dir else None
         self.takeoff_at_us: int | None = None
-        self.log_every = 5  # 50 Hz at 250 Hz sensors
         self._n = 0
 
-    # ------------------------------------------------------------------ receive
+    # ------------------------------------------------------------------ simulator link
     def poll(self, timeout_s: float) -> None:
-        r, _, _ = select.select([self.sim], [], [], timeout_s)
-        if not r:
-            return
+        fds = [self.sim, *self.gcs]
+        r, _, _ = select.select(fds, [], [], timeout_s)
+        if self.sim in r:
+            self._read_sim()
+        for link in self.gcs:
+            if link in r:
+                for msg in link.receive():
+                    self.handle_gcs(link, msg)
+        self.service_gcs()
+
+    def _read_sim(self) -> None:
         stream = self.sim.is_stream
         for data, src in self.sim.recv():
             if stream:  # a byte stream: one persistent parser, frames may span reads
@@ -90,40 +123,61 @@ class Autopilot:
                 if m.get_msgId() < 0:
                     self.counts["bad_data"] += 1
                     continue
-                self.sim.accept_peer(src)
-                self.handle(m)
+                if not self._from_simulator(m, src):
+                    continue
+                self.handle_sim(m)
 
-    def handle(self, m) -> None:
+    def _from_simulator(self, m, src) -> bool:
+        """Lock onto the first simulator (address and sysid/compid) that sends a HIL message; drop the rest.
+
+        The lock is released when the locked simulator has been silent for 1 s of wall time (a restarted simulator
+        comes back from a new port)."""
+        now = time.monotonic()
+        key = (m.get_srcSystem(), m.get_srcComponent())
+        if self._sim_key is None or now - self._sim_heard > 1.0:
+            if m.get_msgId() not in (M.MAVLINK_MSG_ID_HIL_SENSOR, M.MAVLINK_MSG_ID_HEARTBEAT):
+                self.counts["before_simulator"] += 1
+                return False
+            if self._sim_key is not None:
+                log.warning("simulator link re-locked to %s %s", src, key)
+            self._sim_key, self._sim_src = key, src
+            self.sim.accept_peer(src)
+        if key != self._sim_key or (src is not None and src != self._sim_src):
+            if "unexpected_source" not in self.counts:
+                log.warning("dropping HIL traffic from an unexpected source %s %s (first of its kind)", src, key)
+            self.counts["unexpected_source"] += 1
+            return False
+        self._sim_heard = now
+        return True
+
+    def handle_sim(self, m) -> None:
         mid = m.get_msgId()
-        if mid == mavlink2.MAVLINK_MSG_ID_HIL_SENSOR:
+        v = self.vehicle
+        if mid == M.MAVLINK_MSG_ID_HIL_SENSOR:
             self.on_sensor(m)
-        elif mid == mavlink2.MAVLINK_MSG_ID_HIL_GPS:
-            now = max(self.last_time_us, 0)
-            s = self.decoder.gps(m, now)
+        elif mid == M.MAVLINK_MSG_ID_HIL_GPS:
+            s = self.decoder.gps(m, max(v.last_time_us, 0))
             if s is not None:
-                if self.estimator is None:
-                    self.start_estimator(s.lat_deg, s.lon_deg, s.fix_type)
-                if self.estimator is not None:
-                    self.estimator.push_gps(s)
+                v.on_gps(s)
             self._log_first_drops()
-        elif mid == mavlink2.MAVLINK_MSG_ID_HIL_STATE_QUATERNION:
+        elif mid == M.MAVLINK_MSG_ID_BATTERY_STATUS:
+            cells = [c for c in m.voltages if c != 65535]
+            volt = sum(cells) / 1000.0
+            rem = m.battery_remaining / 100.0 if m.battery_remaining >= 0 else math.nan
+            if cells and 0.0 < volt < 100.0 and 0.0 <= rem <= 1.0:
+                v.on_battery(BatteryState(volt, m.current_battery / 100.0, rem, max(v.last_time_us, 0)))
+            else:
+                self.counts["battery_invalid"] += 1
+        elif mid == M.MAVLINK_MSG_ID_HIL_STATE_QUATERNION:
             self.counts["truth_msgs"] += 1  # truth: for logs only, never the estimator
         else:
-            self.counts[f"other_{m.get_type()}"] += 1
-
-    def start_estimator(self, lat: float, lon: float, fix: int) -> None:
-        if fix < 3:
-            return
-        decl = declination_deg(lat, lon)
-        self.estimator = Estimator(EstimatorParams(mag_declination_deg=decl, gravity=self.model.gravity))
-        log.info("estimator started at the first 3D fix (%.6f, %.6f), declination %.2f deg", lat, lon, decl)
+            self.counts[f"sim_{m.get_type()}"] += 1
 
     def _log_first_drops(self) -> None:
         for reason in self.decoder.first_drops:
             log.warning("dropping invalid HIL input: %s (first of its kind; all are counted)", reason)
         self.decoder.first_drops.clear()
 
-    # ------------------------------------------------------------------ the loop, once per HIL_SENSOR
     def on_sensor(self, m) -> None:
         status, imu, mag, baro = self.decoder.sensor(m)
         self._log_first_drops()
@@ -135,78 +189,145 @@ class Autopilot:
         if status == "dropped":
             return
         t0 = time.perf_counter()
-        if status == "reset" and self.estimator is not None:
-            log.warning("simulator reset: estimator restarted")
-            self.estimator.reset()
-        t_us = imu.time_us
-        dt_s = (t_us - self.last_time_us) * 1e-6 if self.last_time_us >= 0 else 0.004
-        self.last_time_us = t_us
-        rotors, tilt, armed = (0.0, 0.0, 0.0), 0.0, False
-        est = None
-        if self.estimator is not None:
-            e = self.estimator
-            e.push_imu(imu)
-            if mag is not None:
-                e.push_mag(mag)
-            if baro is not None:
-                e.push_baro(baro)
-            est = e.estimate(t_us)
-            rotors, tilt, armed = self.control(t_us, est, dt_s)
-        reply = encode_actuators(t_us, rotors, tilt, armed, not self.args.no_lockstep_flag, self.model).pack(self.mav)
+        v = self.vehicle
+        if status == "reset":
+            v.reset_estimator()
+        dt_s = (imu.time_us - v.last_time_us) * 1e-6 if v.last_time_us >= 0 else 0.004
+        self._auto_mission(imu.time_us)
+        rotors, tilt, armed = v.step(imu, mag, baro, dt_s)
+        reply = encode_actuators(imu.time_us, rotors, tilt, armed, True, self.model).pack(self.sim_mav)
         self.cached_reply = reply
         self.sim.send(reply)
         self.loop_us.append((time.perf_counter() - t0) * 1e6)
         self._n += 1
-        if self.log is not None and est is not None and self._n % self.log_every == 0:
-            self._write_log(t_us, est, rotors, tilt, armed)
+        if self.log is not None and v.est is not None and self._n % 5 == 0:
+            self._write_log(imu.time_us, rotors, tilt, armed)
 
-    def control(self, t_us: int, est, dt_s: float) -> tuple[tuple[float, float, float], float, bool]:
-        cmdr = self.commander
-        a = self.args
-        if a.auto_takeoff > 0.0 and not cmdr.armed and self.takeoff_at_us is None and est.health.all_ok:
-            if not cmdr.arm(t_us, []):
-                cmdr.request_mode(Mode.TAKEOFF, est, altitude=a.auto_takeoff)
+    def _auto_mission(self, t_us: int) -> None:
+        """--auto-takeoff / --auto-land-after: the scripted flight of the two-process tests (no GCS needed)."""
+        a, v = self.args, self.vehicle
+        if a.auto_takeoff > 0.0 and self.takeoff_at_us is None and v.est is not None and not v.prearm_failures():
+            if v.arm(False)[0] == 0 and v.takeoff(a.auto_takeoff)[0] == 0:
                 self.takeoff_at_us = t_us
-        if (a.auto_land_after > 0.0 and self.takeoff_at_us is not None and cmdr.mode is Mode.HOLD
+        if (a.auto_land_after > 0.0 and self.takeoff_at_us is not None and v.commander.mode is Mode.HOLD
                 and t_us - self.takeoff_at_us > a.auto_land_after * 1e6):
-            cmdr.request_mode(Mode.LAND, est)
-        out = cmdr.update(t_us, est)
-        for ev in cmdr.events:
-            log.info("commander: %s", ev)
-            if self.log is not None:
-                self.log.event(t_us, ev)
-        cmdr.events.clear()
-        self._last_cmdr = out
-        if not out.armed:
-            self.fc.reset()
-            return (0.0, 0.0, 0.0), 0.0, False
-        if out.idle:
-            self.fc.reset()
-            w = self.model.omega_max * cmdr.p.idle_fraction
-            return (w, w, w), 0.0, True
-        if out.on_ground:
-            self.fc.attitude.reset()
-            self.fc.position.reset()
-        state = VehicleStateEstimate(est.pos_ned, est.vel_ned, est.q_ned_frd, est.omega_frd)
-        fo = self.fc.update(state, out.setpoint, max(dt_s, 1e-4))
-        self._last_fo = fo
-        return fo.rotor_speed_cmd, fo.tilt_cmd, True
+            v.set_mode(Mode.LAND)
 
-    def _write_log(self, t_us: int, est, rotors, tilt, armed: bool) -> None:
-        from autopilot.control.attitude_model import euler_from_quat
+    def _write_log(self, t_us: int, rotors, tilt, armed: bool) -> None:
+        v = self.vehicle
+        est, out, fo = v.est, v.out, v.flight
         eta = euler_from_quat(est.q_ned_frd)
-        out = getattr(self, "_last_cmdr", None)
-        fo = getattr(self, "_last_fo", None)
         sp = out.setpoint if out is not None else None
-        vals = (*est.pos_ned, *est.vel_ned, *est.q_ned_frd, *eta,
-                *(sp.pos_ned if sp else (math.nan,) * 3), sp.yaw if sp else math.nan,
-                *(fo.eta_ref[:2] if fo else (math.nan, math.nan)), *rotors, tilt,
-                fo.allocation.thrust if fo else math.nan, *(fo.d_hat if fo else (math.nan,) * 3))
-        self.log.write(t_us, vals, armed, self.commander.mode.value, est.health.all_ok)
+        nan3 = (math.nan,) * 3
+        vals = (*est.pos_ned, *est.vel_ned, *est.q_ned_frd, *eta, *(sp.pos_ned if sp else nan3),
+                sp.yaw if sp else math.nan, *(fo.eta_ref[:2] if fo else (math.nan, math.nan)), *rotors, tilt,
+                fo.allocation.thrust if fo else math.nan, *(fo.d_hat if fo else nan3))
+        self.log.write(t_us, vals, armed, v.commander.mode.value, est.health.all_ok)
+
+    # ------------------------------------------------------------------ GCS links
+    def _for_us(self, msg) -> bool:
+        ts = getattr(msg, "target_system", None)
+        tc = getattr(msg, "target_component", None)
+        if ts is not None and ts not in (0, self.sysid):
+            return False
+        if tc is not None and tc not in (0, self.compid):
+            return False
+        return True
+
+    def handle_gcs(self, link: GcsLink, msg) -> None:
+        mid = msg.get_msgId()
+        if mid == M.MAVLINK_MSG_ID_HEARTBEAT:
+            if msg.type == M.MAV_TYPE_GCS or msg.get_srcComponent() in (M.MAV_COMP_ID_MISSIONPLANNER, 190):
+                link.last_gcs_heartbeat_s = time.monotonic()
+            return
+        if not self._for_us(msg):
+            link.counts["not_for_us"] += 1
+            return
+        if mid in (M.MAVLINK_MSG_ID_COMMAND_LONG, M.MAVLINK_MSG_ID_COMMAND_INT):
+            cmd = from_command_long(msg) if mid == M.MAVLINK_MSG_ID_COMMAND_LONG else from_command_int(msg)
+            out = self.commands.handle(cmd, time.monotonic())
+            ack = M.MAVLink_command_ack_message(cmd.command, out.result, 0, 0, cmd.source[0], cmd.source[1])
+            link.send(ack)
+            if out.reason and not out.duplicate:
+                log.info("command %d from %s: result %d: %s", cmd.command, cmd.source, out.result, out.reason)
+            for want in out.send_messages:
+                m = telemetry.build(want, self.vehicle, self.px4_identity)
+                if m is not None:
+                    link.send(m)
+            if self.vehicle.mode_changed:
+                self._heartbeat_now()
+        elif mid == M.MAVLINK_MSG_ID_PARAM_REQUEST_LIST:
+            self.param_proto.request_list()
+        elif mid == M.MAVLINK_MSG_ID_PARAM_REQUEST_READ:
+            msgs, why = self.param_proto.request_read(msg)
+            self._param_answer(link, msgs, why)
+        elif mid == M.MAVLINK_MSG_ID_PARAM_SET:
+            msgs, why = self.param_proto.set(msg)
+            self._param_answer(link, msgs, why, broadcast=True)
+        elif mid == M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED:
+            self._offboard(msg)
+        else:
+            link.counts[f"ignored_{msg.get_type()}"] += 1
+
+    def _param_answer(self, link: GcsLink, msgs: list, why: str, broadcast: bool = False) -> None:
+        for m in msgs:
+            for target in (self.gcs if broadcast else [link]):
+                target.send(m)
+        if why:
+            self.vehicle.statustexts.append((4, why))
+
+    def _offboard(self, msg) -> None:
+        vals = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, msg.yaw)
+        if msg.coordinate_frame != M.MAV_FRAME_LOCAL_NED:
+            self.counts["offboard_bad_frame"] += 1
+            return
+        tm = msg.type_mask
+        pos_ok, vel_ok = not (tm & 0b111), not (tm & 0b111000)
+        yaw = msg.yaw if not (tm & 0x400) else (euler_from_quat(self.vehicle.est.q_ned_frd)[2]
+                                                if self.vehicle.est is not None else 0.0)
+        used = [vals[i] for i in range(3) if pos_ok] + [vals[3 + i] for i in range(3) if vel_ok] + [yaw]
+        if not all(math.isfinite(x) for x in used) or not (pos_ok or vel_ok):
+            self.counts["offboard_invalid"] += 1
+            return
+        pos = (msg.x, msg.y, msg.z) if pos_ok else (0.0, 0.0, 0.0)
+        vel = (msg.vx, msg.vy, msg.vz) if vel_ok else (0.0, 0.0, 0.0)
+        self.vehicle.commander.offboard_setpoint(FlightSetpoint(pos_ned=pos, yaw=yaw, vel_ff_ned=vel),
+                                                 max(self.vehicle.last_time_us, 0), velocity_only=not pos_ok)
+
+    def _heartbeat_now(self) -> None:
+        hb = telemetry.heartbeat(self.vehicle, self.px4_identity)
+        for link in self.gcs:
+            link.send(hb)
+        self.vehicle.mode_changed = False
+
+    def service_gcs(self) -> None:
+        """Telemetry due now, queued parameter values, STATUSTEXTs, immediate heartbeats on state changes."""
+        if not self.gcs:
+            self.vehicle.statustexts.clear()
+            return
+        v = self.vehicle
+        if v.mode_changed:
+            self._heartbeat_now()
+        for severity, text in v.statustexts:
+            st = M.MAVLink_statustext_message(severity, text.encode()[:50])
+            for link in self.gcs:
+                link.send(st)
+            if self.log is not None:
+                self.log.event(max(v.last_time_us, 0), text)
+            log.info("statustext: %s", text)
+        v.statustexts.clear()
+        for msg in self.param_proto.pending(20):
+            for link in self.gcs:
+                link.send(msg)
+        for mid in self.scheduler.due(time.monotonic()):
+            msg = telemetry.build(mid, v, self.px4_identity)
+            if msg is not None:
+                for link in self.gcs:
+                    link.send(msg)
 
     def run(self) -> None:
         while not self.stop:
-            self.poll(0.5)
+            self.poll(0.05)
 
     def close(self) -> None:
         if self.log is not None:
@@ -215,13 +336,15 @@ class Autopilot:
             s = sorted(self.loop_us)
             stats = {"steps": len(s), "loop_p50_us": s[len(s) // 2] if s else None,
                      "loop_p99_us": s[min(len(s) - 1, int(0.99 * len(s)))] if s else None,
-                     "counts": dict(self.counts), "drops": dict(self.decoder.drops)}
+                     "counts": dict(self.counts), "drops": dict(self.decoder.drops),
+                     "gcs": {l.url: dict(l.counts) for l in self.gcs}, "commands": self.commands.counts}
             Path(self.args.stats_file).write_text(json.dumps(stats))
         self.sim.close()
+        for link in self.gcs:
+            link.close()
 
 
 def main(argv: list[str] | None = None) -> int:
-    import os
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s autopilot %(levelname)s %(message)s")
     if args.cpu >= 0:
@@ -233,7 +356,13 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGINT, _stop)
-    log.info("autopilot: model %s, controller %s, simulator link %s", args.airframe, args.controller, args.sim)
+    # Keep the garbage collector out of the loop's deadlines: freeze what start-up allocated and collect rarely
+    # (the loop allocates few cyclic objects; young-generation passes every 700 allocations cost ~0.1-1 ms).
+    gc.collect()
+    gc.freeze()
+    gc.set_threshold(50_000, 50, 100)
+    log.info("autopilot: model %s, controller %s, sysid %d, simulator link %s, GCS links %s", args.airframe,
+             ap.vehicle.fc.attitude.name, ap.sysid, args.sim, [l.url for l in ap.gcs] or "none")
     try:
         ap.run()
     finally:

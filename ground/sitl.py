@@ -33,6 +33,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cpu-placement", choices=["same", "split", "none"], default="same",
                    help="pin both processes to one core (default: a lockstep hand-off across cores costs ~100 µs "
                         "here, performance-notes.md), to two cores, or not at all")
+    p.add_argument("--gcs-port", type=int, default=14550, help="UDP port ground stations listen on (127.0.0.1)")
+    p.add_argument("--api-port", type=int, default=14540, help="UDP port MAVSDK / API clients listen on (127.0.0.1)")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="autopilot parameter at start")
+    p.add_argument("--params-file", default="", help="autopilot parameter file (default: next to the log dir)")
     p.add_argument("--quiet", action="store_true")
     return p
 
@@ -41,6 +45,10 @@ def child_commands(a: argparse.Namespace) -> tuple[list[str], list[str]]:
     log_dir = str(Path(a.log_dir))
     ap = [sys.executable, "-m", "autopilot", "--sim", f"udpin:127.0.0.1:{a.port}", "--airframe", a.airframe,
           "--log-dir", log_dir, "--stats-file", str(Path(log_dir) / "autopilot_stats.json")]
+    ap += ["--gcs", f"udpout:127.0.0.1:{a.gcs_port}", "--gcs", f"udpout:127.0.0.1:{a.api_port}",
+           "--params-file", a.params_file or str(Path(log_dir).parent / "params.json")]
+    for item in a.param:
+        ap += ["--param", item]
     if a.auto_takeoff > 0:
         ap += ["--auto-takeoff", str(a.auto_takeoff)]
     if a.auto_land_after > 0:

@@ -5,7 +5,8 @@ Lockstep mode (default): a 30 s simulated takeoff and hover as fast as possible;
 (simulated s per wall s), per-step wall time of each process (p50/p99) and lost HIL exchanges, for both processes
 on one core and on two cores, side by side (performance-notes.md: cross-core wake-ups cost ~100 µs here).
 ``--realtime``: free-running at 250 Hz for 60 s: sensor-to-actuator latency p50/p99 and deadline misses.
-``--json``: the last line is a JSON object with at least ``real_time_factor`` (of the default placement).
+``--json``: the last line is a JSON object with at least ``real_time_factor`` (of the launcher's default placement,
+both processes on one core).
 
     python scripts/bench_sitl.py [--json] [--realtime] [--duration S]
 """
@@ -63,7 +64,7 @@ def main() -> int:
     args = p.parse_args()
     if args.realtime:
         dur = args.duration or 60.0
-        r = run_pair(dur, True, None)
+        r = run_pair(dur, True, (0, 0))  # the launcher's default placement
         s = r["sim"]
         print(f"real-time mode, 250 Hz, {dur:.0f} s: latency p50 {fmt(s['latency_p50_us'], ' µs')}, "
               f"p99 {fmt(s['latency_p99_us'], ' µs')}, max {fmt(s['latency_max_us'], ' µs')}, "
@@ -84,7 +85,7 @@ def main() -> int:
                   f"{fmt(s['step_wall_p50_us']) + ' / ' + fmt(s['step_wall_p99_us']):>26}"
                   f"{fmt(a['loop_p50_us']) + ' / ' + fmt(a['loop_p99_us']):>30}{s['lost']:>6}{s['resends']:>9}")
         best = max(results, key=lambda k: results[k]["sim"].get("real_time_factor") or 0)
-        s = results["unpinned"]["sim"]
+        s = results["one core"]["sim"]  # the launcher's default placement
         out = {"mode": "lockstep", "real_time_factor": s.get("real_time_factor"), "lost": s["lost"],
                "best_placement": best, "by_placement": {k: v["sim"].get("real_time_factor") for k, v in results.items()}}
     if args.json:

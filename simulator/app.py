@@ -11,6 +11,7 @@ clock (1 = real time, 10 = ten times faster, 0 = as fast as possible). Before th
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import logging
 import os
@@ -24,7 +25,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from simulator.airframe import by_name
 from simulator.core import SensorConfig, SimCore
 from simulator.environment import Disturbance, DisturbanceMode, Environment, Wind
-from simulator.hil import SensorEncoder, decode_actuators, encode_gps, encode_truth
+from simulator.hil import SensorEncoder, decode_actuators, encode_battery, encode_gps, encode_truth
 from simulator.link import SimLink
 from simulator.truthlog import TruthLog
 
@@ -72,6 +73,7 @@ class Simulation:
         self._stream_parser.robust_parsing = True
         self.dt_us = round(1e6 / args.rate)
         self.truth_every = max(1, round(args.rate / args.truth_rate))
+        self.battery_every = max(1, round(args.rate / 2.0))  # BATTERY_STATUS at 2 Hz of sim time
         self.home = (env.home_lat_deg, env.home_lon_deg, env.home_alt_m)
         self.cmd = (0.0, 0.0, 0.0, 0.0)
         self.armed = False
@@ -142,6 +144,8 @@ class Simulation:
                 self._send(encode_truth(truth, self.home, core.env.gravity))
                 if self.truth_log is not None:
                     self.truth_log.write(truth, self.armed)
+            if k % self.battery_every == 0:
+                self._send(encode_battery(core.battery))
             now = time.monotonic()
             if now - last_hb >= 1.0:
                 last_hb = now
@@ -242,6 +246,11 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGINT, _stop)
+    # Keep the garbage collector out of the loop's deadlines: freeze what start-up allocated and collect rarely
+    # (the loop allocates few cyclic objects; young-generation passes every 700 allocations cost ~0.1-1 ms).
+    gc.collect()
+    gc.freeze()
+    gc.set_threshold(50_000, 50, 100)
     log.info("simulator: airframe %s, seed %d, %s, speed factor %g, link %s", args.airframe, args.seed,
              "free-running" if args.no_lockstep else "lockstep", args.speed_factor, args.connect)
     try:

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from simulator.airframe import Airframe, table1
+from simulator.battery import Battery, BatteryConfig
 from simulator.dynamics import PHYSICS_DT_US, Trirotor, TruthState
 from simulator.environment import Environment, WindField, magnetic_field_ned_gauss
 from simulator.rotation import Quat, Vec3, quat_from_euler
@@ -70,6 +71,7 @@ class SimCore:
                                 rngs[2])
         self.baro = Barometer(sc.baro, e.home_alt_m, rngs[3])
         self.gps = Gps(sc.gps, e.home_lat_deg, e.home_lon_deg, e.home_alt_m, rngs[4])
+        self.battery = Battery(BatteryConfig(), self.trim.rotor_thrust)
         self.time_us = 0
         self.command: Command = (0.0, 0.0, 0.0, 0.0)
         self._last_imu_us = 0
@@ -116,6 +118,8 @@ class SimCore:
             plant.step(cmd, h_s, self.time_us * 1e-6)
             self.time_us += step_us
             remaining -= step_us
+        kt, x = self.airframe.k_thrust, plant.x
+        self.battery.update((kt * x[13] * abs(x[13]), kt * x[14] * abs(x[14]), kt * x[15] * abs(x[15])), dt_us * 1e-6)
 
     def step(self, command: Command, dt_us: int) -> SensorFrame:
         """Advance dt_us [µs] under ``command``, then sample the sensors at the new time."""

@@ -7,6 +7,8 @@ Simulator → autopilot
   groups), bit 31 reset (sent once after a simulator reset). ``time_usec`` is simulation time since start [µs].
 * HIL_GPS: ``lat``/``lon`` [degE7], ``alt`` [mm AMSL], ``eph``/``epv`` [cm] of accuracy (PX4 reads them ×0.01 m),
   ``vel`` ground speed [cm/s], ``vn/ve/vd`` [cm/s] NED, ``cog`` [cdeg], ``time_usec`` = time it is sent [µs].
+* BATTERY_STATUS (2 Hz): the simulated pack, as a power module would report it (voltages [mV] per cell,
+  current [cA], consumed [mAh], remaining [%]). HIL has no battery message; PX4 simulates its battery onboard.
 * HIL_STATE_QUATERNION: truth (quaternion w,x,y,z FRD→NED; body rates [rad/s]; lat/lon degE7; alt mm;
   vx/vy/vz [cm/s] NED; xacc..zacc [mG] specific force). For logs and tests only; never fed to the estimator.
 
@@ -23,6 +25,7 @@ import math
 from pymavlink.dialects.v20 import common as mavlink2
 
 from simulator.airframe import Airframe
+from simulator.battery import Battery
 from simulator.core import SensorFrame
 from simulator.dynamics import TruthState
 from simulator.environment import ned_to_geodetic
@@ -90,6 +93,15 @@ def encode_truth(t: TruthState, home: tuple[float, float, float], gravity: float
         round(lat * 1e7), round(lon * 1e7), round(alt * 1000.0),
         _i16(t.vel_ned[0] * 100.0), _i16(t.vel_ned[1] * 100.0), _i16(t.vel_ned[2] * 100.0), 0, 0,
         _i16(sf[0] * mg), _i16(sf[1] * mg), _i16(sf[2] * mg))
+
+
+def encode_battery(b: Battery) -> mavlink2.MAVLink_battery_status_message:
+    cells = b.cfg.cells
+    per_cell = round(max(b.voltage_v, 0.0) / cells * 1000.0)
+    voltages = [min(per_cell, 65534)] * cells + [65535] * (10 - cells)
+    return mavlink2.MAVLink_battery_status_message(
+        0, mavlink2.MAV_BATTERY_FUNCTION_ALL, mavlink2.MAV_BATTERY_TYPE_LIPO, 2500, voltages,
+        round(b.current_a * 100.0), round(b.consumed_mah), -1, round(100.0 * b.soc))
 
 
 def decode_actuators(msg: mavlink2.MAVLink_hil_actuator_controls_message,

@@ -24,7 +24,7 @@ class CommanderParams:
     land_alt: float = 0.10  # [m] land detector: altitude below this ...
     land_speed: float = 0.15  # [m/s] ... and |climb rate| below this ...
     land_time_s: float = 1.0  # [s] ... for this long means landed
-    disarm_after_land_s: float = 2.0  # [s] auto-disarm delay after touchdown
+    disarm_after_land_s: float = 1.5  # [s] auto-disarm delay after touchdown (low and slow began)
     disarm_no_takeoff_s: float = 10.0  # [s] auto-disarm if armed and no takeoff within this
     idle_fraction: float = 0.15  # rotor idle speed when armed on the ground, fraction of ω_max
 
@@ -52,6 +52,12 @@ class Commander:
         self._low_since_us: int | None = None
         self._landed_at_us: int | None = None
         self._last_us: int | None = None
+        self.home_ne: tuple[float, float] = (0.0, 0.0)  # [m] home in the local NED frame (RTL target)
+        self.rtl_alt = 1.0  # [m] altitude RTL flies home at (at least the current one)
+        self.offboard_sp: FlightSetpoint | None = None
+        self.offboard_us: int | None = None  # [µs] time of the last offboard setpoint
+        self.offboard_timeout_us = 1_000_000
+        self.offboard_vel_only = False
 
     # --------------------------------------------------------------- requests (return "" or a refusal reason)
     def arm(self, now_us: int, checks_failed: list[str], force: bool = False) -> str:
@@ -88,6 +94,18 @@ class Commander:
             self._sp = FlightSetpoint(pos_ned=est.pos_ned, yaw=euler_from_quat(est.q_ned_frd)[2])
         elif new is Mode.LAND and self.mode is not Mode.LAND:
             self._h_sp = min(h, -self._sp.pos_ned[2])
+        elif new is Mode.RTL and self.mode is not Mode.RTL:
+            self._sp = FlightSetpoint(pos_ned=(self.home_ne[0], self.home_ne[1], -max(h, self.rtl_alt)),
+                                      yaw=euler_from_quat(est.q_ned_frd)[2])
+        elif new is Mode.OFFBOARD:
+            if self.offboard_sp is None or self.offboard_us is None or \
+                    est.time_us - self.offboard_us > self.offboard_timeout_us // 2:
+                return "offboard refused: no setpoint stream (send setpoints at >= 2 Hz first)"
+            if self.offboard_vel_only:
+                self._sp = FlightSetpoint(pos_ned=est.pos_ned, yaw=self.offboard_sp.yaw,
+                                          vel_ff_ned=self.offboard_sp.vel_ff_ned)
+            else:
+                self._sp = self.offboard_sp
         if new is not self.mode:
             self.events.append(f"mode {self.mode.value} -> {new.value}")
         self.mode = new
@@ -104,7 +122,8 @@ class Commander:
             if self._low_since_us is None:
                 self._low_since_us = now_us
             if not self.landed and now_us - self._low_since_us >= p.land_time_s * 1e6:
-                self.landed, self._landed_at_us = True, now_us
+                # the touchdown is when the vehicle became low and slow; auto-disarm counts from it
+                self.landed, self._landed_at_us = True, self._low_since_us
                 self.events.append("landed")
         else:
             self._low_since_us = None
@@ -127,6 +146,25 @@ class Commander:
             if self.landed:
                 self.mode = Mode.IDLE
                 self.events.append("mode land -> idle")
+        elif self.mode is Mode.RTL:
+            n, e = est.pos_ned[0], est.pos_ned[1]
+            if math.hypot(n - self.home_ne[0], e - self.home_ne[1]) < 0.3 and abs(climb) < 0.3:
+                self._h_sp = min(h, -self._sp.pos_ned[2])
+                self.mode = Mode.LAND
+                self.events.append("rtl: home reached, landing")
+        elif self.mode is Mode.OFFBOARD:
+            if self.offboard_us is None or now_us - self.offboard_us > self.offboard_timeout_us:
+                self._sp = FlightSetpoint(pos_ned=est.pos_ned, yaw=euler_from_quat(est.q_ned_frd)[2])
+                self.mode = Mode.HOLD
+                self.events.append("offboard setpoints lost: mode offboard -> hold")
+            elif self.offboard_sp is not None:
+                v = self.offboard_sp.vel_ff_ned
+                if self.offboard_vel_only:  # a velocity setpoint: the position reference moves with it
+                    p0 = self._sp.pos_ned
+                    self._sp = FlightSetpoint(pos_ned=(p0[0] + v[0] * dt, p0[1] + v[1] * dt, p0[2] + v[2] * dt),
+                                              yaw=self.offboard_sp.yaw, vel_ff_ned=v)
+                else:
+                    self._sp = self.offboard_sp
         # auto-disarm
         if self.armed and self.mode is Mode.IDLE:
             if self._landed_at_us is not None and now_us - self._landed_at_us >= p.disarm_after_land_s * 1e6:
@@ -140,9 +178,12 @@ class Commander:
         idle = self.armed and self.mode is Mode.IDLE
         return CommanderOutput(armed=self.armed, mode=self.mode, setpoint=self._sp, on_ground=on_ground, idle=idle)
 
-    def set_position_setpoint(self, sp: FlightSetpoint) -> None:
-        """Offboard / position-control setpoint (used in OFFBOARD and POSCTL)."""
-        self._sp = sp
+    def offboard_setpoint(self, sp: FlightSetpoint, now_us: int, velocity_only: bool = False) -> None:
+        """A setpoint of the offboard stream (flown in OFFBOARD; its arrival times are the proof of life).
+        With velocity_only the position part of ``sp`` is ignored and the reference integrates the velocity."""
+        self.offboard_sp, self.offboard_us, self.offboard_vel_only = sp, now_us, velocity_only
+        if self.mode is Mode.POSCTL:
+            self._sp = sp
 
 
 def finite_setpoint(sp: FlightSetpoint) -> bool:

@@ -205,14 +205,15 @@ class Cascade(AttitudeController):
 CONTROLLERS = ("ndo_pid", "pid", "ndo_bks", "cascade")
 
 
-def make_attitude_controller(name: str, model: VehicleModel) -> AttitudeController:
+def make_attitude_controller(name: str, model: VehicleModel, pid: PidGains = PidGains(), ndo: NdoGains = NdoGains(),
+                             bks: BksGains = BksGains(), cascade: CascadeGains = CascadeGains()) -> AttitudeController:
     """One controller interface, selected by name (ValueError lists the known names)."""
     if name == "ndo_pid":
-        return NdoPid(model)
+        return NdoPid(model, pid, ndo)
     if name == "pid":
-        return Pid(model)
+        return Pid(model, pid)
     if name == "ndo_bks":
-        return NdoBks(model)
+        return NdoBks(model, bks, ndo, omega_n_equiv=6.0)
     if name == "cascade":
-        return Cascade(model)
+        return Cascade(model, cascade)
     raise ValueError(f"unknown attitude controller {name!r}; known: {', '.join(CONTROLLERS)}")

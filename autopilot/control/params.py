@@ -1,0 +1,73 @@
+"""Parameters of the flight-control library, declared once, and the gain sets built from them."""
+from __future__ import annotations
+
+import math
+
+from autopilot.control.gains import (AltitudeGains, BksGains, CascadeGains, GainError, NdoGains, PidGains,
+                                     PositionGains)
+from autopilot.core.params import INT32, ParamDef
+
+CONTROLLER_NAMES = ("ndo_pid", "pid", "ndo_bks", "cascade")
+
+PARAMS = [
+    ParamDef("ATT_CTRL", 0, 0, 3, "", "Attitude law: 0 NDO-PID (paper), 1 PID, 2 NDO-BKS, 3 PX4-style cascade",
+             INT32, in_flight=False),
+    ParamDef("ATT_OMEGA_N", 6.0, 0.5, 30.0, "rad/s", "Attitude PID natural frequency (pole placement, §4.4)"),
+    ParamDef("ATT_ZETA", 1.0, 0.2, 3.0, "", "Attitude PID damping ratio"),
+    ParamDef("ATT_P_I", 2.0, 0.0, 20.0, "rad/s", "Attitude PID integral pole"),
+    ParamDef("ATT_I_LIM", 40.0, 0.0, 200.0, "rad/s^2", "Attitude integral clamp |K_I int e|"),
+    ParamDef("NDO_L_ROLL", 25.0, 1.0, 200.0, "rad/s", "NDO gain, roll (>= 3 ATT_OMEGA_N, <= 1/tau_m)"),
+    ParamDef("NDO_L_PITCH", 25.0, 1.0, 200.0, "rad/s", "NDO gain, pitch"),
+    ParamDef("NDO_L_YAW", 25.0, 1.0, 200.0, "rad/s", "NDO gain, yaw"),
+    ParamDef("BKS_C1", 5.0, 0.1, 50.0, "1/s", "Backstepping gain c1"),
+    ParamDef("BKS_C2", 7.0, 0.1, 50.0, "1/s", "Backstepping gain c2"),
+    ParamDef("CAS_K_ATT", 5.0, 0.1, 30.0, "1/s", "Cascade attitude P gain"),
+    ParamDef("CAS_K_RATE", 15.0, 0.1, 100.0, "1/s", "Cascade rate P gain"),
+    ParamDef("CAS_KI_RATE", 20.0, 0.0, 200.0, "1/s^2", "Cascade rate I gain"),
+    ParamDef("ALT_KP", 4.0, 0.1, 50.0, "1/s^2", "Altitude PD proportional gain (§4.2)"),
+    ParamDef("ALT_KD", 4.0, 0.1, 50.0, "1/s", "Altitude PD derivative gain"),
+    ParamDef("ALT_ACC_LIM", 0.5, 0.05, 1.0, "g", "Altitude loop acceleration limit, fraction of g"),
+    ParamDef("POS_K", 1.0, 0.0, 10.0, "1/s", "Position error to velocity demand (§4.1)"),
+    ParamDef("POS_V_MAX", 2.0, 0.1, 10.0, "m/s", "Horizontal velocity demand limit"),
+    ParamDef("VEL_KP", 2.5, 0.1, 20.0, "1/s", "Velocity error to acceleration gain"),
+    ParamDef("VEL_KD", 0.2, 0.0, 5.0, "", "Velocity loop acceleration damping"),
+    ParamDef("POS_TILT_MAX", 20.0, 1.0, 45.0, "deg", "Roll/pitch reference limit about trim"),
+]
+
+
+def pid_gains(v: dict[str, float]) -> PidGains:
+    return PidGains(omega_n=v["ATT_OMEGA_N"], zeta=v["ATT_ZETA"], p_i=v["ATT_P_I"], i_limit=v["ATT_I_LIM"])
+
+
+def ndo_gains(v: dict[str, float]) -> NdoGains:
+    return NdoGains(v["NDO_L_ROLL"], v["NDO_L_PITCH"], v["NDO_L_YAW"])
+
+
+def bks_gains(v: dict[str, float]) -> BksGains:
+    return BksGains(c1=v["BKS_C1"], c2=v["BKS_C2"])
+
+
+def cascade_gains(v: dict[str, float]) -> CascadeGains:
+    return CascadeGains(k_att=v["CAS_K_ATT"], k_rate=v["CAS_K_RATE"], ki_rate=v["CAS_KI_RATE"])
+
+
+def altitude_gains(v: dict[str, float]) -> AltitudeGains:
+    return AltitudeGains(kp=v["ALT_KP"], kd=v["ALT_KD"], accel_limit_g=v["ALT_ACC_LIM"])
+
+
+def position_gains(v: dict[str, float]) -> PositionGains:
+    return PositionGains(k_pos=v["POS_K"], v_max=v["POS_V_MAX"], kp_vel=v["VEL_KP"], kd_vel=v["VEL_KD"],
+                         tilt_max=math.radians(v["POS_TILT_MAX"]))
+
+
+def check(v: dict[str, float], tau_motor: float) -> None:
+    """Raise GainError if the parameter set breaks a stability bound (used to refuse a PARAM_SET)."""
+    pid = pid_gains(v)
+    ndo_gains(v).check_rule(pid.omega_n, tau_motor)
+    bks_gains(v)
+    cascade_gains(v)
+    altitude_gains(v)
+    position_gains(v)
+
+
+__all__ = ["PARAMS", "CONTROLLER_NAMES", "GainError", "check"]

@@ -1,0 +1,71 @@
+"""Ground-station / API links (I/O shell): one transport per connection string, its encoder, its counters.
+
+Like PX4 SITL the autopilot sends to 127.0.0.1:14550 (ground stations) and 127.0.0.1:14540 (MAVSDK / API) from
+its own socket and answers whoever talks to it there. Every datagram is parsed with fresh parser state; BAD_DATA
+and unknown messages are counted, never acted on; at most ``budget`` datagrams are read per call so a flood cannot
+starve the control loop.
+"""
+from __future__ import annotations
+
+import logging
+from collections import Counter
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+from autopilot.mavlink.transport import open_transport
+
+log = logging.getLogger(__name__)
+
+
+class GcsLink:
+    def __init__(self, url: str, sysid: int, compid: int) -> None:
+        self.url = url
+        self.transport = open_transport(url)
+        self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self.counts: Counter[str] = Counter()
+        self.last_gcs_heartbeat_s: float | None = None  # [s] wall time of the last GCS/API heartbeat
+        self._stream_parser = mavlink2.MAVLink(None)
+        self._stream_parser.robust_parsing = True
+
+    def fileno(self) -> int:
+        return self.transport.fileno()
+
+    def send(self, msg) -> None:
+        try:
+            self.transport.send(msg.pack(self.mav))
+        except Exception as e:  # a message that cannot be packed is a bug: count it, keep flying
+            self.counts["pack_errors"] += 1
+            log.error("%s: cannot pack %s: %s", self.url, msg.get_type(), e)
+
+    def receive(self, budget: int = 32) -> list:
+        """Valid messages from up to ``budget`` datagrams (garbage counted and dropped)."""
+        out = []
+        for data, src in self.transport.recv(budget):
+            if self.transport.is_stream:
+                parser = self._stream_parser
+            else:
+                parser = mavlink2.MAVLink(None)
+                parser.robust_parsing = True
+            try:
+                msgs = parser.parse_buffer(data) or []
+            except Exception:
+                self.counts["parse_exceptions"] += 1
+                continue
+            valid = False
+            for msg in msgs:
+                mid = msg.get_msgId()
+                if mid < 0:
+                    self.counts["bad_data"] += 1
+                    continue
+                if msg.get_type().startswith("UNKNOWN"):
+                    self.counts["unknown"] += 1
+                    continue
+                valid = True
+                out.append(msg)
+            if valid:
+                self.transport.accept_peer(src)
+        self.counts["received"] += len(out)
+        return out
+
+    def close(self) -> None:
+        self.transport.close()

@@ -1,0 +1,247 @@
+"""Telemetry to ground stations: message builders from the vehicle's state and a stream scheduler. Pure.
+
+Rates are in wall-clock time (links to people are wall-clock); SET_MESSAGE_INTERVAL / REQUEST_MESSAGE change them.
+SYS_STATUS bits come from the estimator's real health and the pre-arm checks, never constants.
+"""
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import common as m
+
+from autopilot.commander.modes import Mode
+from autopilot.control.attitude_model import euler_from_quat
+from autopilot.estimation.position import FlatEarth
+from autopilot.mavlink.identity import custom_mode
+
+S = m  # MAV_SYS_STATUS_* flags
+SENSORS = (S.MAV_SYS_STATUS_SENSOR_3D_GYRO | S.MAV_SYS_STATUS_SENSOR_3D_ACCEL | S.MAV_SYS_STATUS_SENSOR_3D_MAG
+           | S.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE | S.MAV_SYS_STATUS_SENSOR_GPS
+           | S.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | S.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+           | S.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL | S.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+           | S.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS | S.MAV_SYS_STATUS_AHRS | S.MAV_SYS_STATUS_SENSOR_BATTERY
+           | S.MAV_SYS_STATUS_PREARM_CHECK)
+
+# Default stream rates [Hz, wall clock]; 0 = only on request.
+DEFAULT_RATES_HZ: dict[int, float] = {
+    m.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
+    m.MAVLINK_MSG_ID_SYS_STATUS: 2.0,
+    m.MAVLINK_MSG_ID_ATTITUDE: 20.0,
+    m.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 20.0,
+    m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0,
+    m.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0,
+    m.MAVLINK_MSG_ID_GPS_RAW_INT: 2.0,
+    m.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
+    m.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
+    m.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
+    m.MAVLINK_MSG_ID_DEBUG_VECT: 10.0,  # "NDO_DHAT": the NDO's disturbance estimate [rad/s²] (x, y, z = φ, θ, ψ)
+    m.MAVLINK_MSG_ID_AUTOPILOT_VERSION: 0.0,
+}
+
+
+class StreamScheduler:
+    """Which messages are due at a wall time; intervals changeable per message id."""
+
+    def __init__(self) -> None:
+        self.interval_s = {mid: (1.0 / hz if hz > 0 else 0.0) for mid, hz in DEFAULT_RATES_HZ.items()}
+        self._next = {mid: 0.0 for mid in self.interval_s}
+
+    def supported(self, msg_id: int) -> bool:
+        return msg_id in self.interval_s
+
+    def set_interval_us(self, msg_id: int, interval_us: float) -> None:
+        """MAV_CMD_SET_MESSAGE_INTERVAL semantics: −1 disables, 0 restores the default, > 0 sets [µs]."""
+        if interval_us == 0:
+            hz = DEFAULT_RATES_HZ[msg_id]
+            self.interval_s[msg_id] = 1.0 / hz if hz > 0 else 0.0
+        elif interval_us < 0:
+            self.interval_s[msg_id] = 0.0
+        else:
+            self.interval_s[msg_id] = max(interval_us * 1e-6, 0.005)  # at most 200 Hz
+        self._next[msg_id] = 0.0
+
+    def due(self, now_s: float) -> list[int]:
+        out = []
+        for mid, iv in self.interval_s.items():
+            if iv > 0.0 and now_s >= self._next[mid]:
+                out.append(mid)
+                nxt = self._next[mid] + iv
+                self._next[mid] = nxt if nxt > now_s else now_s + iv
+        return out
+
+
+def heartbeat(v, px4_identity: bool):  # v: autopilot.vehicle.Vehicle
+    c = v.commander
+    base = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | m.MAV_MODE_FLAG_HIL_ENABLED | m.MAV_MODE_FLAG_STABILIZE_ENABLED
+    if c.armed:
+        base |= m.MAV_MODE_FLAG_SAFETY_ARMED
+    if c.mode in (Mode.TAKEOFF, Mode.HOLD, Mode.LAND, Mode.RTL, Mode.IDLE):
+        base |= m.MAV_MODE_FLAG_AUTO_ENABLED | m.MAV_MODE_FLAG_GUIDED_ENABLED
+    if v.crashed:
+        status = m.MAV_STATE_EMERGENCY
+    elif c.armed:
+        status = m.MAV_STATE_ACTIVE
+    else:
+        status = m.MAV_STATE_STANDBY if v.est is not None else m.MAV_STATE_BOOT
+    ap = m.MAV_AUTOPILOT_PX4 if px4_identity else m.MAV_AUTOPILOT_GENERIC
+    return m.MAVLink_heartbeat_message(m.MAV_TYPE_TRICOPTER, ap, base, custom_mode(c.mode), status, 3)
+
+
+def sys_status(v):
+    est = v.est
+    health = 0
+    if est is not None:
+        h = est.health
+        if h.imu_ok and h.attitude_ok:  # like PX4: the gyro counts as healthy once its bias is estimated
+            health |= S.MAV_SYS_STATUS_SENSOR_3D_GYRO | S.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+        if h.mag_ok:
+            health |= S.MAV_SYS_STATUS_SENSOR_3D_MAG
+        if h.baro_ok:
+            health |= S.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+        if h.gps_ok and h.position_ok:
+            health |= S.MAV_SYS_STATUS_SENSOR_GPS
+        if h.attitude_ok:
+            health |= S.MAV_SYS_STATUS_AHRS
+        if not v.crashed and v.fc.faults == 0:
+            health |= (S.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | S.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+                       | S.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL | S.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+                       | S.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
+    b = v.battery
+    if b is not None and b.remaining >= v.params["COM_ARM_BAT_MIN"]:
+        health |= S.MAV_SYS_STATUS_SENSOR_BATTERY
+    if not v.prearm_failures():
+        health |= S.MAV_SYS_STATUS_PREARM_CHECK
+    volt = round(b.voltage_v * 1000) if b is not None else 65535
+    cur = round(b.current_a * 100) if b is not None else -1
+    rem = round(b.remaining * 100) if b is not None else -1
+    return m.MAVLink_sys_status_message(SENSORS, SENSORS, health, 0, volt, cur, rem, 0, 0, 0, 0, 0, 0)
+
+
+def _boot_ms(v) -> int:
+    return max(v.last_time_us, 0) // 1000 & 0xFFFFFFFF
+
+
+def attitude(v):
+    est = v.est
+    r, p, y = euler_from_quat(est.q_ned_frd)
+    w = est.omega_frd
+    return m.MAVLink_attitude_message(_boot_ms(v), r, p, y, w[0], w[1], w[2])
+
+
+def attitude_quaternion(v):
+    est = v.est
+    q, w = est.q_ned_frd, est.omega_frd
+    return m.MAVLink_attitude_quaternion_message(_boot_ms(v), q[0], q[1], q[2], q[3], w[0], w[1], w[2])
+
+
+def global_position_int(v):
+    est = v.est
+    if not math.isfinite(est.origin_lat_deg):
+        return None
+    lat, lon = FlatEarth(est.origin_lat_deg, est.origin_lon_deg).to_geodetic(est.pos_ned[0], est.pos_ned[1])
+    alt = est.origin_alt_m - est.pos_ned[2]
+    home_alt = v.home[2] if v.home is not None else est.origin_alt_m
+    yaw = euler_from_quat(est.q_ned_frd)[2]
+    vn, ve, vd = est.vel_ned
+    return m.MAVLink_global_position_int_message(
+        _boot_ms(v), round(lat * 1e7), round(lon * 1e7), round(alt * 1000), round((alt - home_alt) * 1000),
+        _i16(vn * 100), _i16(ve * 100), _i16(vd * 100), round(math.degrees(yaw) % 360 * 100) % 36000)
+
+
+def local_position_ned(v):
+    est = v.est
+    p, vel = est.pos_ned, est.vel_ned
+    return m.MAVLink_local_position_ned_message(_boot_ms(v), p[0], p[1], p[2], vel[0], vel[1], vel[2])
+
+
+def gps_raw_int(v):
+    g = v.last_gps
+    if g is None:
+        return None
+    speed = math.hypot(g.vel_ned[0], g.vel_ned[1])
+    return m.MAVLink_gps_raw_int_message(max(v.last_time_us, 0), g.fix_type, round(g.lat_deg * 1e7),
+                                         round(g.lon_deg * 1e7), round(g.alt_m * 1000), min(round(g.eph_m * 100), 65535),
+                                         min(round(g.epv_m * 100), 65535), min(round(speed * 100), 65534), 65535,
+                                         g.satellites)
+
+
+def extended_sys_state(v):
+    c = v.commander
+    if not c.armed or c.mode is Mode.IDLE or c.landed and c.mode is not Mode.TAKEOFF:
+        state = m.MAV_LANDED_STATE_ON_GROUND
+    elif c.mode is Mode.TAKEOFF:
+        state = m.MAV_LANDED_STATE_TAKEOFF
+    elif c.mode is Mode.LAND:
+        state = m.MAV_LANDED_STATE_LANDING
+    else:
+        state = m.MAV_LANDED_STATE_IN_AIR
+    return m.MAVLink_extended_sys_state_message(m.MAV_VTOL_STATE_UNDEFINED, state)
+
+
+def home_position(v):
+    if v.home is None or v.est is None:
+        return None
+    lat, lon, alt = v.home
+    est = v.est
+    n, e = (0.0, 0.0)
+    if math.isfinite(est.origin_lat_deg):
+        n, e = FlatEarth(est.origin_lat_deg, est.origin_lon_deg).to_ne(lat, lon)
+    z = -(alt - est.origin_alt_m) if math.isfinite(est.origin_alt_m) else 0.0
+    return m.MAVLink_home_position_message(round(lat * 1e7), round(lon * 1e7), round(alt * 1000), n, e, z,
+                                           [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, max(v.last_time_us, 0))
+
+
+def battery_status(v):
+    b = v.battery
+    if b is None:
+        return None
+    cells = [min(round(b.voltage_v * 1000 / 3), 65534)] * 3 + [65535] * 7
+    return m.MAVLink_battery_status_message(0, m.MAV_BATTERY_FUNCTION_ALL, m.MAV_BATTERY_TYPE_LIPO, 32767, cells,
+                                            round(b.current_a * 100), -1, -1, round(b.remaining * 100))
+
+
+def debug_vect(v):
+    f = v.flight
+    if f is None:
+        return None
+    d = f.d_hat
+    return m.MAVLink_debug_vect_message(b"NDO_DHAT", max(v.last_time_us, 0), d[0], d[1], d[2])
+
+
+def autopilot_version(v):
+    caps = (m.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | m.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+            | m.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | m.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+            | m.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST)
+    return m.MAVLink_autopilot_version_message(caps, (0 << 24) | (1 << 16) | (0 << 8) | 255, 0, 0, 0,
+                                               [0] * 8, [0] * 8, [0] * 8, 0, 0, 0x7472697230310001)
+
+
+BUILDERS = {
+    m.MAVLINK_MSG_ID_SYS_STATUS: sys_status,
+    m.MAVLINK_MSG_ID_ATTITUDE: attitude,
+    m.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: attitude_quaternion,
+    m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: global_position_int,
+    m.MAVLINK_MSG_ID_LOCAL_POSITION_NED: local_position_ned,
+    m.MAVLINK_MSG_ID_GPS_RAW_INT: gps_raw_int,
+    m.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: extended_sys_state,
+    m.MAVLINK_MSG_ID_HOME_POSITION: home_position,
+    m.MAVLINK_MSG_ID_BATTERY_STATUS: battery_status,
+    m.MAVLINK_MSG_ID_DEBUG_VECT: debug_vect,
+    m.MAVLINK_MSG_ID_AUTOPILOT_VERSION: autopilot_version,
+}
+NEEDS_ESTIMATE = {m.MAVLINK_MSG_ID_ATTITUDE, m.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
+                  m.MAVLINK_MSG_ID_LOCAL_POSITION_NED}
+
+
+def build(msg_id: int, v, px4_identity: bool):
+    """The message for msg_id now, or None when there is nothing to say yet."""
+    if msg_id == m.MAVLINK_MSG_ID_HEARTBEAT:
+        return heartbeat(v, px4_identity)
+    if msg_id in NEEDS_ESTIMATE and v.est is None:
+        return None
+    fn = BUILDERS.get(msg_id)
+    return fn(v) if fn is not None else None
+
+
+def _i16(x: float) -> int:
+    return max(-32768, min(32767, round(x)))

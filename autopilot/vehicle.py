@@ -1,0 +1,204 @@
+"""The vehicle (pure composition): parameters, estimator, commander, flight controller, battery, home.
+
+No I/O and no clock: the app feeds it samples with their times and asks it for actuator outputs; commands return
+``(MAV_RESULT, reason)``. Events meant for a person (refusals, mode changes, failsafes) collect in
+``statustexts`` as (severity, text) for the MAVLink layer to send and the log to record.
+"""
+from __future__ import annotations
+
+import math
+
+from autopilot.commander import params as cparams
+from autopilot.commander.checks import BatteryState, prearm_failures
+from autopilot.commander.commander import Commander, CommanderOutput
+from autopilot.commander.modes import AIRBORNE, Mode
+from autopilot.control import params as ctlparams
+from autopilot.control.attitude import make_attitude_controller
+from autopilot.control.attitude_model import euler_from_quat
+from autopilot.control.flight import FlightController, FlightOutput, FlightSetpoint, VehicleStateEstimate
+from autopilot.control.model import VehicleModel
+from autopilot.core.messages import BaroSample, GpsSample, ImuSample, MagSample, StateEstimate
+from autopilot.core.params import ParamDef, ParamError, ParamStore
+from autopilot.estimation import Estimator, EstimatorParams
+from autopilot.estimation.geomag import declination_deg
+
+# MAV_RESULT values (common.xml)
+ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
+# MAV_SEVERITY
+SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = 2, 4, 5, 6
+
+FAILURE_TILT_RAD = math.radians(60.0)  # attitude beyond this while flying: loss of control (crash)
+
+
+def vehicle_params() -> list[ParamDef]:
+    from autopilot.mavlink.identity import PARAMS as LINK_PARAMS
+    return [*ctlparams.PARAMS, *cparams.PARAMS, *LINK_PARAMS]
+
+
+class Vehicle:
+    def __init__(self, model: VehicleModel, params: ParamStore) -> None:
+        self.model = model
+        self.params = params
+        self.estimator: Estimator | None = None
+        self.est: StateEstimate | None = None
+        self.battery: BatteryState | None = None
+        self.last_gps: GpsSample | None = None
+        self.home: tuple[float, float, float] | None = None  # (lat [deg], lon [deg], alt AMSL [m])
+        self.crashed = False
+        self.statustexts: list[tuple[int, str]] = []
+        self.commander = Commander(cparams.commander_params(params.values))
+        self.fc = self._make_controller()
+        self.out: CommanderOutput | None = None
+        self.flight: FlightOutput | None = None
+        self.last_time_us = -1
+        self.mode_changed = False  # set on any arm/mode change (the app sends a HEARTBEAT at once)
+        params.on_change(self._param_changed)
+
+    # ------------------------------------------------------------------ parameters
+    def _make_controller(self) -> FlightController:
+        v = self.params.values
+        name = ctlparams.CONTROLLER_NAMES[int(v["ATT_CTRL"])]
+        att = make_attitude_controller(name, self.model, ctlparams.pid_gains(v), ctlparams.ndo_gains(v),
+                                       ctlparams.bks_gains(v), ctlparams.cascade_gains(v))
+        return FlightController(self.model, att, ctlparams.altitude_gains(v), ctlparams.position_gains(v))
+
+    def check_param(self, name: str, value: float) -> float:
+        """Validate one PARAM_SET against its range and the cross-parameter stability rules (ParamError)."""
+        v = self.params.check(name, value, armed=self.commander.armed)
+        trial = dict(self.params.values)
+        trial[name] = v
+        try:
+            ctlparams.check(trial, self.model.tau_motor)
+        except ValueError as e:
+            raise ParamError(f"{name} = {value:g} refused: {e}") from None
+        return v
+
+    def _param_changed(self, name: str, value: float) -> None:
+        self.commander.p = cparams.commander_params(self.params.values)
+        if name in {d.name for d in ctlparams.PARAMS}:
+            # gains are frozen dataclasses: rebuild the controller (its integrators restart; the NDO re-initialises)
+            self.fc = self._make_controller()
+
+    # ------------------------------------------------------------------ sensors
+    def on_gps(self, s: GpsSample) -> None:
+        self.last_gps = s
+        if self.estimator is None and s.fix_type >= 3:
+            decl = declination_deg(s.lat_deg, s.lon_deg)
+            self.estimator = Estimator(EstimatorParams(mag_declination_deg=decl, gravity=self.model.gravity))
+            self.statustexts.append((SEV_INFO, f"estimator started, declination {decl:.1f} deg"))
+        if self.estimator is not None:
+            self.estimator.push_gps(s)
+
+    def on_battery(self, b: BatteryState) -> None:
+        self.battery = b
+
+    def reset_estimator(self) -> None:
+        if self.estimator is not None:
+            self.estimator.reset()
+        self.statustexts.append((SEV_WARNING, "simulator reset: estimator restarted"))
+
+    def step(self, imu: ImuSample, mag: MagSample | None, baro: BaroSample | None,
+             dt_s: float) -> tuple[tuple[float, float, float], float, bool]:
+        """One control cycle at imu.time_us: (rotor speed commands [rad/s], tilt [rad], armed)."""
+        t_us = imu.time_us
+        self.last_time_us = t_us
+        e = self.estimator
+        if e is None:
+            return (0.0, 0.0, 0.0), 0.0, False
+        e.push_imu(imu)
+        if mag is not None:
+            e.push_mag(mag)
+        if baro is not None:
+            e.push_baro(baro)
+        est = self.est = e.estimate(t_us)
+        if self.home is None and est.health.position_ok and math.isfinite(est.origin_lat_deg):
+            self.home = (est.origin_lat_deg, est.origin_lon_deg, est.origin_alt_m)
+        cmdr = self.commander
+        was = (cmdr.armed, cmdr.mode)
+        out = self.out = cmdr.update(t_us, est)
+        self._drain_events()
+        self._failure_detector(est)
+        if (cmdr.armed, cmdr.mode) != was:
+            self.mode_changed = True
+        if not cmdr.armed:
+            self.fc.reset()
+            return (0.0, 0.0, 0.0), 0.0, False
+        if out.idle:
+            self.fc.reset()
+            w = self.model.omega_max * cmdr.p.idle_fraction
+            return (w, w, w), 0.0, True
+        if out.on_ground:
+            self.fc.attitude.reset()
+            self.fc.position.reset()
+        state = VehicleStateEstimate(est.pos_ned, est.vel_ned, est.q_ned_frd, est.omega_frd)
+        fo = self.flight = self.fc.update(state, out.setpoint, max(dt_s, 1e-4))
+        return fo.rotor_speed_cmd, fo.tilt_cmd, True
+
+    def _failure_detector(self, est: StateEstimate) -> None:
+        cmdr = self.commander
+        if not cmdr.armed or cmdr.mode not in AIRBORNE:
+            return
+        roll, pitch, _ = euler_from_quat(est.q_ned_frd)
+        if abs(roll) > FAILURE_TILT_RAD or abs(pitch) > FAILURE_TILT_RAD:
+            self.crashed = True
+            cmdr.disarm(force=True)
+            self.mode_changed = True
+            self.statustexts.append((SEV_CRITICAL, "loss of control: attitude beyond 60 deg, motors cut"))
+
+    def _drain_events(self) -> None:
+        for ev in self.commander.events:
+            self.statustexts.append((SEV_INFO, ev))
+        self.commander.events.clear()
+
+    # ------------------------------------------------------------------ commands → (MAV_RESULT, reason)
+    def prearm_failures(self) -> list[str]:
+        v = self.params.values
+        return prearm_failures(self.est, self.battery, self.last_time_us, bat_min=v["COM_ARM_BAT_MIN"],
+                               require_gps=not v["COM_ARM_WO_GPS"], crashed=self.crashed)
+
+    def arm(self, force: bool) -> tuple[int, str]:
+        if self.commander.armed:
+            return ACCEPTED, ""
+        if self.est is None:
+            return TEMPORARILY_REJECTED, "arming refused: no sensor data yet"
+        why = self.commander.arm(self.last_time_us, [] if force else self.prearm_failures(), force=force)
+        return self._result(why)
+
+    def disarm(self, force: bool) -> tuple[int, str]:
+        return self._result(self.commander.disarm(force=force))
+
+    def takeoff(self, altitude: float | None) -> tuple[int, str]:
+        alt = self.params["MIS_TAKEOFF_ALT"] if altitude is None else altitude
+        limit = self.params["GF_MAX_VER_DIST"]
+        if not math.isfinite(alt) or alt <= 0.0 or alt > limit:
+            return DENIED, f"takeoff refused: altitude {alt:g} m outside (0, {limit:g}] m"
+        if not self.commander.armed:
+            return TEMPORARILY_REJECTED, "takeoff refused: vehicle is disarmed"
+        if self.commander.mode in AIRBORNE - {Mode.TAKEOFF} and not self.commander.landed:
+            return TEMPORARILY_REJECTED, f"takeoff refused: already flying in {self.commander.mode.value}"
+        return self.set_mode(Mode.TAKEOFF, altitude=alt)
+
+    def set_mode(self, mode: Mode, altitude: float | None = None) -> tuple[int, str]:
+        if self.est is None:
+            return TEMPORARILY_REJECTED, f"{mode.value} refused: no estimate yet"
+        if mode is Mode.RTL and self.home is None:
+            return TEMPORARILY_REJECTED, "rtl refused: no home position"
+        was = self.commander.mode
+        r = self._result(self.commander.request_mode(mode, self.est, altitude=altitude))
+        if self.commander.mode is not was:
+            self.mode_changed = True
+        return r
+
+    def _result(self, why: str) -> tuple[int, str]:
+        self._drain_events()
+        self.mode_changed = True
+        if why:
+            self.statustexts.append((SEV_WARNING, why))
+            return TEMPORARILY_REJECTED, why
+        return ACCEPTED, ""
+
+    def offboard_setpoint(self, sp: FlightSetpoint) -> None:
+        self.commander.offboard_setpoint(sp, max(self.last_time_us, 0))
+
+    def set_home(self, lat: float, lon: float, alt: float) -> None:
+        self.home = (lat, lon, alt)

@@ -1,0 +1,45 @@
+"""Small reusable MAVSDK helpers for ground scripts: connect with a timeout, wait on a stream with a timeout."""
+from __future__ import annotations
+
+import asyncio
+from typing import AsyncIterator, Awaitable, Callable, TypeVar
+
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+
+T = TypeVar("T")
+
+
+class GroundTimeout(TimeoutError):
+    """A wait that did not finish in time; the message says what was awaited."""
+
+
+async def connect(url: str = "udpin://127.0.0.1:14540", timeout_s: float = 10.0) -> tuple[Mavsdk, object]:
+    """Open a MAVSDK ground-station instance on ``url`` and return (mavsdk, first autopilot system)."""
+    mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    await mavsdk.add_any_connection(url)
+    system = await mavsdk.first_autopilot(timeout_s=timeout_s)
+    if system is None:
+        mavsdk.destroy()
+        raise GroundTimeout(f"no autopilot on {url} within {timeout_s:.0f} s")
+    return mavsdk, system
+
+
+async def wait_for(stream: AsyncIterator[T], predicate: Callable[[T], bool], timeout_s: float, what: str) -> T:
+    """The first item of ``stream`` for which ``predicate`` holds, or GroundTimeout after timeout_s."""
+    async def first() -> T:
+        async for item in stream:
+            if predicate(item):
+                return item
+        raise GroundTimeout(f"stream ended while waiting for {what}")
+
+    try:
+        return await asyncio.wait_for(first(), timeout_s)
+    except asyncio.TimeoutError:
+        raise GroundTimeout(f"timed out after {timeout_s:.0f} s waiting for {what}") from None
+
+
+async def with_timeout(aw: Awaitable[T], timeout_s: float, what: str) -> T:
+    try:
+        return await asyncio.wait_for(aw, timeout_s)
+    except asyncio.TimeoutError:
+        raise GroundTimeout(f"timed out after {timeout_s:.0f} s: {what}") from None

@@ -1,0 +1,52 @@
+"""A LiPo battery: open-circuit voltage versus state of charge, internal resistance (sag under load), drain.
+
+The load current follows the rotor thrusts as I = I_avionics + I_hover · Σ (f_i / f_hover,i)^1.5 / 3 (momentum
+theory: rotor power ∝ thrust^1.5), scaled so that hover draws ``hover_current_a``: the Table 1 rotor constants are
+not physical, so the current is anchored to a typical 0.8 kg tricopter (≈ 8 A on 3S) instead. Pure.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+# Open-circuit voltage of one LiPo cell against state of charge (typical discharge curve, 0 → 1).
+_SOC = (0.0, 0.05, 0.10, 0.20, 0.30, 0.40, 0.50, 0.60, 0.70, 0.80, 0.90, 1.00)
+_VOC = (3.27, 3.50, 3.61, 3.69, 3.73, 3.77, 3.80, 3.84, 3.89, 3.96, 4.06, 4.20)
+
+
+@dataclass(frozen=True, slots=True)
+class BatteryConfig:
+    cells: int = 3
+    capacity_mah: float = 2200.0
+    internal_resistance_ohm: float = 0.045  # [Ω] pack
+    hover_current_a: float = 8.0  # [A] at hover thrust
+    avionics_current_a: float = 0.5  # [A]
+    initial_soc: float = 1.0  # [-]
+
+
+class Battery:
+    def __init__(self, cfg: BatteryConfig, hover_thrust_n: tuple[float, float, float]) -> None:
+        self.cfg = cfg
+        self.soc = cfg.initial_soc
+        self.current_a = cfg.avionics_current_a
+        self.consumed_mah = 0.0
+        self._f_hover = hover_thrust_n
+        self.extra_resistance_ohm = 0.0  # fault injection: a degraded pack sags more
+        self.voltage_v = self.open_circuit_v()
+
+    def open_circuit_v(self) -> float:
+        s = min(max(self.soc, 0.0), 1.0)
+        for i in range(1, len(_SOC)):
+            if s <= _SOC[i]:
+                k = (s - _SOC[i - 1]) / (_SOC[i] - _SOC[i - 1])
+                return self.cfg.cells * (_VOC[i - 1] + k * (_VOC[i] - _VOC[i - 1]))
+        return self.cfg.cells * _VOC[-1]
+
+    def update(self, rotor_thrust_n: tuple[float, float, float], dt_s: float) -> None:
+        """Drain for dt_s [s] at the load set by the rotor thrusts [N]."""
+        c = self.cfg
+        load = sum((max(f, 0.0) / fh) ** 1.5 for f, fh in zip(rotor_thrust_n, self._f_hover)) / 3.0
+        self.current_a = c.avionics_current_a + c.hover_current_a * load
+        used = self.current_a * dt_s / 3.6  # [mAh]
+        self.consumed_mah += used
+        self.soc = max(0.0, self.soc - used / c.capacity_mah)
+        self.voltage_v = self.open_circuit_v() - self.current_a * (c.internal_resistance_ohm + self.extra_resistance_ohm)
