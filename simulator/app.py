@@ -48,6 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gust", type=float, default=0.0, help="gust standard deviation [m/s] (horizontal; half vertical)")
     p.add_argument("--drag", type=float, default=0.3, help="linear drag coefficient [N s/m] (couples the wind in)")
     p.add_argument("--no-noise", action="store_true", help="ideal sensors")
+    p.add_argument("--battery-soc", type=float, default=1.0, help="initial battery state of charge (0..1)")
     p.add_argument("--log-dir", default="", help="write truth.csv here")
     p.add_argument("--stats-file", default="", help="write exchange statistics as JSON here at exit")
     p.add_argument("--lockstep-timeout-ms", type=float, default=20.0)
@@ -65,6 +66,9 @@ class Simulation:
         airframe = dataclasses.replace(by_name(args.airframe), drag_coeff=args.drag)
         self.core = SimCore(airframe, env, seed=args.seed,
                             sensors=SensorConfig.noise_free() if args.no_noise else None)
+        if not 0.0 <= args.battery_soc <= 1.0:
+            raise SystemExit(f"--battery-soc {args.battery_soc} must be in [0, 1]")
+        self.core.battery.soc = args.battery_soc
         self.args = args
         self.link = SimLink(args.connect)
         self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=200)

@@ -75,6 +75,7 @@ class SimCore:
         self.time_us = 0
         self.command: Command = (0.0, 0.0, 0.0, 0.0)
         self._last_imu_us = 0
+        self._mean_accel_ned: Vec3 | None = None  # [m/s²] over the last advance() interval
         self._mag_period_us = round(1e6 / sc.mag_rate_hz)
         self._baro_period_us = round(1e6 / sc.baro_rate_hz)
         self._next_mag_us = 0
@@ -108,6 +109,7 @@ class SimCore:
         plant = self.plant
         cmd = plant.clamp_command(command)
         self.command = cmd
+        v0 = (plant.x[3], plant.x[4], plant.x[5])
         h_us = self.physics_dt_us
         remaining = dt_us
         # gusts (correlation time ~seconds) are updated once per call, not per RK4 step: same statistics, less cost
@@ -118,7 +120,11 @@ class SimCore:
             plant.step(cmd, h_s, self.time_us * 1e-6)
             self.time_us += step_us
             remaining -= step_us
-        kt, x = self.airframe.k_thrust, plant.x
+        x = plant.x
+        if dt_us > 0:  # mean kinematic acceleration over the interval (captures ground-contact impulses)
+            inv = 1e6 / dt_us
+            self._mean_accel_ned = ((x[3] - v0[0]) * inv, (x[4] - v0[1]) * inv, (x[5] - v0[2]) * inv)
+        kt = self.airframe.k_thrust
         self.battery.update((kt * x[13] * abs(x[13]), kt * x[14] * abs(x[14]), kt * x[15] * abs(x[15])), dt_us * 1e-6)
 
     def step(self, command: Command, dt_us: int) -> SensorFrame:
@@ -131,7 +137,7 @@ class SimCore:
         truth = self.truth()
         dt_imu = max(t_us - self._last_imu_us, 1) * 1e-6
         self._last_imu_us = t_us
-        imu = self.imu.measure(t_us, truth.specific_force_frd, truth.omega_frd, dt_imu)
+        imu = self.imu.measure(t_us, self._imu_specific_force(truth), truth.omega_frd, dt_imu)
         mag = baro = None
         if t_us >= self._next_mag_us:
             mag = self.mag.measure(t_us, truth.q_ned_frd, max(t_us - self._last_mag_us, 1) * 1e-6)
@@ -143,6 +149,19 @@ class SimCore:
             self._next_baro_us += self._baro_period_us * max(1, (t_us - self._next_baro_us) // self._baro_period_us + 1)
         gps = self.gps.update(t_us, truth.pos_ned, truth.vel_ned)
         return SensorFrame(imu=imu, mag=mag, baro=baro, gps=gps)
+
+    def _imu_specific_force(self, truth: TruthState) -> Vec3:
+        """What the accelerometer reports: the specific force averaged over the sample interval, R^T (ā − g e3)
+        (a real IMU integrates between samples: delta velocity / dt), so a touchdown impulse shows as a spike
+        instead of vanishing between two samples."""
+        a = self._mean_accel_ned
+        if a is None:
+            return truth.specific_force_frd
+        qw, qx, qy, qz = truth.q_ned_frd
+        an, ae, ad = a[0], a[1], a[2] - self.env.gravity
+        return ((1 - 2 * (qy * qy + qz * qz)) * an + 2 * (qx * qy + qw * qz) * ae + 2 * (qx * qz - qw * qy) * ad,
+                2 * (qx * qy - qw * qz) * an + (1 - 2 * (qx * qx + qz * qz)) * ae + 2 * (qy * qz + qw * qx) * ad,
+                2 * (qx * qz + qw * qy) * an + 2 * (qy * qz - qw * qx) * ae + (1 - 2 * (qx * qx + qy * qy)) * ad)
 
     def truth(self) -> TruthState:
         """The true state now. For logs, tests and HIL_STATE_QUATERNION only."""

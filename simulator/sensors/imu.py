@@ -17,6 +17,11 @@ from simulator.rotation import Vec3
 from simulator.sensors.noise import Vec3Noise
 
 
+# Full-scale ranges (PX4's simulated IMU FIFO: ±16 g, ±2000 deg/s; mavlink-sitl.md §1.3).
+ACCEL_RANGE = 16.0 * 9.80665  # [m/s²]
+GYRO_RANGE = math.radians(2000.0)  # [rad/s]
+
+
 @dataclass(frozen=True, slots=True)
 class ImuNoise:
     """IMU noise parameters. Defaults mix the current Gazebo Classic IMU with the pre-2025 iris bias model."""
@@ -98,4 +103,7 @@ class Imu:
         n = self._rng.standard_normal(k).tolist() if k else []  # tolist(): Python floats, one C call
         accel = self._accel.apply(specific_force_frd, n, 0, dt_s)
         gyro = self._gyro.apply(omega_frd, n, self._accel.n_draws, dt_s)
+        a, g = ACCEL_RANGE, GYRO_RANGE  # a real IMU saturates at its full-scale range
+        accel = (min(max(accel[0], -a), a), min(max(accel[1], -a), a), min(max(accel[2], -a), a))
+        gyro = (min(max(gyro[0], -g), g), min(max(gyro[1], -g), g), min(max(gyro[2], -g), g))
         return ImuSample(time_us=time_us, accel_frd=accel, gyro_frd=gyro)

@@ -1,6 +1,8 @@
 """SimCore: sensors stepped with the physics on integer-µs time; seeds reproduce runs (GIVEN / WHEN / THEN)."""
 from __future__ import annotations
 
+import pytest
+
 from simulator.core import SensorConfig, SimCore
 from simulator.environment import Disturbance, DisturbanceMode, Environment, Wind
 
@@ -50,6 +52,20 @@ def test_noise_free_sensors_read_the_truth_at_hover():
     # WHEN one step is taken
     frame = core.step(core.command, 4000)
     truth = core.truth()
-    # THEN the IMU reads exactly the ideal specific force and rate
-    assert frame.imu.accel_frd == truth.specific_force_frd
+    # THEN the IMU reads the ideal specific force (interval mean = instantaneous value at an equilibrium) and rate
+    assert frame.imu.accel_frd == pytest.approx(truth.specific_force_frd, abs=1e-9)
     assert frame.imu.gyro_frd == truth.omega_frd
+
+
+def test_accelerometer_sees_the_touchdown_impulse():
+    # GIVEN ideal sensors and a vehicle falling onto the ground at ~1 m/s with rotors stopped
+    core = SimCore(sensors=SensorConfig.noise_free(), seed=0)
+    core.reset_state((0, 0, -0.05), (0, 0, 1.0), (1.0, 0.0, 0.0, 0.0), (0, 0, 0), (0, 0, 0), 0.0)
+    # WHEN it lands
+    frames = [core.step((0, 0, 0, 0), 4000) for _ in range(30)]
+    # THEN one IMU sample shows the stop as a large upward specific force (delta-v / dt), then −g at rest;
+    # before it, free fall reads ~0
+    z = [f.imu.accel_frd[2] for f in frames]
+    assert core.plant.on_ground
+    assert min(z) < -100.0  # ~1 m/s stopped within one 4 ms sample: ≈ −250 m/s² − g
+    assert abs(z[0]) < 1e-6 and z[-1] == pytest.approx(-9.8, abs=1e-9)
