@@ -93,6 +93,7 @@ class Autopilot:
         self.log = FlightLog(Path(args.log_dir) / "flight.csv") if args.log_dir else None
         self.takeoff_at_us: int | None = None
         self._n = 0
+        self._text_id = 0
 
     # ------------------------------------------------------------------ simulator link
     def poll(self, timeout_s: float) -> None:
@@ -309,9 +310,9 @@ class Autopilot:
         if v.mode_changed:
             self._heartbeat_now()
         for severity, text in v.statustexts:
-            st = M.MAVLink_statustext_message(severity, text.encode()[:50])
-            for link in self.gcs:
-                link.send(st)
+            for st in self._statustext_chunks(severity, text):
+                for link in self.gcs:
+                    link.send(st)
             if self.log is not None:
                 self.log.event(max(v.last_time_us, 0), text)
             log.info("statustext: %s", text)
@@ -324,6 +325,17 @@ class Autopilot:
             if msg is not None:
                 for link in self.gcs:
                     link.send(msg)
+
+    def _statustext_chunks(self, severity: int, text: str) -> list:
+        """STATUSTEXT holds 50 characters; longer texts go out in chunks sharing one id (MAVLink 2 chunk_seq)."""
+        raw = text.encode("ascii", errors="replace")
+        if len(raw) <= 50:
+            return [M.MAVLink_statustext_message(severity, raw)]
+        self._text_id = self._text_id % 65535 + 1
+        chunks = [raw[i:i + 50] for i in range(0, len(raw), 50)]
+        if len(chunks[-1]) == 50:
+            chunks.append(b"")  # a short (here empty) chunk marks the end
+        return [M.MAVLink_statustext_message(severity, c, self._text_id, k) for k, c in enumerate(chunks)]
 
     def run(self) -> None:
         while not self.stop:

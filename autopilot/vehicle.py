@@ -70,7 +70,7 @@ class Vehicle:
         try:
             ctlparams.check(trial, self.model.tau_motor)
         except ValueError as e:
-            raise ParamError(f"{name} = {value:g} refused: {e}") from None
+            raise ParamError(f"{name}={value:g}: {e}") from None
         return v
 
     def _param_changed(self, name: str, value: float) -> None:
@@ -193,7 +193,6 @@ class Vehicle:
         self._drain_events()
         self.mode_changed = True
         if why:
-            self.statustexts.append((SEV_WARNING, why))
             return TEMPORARILY_REJECTED, why
         return ACCEPTED, ""
 

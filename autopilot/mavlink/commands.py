@@ -69,6 +69,8 @@ class CommandHandler:
             self.counts["duplicates"] += 1
             return CommandOutcome(hit[1].result, hit[1].reason, hit[1].send_messages, duplicate=True)
         out = self._execute(cmd)
+        if out.result != ACCEPTED and out.reason:  # every refusal tells the person why
+            self.v.statustexts.append((4, out.reason))
         if len(self._recent) > 64:  # bounded memory
             self._recent = {k: t for k, t in self._recent.items() if now_s - t[0] <= DUPLICATE_WINDOW_S}
         self._recent[key] = (now_s, out)
@@ -132,5 +134,4 @@ class CommandHandler:
         return CommandOutcome(UNSUPPORTED, f"command {cmd} not supported")
 
     def _deny(self, reason: str) -> CommandOutcome:
-        self.v.statustexts.append((4, reason))
         return CommandOutcome(DENIED, reason)

@@ -60,12 +60,12 @@ class ParamProtocol:
             return [], f"param set refused: unknown parameter {name!r}"
         d = self.store.defs[name]
         if msg.param_type != TYPE_OF[d.type]:
-            return [self.value_msg(name)], (f"param set refused: {name} is {d.type}, got type {msg.param_type}")
+            return [self.value_msg(name)], f"param refused: {name} is {d.type}, got type {msg.param_type}"
         try:
             value = self.check(name, msg.param_value)
             if d.type == INT32:
                 value = float(int(value))
             self.store.set(name, value, armed=False)  # armed-ness was checked by self.check
         except ParamError as e:
-            return [self.value_msg(name)], f"param set refused: {e}"
+            return [self.value_msg(name)], f"param refused: {e}"
         return [self.value_msg(name)], ""

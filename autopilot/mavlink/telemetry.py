@@ -202,9 +202,7 @@ def battery_status(v):
 
 def debug_vect(v):
     f = v.flight
-    if f is None:
-        return None
-    d = f.d_hat
+    d = f.d_hat if f is not None and v.commander.armed else (0.0, 0.0, 0.0)  # the observer is reset on the ground
     return m.MAVLink_debug_vect_message(b"NDO_DHAT", max(v.last_time_us, 0), d[0], d[1], d[2])
 
 

@@ -35,6 +35,7 @@ def start_sitl(tmp_path: Path, *extra: str, speed: float = 1.0) -> Sitl:
     base = random.randrange(20000, 60000, 10)
     hil, gcs, api = base, base + 1, base + 2
     log_dir = tmp_path / "log"
+    tmp_path.mkdir(parents=True, exist_ok=True)
     cmd = [sys.executable, "-m", "ground.sitl", "--speed-factor", str(speed), "--log-dir", str(log_dir),
            "--port", str(hil), "--gcs-port", str(gcs), "--api-port", str(api), "--seed", "2", "--quiet", *extra]
     proc = subprocess.Popen(cmd)
