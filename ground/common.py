@@ -4,6 +4,7 @@ from __future__ import annotations
 import asyncio
 from typing import AsyncIterator, Awaitable, Callable, TypeVar
 
+from mavsdk import LogLevel, log_subscribe
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 
 T = TypeVar("T")
@@ -13,8 +14,16 @@ class GroundTimeout(TimeoutError):
     """A wait that did not finish in time; the message says what was awaited."""
 
 
-async def connect(url: str = "udpin://127.0.0.1:14540", timeout_s: float = 10.0) -> tuple[Mavsdk, object]:
+def quiet_mavsdk(min_level: LogLevel = LogLevel.WARN) -> None:
+    """Drop MAVSDK's own console messages below min_level (its DEBUG/INFO lines drown a script's output)."""
+    log_subscribe(lambda level, message, file, line: level < min_level)
+
+
+async def connect(url: str = "udpin://127.0.0.1:14540", timeout_s: float = 10.0,
+                  quiet: bool = True) -> tuple[Mavsdk, object]:
     """Open a MAVSDK ground-station instance on ``url`` and return (mavsdk, first autopilot system)."""
+    if quiet:
+        quiet_mavsdk()
     mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     await mavsdk.add_any_connection(url)
     system = await mavsdk.first_autopilot(timeout_s=timeout_s)

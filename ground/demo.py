@@ -1,0 +1,93 @@
+#!/usr/bin/env python3
+"""The SITL demo: start both processes, fly a MAVSDK takeoff to 1 m, hover, land; print a summary (telemetry and
+truth) and write a plot.
+
+    python -m ground.demo [--out out/demo] [--hover 10] [--speed-factor 1] [--identity GENERIC|PX4]
+"""
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from ground.takeoff_hover_land import fly, plot
+
+
+def _read_csv(path: Path) -> tuple[dict, list]:
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    rows = [ln.split(",") for ln in lines[1:] if not ln.startswith("#") and ln.count(",") == len(header) - 1]
+    events = [(int(ln[2:].split(" ", 1)[0]), ln[2:].split(" ", 1)[1]) for ln in lines[1:] if ln.startswith("# ")]
+    cols = {}
+    for i, name in enumerate(header):
+        try:
+            cols[name] = np.array([r[i] for r in rows], dtype=float)
+        except ValueError:
+            cols[name] = np.array([r[i] for r in rows])
+    return cols, events
+
+
+def truth_hover_error(log_dir: Path, window_s: tuple[float, float], alt: float) -> dict:
+    """True altitude error over the hover window (sim time = wall time from the takeoff at speed factor 1)."""
+    truth, _ = _read_csv(log_dir / "truth.csv")
+    _, events = _read_csv(log_dir / "flight.csv")
+    t0 = next(t for t, text in events if "-> takeoff" in text)
+    w = (truth["time_us"] >= t0 + window_s[0] * 1e6) & (truth["time_us"] <= t0 + window_s[1] * 1e6)
+    h = -truth["pos_d"][w]
+    xy = np.stack([truth["pos_n"][w], truth["pos_e"][w]], axis=1)
+    return {"truth_mean_err_m": float(h.mean() - alt), "truth_max_err_m": float(np.abs(h - alt).max()),
+            "truth_xy_radius_m": float(np.linalg.norm(xy - xy.mean(axis=0), axis=1).max()), "n": int(w.sum())}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out/demo")
+    ap.add_argument("--hover", type=float, default=10.0)
+    ap.add_argument("--speed-factor", type=float, default=1.0)
+    ap.add_argument("--identity", choices=["GENERIC", "PX4"], default="GENERIC")
+    ap.add_argument("--seed", type=int, default=1)
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    log_dir = out / "log"
+    cmd = [sys.executable, "-m", "ground.sitl", "--log-dir", str(log_dir), "--speed-factor", str(a.speed_factor),
+           "--seed", str(a.seed), "--param", f"MAV_IDENTITY={1 if a.identity == 'PX4' else 0}", "--quiet",
+           "--params-file", str(out / "params.json")]
+    print(f"starting the SITL: {' '.join(cmd[1:])}", flush=True)
+    sitl = subprocess.Popen(cmd)
+    try:
+        time.sleep(0.5)
+        s = asyncio.run(fly("udpin://127.0.0.1:14540", alt=1.0, hover_s=a.hover, timeout_s=60.0))
+    finally:
+        sitl.send_signal(signal.SIGTERM)
+        sitl.wait(timeout=20)
+    plot(s, 1.0, str(out / "takeoff_hover_land.png"))
+    t = truth_hover_error(log_dir, s.hover_window, 1.0) if a.speed_factor == 1.0 else {}
+    (out / "summary.json").write_text(json.dumps({**asdict(s), **t}, indent=1))
+    print("\n=== trirotor-sitl demo: MAVSDK takeoff to 1 m, hover, land ===")
+    print(f"autopilot identity      {s.autopilot_type}")
+    print(f"discovered / healthy    {s.discovered_s:.2f} s / {s.healthy_s:.2f} s later")
+    print(f"takeoff to 1 m          within 0.05 m {s.takeoff_reached_s:.2f} s after the command")
+    print(f"hover {a.hover:.0f} s, telemetry   mean error {100 * s.hover_mean_err_m:+.1f} cm, "
+          f"max |error| {100 * s.hover_max_err_m:.1f} cm")
+    if t:
+        print(f"hover {a.hover:.0f} s, truth       mean error {100 * t['truth_mean_err_m']:+.1f} cm, "
+              f"max |error| {100 * t['truth_max_err_m']:.1f} cm, horizontal hold radius "
+              f"{100 * t['truth_xy_radius_m']:.1f} cm")
+    print(f"land                    landed and disarmed {s.landed_disarmed_s:.2f} s after the command")
+    print(f"actions                 {', '.join(f'{k}: {v}' for k, v in s.actions.items())}")
+    print(f"plot                    {out / 'takeoff_hover_land.png'}")
+    print(f"logs                    {log_dir} (truth.csv, flight.csv), summary {out / 'summary.json'}")
+    return 0 if all(v == "SUCCESS" for v in s.actions.values()) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
