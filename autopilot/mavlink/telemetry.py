@@ -106,6 +106,7 @@ def sys_status(v):
             health |= (S.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | S.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
                        | S.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL | S.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
                        | S.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
+    health |= S.MAV_SYS_STATUS_GEOFENCE  # no fence is configured, so it is never breached (MAVProxy reads this)
     b = v.battery
     if b is not None and b.remaining >= v.params["COM_ARM_BAT_MIN"]:
         health |= S.MAV_SYS_STATUS_SENSOR_BATTERY
