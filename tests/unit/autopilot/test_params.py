@@ -1,0 +1,101 @@
+"""Parameters: declaration rules, validation, persistence; the PARAM protocol always answers (GIVEN / WHEN / THEN)."""
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+from pymavlink.dialects.v20 import common as m
+
+from autopilot.control.model import table1
+from autopilot.core.params import INT32, ParamDef, ParamError, ParamStore
+from autopilot.mavlink.param_protocol import ParamProtocol
+from autopilot.vehicle import Vehicle, vehicle_params
+
+
+def test_every_declared_parameter_is_valid_and_unique():
+    defs = vehicle_params()
+    names = [d.name for d in defs]
+    assert len(names) == len(set(names))
+    assert all(len(n) <= 16 for n in names)
+    assert {"MIS_TAKEOFF_ALT", "NDO_L_ROLL", "ATT_OMEGA_N", "ALT_KP", "POS_K", "COM_DISARM_LAND"} <= set(names)
+    assert all(d.description and d.min <= d.default <= d.max for d in defs)
+
+
+def test_bad_declarations_are_refused():
+    with pytest.raises(ValueError, match="16"):
+        ParamDef("A_NAME_FAR_TOO_LONG", 1, 0, 2, "", "x")
+    with pytest.raises(ValueError, match="outside"):
+        ParamDef("X", 5, 0, 2, "", "x")
+    with pytest.raises(ValueError, match="twice"):
+        ParamStore([ParamDef("X", 1, 0, 2, "", "x"), ParamDef("X", 1, 0, 2, "", "x")])
+
+
+def test_set_validates_and_persists_atomically(tmp_path):
+    store = ParamStore([ParamDef("ALT_KP", 4.0, 0.1, 50.0, "1/s^2", "kp"), ParamDef("N", 1, 0, 3, "", "n", INT32)])
+    store.load(tmp_path / "p.json")
+    for bad in (math.nan, math.inf, 100.0, -1.0):
+        with pytest.raises(ParamError):
+            store.set("ALT_KP", bad)
+    with pytest.raises(ParamError, match="integer"):
+        store.set("N", 1.5)
+    assert store["ALT_KP"] == 4.0
+    store.set("ALT_KP", 5.0)
+    assert json.loads((tmp_path / "p.json").read_text()) == {"ALT_KP": 5.0}
+    again = ParamStore([ParamDef("ALT_KP", 4.0, 0.1, 50.0, "1/s^2", "kp")])
+    assert again.load(tmp_path / "p.json") == [] and again["ALT_KP"] == 5.0
+
+
+def test_a_corrupt_or_out_of_range_file_never_stops_the_vehicle(tmp_path):
+    (tmp_path / "p.json").write_text('{"ALT_KP": 1000, "GONE": 1}')
+    store = ParamStore([ParamDef("ALT_KP", 4.0, 0.1, 50.0, "1/s^2", "kp")])
+    problems = store.load(tmp_path / "p.json")
+    assert len(problems) == 2 and store["ALT_KP"] == 4.0
+    (tmp_path / "p.json").write_text("{not json")
+    assert "unreadable" in store.load(tmp_path / "p.json")[0]
+
+
+@pytest.fixture
+def proto():
+    v = Vehicle(table1(), ParamStore(vehicle_params()))
+    return v, ParamProtocol(v.params, v.check_param)
+
+
+def _set(name, value, ptype=m.MAV_PARAM_TYPE_REAL32):
+    return m.MAVLink_param_set_message(1, 1, name.encode(), value, ptype)
+
+
+@pytest.mark.parametrize("name,value,ptype,needle", [
+    ("ALT_KP", 1000.0, m.MAV_PARAM_TYPE_REAL32, "outside"),
+    ("ALT_KP", math.nan, m.MAV_PARAM_TYPE_REAL32, "finite"),
+    ("NDO_L_ROLL", 10.0, m.MAV_PARAM_TYPE_REAL32, "3 * omega_n"),  # in range, but breaks the NDO gain rule
+    ("ATT_OMEGA_N", 10.0, m.MAV_PARAM_TYPE_REAL32, "3 * omega_n"),  # in range, makes L = 25 too slow
+    ("ATT_CTRL", 1.0, m.MAV_PARAM_TYPE_REAL32, "INT32"),  # wrong type
+])
+def test_refused_param_set_echoes_the_old_value_with_a_reason(proto, name, value, ptype, needle):
+    v, p = proto
+    old = v.params[name]
+    msgs, why = p.set(_set(name, value, ptype))
+    assert len(msgs) == 1 and msgs[0].param_value == old and needle in why
+    assert v.params[name] == old
+
+
+def test_accepted_param_set_is_echoed_and_rebuilds_the_controller(proto):
+    v, p = proto
+    before = v.fc
+    msgs, why = p.set(_set("ATT_OMEGA_N", 7.0))
+    assert why == "" and msgs[0].param_value == pytest.approx(7.0)
+    assert v.fc is not before and v.fc.attitude.gains.omega_n == 7.0
+    msgs, why = p.set(_set("ATT_CTRL", 3.0, m.MAV_PARAM_TYPE_INT32))
+    assert why == "" and v.fc.attitude.name == "cascade"
+
+
+def test_unknown_name_and_index_reads(proto):
+    v, p = proto
+    msgs, why = p.request_read(m.MAVLink_param_request_read_message(1, 1, b"NOPE", -1))
+    assert msgs == [] and "unknown" in why
+    msgs, why = p.request_read(m.MAVLink_param_request_read_message(1, 1, b"", 0))
+    assert len(msgs) == 1 and msgs[0].param_index == 0
+    p.request_list()
+    first, rest = p.pending(10), p.pending(1000)
+    assert len(first) == 10 and len(first) + len(rest) == len(v.params)
