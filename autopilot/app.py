@@ -303,9 +303,6 @@ class Autopilot:
 
     def service_gcs(self) -> None:
         """Telemetry due now, queued parameter values, STATUSTEXTs, immediate heartbeats on state changes."""
-        if not self.gcs:
-            self.vehicle.statustexts.clear()
-            return
         v = self.vehicle
         if v.mode_changed:
             self._heartbeat_now()

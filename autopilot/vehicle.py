@@ -93,9 +93,18 @@ class Vehicle:
         self.battery = b
 
     def reset_estimator(self) -> None:
+        """The simulator reset its world (HIL_SENSOR bit 31): restart the estimator and disarm; arming needs the
+        estimator healthy again."""
         if self.estimator is not None:
             self.estimator.reset()
-        self.statustexts.append((SEV_WARNING, "simulator reset: estimator restarted"))
+        self.est = None
+        self.home = None
+        if self.commander.armed:
+            self.commander.disarm(force=True)
+            self.mode_changed = True
+        self.commander.landed = True
+        self.commander.mode = Mode.IDLE
+        self.statustexts.append((SEV_WARNING, "simulator reset: estimator restarted, disarmed"))
 
     def step(self, imu: ImuSample, mag: MagSample | None, baro: BaroSample | None,
              dt_s: float) -> tuple[tuple[float, float, float], float, bool]:

@@ -6,7 +6,8 @@ autopilot answers a repeated timestamp from its cache, it does not run twice), a
 goes on with the last command and counts a lost exchange. ``speed_factor`` paces simulated time to the wall
 clock (1 = real time, 10 = ten times faster, 0 = as fast as possible). Before the first answer the simulator
 "freewheels" at real time so an autopilot that starts later sees a live sensor stream (like jMAVSim).
-``--no-lockstep`` runs free at the wall clock and never waits.
+``--no-lockstep`` runs free at the wall clock and never waits. SIGUSR1 resets the vehicle to rest on the ground at
+home; the next HIL_SENSOR carries the reset bit (``fields_updated`` bit 31).
 """
 from __future__ import annotations
 
@@ -83,6 +84,7 @@ class Simulation:
         self.armed = False
         self.last_act_us = -1
         self.got_first = False
+        self.reset_requested = False
         self._linked_at: tuple[float, int] | None = None  # (wall, sim µs) of the first actuator answer
         self.stop = False
         self.stats = {"steps": 0, "resends": 0, "lost": 0, "bad_datagrams": 0, "actuator_msgs": 0,
@@ -136,6 +138,13 @@ class Simulation:
         end_us = round(a.duration * 1e6) if a.duration > 0 else None
         delay = 0.0
         while not self.stop and (end_us is None or core.time_us < end_us):
+            if self.reset_requested:  # SIGUSR1: the vehicle back on the ground at home, time runs on
+                self.reset_requested = False
+                core.plant.reset()
+                self.cmd = (0.0, 0.0, 0.0, 0.0)
+                self.encoder.mark_reset()
+                frame = core.sample_sensors()
+                log.warning("simulation reset at t=%.3f s: HIL_SENSOR carries the reset bit", core.time_us * 1e-6)
             t_us = core.time_us
             w_start = time.perf_counter()
             self._send(self.encoder.encode(frame))
@@ -248,8 +257,12 @@ def main(argv: list[str] | None = None) -> int:
     def _stop(signum, frame) -> None:  # noqa: ARG001
         sim.stop = True
 
+    def _reset(signum, frame) -> None:  # noqa: ARG001
+        sim.reset_requested = True
+
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGINT, _stop)
+    signal.signal(signal.SIGUSR1, _reset)
     # Keep the garbage collector out of the loop's deadlines: freeze what start-up allocated and collect rarely
     # (the loop allocates few cyclic objects; young-generation passes every 700 allocations cost ~0.1-1 ms).
     gc.collect()

@@ -117,3 +117,15 @@ def test_time_going_backwards_is_dropped_and_a_repeat_is_a_duplicate():
     assert dec.sensor(m2)[0] == "ok"
     assert dec.sensor(m2)[0] == "duplicate"
     assert dec.sensor(m1)[0] == "dropped" and dec.drops["time_backwards"] == 1
+
+
+def test_reset_bit_reaches_the_autopilot_and_is_sent_once():
+    # GIVEN a simulator reset marked on the encoder
+    core = SimCore(seed=1)
+    enc = SensorEncoder()
+    enc.encode(core.step(core.command, 4000))
+    enc.mark_reset()
+    first, second = enc.encode(core.step(core.command, 4000)), enc.encode(core.step(core.command, 4000))
+    # THEN the next HIL_SENSOR carries bit 31 and the autopilot decodes it as a reset, the one after does not
+    dec = HilDecoder()
+    assert dec.sensor(_wire(first))[0] == "reset" and dec.sensor(_wire(second))[0] == "ok"

@@ -55,3 +55,34 @@ def test_takeoff_and_hover_on_noisy_sensors_against_truth(tmp_path):
     for e_axis, t_axis in ((er, tr), (ep, tp), (ey, ty)):
         diff = wrap(np.interp(tt, te, np.unwrap(e_axis)) - t_axis)
         assert np.sqrt((diff ** 2).mean()) <= np.radians(1.0), np.degrees(np.sqrt((diff ** 2).mean()))
+
+
+def test_simulator_reset_bit_restarts_the_estimator_and_disarms(tmp_path):
+    import signal
+    import time
+    # GIVEN both processes flying (auto takeoff), started directly
+    port = random.randint(20000, 40000)
+    ap = subprocess.Popen([sys.executable, "-m", "autopilot", "--sim", f"udpin:127.0.0.1:{port}", "--gcs", "none",
+                           "--auto-takeoff", "1.0", "--log-dir", str(tmp_path)],
+                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    sim = subprocess.Popen([sys.executable, "-m", "simulator", "--connect", f"udpout:127.0.0.1:{port}",
+                            "--speed-factor", "4", "--log-dir", str(tmp_path)],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(3.0)  # ≈ 12 s simulated: airborne
+        # WHEN the simulator resets (SIGUSR1)
+        sim.send_signal(signal.SIGUSR1)
+        time.sleep(1.0)
+    finally:
+        sim.terminate()
+        sim.wait(timeout=10)
+        ap.terminate()
+        ap.wait(timeout=10)
+    _, events = read_csv(tmp_path / "flight.csv")
+    texts = [t for _, t in events]
+    # THEN the autopilot saw the reset bit, restarted its estimator and disarmed (it had been airborne)
+    assert "airborne" in texts, texts
+    assert any(t.startswith("simulator reset") for t in texts), texts
+    flight, _ = read_csv(tmp_path / "flight.csv")
+    t_reset = next(t for t, text in events if text.startswith("simulator reset"))
+    assert (flight["armed"][flight["time_us"] > t_reset + 100_000] == 0).all()
