@@ -34,7 +34,7 @@ from autopilot.mavlink.commands import CommandHandler, from_command_int, from_co
 from autopilot.mavlink.gcs import GcsLink
 from autopilot.mavlink.hil_codec import HilDecoder, encode_actuators
 from autopilot.mavlink.param_protocol import ParamProtocol
-from autopilot.mavlink.transport import open_transport
+from autopilot.mavlink.transport import FrameParser, open_transport
 from autopilot.vehicle import Vehicle, vehicle_params
 
 log = logging.getLogger("autopilot")
@@ -81,8 +81,7 @@ class Autopilot:
         self.commands = CommandHandler(self.vehicle, self.scheduler)
         self.param_proto = ParamProtocol(self.params, self.vehicle.check_param)
         self.decoder = HilDecoder()
-        self._stream_parser = mavlink2.MAVLink(None)
-        self._stream_parser.robust_parsing = True
+        self._sim_parser = FrameParser(self.sim.is_stream)
         self._sim_key: tuple[int, int] | None = None  # (sysid, compid) of the simulator
         self._sim_src: object = None  # its address (None on a serial line)
         self._sim_heard = 0.0  # [s] wall time it was last heard
@@ -108,18 +107,8 @@ class Autopilot:
         self.service_gcs()
 
     def _read_sim(self) -> None:
-        stream = self.sim.is_stream
         for data, src in self.sim.recv():
-            if stream:  # a byte stream: one persistent parser, frames may span reads
-                parser = self._stream_parser
-            else:  # a datagram: fresh parser state, garbage costs at most this datagram
-                parser = mavlink2.MAVLink(None)
-                parser.robust_parsing = True
-            try:
-                msgs = parser.parse_buffer(data) or []
-            except Exception:  # robust parsing should not raise; never let a datagram take the loop down
-                self.counts["parse_exceptions"] += 1
-                continue
+            msgs = self._sim_parser.parse(data)
             for m in msgs:
                 if m.get_msgId() < 0:
                     self.counts["bad_data"] += 1

@@ -12,7 +12,7 @@ from collections import Counter
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.mavlink.transport import open_transport
+from autopilot.mavlink.transport import FrameParser, open_transport
 
 log = logging.getLogger(__name__)
 
@@ -24,8 +24,7 @@ class GcsLink:
         self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.counts: Counter[str] = Counter()
         self.last_gcs_heartbeat_s: float | None = None  # [s] wall time of the last GCS/API heartbeat
-        self._stream_parser = mavlink2.MAVLink(None)
-        self._stream_parser.robust_parsing = True
+        self._parser = FrameParser(self.transport.is_stream)
 
     def fileno(self) -> int:
         return self.transport.fileno()
@@ -41,16 +40,7 @@ class GcsLink:
         """Valid messages from up to ``budget`` datagrams (garbage counted and dropped)."""
         out = []
         for data, src in self.transport.recv(budget):
-            if self.transport.is_stream:
-                parser = self._stream_parser
-            else:
-                parser = mavlink2.MAVLink(None)
-                parser.robust_parsing = True
-            try:
-                msgs = parser.parse_buffer(data) or []
-            except Exception:
-                self.counts["parse_exceptions"] += 1
-                continue
+            msgs = self._parser.parse(data)
             valid = False
             for msg in msgs:
                 mid = msg.get_msgId()

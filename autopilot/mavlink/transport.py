@@ -164,6 +164,34 @@ class SerialTransport(Transport):
         os.close(self.fd)
 
 
+class FrameParser:
+    """MAVLink frames from received chunks: fresh parser state per datagram (garbage costs at most its own
+    datagram, reliability.md §5), one persistent parser for a byte stream (frames may span reads)."""
+
+    def __init__(self, is_stream: bool) -> None:
+        from pymavlink.dialects.v20 import common as mavlink2
+        self._new = mavlink2.MAVLink
+        self.is_stream = is_stream
+        self._stream = self._fresh()
+        self.exceptions = 0
+
+    def _fresh(self):
+        p = self._new(None)
+        p.robust_parsing = True
+        return p
+
+    def parse(self, data: bytes) -> list:
+        """Messages in ``data``, BAD_DATA included (msgId < 0); never raises."""
+        parser = self._stream if self.is_stream else self._fresh()
+        try:
+            return parser.parse_buffer(data) or []
+        except Exception:  # robust parsing should not raise; never let a chunk take the loop down
+            self.exceptions += 1
+            if self.is_stream:
+                self._stream = self._fresh()
+            return []
+
+
 def open_transport(url: str) -> Transport:
     ep = parse_url(url)
     return SerialTransport(ep) if ep.kind == "serial" else UdpTransport(ep)
