@@ -184,6 +184,8 @@ class Autopilot:
             v.reset_estimator()
         dt_s = (imu.time_us - v.last_time_us) * 1e-6 if v.last_time_us >= 0 else 0.004
         self._auto_mission(imu.time_us)
+        heard = [l.last_gcs_heartbeat_s for l in self.gcs if l.last_gcs_heartbeat_s is not None]
+        v.gcs_age_s = time.monotonic() - max(heard) if heard else None  # links to people run on wall time
         rotors, tilt, armed = v.step(imu, mag, baro, dt_s)
         reply = encode_actuators(imu.time_us, rotors, tilt, armed, True, self.model).pack(self.sim_mav)
         self.cached_reply = reply
@@ -227,7 +229,7 @@ class Autopilot:
     def handle_gcs(self, link: GcsLink, msg) -> None:
         mid = msg.get_msgId()
         if mid == M.MAVLINK_MSG_ID_HEARTBEAT:
-            if msg.type == M.MAV_TYPE_GCS or msg.get_srcComponent() in (M.MAV_COMP_ID_MISSIONPLANNER, 190):
+            if msg.type == M.MAV_TYPE_GCS:  # a ground station (QGC, MAVProxy, MAVSDK as GCS) is alive
                 link.last_gcs_heartbeat_s = time.monotonic()
             return
         if not self._for_us(msg):

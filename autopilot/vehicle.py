@@ -11,6 +11,7 @@ import math
 from autopilot.commander import params as cparams
 from autopilot.commander.checks import BatteryState, prearm_failures
 from autopilot.commander.commander import Commander, CommanderOutput
+from autopilot.commander.failsafe import FAILSAFE_PARAMS, Action, FailsafeInputs, FailsafeMonitor
 from autopilot.commander.modes import AIRBORNE, Mode
 from autopilot.control import params as ctlparams
 from autopilot.control.attitude import make_attitude_controller
@@ -27,12 +28,10 @@ ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
 # MAV_SEVERITY
 SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = 2, 4, 5, 6
 
-FAILURE_TILT_RAD = math.radians(60.0)  # attitude beyond this while flying: loss of control (crash)
-
 
 def vehicle_params() -> list[ParamDef]:
     from autopilot.mavlink.identity import PARAMS as LINK_PARAMS
-    return [*ctlparams.PARAMS, *cparams.PARAMS, *LINK_PARAMS]
+    return [*ctlparams.PARAMS, *cparams.PARAMS, *FAILSAFE_PARAMS, *LINK_PARAMS]
 
 
 class Vehicle:
@@ -52,6 +51,9 @@ class Vehicle:
         self.flight: FlightOutput | None = None
         self.last_time_us = -1
         self.mode_changed = False  # set on any arm/mode change (the app sends a HEARTBEAT at once)
+        self.failsafe = FailsafeMonitor(params.values)
+        self.failsafe_action = Action.NONE  # the action applied for the current failsafe condition
+        self.gcs_age_s: float | None = None  # [s] wall time since the last GCS heartbeat (set by the app)
         params.on_change(self._param_changed)
 
     # ------------------------------------------------------------------ parameters
@@ -75,6 +77,7 @@ class Vehicle:
 
     def _param_changed(self, name: str, value: float) -> None:
         self.commander.p = cparams.commander_params(self.params.values)
+        self.failsafe.p = dict(self.params.values)
         if name in {d.name for d in ctlparams.PARAMS}:
             # gains are frozen dataclasses: rebuild the controller (its integrators restart; the NDO re-initialises)
             self.fc = self._make_controller()
@@ -126,7 +129,8 @@ class Vehicle:
         was = (cmdr.armed, cmdr.mode)
         out = self.out = cmdr.update(t_us, est)
         self._drain_events()
-        self._failure_detector(est)
+        self._failsafes(t_us, est)
+        out = self.out = cmdr.update(t_us, est) if (cmdr.armed, cmdr.mode) != (out.armed, out.mode) else out
         if (cmdr.armed, cmdr.mode) != was:
             self.mode_changed = True
         if not cmdr.armed:
@@ -143,16 +147,36 @@ class Vehicle:
         fo = self.flight = self.fc.update(state, out.setpoint, max(dt_s, 1e-4))
         return fo.rotor_speed_cmd, fo.tilt_cmd, True
 
-    def _failure_detector(self, est: StateEstimate) -> None:
+    def _failsafes(self, t_us: int, est: StateEstimate) -> None:
+        """Evaluate the failsafe monitor and apply a new, more severe action once (termination is final)."""
         cmdr = self.commander
-        if not cmdr.armed or cmdr.mode not in AIRBORNE:
-            return
         roll, pitch, _ = euler_from_quat(est.q_ned_frd)
-        if abs(roll) > FAILURE_TILT_RAD or abs(pitch) > FAILURE_TILT_RAD:
+        n, e = est.pos_ned[0] - cmdr.home_ne[0], est.pos_ned[1] - cmdr.home_ne[1]
+        b = self.battery
+        d = self.failsafe.update(FailsafeInputs(
+            t_s=t_us * 1e-6, armed=cmdr.armed, airborne=cmdr.armed and not cmdr.landed, position_ok=est.health.position_ok,
+            estimator_ok=est.health.attitude_ok and est.health.height_ok, gcs_age_s=self.gcs_age_s,
+            battery_remaining=b.remaining if b is not None else None, tilt_rad=max(abs(roll), abs(pitch)),
+            dist_home_m=math.hypot(n, e), height_m=-est.pos_ned[2]))
+        for ev in d.events:
+            self.statustexts.append((SEV_CRITICAL if "cleared" not in ev else SEV_NOTICE, ev))
+        if d.action <= self.failsafe_action:
+            if d.action is Action.NONE:
+                self.failsafe_action = Action.NONE
+            return
+        self.failsafe_action = d.action
+        why = d.reasons[0] if d.reasons else ""
+        if d.action is Action.TERMINATE:
             self.crashed = True
-            cmdr.disarm(force=True)
+            if cmdr.armed:
+                cmdr.disarm(force=True)
+                self.statustexts.append((SEV_CRITICAL, f"flight terminated ({why}): motors cut"))
             self.mode_changed = True
-            self.statustexts.append((SEV_CRITICAL, "loss of control: attitude beyond 60 deg, motors cut"))
+        elif d.action in (Action.HOLD, Action.RTL, Action.LAND) and cmdr.armed and not cmdr.landed:
+            mode = {Action.HOLD: Mode.HOLD, Action.RTL: Mode.RTL, Action.LAND: Mode.LAND}[d.action]
+            if cmdr.mode is not mode and self.set_mode(mode)[0] != ACCEPTED and mode is not Mode.LAND:
+                self.set_mode(Mode.LAND)
+            self.statustexts.append((SEV_CRITICAL, f"failsafe action: {mode.value} ({why})"))
 
     def _drain_events(self) -> None:
         for ev in self.commander.events:

@@ -1,0 +1,118 @@
+"""Failsafe decisions (pure): a function of the inputs and the time, unit-tested table by table with injected time.
+
+Each monitored condition proposes an action; the most severe wins (NONE < WARN < HOLD < RTL < LAND < TERMINATE),
+and termination is final (PX4 failsafe engine rules, reliability.md §1). Levels latch: once a battery level or a
+loss of control has been reached it does not clear on noise (battery hysteresis). Thresholds and actions are
+parameters (``FAILSAFE_PARAMS``); times are seconds of whichever clock the input comes from: vehicle time for
+the vehicle's own signals, wall time for the link to people (the caller computes the GCS heartbeat age).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+from autopilot.core.params import INT32, ParamDef
+
+
+class Action(IntEnum):
+    NONE = 0
+    WARN = 1
+    HOLD = 2
+    RTL = 3
+    LAND = 4
+    TERMINATE = 5
+
+
+# NAV_DLL_ACT-style selector → action
+GCS_ACTIONS = {0: Action.NONE, 1: Action.HOLD, 2: Action.RTL, 3: Action.LAND}
+
+FAILSAFE_PARAMS = [
+    ParamDef("COM_DL_LOSS_T", 5.0, 1.0, 120.0, "s", "GCS heartbeat loss time before the GCS failsafe"),
+    ParamDef("NAV_DLL_ACT", 0, 0, 3, "", "GCS loss action: 0 none, 1 hold, 2 RTL, 3 land", INT32),
+    ParamDef("BAT_LOW_THR", 0.25, 0.05, 0.6, "", "Battery remaining: warn below this"),
+    ParamDef("BAT_CRIT_THR", 0.15, 0.03, 0.5, "", "Battery remaining: land (COM_LOW_BAT_ACT) below this"),
+    ParamDef("BAT_EMERGEN_THR", 0.07, 0.01, 0.3, "", "Battery remaining: land now below this"),
+    ParamDef("FD_FAIL_ANGLE", 60.0, 20.0, 180.0, "deg", "Loss of control: roll or pitch beyond this ..."),
+    ParamDef("FD_FAIL_TIME", 0.3, 0.02, 5.0, "s", "... for this long terminates the flight"),
+    ParamDef("GF_MAX_HOR_DIST", 0.0, 0.0, 10000.0, "m", "Geofence radius from home (0 = off)"),
+    ParamDef("GF_ACTION", 3, 1, 5, "", "Geofence breach action: 1 warn, 2 hold, 3 RTL, 4 land, 5 terminate", INT32),
+    ParamDef("COM_POS_FS_ACT", 4, 2, 5, "", "Position (GPS) loss action in position modes: 4 land, 5 terminate",
+             INT32),
+]
+
+
+@dataclass(frozen=True, slots=True)
+class FailsafeInputs:
+    t_s: float  # [s] vehicle time
+    armed: bool
+    airborne: bool
+    position_ok: bool  # horizontal position valid (GPS)
+    estimator_ok: bool  # attitude and height valid
+    gcs_age_s: float | None  # [s] wall time since the last GCS heartbeat; None = never connected (no failsafe)
+    battery_remaining: float | None  # [-] 0..1; None = unknown
+    tilt_rad: float  # [rad] max(|roll|, |pitch|)
+    dist_home_m: float  # [m] horizontal distance from home
+    height_m: float  # [m] above home
+
+
+@dataclass
+class Decision:
+    action: Action
+    reasons: list[str] = field(default_factory=list)  # the conditions behind the action, most severe first
+    events: list[str] = field(default_factory=list)  # new conditions (and clearings) since the last update
+
+
+class FailsafeMonitor:
+    def __init__(self, values: dict[str, float]) -> None:
+        self.p = dict(values)
+        self.terminated = False
+        self._battery_level = Action.NONE  # latched
+        self._battery_emergency = False  # latched
+        self._tilt_since: float | None = None
+        self._active: set[str] = set()
+
+    def update(self, i: FailsafeInputs) -> Decision:
+        p = self.p
+        cands: list[tuple[Action, str]] = []
+        if i.armed and i.airborne:
+            # loss of control → termination (final)
+            if i.tilt_rad > math.radians(p["FD_FAIL_ANGLE"]):
+                if self._tilt_since is None:
+                    self._tilt_since = i.t_s
+                if i.t_s - self._tilt_since >= p["FD_FAIL_TIME"]:
+                    self.terminated = True
+            else:
+                self._tilt_since = None
+            if not i.estimator_ok:
+                cands.append((Action.LAND, "estimator unhealthy"))
+            if not i.position_ok:
+                cands.append((Action(int(p["COM_POS_FS_ACT"])), "position lost (no GPS)"))
+            if i.gcs_age_s is not None and i.gcs_age_s >= p["COM_DL_LOSS_T"]:
+                act = GCS_ACTIONS[int(p["NAV_DLL_ACT"])]
+                cands.append((act if act is not Action.NONE else Action.WARN, "GCS link lost"))
+            if p["GF_MAX_HOR_DIST"] > 0 and i.dist_home_m > p["GF_MAX_HOR_DIST"]:
+                cands.append((Action(int(p["GF_ACTION"]) if int(p["GF_ACTION"]) > 1 else 1), "geofence radius"))
+            if i.height_m > p["GF_MAX_VER_DIST"]:
+                cands.append((Action(int(p["GF_ACTION"]) if int(p["GF_ACTION"]) > 1 else 1), "geofence height"))
+        if i.battery_remaining is not None:
+            level = (Action.LAND if i.battery_remaining < p["BAT_CRIT_THR"] else
+                     Action.WARN if i.battery_remaining < p["BAT_LOW_THR"] else Action.NONE)
+            emergency = i.battery_remaining < p["BAT_EMERGEN_THR"]
+            self._battery_level = max(self._battery_level, level)  # latched: no flapping on noise
+            if emergency:
+                self._battery_level = Action.LAND
+                self._battery_emergency = True
+            if self._battery_level is Action.LAND:
+                name = "battery emergency" if self._battery_emergency else "battery critical"
+                cands.append((Action.LAND if i.airborne else Action.WARN, name))
+            elif self._battery_level is Action.WARN:
+                cands.append((Action.WARN, "battery low"))
+        if self.terminated:
+            cands.append((Action.TERMINATE, "loss of control"))
+        cands.sort(key=lambda c: -c[0])
+        names = {n for _, n in cands}
+        events = [f"failsafe: {n}" for n in sorted(names - self._active)]
+        events += [f"failsafe cleared: {n}" for n in sorted(self._active - names)]
+        self._active = names
+        return Decision(cands[0][0] if cands else Action.NONE, [n for _, n in cands], events)

@@ -1,0 +1,94 @@
+"""Failsafe decisions, table by table with injected time (PX4 failsafe_test style)."""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import pytest
+
+from autopilot.commander.failsafe import FAILSAFE_PARAMS, Action, FailsafeInputs, FailsafeMonitor
+from autopilot.commander.params import PARAMS as COMMANDER_PARAMS
+
+DEFAULTS = {d.name: d.default for d in FAILSAFE_PARAMS + COMMANDER_PARAMS}
+FLYING = FailsafeInputs(t_s=0.0, armed=True, airborne=True, position_ok=True, estimator_ok=True, gcs_age_s=0.5,
+                        battery_remaining=0.8, tilt_rad=0.1, dist_home_m=1.0, height_m=1.0)
+
+
+def monitor(**over) -> FailsafeMonitor:
+    return FailsafeMonitor({**DEFAULTS, **over})
+
+
+def test_nominal_flight_has_no_failsafe():
+    assert monitor().update(FLYING).action is Action.NONE
+
+
+@pytest.mark.parametrize("dll_act,expected", [(0, Action.WARN), (1, Action.HOLD), (2, Action.RTL), (3, Action.LAND)])
+def test_gcs_loss_acts_at_the_threshold_with_the_configured_action(dll_act, expected):
+    m = monitor(NAV_DLL_ACT=dll_act, COM_DL_LOSS_T=5.0)
+    assert m.update(replace(FLYING, gcs_age_s=4.99)).action is Action.NONE
+    d = m.update(replace(FLYING, gcs_age_s=5.0))
+    assert d.action is expected and d.events == ["failsafe: GCS link lost"]
+    # regained: cleared, with an event
+    d = m.update(replace(FLYING, gcs_age_s=0.2))
+    assert d.action is Action.NONE and d.events == ["failsafe cleared: GCS link lost"]
+
+
+def test_a_gcs_that_never_connected_triggers_nothing():
+    assert monitor(NAV_DLL_ACT=3).update(replace(FLYING, gcs_age_s=None)).action is Action.NONE
+
+
+def test_battery_levels_latch_without_flapping():
+    m = monitor()
+    assert m.update(replace(FLYING, battery_remaining=0.24)).action is Action.WARN
+    # noise back above the threshold does not clear it
+    assert m.update(replace(FLYING, battery_remaining=0.26)).action is Action.WARN
+    d = m.update(replace(FLYING, battery_remaining=0.14))
+    assert d.action is Action.LAND and "battery critical" in d.reasons
+    assert m.update(replace(FLYING, battery_remaining=0.16)).action is Action.LAND
+
+
+def test_critical_battery_land_is_not_overridden_by_a_later_gcs_loss_with_hold():
+    m = monitor(NAV_DLL_ACT=1)
+    m.update(replace(FLYING, battery_remaining=0.1))
+    d = m.update(replace(FLYING, battery_remaining=0.1, gcs_age_s=30.0))
+    assert d.action is Action.LAND and d.reasons[0] == "battery critical" and "GCS link lost" in d.reasons
+
+
+def test_loss_of_control_terminates_after_its_time_and_stays_terminated():
+    m = monitor(FD_FAIL_ANGLE=60.0, FD_FAIL_TIME=0.3)
+    tilt = math.radians(70.0)
+    assert m.update(replace(FLYING, t_s=10.0, tilt_rad=tilt)).action is Action.NONE
+    assert m.update(replace(FLYING, t_s=10.29, tilt_rad=tilt)).action is Action.NONE
+    assert m.update(replace(FLYING, t_s=10.30, tilt_rad=tilt)).action is Action.TERMINATE
+    # final: even upright, disarmed, everything fine
+    assert m.update(replace(FLYING, t_s=11.0, armed=False, airborne=False)).action is Action.TERMINATE
+
+
+def test_a_short_excursion_does_not_terminate():
+    m = monitor(FD_FAIL_TIME=0.3)
+    m.update(replace(FLYING, t_s=1.0, tilt_rad=math.radians(70)))
+    m.update(replace(FLYING, t_s=1.2, tilt_rad=0.1))
+    assert m.update(replace(FLYING, t_s=1.35, tilt_rad=math.radians(70))).action is Action.NONE
+
+
+@pytest.mark.parametrize("change,expected,reason", [
+    ({"position_ok": False}, Action.LAND, "position lost (no GPS)"),
+    ({"estimator_ok": False}, Action.LAND, "estimator unhealthy"),
+    ({"dist_home_m": 30.0}, Action.RTL, "geofence radius"),
+    ({"height_m": 11.0}, Action.RTL, "geofence height"),
+])
+def test_other_conditions(change, expected, reason):
+    d = monitor(GF_MAX_HOR_DIST=20.0).update(replace(FLYING, **change))
+    assert d.action is expected and d.reasons[0] == reason
+
+
+def test_most_severe_wins():
+    d = monitor(NAV_DLL_ACT=1, GF_MAX_HOR_DIST=20.0).update(
+        replace(FLYING, gcs_age_s=9.0, dist_home_m=30.0, position_ok=False))
+    assert d.action is Action.LAND and d.reasons[0] == "position lost (no GPS)"
+
+
+def test_on_the_ground_only_the_battery_warns():
+    ground = replace(FLYING, airborne=False, gcs_age_s=60.0, position_ok=False, battery_remaining=0.1)
+    d = monitor(NAV_DLL_ACT=3).update(ground)
+    assert d.action is Action.WARN and d.reasons == ["battery critical"]
