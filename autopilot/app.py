@@ -93,6 +93,7 @@ class Autopilot:
         self.takeoff_at_us: int | None = None
         self._n = 0
         self._text_id = 0
+        self._last_sensor_wall: float | None = None  # [s] wall time of the last accepted HIL_SENSOR
 
     # ------------------------------------------------------------------ simulator link
     def poll(self, timeout_s: float) -> None:
@@ -104,7 +105,19 @@ class Autopilot:
             if link in r:
                 for msg in link.receive():
                     self.handle_gcs(link, msg)
+        self._sensor_watchdog()
         self.service_gcs()
+
+    def _sensor_watchdog(self) -> None:
+        """HIL_SENSOR is the loop's clock: when it stops while armed (wall time COM_SENS_LOSS_T), cut the motors
+        (a disarmed HIL_ACTUATOR_CONTROLS goes out at once); nothing is computed from the stale data."""
+        v = self.vehicle
+        if not v.commander.armed or self._last_sensor_wall is None:
+            return
+        if time.monotonic() - self._last_sensor_wall >= self.params["COM_SENS_LOSS_T"]:
+            v.sensor_stream_lost()
+            self.sim.send(encode_actuators(max(v.last_time_us, 0), (0.0, 0.0, 0.0), 0.0, False, True,
+                                           self.model).pack(self.sim_mav))
 
     def _read_sim(self) -> None:
         for data, src in self.sim.recv():
@@ -179,6 +192,7 @@ class Autopilot:
         if status == "dropped":
             return
         t0 = time.perf_counter()
+        self._last_sensor_wall = time.monotonic()
         v = self.vehicle
         if status == "reset":
             v.reset_estimator()
@@ -238,6 +252,11 @@ class Autopilot:
         if mid in (M.MAVLINK_MSG_ID_COMMAND_LONG, M.MAVLINK_MSG_ID_COMMAND_INT):
             cmd = from_command_long(msg) if mid == M.MAVLINK_MSG_ID_COMMAND_LONG else from_command_int(msg)
             out = self.commands.handle(cmd, time.monotonic())
+            if cmd.command == M.MAV_CMD_INJECT_FAILURE and out.result == 0 and not out.duplicate:
+                p = cmd.params  # forwarded to the simulator, which owns the failures (PX4: SimulatorMavlink)
+                self.sim.send(M.MAVLink_command_long_message(self._sim_key[0] if self._sim_key else 0,
+                                                             self._sim_key[1] if self._sim_key else 0,
+                                                             cmd.command, 0, *p).pack(self.sim_mav))
             ack = M.MAVLink_command_ack_message(cmd.command, out.result, 0, 0, cmd.source[0], cmd.source[1])
             link.send(ack)
             if out.reason and not out.duplicate:

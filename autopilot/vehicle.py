@@ -157,6 +157,7 @@ class Vehicle:
             t_s=t_us * 1e-6, armed=cmdr.armed, airborne=cmdr.armed and not cmdr.landed, position_ok=est.health.position_ok,
             estimator_ok=est.health.attitude_ok and est.health.height_ok, gcs_age_s=self.gcs_age_s,
             battery_remaining=b.remaining if b is not None else None, tilt_rad=max(abs(roll), abs(pitch)),
+            rate_rad_s=math.sqrt(sum(w * w for w in est.omega_frd)),
             dist_home_m=math.hypot(n, e), height_m=-est.pos_ned[2]))
         for ev in d.events:
             self.statustexts.append((SEV_CRITICAL if "cleared" not in ev else SEV_NOTICE, ev))
@@ -177,6 +178,13 @@ class Vehicle:
             if cmdr.mode is not mode and self.set_mode(mode)[0] != ACCEPTED and mode is not Mode.LAND:
                 self.set_mode(Mode.LAND)
             self.statustexts.append((SEV_CRITICAL, f"failsafe action: {mode.value} ({why})"))
+
+    def sensor_stream_lost(self) -> None:
+        """The HIL_SENSOR stream stopped while armed: cut the motors (disarm), once."""
+        if self.commander.armed:
+            self.commander.disarm(force=True)
+            self.mode_changed = True
+            self.statustexts.append((SEV_CRITICAL, "failsafe: sensor stream lost, motors cut"))
 
     def _drain_events(self) -> None:
         for ev in self.commander.events:

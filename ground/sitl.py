@@ -30,6 +30,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--auto-land-after", type=float, default=0.0)
     p.add_argument("--no-noise", action="store_true")
     p.add_argument("--battery-soc", type=float, default=1.0, help="initial battery state of charge (0..1)")
+    p.add_argument("--fault", action="append", default=[], metavar="UNIT:TYPE[:N]@T", help="simulator fault (repeatable)")
+    p.add_argument("--hil-loss", type=float, default=0.0, help="share of HIL datagrams the simulator drops")
     p.add_argument("--no-lockstep", action="store_true")
     p.add_argument("--cpu-placement", choices=["same", "split", "none"], default="same",
                    help="pin both processes to one core (default: a lockstep hand-off across cores costs ~100 µs "
@@ -66,7 +68,9 @@ def child_commands(a: argparse.Namespace) -> tuple[list[str], list[str]]:
         sim += ["--cpu", str(c_sim)]
     if a.no_noise:
         sim.append("--no-noise")
-    sim += ["--battery-soc", str(a.battery_soc)]
+    sim += ["--battery-soc", str(a.battery_soc), "--hil-loss", str(a.hil_loss)]
+    for f in a.fault:
+        sim += ["--fault", f]
     if a.no_lockstep:
         sim.append("--no-lockstep")
     return sim, ap

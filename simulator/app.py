@@ -27,6 +27,7 @@ from simulator.airframe import by_name
 from simulator.core import SensorConfig, SimCore
 from simulator.environment import Disturbance, DisturbanceMode, Environment, Wind
 from simulator.hil import SensorEncoder, decode_actuators, encode_battery, encode_gps, encode_truth
+from simulator.faults import parse_fault_spec
 from simulator.link import SimLink
 from simulator.truthlog import TruthLog
 
@@ -50,6 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--drag", type=float, default=0.3, help="linear drag coefficient [N s/m] (couples the wind in)")
     p.add_argument("--no-noise", action="store_true", help="ideal sensors")
     p.add_argument("--battery-soc", type=float, default=1.0, help="initial battery state of charge (0..1)")
+    p.add_argument("--fault", action="append", default=[], metavar="UNIT:TYPE[:N]@T",
+                   help="inject a fault at simulated time T [s], e.g. motor:off:1@12 (see simulator/faults.py)")
+    p.add_argument("--hil-loss", type=float, default=0.0, help="share of HIL datagrams dropped, both directions")
     p.add_argument("--log-dir", default="", help="write truth.csv here")
     p.add_argument("--stats-file", default="", help="write exchange statistics as JSON here at exit")
     p.add_argument("--lockstep-timeout-ms", type=float, default=20.0)
@@ -71,6 +75,14 @@ class Simulation:
             raise SystemExit(f"--battery-soc {args.battery_soc} must be in [0, 1]")
         self.core.battery.soc = args.battery_soc
         self.args = args
+        try:
+            self.fault_schedule = sorted(parse_fault_spec(f) for f in args.fault)
+        except ValueError as e:
+            raise SystemExit(str(e)) from None
+        if not 0.0 <= args.hil_loss < 1.0:
+            raise SystemExit(f"--hil-loss {args.hil_loss} must be in [0, 1)")
+        import numpy as np
+        self._loss_rng = np.random.default_rng([args.seed, 0x10557])  # its own stream: a seed reproduces the losses
         self.link = SimLink(args.connect)
         self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=200)
         self.encoder = SensorEncoder()
@@ -88,18 +100,39 @@ class Simulation:
         self._linked_at: tuple[float, int] | None = None  # (wall, sim µs) of the first actuator answer
         self.stop = False
         self.stats = {"steps": 0, "resends": 0, "lost": 0, "bad_datagrams": 0, "actuator_msgs": 0,
-                      "deadline_misses": 0}
+                      "deadline_misses": 0, "dropped_by_loss": 0}
         self.step_wall_us: list[float] = []
         self.latency_us: list[float] = []
         self.truth_log = TruthLog(Path(args.log_dir) / "truth.csv") if args.log_dir else None
 
+    def _lost(self) -> bool:
+        p = max(self.args.hil_loss, self.core.faults.hil_drop)
+        if p > 0.0 and self._loss_rng.random() < p:
+            self.stats["dropped_by_loss"] += 1
+            return True
+        return False
+
     def _send(self, msg) -> None:
-        self.link.send(msg.pack(self.mav))
+        if not self._lost():
+            self.link.send(msg.pack(self.mav))
+
+    def _inject(self, unit: int, ftype: int, instance: int, source: str) -> bool:
+        try:
+            what = self.core.faults.apply(unit, ftype, instance)
+        except ValueError as e:
+            log.warning("fault injection refused (%s): %s", source, e)
+            return False
+        log.warning("fault injected at t=%.3f s (%s): %s", self.core.time_us * 1e-6, source, what)
+        if self.truth_log is not None:
+            self.truth_log.event(self.core.time_us, f"fault {unit}:{ftype}:{instance} ({source})")
+        return True
 
     def _poll(self, want_time_us: int) -> bool:
         """Read what is pending; True when the actuator answer for want_time_us arrived."""
         answered = False
         for data in self.link.recv():
+            if self._lost():
+                continue
             if self.link.is_stream:
                 parser = self._stream_parser
             else:
@@ -113,6 +146,11 @@ class Simulation:
                 mid = m.get_msgId()
                 if mid < 0:
                     self.stats["bad_datagrams"] += 1
+                elif mid == mavlink2.MAVLINK_MSG_ID_COMMAND_LONG and m.command == mavlink2.MAV_CMD_INJECT_FAILURE:
+                    ok = self._inject(int(m.param1), int(m.param2), int(m.param3), "MAV_CMD_INJECT_FAILURE")
+                    self._send(mavlink2.MAVLink_command_ack_message(
+                        m.command, mavlink2.MAV_RESULT_ACCEPTED if ok else mavlink2.MAV_RESULT_DENIED, 0, 0,
+                        m.get_srcSystem(), m.get_srcComponent()))
                 elif mid == mavlink2.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS:
                     self.stats["actuator_msgs"] += 1
                     self.armed, self.cmd = decode_actuators(m, self.core.airframe)
@@ -137,6 +175,7 @@ class Simulation:
         timeout_s = a.lockstep_timeout_ms / 1000.0
         end_us = round(a.duration * 1e6) if a.duration > 0 else None
         delay = 0.0
+        was_off = False
         while not self.stop and (end_us is None or core.time_us < end_us):
             if self.reset_requested:  # SIGUSR1: the vehicle back on the ground at home, time runs on
                 self.reset_requested = False
@@ -146,8 +185,13 @@ class Simulation:
                 frame = core.sample_sensors()
                 log.warning("simulation reset at t=%.3f s: HIL_SENSOR carries the reset bit", core.time_us * 1e-6)
             t_us = core.time_us
+            while self.fault_schedule and self.fault_schedule[0][0] * 1e6 <= t_us:
+                _, unit, ftype, inst = self.fault_schedule.pop(0)
+                self._inject(unit, ftype, inst, "--fault")
             w_start = time.perf_counter()
-            self._send(self.encoder.encode(frame))
+            imu_off = core.faults.imu_off
+            if not imu_off:
+                self._send(self.encoder.encode(frame))
             sent = time.perf_counter()
             gps = encode_gps(frame)
             if gps is not None:
@@ -164,7 +208,7 @@ class Simulation:
                 last_hb = now
                 self._send(mavlink2.MAVLink_heartbeat_message(mavlink2.MAV_TYPE_GENERIC, mavlink2.MAV_AUTOPILOT_INVALID,
                                                               0, 0, mavlink2.MAV_STATE_ACTIVE, 3))
-            if lockstep and self.got_first:
+            if lockstep and self.got_first and not imu_off:
                 answered = self._poll(t_us)
                 tries = 0
                 while not answered and not self.stop:
@@ -188,7 +232,9 @@ class Simulation:
                     if delay > 0:
                         time.sleep(delay)
             else:
-                # free-running (or freewheeling before the first answer): real time, collect answers until due
+                # free-running (or freewheeling before the first answer or while the IMU is failed): real time
+                if imu_off != was_off:  # entering the failed-IMU freewheel: pace from here on
+                    wall0, sim0 = time.monotonic(), t_us
                 sp = speed if (speed > 0 and lockstep is False) else 1.0
                 if not lockstep and speed <= 0:
                     sp = 1.0
@@ -202,12 +248,15 @@ class Simulation:
                     if r and self._poll(t_us) and not answered:
                         answered = True
                         self.latency_us.append((time.perf_counter() - sent) * 1e6)
-                if self.got_first and not answered:
+                if self.got_first and not answered and not imu_off:
                     self.stats["deadline_misses"] += 1
-                if lockstep and self.got_first:  # lockstep begins: re-anchor the pacing clock
+                if lockstep and self.got_first and not imu_off:  # lockstep (re)begins: re-anchor the pacing clock
                     wall0, sim0 = time.monotonic(), t_us + self.dt_us
                 elif delay < -0.05:  # fell far behind the wall clock: re-anchor instead of racing
                     wall0, sim0 = time.monotonic(), t_us + self.dt_us
+            if was_off and not imu_off:  # the IMU is back: lockstep pacing restarts from here
+                wall0, sim0 = time.monotonic(), t_us + self.dt_us
+            was_off = imu_off
             if self.armed and self.last_act_us >= 0 and core.time_us - self.last_act_us > MOTOR_TIMEOUT_US:
                 self.cmd = (0.0, 0.0, 0.0, 0.0)
             frame = core.step(self.cmd, self.dt_us)

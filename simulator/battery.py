@@ -30,7 +30,8 @@ class Battery:
         self.current_a = cfg.avionics_current_a
         self.consumed_mah = 0.0
         self._f_hover = hover_thrust_n
-        self.extra_resistance_ohm = 0.0  # fault injection: a degraded pack sags more
+        self.extra_resistance_ohm = 0.0  # fault injection: a degraded pack sags more ...
+        self.drain_factor = 1.0  # ... and drains faster
         self.voltage_v = self.open_circuit_v()
 
     def open_circuit_v(self) -> float:
@@ -46,7 +47,7 @@ class Battery:
         c = self.cfg
         load = sum((max(f, 0.0) / fh) ** 1.5 for f, fh in zip(rotor_thrust_n, self._f_hover)) / 3.0
         self.current_a = c.avionics_current_a + c.hover_current_a * load
-        used = self.current_a * dt_s / 3.6  # [mAh]
+        used = self.current_a * dt_s / 3.6 * self.drain_factor  # [mAh]
         self.consumed_mah += used
         self.soc = max(0.0, self.soc - used / c.capacity_mah)
         self.voltage_v = self.open_circuit_v() - self.current_a * (c.internal_resistance_ohm + self.extra_resistance_ohm)

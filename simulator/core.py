@@ -8,7 +8,7 @@ the noise of the others.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -16,6 +16,7 @@ from simulator.airframe import Airframe, table1
 from simulator.battery import Battery, BatteryConfig
 from simulator.dynamics import PHYSICS_DT_US, Trirotor, TruthState
 from simulator.environment import Environment, WindField, magnetic_field_ned_gauss
+from simulator.faults import FaultState
 from simulator.rotation import Quat, Vec3, quat_from_euler
 from simulator.sensors import (BaroNoise, Barometer, BaroSample, Gps, GpsNoise, GpsSample, Imu, ImuNoise,
                                ImuSample, Magnetometer, MagNoise, MagSample)
@@ -72,10 +73,12 @@ class SimCore:
         self.baro = Barometer(sc.baro, e.home_alt_m, rngs[3])
         self.gps = Gps(sc.gps, e.home_lat_deg, e.home_lon_deg, e.home_alt_m, rngs[4])
         self.battery = Battery(BatteryConfig(), self.trim.rotor_thrust)
+        self.faults = FaultState()
         self.time_us = 0
         self.command: Command = (0.0, 0.0, 0.0, 0.0)
         self._last_imu_us = 0
         self._mean_accel_ned: Vec3 | None = None  # [m/s²] over the last advance() interval
+        self._last_imu: ImuSample | None = None
         self._mag_period_us = round(1e6 / sc.mag_rate_hz)
         self._baro_period_us = round(1e6 / sc.baro_rate_hz)
         self._next_mag_us = 0
@@ -108,6 +111,16 @@ class SimCore:
         """Hold ``command`` (clamped to the hardware) for dt_us [µs] of physics; no sensor sampling."""
         plant = self.plant
         cmd = plant.clamp_command(command)
+        f = self.faults
+        if f.motors_off or f.servo_stuck:
+            c = list(cmd)
+            for i in f.motors_off:
+                c[i] = 0.0
+            if f.servo_stuck:
+                c[3] = plant.x[16]
+            cmd = (c[0], c[1], c[2], c[3])
+        b = self.battery
+        b.extra_resistance_ohm, b.drain_factor = (0.5, 20.0) if f.battery_degraded else (0.0, 1.0)
         self.command = cmd
         v0 = (plant.x[3], plant.x[4], plant.x[5])
         h_us = self.physics_dt_us
@@ -148,6 +161,21 @@ class SimCore:
             self._last_baro_us = t_us
             self._next_baro_us += self._baro_period_us * max(1, (t_us - self._next_baro_us) // self._baro_period_us + 1)
         gps = self.gps.update(t_us, truth.pos_ned, truth.vel_ned)
+        f = self.faults
+        if f.imu_stuck and self._last_imu is not None:
+            imu = ImuSample(t_us, self._last_imu.accel_frd, self._last_imu.gyro_frd)
+        elif f.imu_garbage:
+            nan = float("nan")
+            imu = ImuSample(t_us, (nan, nan, nan), imu.gyro_frd)
+        self._last_imu = imu
+        if f.mag_off:
+            mag = None
+        if f.baro_off:
+            baro = None
+        if f.gps_off:
+            gps = None
+        elif gps is not None and f.gps_glitch_m:
+            gps = replace(gps, lat_deg=gps.lat_deg + f.gps_glitch_m / 111_132.0)
         return SensorFrame(imu=imu, mag=mag, baro=baro, gps=gps)
 
     def _imu_specific_force(self, truth: TruthState) -> Vec3:

@@ -20,5 +20,8 @@ class TruthLog:
         self._f.write(f"{t.time_us}," + ",".join(f"{v:.6g}" for v in vals)
                       + f",{int(t.on_ground)},{int(t.crashed)},{int(armed)}\n")
 
+    def event(self, time_us: int, text: str) -> None:
+        self._f.write(f"# {time_us} {text}\n")
+
     def close(self) -> None:
         self._f.close()

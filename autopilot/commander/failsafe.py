@@ -28,13 +28,16 @@ class Action(IntEnum):
 GCS_ACTIONS = {0: Action.NONE, 1: Action.HOLD, 2: Action.RTL, 3: Action.LAND}
 
 FAILSAFE_PARAMS = [
+    ParamDef("COM_SENS_LOSS_T", 0.5, 0.1, 5.0, "s", "HIL_SENSOR silence (wall time) that cuts the motors"),
+    ParamDef("SYS_FAILURE_EN", 0, 0, 1, "", "Accept MAV_CMD_INJECT_FAILURE (forwarded to the simulator)", INT32),
     ParamDef("COM_DL_LOSS_T", 5.0, 1.0, 120.0, "s", "GCS heartbeat loss time before the GCS failsafe"),
     ParamDef("NAV_DLL_ACT", 0, 0, 3, "", "GCS loss action: 0 none, 1 hold, 2 RTL, 3 land", INT32),
     ParamDef("BAT_LOW_THR", 0.25, 0.05, 0.6, "", "Battery remaining: warn below this"),
     ParamDef("BAT_CRIT_THR", 0.15, 0.03, 0.5, "", "Battery remaining: land (COM_LOW_BAT_ACT) below this"),
     ParamDef("BAT_EMERGEN_THR", 0.07, 0.01, 0.3, "", "Battery remaining: land now below this"),
     ParamDef("FD_FAIL_ANGLE", 60.0, 20.0, 180.0, "deg", "Loss of control: roll or pitch beyond this ..."),
-    ParamDef("FD_FAIL_TIME", 0.3, 0.02, 5.0, "s", "... for this long terminates the flight"),
+    ParamDef("FD_FAIL_RATE", 8.0, 2.0, 40.0, "rad/s", "Loss of control: body rate beyond this (a rotor-out spin) ..."),
+    ParamDef("FD_FAIL_TIME", 0.3, 0.02, 5.0, "s", "... or the angle limit, for this long terminates the flight"),
     ParamDef("GF_MAX_HOR_DIST", 0.0, 0.0, 10000.0, "m", "Geofence radius from home (0 = off)"),
     ParamDef("GF_ACTION", 3, 1, 5, "", "Geofence breach action: 1 warn, 2 hold, 3 RTL, 4 land, 5 terminate", INT32),
     ParamDef("COM_POS_FS_ACT", 4, 2, 5, "", "Position (GPS) loss action in position modes: 4 land, 5 terminate",
@@ -52,6 +55,7 @@ class FailsafeInputs:
     gcs_age_s: float | None  # [s] wall time since the last GCS heartbeat; None = never connected (no failsafe)
     battery_remaining: float | None  # [-] 0..1; None = unknown
     tilt_rad: float  # [rad] max(|roll|, |pitch|)
+    rate_rad_s: float  # [rad/s] |ω| of the body
     dist_home_m: float  # [m] horizontal distance from home
     height_m: float  # [m] above home
 
@@ -77,10 +81,10 @@ class FailsafeMonitor:
         cands: list[tuple[Action, str]] = []
         if i.armed and i.airborne:
             # loss of control → termination (final)
-            if i.tilt_rad > math.radians(p["FD_FAIL_ANGLE"]):
+            if i.tilt_rad > math.radians(p["FD_FAIL_ANGLE"]) or i.rate_rad_s > p["FD_FAIL_RATE"]:
                 if self._tilt_since is None:
                     self._tilt_since = i.t_s
-                if i.t_s - self._tilt_since >= p["FD_FAIL_TIME"]:
+                if i.t_s - self._tilt_since >= p["FD_FAIL_TIME"] - 1e-9:
                     self.terminated = True
             else:
                 self._tilt_since = None

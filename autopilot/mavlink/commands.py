@@ -21,6 +21,7 @@ from autopilot.commander.modes import Mode
 from autopilot.mavlink.identity import mode_from_px4
 from autopilot.vehicle import ACCEPTED, DENIED, UNSUPPORTED, Vehicle
 
+INJECTABLE_UNITS = {0, 1, 2, 3, 4, 100, 101, 102, 105}  # see simulator/faults.py
 FORCE_MAGIC = 21196  # ARM_DISARM param2 for force (PX4, ArduPilot)
 DUPLICATE_WINDOW_S = 1.0
 
@@ -131,6 +132,13 @@ class CommandHandler:
                 return self._deny(f"DO_SET_HOME: location ({lat}, {lon}, {alt}) is not valid")
             v.set_home(lat, lon, alt)
             return CommandOutcome(ACCEPTED)
+        if cmd == m.MAV_CMD_INJECT_FAILURE:
+            if not v.params["SYS_FAILURE_EN"]:
+                return self._deny("failure injection disabled (set SYS_FAILURE_EN=1)")
+            if not all(math.isfinite(x) for x in p[:3]) or int(p[0]) not in INJECTABLE_UNITS \
+                    or not 0 <= int(p[1]) <= 7:
+                return self._deny(f"INJECT_FAILURE: unit {p[0]} / type {p[1]} not supported")
+            return CommandOutcome(ACCEPTED, f"failure injected: unit {int(p[0])} type {int(p[1])}")
         return CommandOutcome(UNSUPPORTED, f"command {cmd} not supported")
 
     def _deny(self, reason: str) -> CommandOutcome:

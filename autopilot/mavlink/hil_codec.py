@@ -21,8 +21,10 @@ from autopilot.control.model import VehicleModel
 from autopilot.core.messages import BaroSample, GpsSample, ImuSample, MagSample
 
 ACCEL, GYRO, MAG, BARO, RESET = 0b111, 0b111000, 0b111000000, 0b1101000000000, 1 << 31
-MAX_ACCEL = 16.0 * 9.80665  # [m/s²] ±16 g, PX4's simulated FIFO range
-MAX_GYRO = math.radians(2000.0)  # [rad/s]
+# Physical ranges (PX4's simulated FIFO: ±16 g, ±2000 deg/s), with 1 % headroom: a saturated sensor reads its
+# full scale (float32 on the wire may round just past it), which is valid data, not garbage.
+MAX_ACCEL = 16.0 * 9.80665 * 1.01  # [m/s²]
+MAX_GYRO = math.radians(2000.0) * 1.01  # [rad/s]
 MAX_MAG_GAUSS = 4.0
 PRESSURE_RANGE_HPA = (10.0, 1200.0)
 TEMPERATURE_RANGE_DEGC = (-80.0, 120.0)

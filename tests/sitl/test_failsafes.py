@@ -40,3 +40,77 @@ def test_gcs_loss_lands_at_the_threshold(sitl_factory):
         assert disarmed is not None
     finally:
         gcs.close()
+
+
+def _run(tmp_path, duration: float, *extra: str, speed: float = 0.0):
+    """Fly the scripted mission (auto takeoff to 1 m at ~3.5 s) with both processes; return (truth, flight, events)."""
+    import random
+    import subprocess
+    import sys
+    from tests.sitl.logs import read_csv
+    port = random.randrange(20000, 60000, 10)
+    cmd = [sys.executable, "-m", "ground.sitl", "--speed-factor", str(speed), "--duration", str(duration),
+           "--auto-takeoff", "1.0", "--log-dir", str(tmp_path), "--port", str(port), "--gcs-port", str(port + 1),
+           "--api-port", str(port + 2), "--seed", "3", "--quiet", *extra]
+    assert subprocess.run(cmd, timeout=300).returncode == 0
+    truth, sim_events = read_csv(tmp_path / "truth.csv")
+    flight, events = read_csv(tmp_path / "flight.csv")
+    return truth, flight, events, sim_events
+
+
+def _first(events, needle):
+    return next((t for t, text in events if needle in text), None)
+
+
+def test_sensor_stream_stop_cuts_the_motors_within_0_6_s(tmp_path):
+    # GIVEN a hovering vehicle in real time WHEN the IMU stream stops at 12 s (HIL_SENSOR no longer sent)
+    truth, flight, events, sim_events = _run(tmp_path, 15.0, "--fault", "accel:off@12", speed=1.0)
+    t_fault = _first(sim_events, "fault 1:1")
+    assert t_fault is not None
+    # THEN the simulator sees disarmed actuator commands within 0.6 s of the fault (armed column of the truth log,
+    # sim time runs at real time while the IMU is failed) and nothing after the fault was computed from a sample
+    armed = truth["armed"].astype(int)
+    after = truth["time_us"] > t_fault
+    t_disarm = truth["time_us"][after & (armed == 0)][0]
+    assert t_disarm - t_fault <= 600_000, (t_fault, t_disarm)
+    assert any("sensor stream lost" in text for _, text in events)
+    assert flight["time_us"].max() <= t_fault
+
+
+def test_gps_loss_at_hover_lands(tmp_path):
+    # GIVEN a hovering vehicle WHEN GPS is lost at 12 s THEN it lands (COM_POS_FS_ACT) and disarms
+    truth, flight, events, _ = _run(tmp_path, 30.0, "--fault", "gps:off@12")
+    assert _first(events, "failsafe: position lost") is not None
+    t_land = _first(events, "failsafe action: land")
+    assert t_land is not None and 12_000_000 <= t_land <= 14_000_000  # GPS timeout 1 s + one cycle
+    assert _first(events, "auto-disarmed after landing") is not None
+    assert not truth["crashed"].astype(int).any()
+
+
+def test_battery_critical_lands_and_a_later_gcs_loss_does_not_override(tmp_path):
+    # GIVEN a degraded pack (20x drain) starting at 22 %: it reaches critical (15 %) in flight
+    truth, flight, events, _ = _run(tmp_path, 40.0, "--battery-soc", "0.22", "--fault", "battery:wrong@6",
+                                    "--param", "NAV_DLL_ACT=1")
+    t_crit = _first(events, "failsafe: battery critical")
+    assert t_crit is not None
+    assert _first(events, "failsafe action: land") is not None
+    # AND no hold (the GCS action) ever replaced the landing; it landed and disarmed
+    assert _first(events, "failsafe action: hold") is None
+    assert _first(events, "auto-disarmed after landing") is not None
+
+
+def test_one_motor_out_terminates_within_0_4_s_of_loss_of_control(tmp_path):
+    # GIVEN a hovering vehicle WHEN the tail rotor stops at 12 s
+    truth, flight, events, _ = _run(tmp_path, 16.0, "--fault", "motor:off:1@12")
+    t_term = _first(events, "flight terminated")
+    assert t_term is not None
+    # THEN the flight is terminated within 0.4 s of the loss of control: the true attitude beyond 60° or the true
+    # body rate beyond 8 rad/s (the tail-rotor-out yaw spin), whichever comes first
+    import numpy as np
+    from tests.sitl.logs import euler
+    r, p, _ = euler(truth["q_w"], truth["q_x"], truth["q_y"], truth["q_z"])
+    rate = np.sqrt(truth["omega_x"] ** 2 + truth["omega_y"] ** 2 + truth["omega_z"] ** 2)
+    lost = (np.maximum(np.abs(r), np.abs(p)) > np.radians(60)) | (rate > 8.0)
+    beyond = truth["time_us"][lost & (truth["time_us"] > 12e6)]
+    assert len(beyond) and 0 <= t_term - beyond[0] <= 400_000, (beyond[0], t_term)
+    assert (truth["armed"][truth["time_us"] > t_term + 50_000] == 0).all()

@@ -11,7 +11,7 @@ from autopilot.commander.params import PARAMS as COMMANDER_PARAMS
 
 DEFAULTS = {d.name: d.default for d in FAILSAFE_PARAMS + COMMANDER_PARAMS}
 FLYING = FailsafeInputs(t_s=0.0, armed=True, airborne=True, position_ok=True, estimator_ok=True, gcs_age_s=0.5,
-                        battery_remaining=0.8, tilt_rad=0.1, dist_home_m=1.0, height_m=1.0)
+                        battery_remaining=0.8, tilt_rad=0.1, rate_rad_s=0.2, dist_home_m=1.0, height_m=1.0)
 
 
 def monitor(**over) -> FailsafeMonitor:
@@ -62,6 +62,12 @@ def test_loss_of_control_terminates_after_its_time_and_stays_terminated():
     assert m.update(replace(FLYING, t_s=10.30, tilt_rad=tilt)).action is Action.TERMINATE
     # final: even upright, disarmed, everything fine
     assert m.update(replace(FLYING, t_s=11.0, armed=False, airborne=False)).action is Action.TERMINATE
+
+
+def test_a_rotor_out_spin_terminates():
+    m = monitor(FD_FAIL_RATE=8.0, FD_FAIL_TIME=0.3)
+    assert m.update(replace(FLYING, t_s=5.0, rate_rad_s=12.0)).action is Action.NONE
+    assert m.update(replace(FLYING, t_s=5.3, rate_rad_s=15.0)).action is Action.TERMINATE
 
 
 def test_a_short_excursion_does_not_terminate():
