@@ -356,7 +356,8 @@ class Autopilot:
             stats = {"steps": len(s), "loop_p50_us": s[len(s) // 2] if s else None,
                      "loop_p99_us": s[min(len(s) - 1, int(0.99 * len(s)))] if s else None,
                      "counts": dict(self.counts), "drops": dict(self.decoder.drops),
-                     "gcs": {l.url: dict(l.counts) for l in self.gcs}, "commands": self.commands.counts}
+                     "gcs": {l.url: dict(l.counts) for l in self.gcs}, "commands": self.commands.counts,
+                     "parser_exceptions": self._sim_parser.exceptions + sum(l.parser_exceptions for l in self.gcs)}
             Path(self.args.stats_file).write_text(json.dumps(stats))
         self.sim.close()
         for link in self.gcs:

@@ -57,5 +57,9 @@ class GcsLink:
         self.counts["received"] += len(out)
         return out
 
+    @property
+    def parser_exceptions(self) -> int:
+        return self._parser.exceptions
+
     def close(self) -> None:
         self.transport.close()
