@@ -34,6 +34,7 @@ from autopilot.mavlink.commands import CommandHandler, from_command_int, from_co
 from autopilot.mavlink.gcs import GcsLink
 from autopilot.mavlink.hil_codec import HilDecoder, encode_actuators
 from autopilot.mavlink.param_protocol import ParamProtocol
+from autopilot.mavlink.signing import SignatureVerifier
 from autopilot.mavlink.transport import FrameParser, open_transport
 from autopilot.vehicle import Vehicle, vehicle_params
 
@@ -54,6 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--auto-land-after", type=float, default=0.0, help="land this many seconds after the takeoff")
     p.add_argument("--log-dir", default="", help="write flight.csv here")
     p.add_argument("--stats-file", default="", help="write loop statistics as JSON here at exit")
+    p.add_argument("--signing-key-file", default="",
+                   help="file with a 32-byte MAVLink 2 signing key as 64 hex digits: GCS links then require signed "
+                        "packets (RADIO_STATUS excepted) and sign their own; never logged, never a parameter")
     p.add_argument("--cpu", type=int, default=-1)
     return p
 
@@ -76,7 +80,16 @@ class Autopilot:
         self.sim = open_transport(args.sim)
         self.sim_mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         gcs_urls = args.gcs if args.gcs is not None else ["udpout:127.0.0.1:14550", "udpout:127.0.0.1:14540"]
-        self.gcs = [GcsLink(u, sysid, compid) for u in gcs_urls if u != "none"]
+        key = None
+        self.verifier = None
+        if args.signing_key_file:
+            try:
+                key = bytes.fromhex(Path(args.signing_key_file).read_text().strip())
+                self.verifier = SignatureVerifier(key)
+            except ValueError as e:
+                raise SystemExit(f"--signing-key-file: {e} (expected 64 hex digits)") from None
+        self.gcs = [GcsLink(u, sysid, compid, self.verifier, key, link_id=i)
+                    for i, u in enumerate(u for u in gcs_urls if u != "none")]
         self.scheduler = telemetry.StreamScheduler()
         self.commands = CommandHandler(self.vehicle, self.scheduler)
         self.param_proto = ParamProtocol(self.params, self.vehicle.check_param)
@@ -357,7 +370,8 @@ class Autopilot:
                      "loop_p99_us": s[min(len(s) - 1, int(0.99 * len(s)))] if s else None,
                      "counts": dict(self.counts), "drops": dict(self.decoder.drops),
                      "gcs": {l.url: dict(l.counts) for l in self.gcs}, "commands": self.commands.counts,
-                     "parser_exceptions": self._sim_parser.exceptions + sum(l.parser_exceptions for l in self.gcs)}
+                     "parser_exceptions": self._sim_parser.exceptions + sum(l.parser_exceptions for l in self.gcs),
+                     "signing_rejected": dict(self.verifier.rejected) if self.verifier else {}}
             Path(self.args.stats_file).write_text(json.dumps(stats))
         self.sim.close()
         for link in self.gcs:

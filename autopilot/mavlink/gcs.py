@@ -8,23 +8,29 @@ starve the control loop.
 from __future__ import annotations
 
 import logging
+import time
 from collections import Counter
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+from autopilot.mavlink.signing import setup_outgoing, signing_time
 from autopilot.mavlink.transport import FrameParser, open_transport
 
 log = logging.getLogger(__name__)
 
 
 class GcsLink:
-    def __init__(self, url: str, sysid: int, compid: int) -> None:
+    def __init__(self, url: str, sysid: int, compid: int, verifier=None, signing_key: bytes | None = None,
+                 link_id: int = 0) -> None:
         self.url = url
         self.transport = open_transport(url)
         self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.counts: Counter[str] = Counter()
         self.last_gcs_heartbeat_s: float | None = None  # [s] wall time of the last GCS/API heartbeat
         self._parser = FrameParser(self.transport.is_stream)
+        self.verifier = verifier  # SignatureVerifier shared by all links, or None (signing off)
+        if signing_key is not None:
+            setup_outgoing(self.mav, signing_key, link_id, signing_time(time.time()))
 
     def fileno(self) -> int:
         return self.transport.fileno()
@@ -49,6 +55,9 @@ class GcsLink:
                     continue
                 if msg.get_type().startswith("UNKNOWN"):
                     self.counts["unknown"] += 1
+                    continue
+                if self.verifier is not None and not self.verifier.accept(msg, signing_time(time.time())):
+                    self.counts["signing_rejected"] += 1
                     continue
                 valid = True
                 out.append(msg)

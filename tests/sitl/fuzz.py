@@ -34,7 +34,6 @@ class Fuzzer:
         self.rng = random.Random(seed)
         self.mav = m.MAVLink(None, srcSystem=self.rng.randrange(1, 255), srcComponent=1)
         self.mav1 = m.MAVLink(None, srcSystem=200, srcComponent=1)
-        self.mav1.WIRE_PROTOCOL_VERSION = "1.0"
         self.msg_classes = [c for c in m.mavlink_map.values() if c.msgname not in COMMANDING]
         self.valid = [self._valid_frame() for _ in range(64)]
 
@@ -88,7 +87,7 @@ class Fuzzer:
             return r.choice([b"\xfd", b"\xfe", b"\xfd" * r.randrange(2, 40), b"\xfe\xfd\xfe"])
         if kind == "mavlink1":
             try:
-                return self._random_message().pack(self.mav1)
+                return self._random_message().pack(self.mav1, force_mavlink1=True)
             except Exception:
                 return b"\xfe\x09\x00\x01\x01\x00" + bytes(11)
         if kind == "random_payload":
