@@ -38,9 +38,9 @@ def test_offboard_needs_a_stream_and_falls_back_when_it_stops(sitl_factory):
                                                                      0.0, 0.0, -1.0, 0, 0, 0, 0, 0, 0, 0.0, 0))
         for _ in range(10):
             setpoint()
+            t_stop = time.monotonic()  # the last setpoint of the stream
             gcs.recv(0.1)
         n_seen = len(gcs.seen)
-        t_stop = time.monotonic()  # the last setpoint went out just before this command
         acks, _ = gcs.command(m.MAV_CMD_DO_SET_MODE, 1, 6, 0, timeout_s=0.3)
         assert [a.result for a in acks] == [m.MAV_RESULT_ACCEPTED]
         # (the vehicle sends a HEARTBEAT at once after a mode change)
@@ -48,7 +48,7 @@ def test_offboard_needs_a_stream_and_falls_back_when_it_stops(sitl_factory):
         # WHEN the stream stops THEN after COM_OF_LOSS_T (1 s) the vehicle falls back to HOLD (AUTO/LOITER)
         hold = gcs.wait(lambda x: x.get_type() == "HEARTBEAT" and x.custom_mode == (4 << 16 | 3 << 24), 5.0)
         assert hold is not None
-        assert 0.9 <= time.monotonic() - t_stop <= 2.5
+        assert 0.9 <= time.monotonic() - t_stop <= 1.6, time.monotonic() - t_stop
         assert gcs.wait_text("offboard setpoints lost") is not None
     finally:
         gcs.close()
