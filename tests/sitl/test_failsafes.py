@@ -87,16 +87,47 @@ def test_gps_loss_at_hover_lands(tmp_path):
     assert not truth["crashed"].astype(int).any()
 
 
-def test_battery_critical_lands_and_a_later_gcs_loss_does_not_override(tmp_path):
-    # GIVEN a degraded pack (20x drain) starting at 22 %: it reaches critical (15 %) in flight
-    truth, flight, events, _ = _run(tmp_path, 40.0, "--battery-soc", "0.22", "--fault", "battery:wrong@6",
-                                    "--param", "NAV_DLL_ACT=1")
-    t_crit = _first(events, "failsafe: battery critical")
-    assert t_crit is not None
-    assert _first(events, "failsafe action: land") is not None
-    # AND no hold (the GCS action) ever replaced the landing; it landed and disarmed
-    assert _first(events, "failsafe action: hold") is None
-    assert _first(events, "auto-disarmed after landing") is not None
+def test_battery_critical_lands_and_a_later_gcs_loss_does_not_override(sitl_factory):
+    # GIVEN a GCS with NAV_DLL_ACT = hold (1) and a degraded pack (20x drain) from 22 %: critical (15 %) in flight
+    sitl = sitl_factory("--auto-takeoff", "1.0", "--battery-soc", "0.22", "--fault", "battery:wrong@6",
+                        "--param", "NAV_DLL_ACT=1", "--param", "COM_DL_LOSS_T=2")
+    gcs = PymavlinkGcs(sitl.gcs_port)
+    try:
+        assert gcs.wait(lambda x: x.get_type() == "HEARTBEAT", 5.0) is not None
+        end = time.monotonic() + 40.0
+        critical = None
+        while time.monotonic() < end and critical is None:
+            gcs.heartbeat()
+            gcs.recv(0.5)
+            critical = gcs.wait_text("failsafe action: land", 0.5)
+        assert critical is not None and "battery" in critical
+        # WHEN the GCS goes silent during the battery landing
+        gcs.recv(4.0)
+        # THEN the GCS loss is noticed but does not replace the landing with a hold; it lands and disarms
+        assert gcs.wait_text("failsafe: GCS link lost", 3.0) is not None
+        assert gcs.wait_text("auto-disarmed after landing", 20.0) is not None
+        assert not [t for t in gcs.texts if "failsafe action: hold" in t]
+    finally:
+        gcs.close()
+
+
+def test_inject_failure_is_gated_and_forwarded_to_the_simulator(sitl_factory):
+    # GIVEN a hovering vehicle and a GCS
+    sitl = sitl_factory("--auto-takeoff", "1.0")
+    gcs = PymavlinkGcs(sitl.gcs_port)
+    try:
+        assert gcs.wait(lambda x: x.get_type() == "STATUSTEXT" and "takeoff complete" in x.text, 30.0) is not None
+        # WHEN a failure is injected with SYS_FAILURE_EN = 0 THEN it is refused with a reason
+        acks, _ = gcs.command(m.MAV_CMD_INJECT_FAILURE, m.FAILURE_UNIT_SENSOR_GPS, m.FAILURE_TYPE_OFF, 0)
+        assert [a.result for a in acks] == [m.MAV_RESULT_DENIED] and gcs.wait_text("SYS_FAILURE_EN") is not None
+        # WHEN it is enabled and GPS is switched off THEN the simulator stops GPS and the vehicle lands on it
+        assert gcs.set_param("SYS_FAILURE_EN", 1.0, m.MAV_PARAM_TYPE_INT32).param_value == 1.0
+        acks, _ = gcs.command(m.MAV_CMD_INJECT_FAILURE, m.FAILURE_UNIT_SENSOR_GPS, m.FAILURE_TYPE_OFF, 0)
+        assert [a.result for a in acks] == [m.MAV_RESULT_ACCEPTED]
+        assert gcs.wait_text("failsafe: position lost", 5.0) is not None
+        assert gcs.wait_text("failsafe action: land", 3.0) is not None
+    finally:
+        gcs.close()
 
 
 def test_one_motor_out_terminates_within_0_4_s_of_loss_of_control(tmp_path):
