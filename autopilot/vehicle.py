@@ -23,6 +23,8 @@ from autopilot.core.params import ParamDef, ParamError, ParamStore
 from autopilot.estimation import Estimator, EstimatorParams
 from autopilot.estimation.geomag import declination_deg
 
+FAILSAFE_DECIMATION = 5  # failsafe monitor every 5th 250 Hz control step (50 Hz): +20 ms worst-case latency
+
 # MAV_RESULT values (common.xml)
 ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
 # MAV_SEVERITY
@@ -54,6 +56,7 @@ class Vehicle:
         self.failsafe = FailsafeMonitor(params.values)
         self.failsafe_action = Action.NONE  # the action applied for the current failsafe condition
         self.gcs_age_s: float | None = None  # [s] wall time since the last GCS heartbeat (set by the app)
+        self._n_steps = 0
         params.on_change(self._param_changed)
 
     # ------------------------------------------------------------------ parameters
@@ -129,7 +132,9 @@ class Vehicle:
         was = (cmdr.armed, cmdr.mode)
         out = self.out = cmdr.update(t_us, est)
         self._drain_events()
-        self._failsafes(t_us, est)
+        self._n_steps += 1
+        if self._n_steps % FAILSAFE_DECIMATION == 0:  # the monitor runs at 50 Hz, like PX4's commander
+            self._failsafes(t_us, est)
         out = self.out = cmdr.update(t_us, est) if (cmdr.armed, cmdr.mode) != (out.armed, out.mode) else out
         if (cmdr.armed, cmdr.mode) != was:
             self.mode_changed = True

@@ -147,20 +147,22 @@ class SimCore:
 
     def sample_sensors(self) -> SensorFrame:
         t_us = self.time_us
-        truth = self.truth()
+        x = self.plant.x  # read the state directly: a TruthState snapshot costs a derivative evaluation
+        q, omega = (x[6], x[7], x[8], x[9]), (x[10], x[11], x[12])
+        pos, vel = (x[0], x[1], x[2]), (x[3], x[4], x[5])
         dt_imu = max(t_us - self._last_imu_us, 1) * 1e-6
         self._last_imu_us = t_us
-        imu = self.imu.measure(t_us, self._imu_specific_force(truth), truth.omega_frd, dt_imu)
+        imu = self.imu.measure(t_us, self._imu_specific_force(q), omega, dt_imu)
         mag = baro = None
         if t_us >= self._next_mag_us:
-            mag = self.mag.measure(t_us, truth.q_ned_frd, max(t_us - self._last_mag_us, 1) * 1e-6)
+            mag = self.mag.measure(t_us, q, max(t_us - self._last_mag_us, 1) * 1e-6)
             self._last_mag_us = t_us
             self._next_mag_us += self._mag_period_us * max(1, (t_us - self._next_mag_us) // self._mag_period_us + 1)
         if t_us >= self._next_baro_us:
-            baro = self.baro.measure(t_us, truth.pos_ned[2], max(t_us - self._last_baro_us, 1) * 1e-6)
+            baro = self.baro.measure(t_us, pos[2], max(t_us - self._last_baro_us, 1) * 1e-6)
             self._last_baro_us = t_us
             self._next_baro_us += self._baro_period_us * max(1, (t_us - self._next_baro_us) // self._baro_period_us + 1)
-        gps = self.gps.update(t_us, truth.pos_ned, truth.vel_ned)
+        gps = self.gps.update(t_us, pos, vel)
         f = self.faults
         if f.imu_stuck and self._last_imu is not None:
             imu = ImuSample(t_us, self._last_imu.accel_frd, self._last_imu.gyro_frd)
@@ -178,14 +180,14 @@ class SimCore:
             gps = replace(gps, lat_deg=gps.lat_deg + f.gps_glitch_m / 111_132.0)
         return SensorFrame(imu=imu, mag=mag, baro=baro, gps=gps)
 
-    def _imu_specific_force(self, truth: TruthState) -> Vec3:
+    def _imu_specific_force(self, q: Quat) -> Vec3:
         """What the accelerometer reports: the specific force averaged over the sample interval, R^T (ā − g e3)
         (a real IMU integrates between samples: delta velocity / dt), so a touchdown impulse shows as a spike
         instead of vanishing between two samples."""
         a = self._mean_accel_ned
-        if a is None:
-            return truth.specific_force_frd
-        qw, qx, qy, qz = truth.q_ned_frd
+        if a is None:  # no interval yet (t = 0): the instantaneous value
+            return self.truth().specific_force_frd
+        qw, qx, qy, qz = q
         an, ae, ad = a[0], a[1], a[2] - self.env.gravity
         return ((1 - 2 * (qy * qy + qz * qz)) * an + 2 * (qx * qy + qw * qz) * ae + 2 * (qx * qz - qw * qy) * ad,
                 2 * (qx * qy - qw * qz) * an + (1 - 2 * (qx * qx + qz * qz)) * ae + 2 * (qy * qz + qw * qx) * ad,
