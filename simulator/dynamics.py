@@ -76,6 +76,10 @@ class Trirotor:
         self._dist = (dist, d.amp1, d.omega1, d.amp2, d.omega2)
         self._k = (a.k_thrust, a.arm_length, c, math.sqrt(3.0) / 2.0 * a.arm_length, 1.0 / a.mass,
                    env.gravity, a.drag_coeff, a.ixx, a.iyy, a.izz)
+        # reciprocals and inertia ratios, so the derivative multiplies instead of dividing
+        self._k2 = (1.0 / a.tau_motor_up, 1.0 / a.tau_motor_down, 1.0 / a.tau_servo, a.servo_rate_max,
+                    (a.iyy - a.izz) / a.ixx, (a.izz - a.ixx) / a.iyy, (a.ixx - a.iyy) / a.izz,
+                    1.0 / a.ixx, 1.0 / a.iyy, 1.0 / a.izz)
         self.x: list[float] = [0.0] * N_STATES
         self.x[IDX_Q] = 1.0
         self.on_ground = True
@@ -110,7 +114,7 @@ class Trirotor:
     # ------------------------------------------------------------------ dynamics
     def derivative(self, x: list[float], cmd: tuple[float, float, float, float], t_s: float) -> list[float]:
         """Time derivative of the 17-state vector under held actuator commands (ω1c, ω2c, ω3c, α_c) at t_s."""
-        kt, l, c, s, inv_m, g, kd, ixx, iyy, izz = self._k
+        kt, l, c, s, inv_m, g, kd, _, _, _ = self._k
         vn, ve, vd = x[3], x[4], x[5]
         qw, qx, qy, qz = x[6], x[7], x[8], x[9]
         p, q, r = x[10], x[11], x[12]
@@ -135,11 +139,9 @@ class Trirotor:
         an = (fy * c2n - thrust * c3n - kd * (vn - wn)) * inv_m
         ae = (fy * c2e - thrust * c3e - kd * (ve - we)) * inv_m
         ad = g + (fy * c2d - thrust * c3d - kd * (vd - wd)) * inv_m
-        a = self.airframe
         w1c, w2c, w3c, alc = cmd
-        tu, td = a.tau_motor_up, a.tau_motor_down
-        dal = (alc - al) / a.tau_servo
-        rate = a.servo_rate_max
+        ku, kdn, ks, rate, jx, jy, jz, ix, iy, iz = self._k2
+        dal = (alc - al) * ks
         dal = rate if dal > rate else (-rate if dal < -rate else dal)
         return [
             vn, ve, vd, an, ae, ad,
@@ -147,12 +149,12 @@ class Trirotor:
             0.5 * (qw * p + qy * r - qz * q),
             0.5 * (qw * q - qx * r + qz * p),
             0.5 * (qw * r + qx * q - qy * p),
-            ((iyy - izz) * q * r + mx) / ixx,
-            ((izz - ixx) * p * r + my) / iyy,
-            ((ixx - iyy) * p * q + mz) / izz,
-            (w1c - w1) / (tu if w1c > w1 else td),
-            (w2c - w2) / (tu if w2c > w2 else td),
-            (w3c - w3) / (tu if w3c > w3 else td),
+            jx * q * r + mx * ix,
+            jy * p * r + my * iy,
+            jz * p * q + mz * iz,
+            (w1c - w1) * (ku if w1c > w1 else kdn),
+            (w2c - w2) * (ku if w2c > w2 else kdn),
+            (w3c - w3) * (ku if w3c > w3 else kdn),
             dal,
         ]
 
