@@ -13,8 +13,8 @@ import math
 import time
 from dataclasses import asdict, dataclass, field
 
-from mavsdk.asyncio.plugins.action import ActionAsync
-from mavsdk.asyncio.plugins.telemetry import LandedState, TelemetryAsync
+from mavsdk.asyncio.plugins.action import ActionAsync, ActionError, ActionResult
+from mavsdk.asyncio.plugins.telemetry import FlightMode, LandedState, TelemetryAsync
 
 from ground.common import connect, wait_for, with_timeout
 
@@ -30,18 +30,37 @@ class FlightSummary:
     hover_max_err_m: float = math.nan  # max |h − alt| over the hover, from telemetry
     landed_disarmed_s: float = math.nan  # [s] from the land command to landed and disarmed
     actions: dict = field(default_factory=dict)  # action → "SUCCESS" or the error
+    attempts: dict = field(default_factory=dict)  # action → attempts it took (> 1 only on a lossy link)
     samples: list = field(default_factory=list)  # (t [s] since takeoff command, relative altitude [m])
     hover_window: tuple = (math.nan, math.nan)  # [s] since the takeoff command
     takeoff_wall_s: float = math.nan  # [s] wall clock (time.time) of the takeoff command, for log alignment
 
 
-async def _act(summary: FlightSummary, name: str, coro) -> None:
-    try:
-        await with_timeout(coro, 10.0, name)
-        summary.actions[name] = "SUCCESS"
-    except Exception as e:  # ActionError: keep the result for the summary, then stop
-        summary.actions[name] = str(e)
-        raise
+async def _act(summary: FlightSummary, name: str, call, done=None, tries: int = 3) -> None:
+    """Run an Action call; on TIMEOUT (every ACK lost on a lossy link) try again, up to ``tries`` times.
+
+    A retry is safe because the vehicle answers a repeat of a command it already executed without executing it
+    again; ``done`` (an async predicate) says whether the first attempt took effect although its ACK was lost
+    (e.g. a takeoff that is already under way), in which case the call counts as done.
+    """
+    for attempt in range(1, tries + 1):
+        try:
+            await with_timeout(call(), 10.0, name)
+            summary.actions[name] = "SUCCESS"
+            summary.attempts[name] = attempt
+            return
+        except ActionError as e:
+            if e.result is not ActionResult.TIMEOUT or attempt == tries:
+                summary.actions[name] = str(e)
+                raise
+            if done is not None and await done():
+                summary.actions[name] = "SUCCESS"
+                summary.attempts[name] = attempt
+                return
+
+
+async def _flight_mode_is(tel: TelemetryAsync, mode) -> bool:
+    return (await tel.flight_mode()) == mode
 
 
 async def fly(url: str = "udpin://127.0.0.1:14540", alt: float = 1.0, hover_s: float = 10.0,
@@ -67,11 +86,11 @@ async def fly(url: str = "udpin://127.0.0.1:14540", alt: float = 1.0, hover_s: f
                     samples.append((time.monotonic() - t_cmd[0], p.relative_altitude_m))
 
         rec = asyncio.ensure_future(record())
-        await _act(s, "set_takeoff_altitude", action.set_takeoff_altitude(alt))
-        await _act(s, "arm", action.arm())
+        await _act(s, "set_takeoff_altitude", lambda: action.set_takeoff_altitude(alt))
+        await _act(s, "arm", action.arm)
         t_cmd[0] = time.monotonic()
         s.takeoff_wall_s = time.time()
-        await _act(s, "takeoff", action.takeoff())
+        await _act(s, "takeoff", action.takeoff, done=tel.in_air)
         await wait_for(tel.subscribe_position(), lambda p: abs(p.relative_altitude_m - alt) < 0.05, timeout_s,
                        f"altitude within 0.05 m of {alt} m")
         s.takeoff_reached_s = time.monotonic() - t_cmd[0]
@@ -84,7 +103,8 @@ async def fly(url: str = "udpin://127.0.0.1:14540", alt: float = 1.0, hover_s: f
             s.hover_mean_err_m = sum(hover) / len(hover)
             s.hover_max_err_m = max(abs(e) for e in hover)
         t_land = time.monotonic()
-        await _act(s, "land", action.land())
+        await _act(s, "land", action.land,
+                   done=lambda: _flight_mode_is(tel, FlightMode.LAND))
         await wait_for(tel.subscribe_landed_state(), lambda ls: ls == LandedState.ON_GROUND, timeout_s, "landed")
         await wait_for(tel.subscribe_armed(), lambda a: not a, timeout_s, "disarmed")
         s.landed_disarmed_s = time.monotonic() - t_land
