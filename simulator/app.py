@@ -12,15 +12,18 @@ home; the next HIL_SENSOR carries the reset bit (``fields_updated`` bit 31).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import gc
 import json
 import logging
 import os
 import select
 import signal
+import statistics
 import time
 from pathlib import Path
 
+import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
 from simulator.airframe import by_name
@@ -64,7 +67,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 class Simulation:
     def __init__(self, args: argparse.Namespace) -> None:
-        import dataclasses
         wind = tuple(float(v) for v in args.wind.split(","))
         env = Environment(wind=Wind(steady_ned=wind, gust_sigma=(args.gust, args.gust, args.gust / 2)),
                           disturbance=Disturbance(mode=DisturbanceMode(args.disturbance)))
@@ -81,7 +83,6 @@ class Simulation:
             raise SystemExit(str(e)) from None
         if not 0.0 <= args.hil_loss < 1.0:
             raise SystemExit(f"--hil-loss {args.hil_loss} must be in [0, 1)")
-        import numpy as np
         self._loss_rng = np.random.default_rng([args.seed, 0x10557])  # its own stream: a seed reproduces the losses
         self.link = SimLink(args.connect)
         self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=200)
@@ -279,7 +280,6 @@ class Simulation:
         self.link.close()
 
     def summary(self) -> dict:
-        import statistics
 
         def pct(xs: list[float], p: float) -> float | None:
             if not xs:

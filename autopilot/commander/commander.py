@@ -185,6 +185,3 @@ class Commander:
         if self.mode is Mode.POSCTL:
             self._sp = sp
 
-
-def finite_setpoint(sp: FlightSetpoint) -> bool:
-    return all(math.isfinite(v) for v in (*sp.pos_ned, sp.yaw, *sp.vel_ff_ned))

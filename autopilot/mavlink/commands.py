@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import common as m
 
 from autopilot.commander.modes import Mode
+from autopilot.estimation.position import FlatEarth
 from autopilot.mavlink.identity import mode_from_px4
 from autopilot.vehicle import ACCEPTED, DENIED, UNSUPPORTED, Vehicle
 
@@ -122,7 +123,6 @@ class CommandHandler:
             if p[0] == 1.0:
                 if v.est is None or not math.isfinite(v.est.origin_lat_deg):
                     return CommandOutcome(m.MAV_RESULT_TEMPORARILY_REJECTED, "set home: no position yet")
-                from autopilot.estimation.position import FlatEarth
                 e = v.est
                 lat, lon = FlatEarth(e.origin_lat_deg, e.origin_lon_deg).to_geodetic(e.pos_ned[0], e.pos_ned[1])
                 v.set_home(lat, lon, e.origin_alt_m - e.pos_ned[2])
