@@ -6,15 +6,13 @@ Body frame FRD. Pure: randomness comes only from the injected ``numpy.random.Gen
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from simulator.airframe import ConfigError
 from simulator.rotation import Vec3
-from simulator.sensors.noise import Vec3Noise
+from simulator.sensors.noise import Vec3Noise, check_noise_fields
 
 
 # Full-scale ranges (PX4's simulated IMU FIFO: ±16 g, ±2000 deg/s; mavlink-sitl.md §1.3).
@@ -48,12 +46,7 @@ class ImuNoise:
 
     def validate(self) -> "ImuNoise":
         """Raise ConfigError naming the first impossible field; return self when valid."""
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            positive = f.name.endswith("_tau")
-            if not (math.isfinite(v) and (v > 0.0 if positive else v >= 0.0)):
-                bound = "> 0" if positive else ">= 0"
-                raise ConfigError(f"imu noise: {f.name} = {v} must be finite and {bound}")
+        check_noise_fields(self, "imu noise")
         return self
 
 

@@ -5,15 +5,12 @@
 """
 from __future__ import annotations
 
-import dataclasses
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from simulator.airframe import ConfigError
 from simulator.rotation import Quat, Vec3, dcm_from_quat, rotate_transposed
-from simulator.sensors.noise import Vec3Noise
+from simulator.sensors.noise import Vec3Noise, check_noise_fields
 
 
 @dataclass(frozen=True, slots=True)
@@ -33,12 +30,7 @@ class MagNoise:
 
     def validate(self) -> "MagNoise":
         """Raise ConfigError naming the first impossible field; return self when valid."""
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            positive = f.name == "bias_tau"
-            if not (math.isfinite(v) and (v > 0.0 if positive else v >= 0.0)):
-                bound = "> 0" if positive else ">= 0"
-                raise ConfigError(f"mag noise: {f.name} = {v} must be finite and {bound}")
+        check_noise_fields(self, "mag noise")
         return self
 
 

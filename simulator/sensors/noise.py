@@ -6,7 +6,10 @@ arrays (the tests run whole ensembles that way).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
+
+from simulator.airframe import ConfigError
 
 
 def white_sigma(noise_density: float, dt_s: float) -> float:
@@ -98,3 +101,14 @@ class Vec3Noise:
             return (v[0] + w[0] + o[0] + s * n[i], v[1] + w[1] + o[1] + s * n[i + 1],
                     v[2] + w[2] + o[2] + s * n[i + 2])
         return (v[0] + w[0] + o[0], v[1] + w[1] + o[1], v[2] + w[2] + o[2])
+
+
+def check_noise_fields(cfg, label: str) -> None:
+    """Every field of a noise dataclass must be finite and >= 0, and a time constant (``*tau``) > 0.
+
+    Raises ConfigError naming the field and its bound."""
+    for f in dataclasses.fields(cfg):
+        v = getattr(cfg, f.name)
+        positive = f.name.endswith("tau")
+        if not (math.isfinite(v) and (v > 0.0 if positive else v >= 0.0)):
+            raise ConfigError(f"{label}: {f.name} = {v} must be finite and {'> 0' if positive else '>= 0'}")
