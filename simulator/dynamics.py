@@ -169,23 +169,90 @@ class Trirotor:
             out.append(min(max(v, lo), hi) if i < 3 else min(max(v, -am), am))
         return out[0], out[1], out[2], out[3]
 
+    def _rates(self, vn: float, ve: float, vd: float, qw: float, qx: float, qy: float, qz: float, p: float,
+               q: float, r: float, w1: float, w2: float, w3: float, al: float, cmd: tuple[float, float, float, float],
+               t_s: float) -> tuple[float, ...]:
+        """The derivative of states 3..16 (the position rate is the velocity), as scalars: the same equations as
+        ``derivative`` (a test holds them equal), written for the RK4 hot path without lists."""
+        kt, l, c, s, inv_m, g, kd, _, _, _ = self._k
+        f1, f2, f3 = kt * w1 * abs(w1), kt * w2 * abs(w2), kt * w3 * abs(w3)
+        fx, fy = f1 * math.cos(al), f1 * math.sin(al)
+        s23 = f2 + f3
+        thrust = fx + s23
+        mx = s * (f2 - f3)
+        my = 0.5 * l * s23 - l * fx + c * fy
+        mz = -l * fy - c * fx + c * s23
+        if self._dist_on:
+            (dx, dy, dz), a1, o1, a2, o2 = self._dist
+            dv = a1 * math.sin(o1 * t_s) + a2 * math.sin(o2 * t_s)
+            mx += dx * dv
+            my += dy * dv
+            mz += dz * dv
+        c2n, c2e, c2d = 2.0 * (qx * qy - qw * qz), 1.0 - 2.0 * (qx * qx + qz * qz), 2.0 * (qy * qz + qw * qx)
+        c3n, c3e, c3d = 2.0 * (qx * qz + qw * qy), 2.0 * (qy * qz - qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy)
+        wn, we, wd = self.wind_ned
+        w1c, w2c, w3c, alc = cmd
+        ku, kdn, ks, rate, jx, jy, jz, ix, iy, iz = self._k2
+        dal = (alc - al) * ks
+        return ((fy * c2n - thrust * c3n - kd * (vn - wn)) * inv_m,
+                (fy * c2e - thrust * c3e - kd * (ve - we)) * inv_m,
+                g + (fy * c2d - thrust * c3d - kd * (vd - wd)) * inv_m,
+                0.5 * (-qx * p - qy * q - qz * r),
+                0.5 * (qw * p + qy * r - qz * q),
+                0.5 * (qw * q - qx * r + qz * p),
+                0.5 * (qw * r + qx * q - qy * p),
+                jx * q * r + mx * ix,
+                jy * p * r + my * iy,
+                jz * p * q + mz * iz,
+                (w1c - w1) * (ku if w1c > w1 else kdn),
+                (w2c - w2) * (ku if w2c > w2 else kdn),
+                (w3c - w3) * (ku if w3c > w3 else kdn),
+                rate if dal > rate else (-rate if dal < -rate else dal))
+
     def step(self, cmd: tuple[float, float, float, float], h_s: float, t_s: float) -> None:
-        """Advance the state by one RK4 step of h_s [s] from time t_s [s] with held commands (already clamped)."""
+        """Advance the state by one RK4 step of h_s [s] from time t_s [s] with held commands (already clamped).
+
+        Classic RK4 on the 17 states, unrolled into scalars (list arithmetic per stage cost more than the
+        equations); ``derivative`` is the same model in vector form and a test holds the two equal."""
         x = self.x
         if self.crashed:
             x[IDX_ROTOR:] = [0.0, 0.0, 0.0, x[IDX_TILT]]
             return
-        f = self.derivative
-        k1 = f(x, cmd, t_s)
+        f = self._rates
+        (n0, e0, d0, vn0, ve0, vd0, qw0, qx0, qy0, qz0, p0, q0, r0, w10, w20, w30, al0) = x
         h2 = 0.5 * h_s
-        k2 = f([a + h2 * b for a, b in zip(x, k1)], cmd, t_s + h2)
-        k3 = f([a + h2 * b for a, b in zip(x, k2)], cmd, t_s + h2)
-        k4 = f([a + h_s * b for a, b in zip(x, k3)], cmd, t_s + h_s)
+        a1, b1, c1, qw1, qx1, qy1, qz1, p1, q1, r1, w11, w21, w31, al1 = f(
+            vn0, ve0, vd0, qw0, qx0, qy0, qz0, p0, q0, r0, w10, w20, w30, al0, cmd, t_s)
+        vn1, ve1, vd1 = vn0 + h2 * a1, ve0 + h2 * b1, vd0 + h2 * c1
+        a2, b2, c2, qw2, qx2, qy2, qz2, p2, q2, r2, w12, w22, w32, al2 = f(
+            vn1, ve1, vd1, qw0 + h2 * qw1, qx0 + h2 * qx1, qy0 + h2 * qy1, qz0 + h2 * qz1,
+            p0 + h2 * p1, q0 + h2 * q1, r0 + h2 * r1, w10 + h2 * w11, w20 + h2 * w21, w30 + h2 * w31,
+            al0 + h2 * al1, cmd, t_s + h2)
+        vn2, ve2, vd2 = vn0 + h2 * a2, ve0 + h2 * b2, vd0 + h2 * c2
+        a3, b3, c3, qw3, qx3, qy3, qz3, p3, q3, r3, w13, w23, w33, al3 = f(
+            vn2, ve2, vd2, qw0 + h2 * qw2, qx0 + h2 * qx2, qy0 + h2 * qy2, qz0 + h2 * qz2,
+            p0 + h2 * p2, q0 + h2 * q2, r0 + h2 * r2, w10 + h2 * w12, w20 + h2 * w22, w30 + h2 * w32,
+            al0 + h2 * al2, cmd, t_s + h2)
+        vn3, ve3, vd3 = vn0 + h_s * a3, ve0 + h_s * b3, vd0 + h_s * c3
+        a4, b4, c4, qw4, qx4, qy4, qz4, p4, q4, r4, w14, w24, w34, al4 = f(
+            vn3, ve3, vd3, qw0 + h_s * qw3, qx0 + h_s * qx3, qy0 + h_s * qy3, qz0 + h_s * qz3,
+            p0 + h_s * p3, q0 + h_s * q3, r0 + h_s * r3, w10 + h_s * w13, w20 + h_s * w23, w30 + h_s * w33,
+            al0 + h_s * al3, cmd, t_s + h_s)
         h6 = h_s / 6.0
-        xn = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
-        qw, qx, qy, qz = xn[6], xn[7], xn[8], xn[9]
+        qw = qw0 + h6 * (qw1 + 2.0 * (qw2 + qw3) + qw4)
+        qx = qx0 + h6 * (qx1 + 2.0 * (qx2 + qx3) + qx4)
+        qy = qy0 + h6 * (qy1 + 2.0 * (qy2 + qy3) + qy4)
+        qz = qz0 + h6 * (qz1 + 2.0 * (qz2 + qz3) + qz4)
         inv = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-        xn[6], xn[7], xn[8], xn[9] = qw * inv, qx * inv, qy * inv, qz * inv
+        xn = [n0 + h6 * (vn0 + 2.0 * (vn1 + vn2) + vn3), e0 + h6 * (ve0 + 2.0 * (ve1 + ve2) + ve3),
+              d0 + h6 * (vd0 + 2.0 * (vd1 + vd2) + vd3),
+              vn0 + h6 * (a1 + 2.0 * (a2 + a3) + a4), ve0 + h6 * (b1 + 2.0 * (b2 + b3) + b4),
+              vd0 + h6 * (c1 + 2.0 * (c2 + c3) + c4),
+              qw * inv, qx * inv, qy * inv, qz * inv,
+              p0 + h6 * (p1 + 2.0 * (p2 + p3) + p4), q0 + h6 * (q1 + 2.0 * (q2 + q3) + q4),
+              r0 + h6 * (r1 + 2.0 * (r2 + r3) + r4),
+              w10 + h6 * (w11 + 2.0 * (w12 + w13) + w14), w20 + h6 * (w21 + 2.0 * (w22 + w23) + w24),
+              w30 + h6 * (w31 + 2.0 * (w32 + w33) + w34), al0 + h6 * (al1 + 2.0 * (al2 + al3) + al4)]
         if self.on_ground:
             if xn[2] < 0.0:  # net force lifts the vehicle off
                 self.on_ground = False

@@ -221,3 +221,30 @@ def test_impossible_environment_is_refused_with_field_name():
         Environment(gravity=-9.8).validate()
     with pytest.raises(ConfigError, match="home_lat_deg"):
         Environment(home_lat_deg=float("nan")).validate()
+
+
+@pytest.mark.parametrize("mode", [DisturbanceMode.OFF, DisturbanceMode.TORQUE])
+def test_unrolled_rk4_step_equals_rk4_on_the_vector_derivative(rng, mode):
+    # GIVEN an airborne vehicle in a random state, wind, and (optionally) the eq. 34 torque
+    env = Environment(disturbance=Disturbance(mode=mode))
+    plant = Trirotor(table1(), env)
+    plant.wind_ned = (1.0, -0.5, 0.2)
+    for _ in range(50):
+        q = rng.normal(size=4)
+        _airborne(plant, pos_ned=tuple(rng.normal(size=3)), vel_ned=tuple(rng.normal(size=3)),
+                  q_ned_frd=tuple(q / np.linalg.norm(q)), omega_frd=tuple(rng.normal(size=3)),
+                  rotor_speed=tuple(rng.uniform(5, 20, 3)), tilt=float(rng.uniform(-0.3, 0.3)))
+        plant.x[2] = -10.0
+        cmd = (*rng.uniform(0, 22, 3), float(rng.uniform(-0.5, 0.5)))
+        x0, h, t = list(plant.x), 4e-3, float(rng.uniform(0, 30))
+        # WHEN one unrolled step is taken, and one classic RK4 step on derivative() (the model in vector form)
+        plant.step(cmd, h, t)
+        f = plant.derivative
+        k1 = f(x0, cmd, t)
+        k2 = f([a + h / 2 * b for a, b in zip(x0, k1)], cmd, t + h / 2)
+        k3 = f([a + h / 2 * b for a, b in zip(x0, k2)], cmd, t + h / 2)
+        k4 = f([a + h * b for a, b in zip(x0, k3)], cmd, t + h)
+        ref = np.array([a + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(x0, k1, k2, k3, k4)])
+        ref[6:10] /= np.linalg.norm(ref[6:10])
+        # THEN they agree to rounding
+        assert np.max(np.abs(np.array(plant.x) - ref)) < 1e-12
