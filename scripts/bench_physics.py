@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of the simulator core: cost of one RK4 physics step, of one 250 Hz HIL step (4 RK4 steps + sensors),
+"""Benchmark of the simulator core: cost of one RK4 physics step, of one 250 Hz HIL step (RK4 at the default physics rate + sensors),
 and of 30 s of simulated hover, in wall seconds per simulated second. Prints figures side by side; ``--json``
 makes the last line a JSON object.
 
@@ -73,7 +73,7 @@ def main() -> int:
     noise_free = SimCore(env=env, sensors=SensorConfig.noise_free(), seed=3)
     noise_free.reset_hover(1.0)
     print(f"{'figure':<44}{'value':>12}")
-    print(f"{'one RK4 physics step (1 kHz)':<44}{r['rk4_step_us']:>10.1f} µs")
+    print(f"{'one RK4 physics step':<44}{r['rk4_step_us']:>10.1f} µs")
     print(f"{'one 4 ms HIL step, physics only':<44}{r['hil_step_physics_us']:>10.1f} µs   (goal ≤ {BUDGET_US:.0f} µs)")
     print(f"{'one 4 ms HIL step, physics + sensors':<44}{r['hil_step_with_sensors_us']:>10.1f} µs   "
           f"= {100 * r['budget_fraction']:.1f} % of the 250 Hz budget")

@@ -28,6 +28,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from simulator.airframe import by_name
 from simulator.core import SensorConfig, SimCore
+from simulator.dynamics import PHYSICS_DT_US
 from simulator.environment import Disturbance, DisturbanceMode, Environment, Wind
 from simulator.hil import SensorEncoder, decode_actuators, encode_battery, encode_gps, encode_truth
 from simulator.faults import parse_fault_spec
@@ -46,6 +47,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed-factor", type=float, default=1.0, help="sim seconds per wall second; 0 = max")
     p.add_argument("--no-lockstep", action="store_true", help="free-running real time, never wait")
     p.add_argument("--rate", type=float, default=250.0, help="HIL_SENSOR rate [Hz]")
+    p.add_argument("--physics-rate", type=float, default=1e6 / PHYSICS_DT_US,
+                   help="RK4 rate [Hz] (default one step per 4 ms, see simulator/dynamics.py); "
+                        "a multiple of --rate")
     p.add_argument("--truth-rate", type=float, default=50.0, help="HIL_STATE_QUATERNION and truth log rate [Hz]")
     p.add_argument("--duration", type=float, default=0.0, help="simulated seconds to run; 0 = until stopped")
     p.add_argument("--disturbance", choices=[m.value for m in DisturbanceMode], default="off")
@@ -71,8 +75,11 @@ class Simulation:
         env = Environment(wind=Wind(steady_ned=wind, gust_sigma=(args.gust, args.gust, args.gust / 2)),
                           disturbance=Disturbance(mode=DisturbanceMode(args.disturbance)))
         airframe = dataclasses.replace(by_name(args.airframe), drag_coeff=args.drag)
+        if not 0.0 < args.physics_rate <= 20_000.0:
+            raise SystemExit(f"--physics-rate {args.physics_rate:g} Hz must be in (0, 20000]")
         self.core = SimCore(airframe, env, seed=args.seed,
-                            sensors=SensorConfig.noise_free() if args.no_noise else None)
+                            sensors=SensorConfig.noise_free() if args.no_noise else None,
+                            physics_dt_us=round(1e6 / args.physics_rate))
         if not 0.0 <= args.battery_soc <= 1.0:
             raise SystemExit(f"--battery-soc {args.battery_soc} must be in [0, 1]")
         self.core.battery.soc = args.battery_soc

@@ -1,7 +1,7 @@
 """The simulator's pure core: vehicle physics, wind and sensors stepped together on integer-µs simulation time.
 
 ``SimCore.step(command, dt_us)`` holds the actuator command for ``dt_us``, integrates the physics in RK4 steps of
-at most ``physics_dt_us`` (1 kHz by default), then samples the sensors: the IMU on every call, the magnetometer and
+at most ``physics_dt_us`` (250 Hz by default), then samples the sensors: the IMU on every call, the magnetometer and
 barometer on their own rates, the GPS on its rate with its latency. All noise comes from generators spawned from
 one seed, one per noise source, so a seed reproduces a run bit for bit and switching one sensor off does not change
 the noise of the others.

@@ -15,10 +15,14 @@ Model (model-and-control.md §2.4–§2.6, the corrected eq. 03)::
     α̇ = sat((α_cmd − α) / τ_s, ±α̇_max)
 
 The 17 states ``[n, e, d, vn, ve, vd, qw, qx, qy, qz, p, q, r, ω1, ω2, ω3, α]`` are integrated together by classic
-RK4, so the thrust varies smoothly inside a step. The step is chosen by the caller; the simulator uses 1 kHz
-(``PHYSICS_DT_US``): the fastest mode is the 0.02 s servo lag (h/τ = 0.05, RK4 error ~1e-8 per step), and the
-closed-loop attitude poles (≤ 25 rad/s) are two orders slower. The code is plain float arithmetic: numpy's
-per-call overhead (~1 µs) on 3-vectors would cost more than the arithmetic itself.
+RK4, so the thrust varies smoothly inside a step. The step is chosen by the caller; the simulator uses 250 Hz
+(``PHYSICS_DT_US`` = 4 ms, one step per HIL_SENSOR, as PX4's Gazebo worlds do): the fastest mode is the 0.02 s
+servo lag (h/τ = 0.2, RK4 local error ~3e-6 of the step) and the closed-loop attitude poles (≤ 25 rad/s) are
+slower still. Measured against a 125 µs reference, 1 s of random 4 ms-held commands while tumbling at ~10 rad/s
+ends 2.4e-7 m off at 4 ms (8.5e-10 m at 1 ms); when the servo slew limit is hit (a kink RK4 integrates at low
+order) 1.9e-4 m at 4 ms and 1.4e-5 m at 1 ms, a tenth of a millimetre against GPS noise of metres.
+The code is plain float arithmetic: numpy's per-call overhead (~1 µs) on 3-vectors would cost more than the
+arithmetic itself.
 
 Ground contact is a discrete mode, not a stiff spring: resting on the ground (z = 0) the body is held still
 (the ground supplies the normal and friction forces) until the net vertical force points up; an airborne step that
@@ -34,7 +38,7 @@ from simulator.airframe import Airframe
 from simulator.environment import DisturbanceMode, Environment
 from simulator.rotation import Quat, Vec3, quat_from_euler
 
-PHYSICS_DT_US = 1000  # [µs] RK4 step of the simulator (1 kHz)
+PHYSICS_DT_US = 4000  # [µs] RK4 step of the simulator (250 Hz; the module docstring says why)
 
 N_STATES = 17
 IDX_POS, IDX_VEL, IDX_Q, IDX_OMEGA, IDX_ROTOR, IDX_TILT = 0, 3, 6, 10, 13, 16
