@@ -36,8 +36,12 @@ class GcsLink:
         return self.transport.fileno()
 
     def send(self, msg) -> None:
+        """Pack and send one message; the sequence number advances per message (pymavlink advances it only in
+        its own ``send``), so ground stations can count lost packets from the gaps."""
         try:
-            self.transport.send(msg.pack(self.mav))
+            data = msg.pack(self.mav)
+            self.mav.seq = (self.mav.seq + 1) % 256
+            self.transport.send(data)
         except Exception as e:  # a message that cannot be packed is a bug: count it, keep flying
             self.counts["pack_errors"] += 1
             log.error("%s: cannot pack %s: %s", self.url, msg.get_type(), e)
