@@ -22,6 +22,7 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+import mavwire
 from autopilot.commander.checks import BatteryState
 from autopilot.commander.modes import Mode
 from autopilot.control.attitude_model import euler_from_quat
@@ -32,7 +33,7 @@ from autopilot.flightlog import FlightLog
 from autopilot.mavlink import telemetry
 from autopilot.mavlink.commands import CommandHandler, from_command_int, from_command_long
 from autopilot.mavlink.gcs import GcsLink
-from autopilot.mavlink.hil_codec import HilDecoder, encode_actuators
+from autopilot.mavlink.hil_codec import RECEIVED, HilDecoder, encode_actuators
 from autopilot.mavlink.param_protocol import ParamProtocol
 from autopilot.mavlink.signing import SignatureVerifier
 from autopilot.mavlink.transport import FrameParser, open_transport
@@ -79,6 +80,7 @@ class Autopilot:
         self.px4_identity = self.params["MAV_IDENTITY"] == 1
         self.sim = open_transport(args.sim)
         self.sim_mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self.sim_writer = mavwire.Writer(sysid, compid)  # one sequence for everything sent to the simulator
         gcs_urls = args.gcs if args.gcs is not None else ["udpout:127.0.0.1:14550", "udpout:127.0.0.1:14540"]
         key = None
         self.verifier = None
@@ -94,7 +96,7 @@ class Autopilot:
         self.commands = CommandHandler(self.vehicle, self.scheduler)
         self.param_proto = ParamProtocol(self.params, self.vehicle.check_param)
         self.decoder = HilDecoder()
-        self._sim_parser = FrameParser(self.sim.is_stream)
+        self._sim_parser = FrameParser(self.sim.is_stream, fast=RECEIVED)
         self._sim_key: tuple[int, int] | None = None  # (sysid, compid) of the simulator
         self._sim_src: object = None  # its address (None on a serial line)
         self._sim_heard = 0.0  # [s] wall time it was last heard
@@ -130,7 +132,7 @@ class Autopilot:
         if time.monotonic() - self._last_sensor_wall >= self.params["COM_SENS_LOSS_T"]:
             v.sensor_stream_lost()
             self.sim.send(encode_actuators(max(v.last_time_us, 0), (0.0, 0.0, 0.0), 0.0, False, True,
-                                           self.model).pack(self.sim_mav))
+                                           self.model, self.sim_writer))
 
     def _read_sim(self) -> None:
         for data, src in self.sim.recv():
@@ -214,7 +216,7 @@ class Autopilot:
         heard = [l.last_gcs_heartbeat_s for l in self.gcs if l.last_gcs_heartbeat_s is not None]
         v.gcs_age_s = time.monotonic() - max(heard) if heard else None  # links to people run on wall time
         rotors, tilt, armed = v.step(imu, mag, baro, dt_s)
-        reply = encode_actuators(imu.time_us, rotors, tilt, armed, True, self.model).pack(self.sim_mav)
+        reply = encode_actuators(imu.time_us, rotors, tilt, armed, True, self.model, self.sim_writer)
         self.cached_reply = reply
         self.sim.send(reply)
         self.loop_us.append((time.perf_counter() - t0) * 1e6)
@@ -267,9 +269,9 @@ class Autopilot:
             out = self.commands.handle(cmd, time.monotonic())
             if cmd.command == M.MAV_CMD_INJECT_FAILURE and out.result == 0 and not out.duplicate:
                 p = cmd.params  # forwarded to the simulator, which owns the failures (PX4: SimulatorMavlink)
-                self.sim.send(M.MAVLink_command_long_message(self._sim_key[0] if self._sim_key else 0,
-                                                             self._sim_key[1] if self._sim_key else 0,
-                                                             cmd.command, 0, *p).pack(self.sim_mav))
+                self.sim.send(self.sim_writer.pack_message(M.MAVLink_command_long_message(
+                    self._sim_key[0] if self._sim_key else 0, self._sim_key[1] if self._sim_key else 0,
+                    cmd.command, 0, *p), self.sim_mav))
             ack = M.MAVLink_command_ack_message(cmd.command, out.result, 0, 0, cmd.source[0], cmd.source[1])
             link.send(ack)
             if out.reason and not out.duplicate:

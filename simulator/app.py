@@ -26,11 +26,12 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
+import mavwire
 from simulator.airframe import by_name
 from simulator.core import SensorConfig, SimCore
 from simulator.dynamics import PHYSICS_DT_US
 from simulator.environment import Disturbance, DisturbanceMode, Environment, Wind
-from simulator.hil import SensorEncoder, decode_actuators, encode_battery, encode_gps, encode_truth
+from simulator.hil import RECEIVED, SensorEncoder, decode_actuators, encode_battery, encode_gps, encode_truth
 from simulator.faults import parse_fault_spec
 from simulator.link import SimLink
 from simulator.truthlog import TruthLog
@@ -93,7 +94,9 @@ class Simulation:
         self._loss_rng = np.random.default_rng([args.seed, 0x10557])  # its own stream: a seed reproduces the losses
         self.link = SimLink(args.connect)
         self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=200)
-        self.encoder = SensorEncoder()
+        self.writer = mavwire.Writer(1, 200)  # one sequence for everything sent on the link
+        self.encoder = SensorEncoder(self.writer)
+        self.reader = mavwire.Reader(RECEIVED)
         self._stream_parser = mavlink2.MAVLink(None)
         self._stream_parser.robust_parsing = True
         self.dt_us = round(1e6 / args.rate)
@@ -121,8 +124,9 @@ class Simulation:
         return False
 
     def _send(self, msg) -> None:
+        """Send one pymavlink message now (heartbeats, acks); per-step HIL traffic goes out batched in run()."""
         if not self._lost():
-            self.link.send(msg.pack(self.mav))
+            self.link.send(self.writer.pack_message(msg, self.mav))
 
     def _inject(self, unit: int, ftype: int, instance: int, source: str) -> bool:
         try:
@@ -141,15 +145,14 @@ class Simulation:
         for data in self.link.recv():
             if self._lost():
                 continue
-            if self.link.is_stream:
-                parser = self._stream_parser
-            else:
-                parser = mavlink2.MAVLink(None)
+            msgs = None if self.link.is_stream else self.reader.parse(data)  # clean known frames: fast path
+            if msgs is None:  # anything else: pymavlink's robust parser, fresh state per datagram
+                parser = self._stream_parser if self.link.is_stream else mavlink2.MAVLink(None)
                 parser.robust_parsing = True
-            try:
-                msgs = parser.parse_buffer(data) or []
-            except Exception:
-                msgs = []
+                try:
+                    msgs = parser.parse_buffer(data) or []
+                except Exception:
+                    msgs = []
             for m in msgs:
                 mid = m.get_msgId()
                 if mid < 0:
@@ -198,24 +201,38 @@ class Simulation:
                 self._inject(unit, ftype, inst, "--fault")
             w_start = time.perf_counter()
             imu_off = core.faults.imu_off
-            if not imu_off:
-                self._send(self.encoder.encode(frame))
-            sent = time.perf_counter()
-            gps = encode_gps(frame)
-            if gps is not None:
-                self._send(gps)
+            # One datagram per step (one wake-up of the autopilot): HIL_SENSOR first, then what else is due, so
+            # the autopilot runs its step, answers, and only then reads GPS and the rest stamped at this step's time
+            # (as when they came in datagrams of their own). Each message is lost or not on its own (--hil-loss).
+            out = []
+            sensor = self.encoder.encode(frame) if not imu_off else b""
+            if sensor and not self._lost():
+                out.append(sensor)
+            gps = encode_gps(frame, self.writer)
+            if gps is not None and not self._lost():
+                out.append(gps)
             if k % self.truth_every == 0:
                 truth = core.truth()
-                self._send(encode_truth(truth, self.home, core.env.gravity))
+                msg = encode_truth(truth, self.home, core.env.gravity, self.writer)
+                if not self._lost():
+                    out.append(msg)
                 if self.truth_log is not None:
                     self.truth_log.write(truth, self.armed)
             if k % self.battery_every == 0:
-                self._send(encode_battery(core.battery))
+                msg = encode_battery(core.battery, self.writer)
+                if not self._lost():
+                    out.append(msg)
             now = time.monotonic()
             if now - last_hb >= 1.0:
                 last_hb = now
-                self._send(mavlink2.MAVLink_heartbeat_message(mavlink2.MAV_TYPE_GENERIC, mavlink2.MAV_AUTOPILOT_INVALID,
-                                                              0, 0, mavlink2.MAV_STATE_ACTIVE, 3))
+                msg = self.writer.pack_message(mavlink2.MAVLink_heartbeat_message(
+                    mavlink2.MAV_TYPE_GENERIC, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0, mavlink2.MAV_STATE_ACTIVE, 3),
+                    self.mav)
+                if not self._lost():
+                    out.append(msg)
+            if out:
+                self.link.send(b"".join(out))
+            sent = time.perf_counter()
             if lockstep and self.got_first and not imu_off:
                 answered = self._poll(t_us)
                 tries = 0
@@ -230,7 +247,8 @@ class Simulation:
                         break
                     tries += 1
                     self.stats["resends"] += 1
-                    self._send(self.encoder.encode(frame))
+                    if not self._lost():  # the same bytes again: the autopilot answers a repeat from its cache
+                        self.link.send(sensor)
                 if answered:
                     self.latency_us.append((time.perf_counter() - sent) * 1e6)
                 deadline = None

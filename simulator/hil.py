@@ -24,6 +24,7 @@ import math
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+import mavwire
 from simulator.airframe import Airframe
 from simulator.battery import Battery
 from simulator.core import SensorFrame
@@ -39,11 +40,20 @@ FIELDS_RESET = 1 << 31
 MODE_ARMED = 128
 FLAG_LOCKSTEP = 1
 
+HIL_SENSOR = mavwire.Spec(mavlink2.MAVLink_hil_sensor_message)
+HIL_GPS = mavwire.Spec(mavlink2.MAVLink_hil_gps_message)
+HIL_STATE_QUATERNION = mavwire.Spec(mavlink2.MAVLink_hil_state_quaternion_message)
+BATTERY_STATUS = mavwire.Spec(mavlink2.MAVLink_battery_status_message)
+# what the simulator reads fast: the actuator reply, and failure injection
+RECEIVED = mavwire.specs(mavlink2.MAVLink_hil_actuator_controls_message, mavlink2.MAVLink_command_long_message,
+                         mavlink2.MAVLink_heartbeat_message)
+
 
 class SensorEncoder:
-    """Builds HIL_SENSOR from a SensorFrame, repeating the last mag/baro values with their bits cleared."""
+    """Frames HIL_SENSOR from a SensorFrame, repeating the last mag/baro values with their bits cleared."""
 
-    def __init__(self) -> None:
+    def __init__(self, writer: mavwire.Writer) -> None:
+        self.writer = writer
         self._mag: Vec3 = (0.0, 0.0, 0.0)
         self._baro = (0.0, 0.0, 0.0)  # pressure [hPa], pressure altitude [m], temperature [°C]
         self._reset_pending = False
@@ -52,7 +62,7 @@ class SensorEncoder:
         """Set bit 31 on the next HIL_SENSOR (the simulation was reset)."""
         self._reset_pending = True
 
-    def encode(self, frame: SensorFrame) -> mavlink2.MAVLink_hil_sensor_message:
+    def encode(self, frame: SensorFrame) -> bytes:
         imu = frame.imu
         bits = FIELDS_ACCEL | FIELDS_GYRO
         if frame.mag is not None:
@@ -66,47 +76,46 @@ class SensorEncoder:
             bits |= FIELDS_RESET
             self._reset_pending = False
         a, g, m = imu.accel_frd, imu.gyro_frd, self._mag
-        return mavlink2.MAVLink_hil_sensor_message(
-            imu.time_us, a[0], a[1], a[2], g[0], g[1], g[2], m[0], m[1], m[2],
-            self._baro[0], 0.0, self._baro[1], self._baro[2], bits, 0)
+        return self.writer.pack(HIL_SENSOR, imu.time_us, a[0], a[1], a[2], g[0], g[1], g[2], m[0], m[1], m[2],
+                                self._baro[0], 0.0, self._baro[1], self._baro[2], bits, 0)
 
 
-def encode_gps(frame: SensorFrame) -> mavlink2.MAVLink_hil_gps_message | None:
+def encode_gps(frame: SensorFrame, writer: mavwire.Writer) -> bytes | None:
     s = frame.gps
     if s is None:
         return None
     vn, ve, vd = s.vel_ned
     speed = math.hypot(vn, ve)
     cog = round(math.degrees(math.atan2(ve, vn)) % 360.0 * 100.0) % 36000 if speed > 0.1 else 65535
-    return mavlink2.MAVLink_hil_gps_message(
-        s.time_us, s.fix_type, round(s.lat_deg * 1e7), round(s.lon_deg * 1e7), round(s.alt_m * 1000.0),
+    return writer.pack(
+        HIL_GPS, s.time_us, s.fix_type, round(s.lat_deg * 1e7), round(s.lon_deg * 1e7), round(s.alt_m * 1000.0),
         min(round(s.eph_m * 100.0), 65534), min(round(s.epv_m * 100.0), 65534), min(round(speed * 100.0), 65534),
         _i16(vn * 100.0), _i16(ve * 100.0), _i16(vd * 100.0), cog, s.satellites, 0, 0)
 
 
-def encode_truth(t: TruthState, home: tuple[float, float, float], gravity: float) -> mavlink2.MAVLink_hil_state_quaternion_message:
+def encode_truth(t: TruthState, home: tuple[float, float, float], gravity: float, writer: mavwire.Writer) -> bytes:
     lat, lon, alt = ned_to_geodetic(t.pos_ned, *home)
     sf = t.specific_force_frd
     mg = 1000.0 / gravity
-    return mavlink2.MAVLink_hil_state_quaternion_message(
-        t.time_us, list(t.q_ned_frd), t.omega_frd[0], t.omega_frd[1], t.omega_frd[2],
+    return writer.pack(
+        HIL_STATE_QUATERNION, t.time_us, t.q_ned_frd, t.omega_frd[0], t.omega_frd[1], t.omega_frd[2],
         round(lat * 1e7), round(lon * 1e7), round(alt * 1000.0),
         _i16(t.vel_ned[0] * 100.0), _i16(t.vel_ned[1] * 100.0), _i16(t.vel_ned[2] * 100.0), 0, 0,
         _i16(sf[0] * mg), _i16(sf[1] * mg), _i16(sf[2] * mg))
 
 
-def encode_battery(b: Battery) -> mavlink2.MAVLink_battery_status_message:
+def encode_battery(b: Battery, writer: mavwire.Writer) -> bytes:
     cells = b.cfg.cells
     per_cell = round(max(b.voltage_v, 0.0) / cells * 1000.0)
     voltages = [min(per_cell, 65534)] * cells + [65535] * (10 - cells)
-    return mavlink2.MAVLink_battery_status_message(
-        0, mavlink2.MAV_BATTERY_FUNCTION_ALL, mavlink2.MAV_BATTERY_TYPE_LIPO, 2500, voltages,
+    return writer.pack(
+        BATTERY_STATUS, 0, mavlink2.MAV_BATTERY_FUNCTION_ALL, mavlink2.MAV_BATTERY_TYPE_LIPO, 2500, voltages,
         round(b.current_a * 100.0), round(b.consumed_mah), -1, round(100.0 * b.soc))
 
 
-def decode_actuators(msg: mavlink2.MAVLink_hil_actuator_controls_message,
-                     airframe: Airframe) -> tuple[bool, tuple[float, float, float, float]]:
-    """(armed, (ω1, ω2, ω3 [rad/s], α [rad])) from HIL_ACTUATOR_CONTROLS; disarmed or non-finite → 0."""
+def decode_actuators(msg, airframe: Airframe) -> tuple[bool, tuple[float, float, float, float]]:
+    """(armed, (ω1, ω2, ω3 [rad/s], α [rad])) from HIL_ACTUATOR_CONTROLS (a pymavlink message or a mavwire view);
+    disarmed or non-finite → 0."""
     armed = bool(msg.mode & MODE_ARMED)
     if not armed:
         return False, (0.0, 0.0, 0.0, 0.0)

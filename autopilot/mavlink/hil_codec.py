@@ -17,6 +17,7 @@ from collections import Counter
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+import mavwire
 from autopilot.control.model import VehicleModel
 from autopilot.core.messages import BaroSample, GpsSample, ImuSample, MagSample
 
@@ -28,6 +29,12 @@ MAX_GYRO = math.radians(2000.0) * 1.01  # [rad/s]
 MAX_MAG_GAUSS = 4.0
 PRESSURE_RANGE_HPA = (10.0, 1200.0)
 TEMPERATURE_RANGE_DEGC = (-80.0, 120.0)
+
+HIL_ACTUATOR_CONTROLS = mavwire.Spec(mavlink2.MAVLink_hil_actuator_controls_message)
+# what the autopilot reads fast on the simulator link (everything else goes to pymavlink's robust parser)
+RECEIVED = mavwire.specs(mavlink2.MAVLink_hil_sensor_message, mavlink2.MAVLink_hil_gps_message,
+                         mavlink2.MAVLink_hil_state_quaternion_message, mavlink2.MAVLink_battery_status_message,
+                         mavlink2.MAVLink_heartbeat_message, mavlink2.MAVLink_command_ack_message)
 
 
 def _finite(vals: tuple[float, ...]) -> bool:
@@ -49,9 +56,10 @@ class HilDecoder:
             self.first_drops.append(reason)
         self.drops[reason] += 1
 
-    def sensor(self, m: mavlink2.MAVLink_hil_sensor_message) -> tuple[str, ImuSample | None, MagSample | None,
+    def sensor(self, m) -> tuple[str, ImuSample | None, MagSample | None,
                                                                      BaroSample | None]:
-        """("ok" | "reset" | "duplicate" | "dropped", imu, mag, baro)."""
+        """("ok" | "reset" | "duplicate" | "dropped", imu, mag, baro) from a HIL_SENSOR (a pymavlink message or a
+        mavwire view: the same field names)."""
         bits = m.fields_updated
         t = m.time_usec
         if getattr(m, "id", 0) != 0:
@@ -92,7 +100,7 @@ class HilDecoder:
         self.last_sensor_us = t
         return ("reset" if reset else "ok"), ImuSample(t, acc, gyr), mag, baro
 
-    def gps(self, m: mavlink2.MAVLink_hil_gps_message, now_us: int) -> GpsSample | None:
+    def gps(self, m, now_us: int) -> GpsSample | None:
         """A GpsSample stamped with the autopilot time of arrival now_us, or None (dropped and counted)."""
         if getattr(m, "id", 0) != 0:
             self._drop("gps_id")
@@ -113,11 +121,12 @@ class HilDecoder:
 
 
 def encode_actuators(time_us: int, rotor_speed_cmd: tuple[float, float, float], tilt_cmd: float, armed: bool,
-                     lockstep: bool, model: VehicleModel) -> mavlink2.MAVLink_hil_actuator_controls_message:
+                     lockstep: bool, model: VehicleModel, writer: mavwire.Writer) -> bytes:
+    """One HIL_ACTUATOR_CONTROLS frame (the channel map in the module docstring)."""
     controls = [0.0] * 16
     if armed:
         for i in range(3):
             controls[i] = min(max(rotor_speed_cmd[i] / model.omega_max, 0.0), 1.0)
         controls[3] = min(max(tilt_cmd / model.tilt_max, -1.0), 1.0)
     mode = mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink2.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
-    return mavlink2.MAVLink_hil_actuator_controls_message(time_us, controls, mode, 1 if lockstep else 0)
+    return writer.pack(HIL_ACTUATOR_CONTROLS, time_us, controls, mode, 1 if lockstep else 0)

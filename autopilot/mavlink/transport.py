@@ -166,14 +166,20 @@ class SerialTransport(Transport):
 
 class FrameParser:
     """MAVLink frames from received chunks: fresh parser state per datagram (garbage costs at most its own
-    datagram, reliability.md §5), one persistent parser for a byte stream (frames may span reads)."""
+    datagram, reliability.md §5), one persistent parser for a byte stream (frames may span reads).
 
-    def __init__(self, is_stream: bool) -> None:
+    With ``fast`` (mavwire specs), a datagram made only of clean frames of those types is decoded by mavwire in
+    one pass; any other datagram goes to pymavlink's robust parser exactly as without it."""
+
+    def __init__(self, is_stream: bool, fast: list | None = None) -> None:
         from pymavlink.dialects.v20 import common as mavlink2
+
+        import mavwire
         self._new = mavlink2.MAVLink
         self.is_stream = is_stream
         self._stream = self._fresh()
         self.exceptions = 0
+        self.fast = mavwire.Reader(fast) if fast and not is_stream else None
 
     def _fresh(self):
         p = self._new(None)
@@ -182,6 +188,10 @@ class FrameParser:
 
     def parse(self, data: bytes) -> list:
         """Messages in ``data``, BAD_DATA included (msgId < 0); never raises."""
+        if self.fast is not None:
+            msgs = self.fast.parse(data)
+            if msgs is not None:
+                return msgs
         parser = self._stream if self.is_stream else self._fresh()
         try:
             return parser.parse_buffer(data) or []

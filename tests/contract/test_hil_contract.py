@@ -1,5 +1,6 @@
 """Contract: the simulator's HIL encoder and the autopilot's decoder agree on every field's unit, frame and scale,
-and the reverse for actuators. Both ends are exercised through real MAVLink 2 bytes (pack → parse)."""
+and the reverse for actuators. Both ends are exercised through real MAVLink 2 bytes, parsed as the receiving
+process parses them (mavwire's fast path) and checked against pymavlink's own decoding of the same bytes."""
 from __future__ import annotations
 
 import math
@@ -9,21 +10,42 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from autopilot.control.model import table1 as ap_table1
 from autopilot.estimation.geomag import field_ned_gauss
+import mavwire
+from autopilot.mavlink.hil_codec import RECEIVED as AP_RECEIVED
 from autopilot.mavlink.hil_codec import HilDecoder, encode_actuators
+from autopilot.mavlink.transport import FrameParser
 from simulator.airframe import table1 as sim_table1
 from simulator.core import SimCore
 from simulator.environment import magnetic_field_ned_gauss
+from simulator.hil import RECEIVED as SIM_RECEIVED
 from simulator.hil import SensorEncoder, decode_actuators, encode_gps
 
 
-def _wire(msg):
-    """Pack on one side, parse on the other, as the processes do."""
-    sender = mavlink2.MAVLink(None, srcSystem=1, srcComponent=200)
-    parser = mavlink2.MAVLink(None)
-    parser.robust_parsing = True
-    out = parser.parse_buffer(msg.pack(sender))
+def _same_as_pymavlink(data: bytes, msg):
+    ref = mavlink2.MAVLink(None).parse_buffer(data)
+    assert ref is not None and len(ref) == 1 and ref[0].get_msgId() == msg.get_msgId()
+    for name in ref[0].get_fieldnames():
+        a, b = getattr(msg, name), getattr(ref[0], name)
+        assert (list(a) if isinstance(a, tuple) else a) == b or (a != a and b != b), name
+    return msg
+
+
+def _wire(data: bytes):
+    """Parse bytes from the simulator as the autopilot does (and as pymavlink does)."""
+    out = FrameParser(False, fast=AP_RECEIVED).parse(data)
+    assert len(out) == 1 and isinstance(out[0], tuple)  # taken by the fast path
+    return _same_as_pymavlink(data, out[0])
+
+
+def _to_simulator(data: bytes):
+    """Parse bytes from the autopilot as the simulator does (and as pymavlink does)."""
+    out = mavwire.Reader(SIM_RECEIVED).parse(data)
     assert out is not None and len(out) == 1
-    return out[0]
+    return _same_as_pymavlink(data, out[0])
+
+
+def _encoder() -> SensorEncoder:
+    return SensorEncoder(mavwire.Writer(1, 200))
 
 
 def test_sensor_fields_keep_units_and_frames_across_the_wire():
@@ -33,7 +55,7 @@ def test_sensor_fields_keep_units_and_frames_across_the_wire():
     frames = [core.step(core.command, 4000) for _ in range(40)]
     frame = next(f for f in frames if f.mag is not None and f.baro is not None)
     # WHEN it is encoded by the simulator and decoded by the autopilot
-    status, imu, mag, baro = HilDecoder().sensor(_wire(SensorEncoder().encode(frame)))
+    status, imu, mag, baro = HilDecoder().sensor(_wire(_encoder().encode(frame)))
     # THEN accel [m/s²] and gyro [rad/s] are body FRD as sent (float32 on the wire), mag in gauss, pressure in Pa
     assert status == "ok"
     assert imu.time_us == frame.imu.time_us
@@ -52,7 +74,7 @@ def test_mag_and_baro_bits_are_group_complete_and_absent_samples_not_decoded():
     core.reset_hover(1.0)
     frames = [core.step(core.command, 4000) for _ in range(10)]
     frame = next(f for f in frames if f.mag is None and f.baro is None)
-    msg = _wire(SensorEncoder().encode(frame))
+    msg = _wire(_encoder().encode(frame))
     # THEN only the accel and gyro groups are flagged and the autopilot does not take stale mag/baro
     assert msg.fields_updated == 0b111111
     _, imu, mag, baro = HilDecoder().sensor(msg)
@@ -63,7 +85,7 @@ def test_gps_fields_keep_units_across_the_wire():
     core = SimCore(seed=5)
     core.reset_hover(1.0)
     frame = next(f for f in (core.step(core.command, 4000) for _ in range(100)) if f.gps is not None)
-    s = HilDecoder().gps(_wire(encode_gps(frame)), now_us=frame.gps.time_us)
+    s = HilDecoder().gps(_wire(encode_gps(frame, mavwire.Writer(1, 200))), now_us=frame.gps.time_us)
     g = frame.gps
     # degE7 → deg (1e-7 deg ≈ 1 cm), mm → m, cm/s → m/s, eph/epv cm → m
     assert s.lat_deg == pytest.approx(g.lat_deg, abs=1e-7) and s.lon_deg == pytest.approx(g.lon_deg, abs=1e-7)
@@ -80,7 +102,8 @@ def test_actuator_channel_map_round_trips(armed):
     assert (model.omega_max, model.tilt_max) == (airframe.omega_max, airframe.tilt_max)
     rotors, tilt = (15.5, 11.7, 11.9), math.radians(15.3)
     # WHEN the autopilot encodes and the simulator decodes
-    got_armed, cmd = decode_actuators(_wire(encode_actuators(123, rotors, tilt, armed, True, model)), airframe)
+    data = encode_actuators(123, rotors, tilt, armed, True, model, mavwire.Writer(1, 1))
+    got_armed, cmd = decode_actuators(_to_simulator(data), airframe)
     # THEN the same rotor speeds [rad/s] and tilt [rad] arrive, or zeros when disarmed
     assert got_armed is armed
     if armed:
@@ -101,16 +124,17 @@ def test_both_world_magnetic_models_agree():
 ])
 def test_invalid_sensor_messages_are_dropped_and_counted(field, value, reason):
     core = SimCore(seed=1)
-    msg = SensorEncoder().encode(core.step(core.command, 4000))
-    setattr(msg, field, value)
+    data = _encoder().encode(core.step(core.command, 4000))
+    msg = mavlink2.MAVLink(None).parse_buffer(data)[0]
+    setattr(msg, field, value)  # re-packed by pymavlink: what a faulty simulator would send
     dec = HilDecoder()
-    status, imu, _, _ = dec.sensor(_wire(msg))
+    status, imu, _, _ = dec.sensor(_wire(msg.pack(mavlink2.MAVLink(None, srcSystem=1, srcComponent=200))))
     assert status == "dropped" and imu is None and dec.drops[reason] == 1 and dec.first_drops == [reason]
 
 
 def test_time_going_backwards_is_dropped_and_a_repeat_is_a_duplicate():
     core = SimCore(seed=1)
-    enc = SensorEncoder()
+    enc = _encoder()
     m1 = _wire(enc.encode(core.step(core.command, 4000)))
     m2 = _wire(enc.encode(core.step(core.command, 4000)))
     dec = HilDecoder()
@@ -122,7 +146,7 @@ def test_time_going_backwards_is_dropped_and_a_repeat_is_a_duplicate():
 def test_reset_bit_reaches_the_autopilot_and_is_sent_once():
     # GIVEN a simulator reset marked on the encoder
     core = SimCore(seed=1)
-    enc = SensorEncoder()
+    enc = _encoder()
     enc.encode(core.step(core.command, 4000))
     enc.mark_reset()
     first, second = enc.encode(core.step(core.command, 4000)), enc.encode(core.step(core.command, 4000))
