@@ -8,7 +8,8 @@ the noise of the others.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from typing import NamedTuple
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -40,8 +41,7 @@ class SensorConfig:
         return cls(imu=ImuNoise.zero(), mag=MagNoise.zero(), baro=BaroNoise.zero(), gps=GpsNoise.zero())
 
 
-@dataclass(frozen=True, slots=True)
-class SensorFrame:
+class SensorFrame(NamedTuple):
     """What the sensors produced at the end of one step; None where a sensor had no new sample."""
 
     imu: ImuSample
@@ -177,7 +177,7 @@ class SimCore:
         if f.gps_off:
             gps = None
         elif gps is not None and f.gps_glitch_m:
-            gps = replace(gps, lat_deg=gps.lat_deg + f.gps_glitch_m / 111_132.0)
+            gps = gps._replace(lat_deg=gps.lat_deg + f.gps_glitch_m / 111_132.0)
         return SensorFrame(imu=imu, mag=mag, baro=baro, gps=gps)
 
     def _imu_specific_force(self, q: Quat) -> Vec3:

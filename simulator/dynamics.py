@@ -31,8 +31,8 @@ exceeds ``tip_angle``.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
 import math
-from dataclasses import dataclass
 
 from simulator.airframe import Airframe
 from simulator.environment import DisturbanceMode, Environment
@@ -44,8 +44,7 @@ N_STATES = 17
 IDX_POS, IDX_VEL, IDX_Q, IDX_OMEGA, IDX_ROTOR, IDX_TILT = 0, 3, 6, 10, 13, 16
 
 
-@dataclass(frozen=True, slots=True)
-class TruthState:
+class TruthState(NamedTuple):
     """A snapshot of the simulated vehicle's true state. For logs, tests and plots only, never the estimator."""
 
     time_us: int  # [µs] simulation time

@@ -6,6 +6,7 @@ on the ground (integrators and the NDO held at zero, as PX4 does while landed).
 """
 from __future__ import annotations
 
+from typing import NamedTuple
 import math
 from dataclasses import dataclass
 
@@ -29,8 +30,7 @@ class CommanderParams:
     idle_fraction: float = 0.15  # rotor idle speed when armed on the ground, fraction of ω_max
 
 
-@dataclass(frozen=True, slots=True)
-class CommanderOutput:
+class CommanderOutput(NamedTuple):
     armed: bool
     mode: Mode
     setpoint: FlightSetpoint

@@ -22,8 +22,8 @@ Plain float arithmetic on scalars: the unsaturated path runs every 2 ms and nump
 """
 from __future__ import annotations
 
+from typing import NamedTuple
 import math
-from dataclasses import dataclass
 
 from autopilot.control.model import VehicleModel
 
@@ -33,8 +33,7 @@ BISECT_ITERS = 36  # bisection steps on λ or k: resolution 2^-36 ≈ 1.5e-11
 _EDGE = 1e-12  # relative margin that keeps the zero-moment thrust range strictly inside the limits despite rounding
 
 
-@dataclass(frozen=True, slots=True)
-class AllocationResult:
+class AllocationResult(NamedTuple):
     """Actuator commands and the wrench they actually produce (body FRD)."""
 
     rotor_speed_cmd: Vec3  # [rad/s] ω1 (tail), ω2 (front-left), ω3 (front-right), within [ω_min, ω_max]

@@ -24,7 +24,9 @@ ZERO: Vec3 = (0.0, 0.0, 0.0)
 
 
 def _all_finite(values: tuple[float, ...]) -> bool:
-    return all(math.isfinite(v) for v in values)
+    """True when every value is finite: NaN and ±inf survive a sum (inf − inf is NaN); only a sum of finite
+    values near 1e308 could overflow, and refusing that is the safe side."""
+    return math.isfinite(sum(values))
 
 
 def _clamp(v: float, lim: float) -> float:

@@ -5,8 +5,8 @@ state, setpoint and dt; the caller owns time. Outputs are always finite and with
 """
 from __future__ import annotations
 
+from typing import NamedTuple
 import math
-from dataclasses import dataclass
 
 from autopilot.control.allocation import AllocationResult, Allocator
 from autopilot.control.attitude import AttitudeController, make_attitude_controller
@@ -19,8 +19,7 @@ Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
 
-@dataclass(frozen=True, slots=True)
-class VehicleStateEstimate:
+class VehicleStateEstimate(NamedTuple):
     """What the controller flies on (the estimator's output, or truth in the in-process paper scenario)."""
 
     pos_ned: Vec3  # [m] relative to home, NED
@@ -29,16 +28,14 @@ class VehicleStateEstimate:
     omega_frd: Vec3  # [rad/s] body rate, bias-corrected, FRD
 
 
-@dataclass(frozen=True, slots=True)
-class FlightSetpoint:
+class FlightSetpoint(NamedTuple):
     pos_ned: Vec3  # [m] position reference; pos_ned[2] = −h_r
     yaw: float = 0.0  # [rad] ψ_r
     vel_ff_ned: Vec3 = (0.0, 0.0, 0.0)  # [m/s] horizontal velocity feed-forward (offboard velocity)
     attitude_only: bool = False  # position loop off: η_r = (φ*, 0, ψ_r)
 
 
-@dataclass(frozen=True, slots=True)
-class FlightOutput:
+class FlightOutput(NamedTuple):
     rotor_speed_cmd: Vec3  # [rad/s] ω1 (tail), ω2 (front-left), ω3 (front-right)
     tilt_cmd: float  # [rad] tail servo α
     thrust_demand: float  # [N] T from the altitude loop
@@ -74,7 +71,7 @@ class FlightController:
         """One control step of dt_s [s]."""
         vals = (*state.pos_ned, *state.vel_ned, *state.q_ned_frd, *state.omega_frd, *sp.pos_ned, sp.yaw,
                 *sp.vel_ff_ned, dt_s)
-        if not all(math.isfinite(v) for v in vals) or dt_s <= 0.0:
+        if not math.isfinite(sum(vals)) or dt_s <= 0.0:  # NaN or ±inf anywhere survives the sum
             self.faults += 1
             return self._hold()
         eta = euler_from_quat(state.q_ned_frd)

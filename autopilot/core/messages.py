@@ -5,34 +5,30 @@ is HIL_SENSOR ``time_usec``.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
 
-@dataclass(frozen=True, slots=True)
-class ImuSample:
+class ImuSample(NamedTuple):
     time_us: int  # [µs] sample time
     accel_frd: Vec3  # [m/s²] specific force, body FRD
     gyro_frd: Vec3  # [rad/s] angular rate, body FRD (not bias-corrected)
 
 
-@dataclass(frozen=True, slots=True)
-class MagSample:
+class MagSample(NamedTuple):
     time_us: int  # [µs]
     field_frd_gauss: Vec3  # [gauss] magnetic field, body FRD
 
 
-@dataclass(frozen=True, slots=True)
-class BaroSample:
+class BaroSample(NamedTuple):
     time_us: int  # [µs]
     pressure_pa: float  # [Pa] static pressure
     temperature_degc: float  # [°C]
 
 
-@dataclass(frozen=True, slots=True)
-class GpsSample:
+class GpsSample(NamedTuple):
     time_us: int  # [µs] autopilot time of arrival (the measurement is older by the receiver latency)
     lat_deg: float  # [deg] WGS84
     lon_deg: float  # [deg]
@@ -44,8 +40,7 @@ class GpsSample:
     satellites: int
 
 
-@dataclass(frozen=True, slots=True)
-class EstimatorHealth:
+class EstimatorHealth(NamedTuple):
     imu_ok: bool  # IMU samples fresh
     mag_ok: bool  # magnetometer fresh and consistent
     baro_ok: bool  # barometer fresh, innovations within the gate
@@ -60,8 +55,7 @@ class EstimatorHealth:
                 and self.height_ok and self.position_ok)
 
 
-@dataclass(frozen=True, slots=True)
-class StateEstimate:
+class StateEstimate(NamedTuple):
     time_us: int  # [µs]
     pos_ned: Vec3  # [m] relative to the local origin (where the estimator started, on the ground), NED
     vel_ned: Vec3  # [m/s] NED

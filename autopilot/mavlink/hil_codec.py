@@ -38,7 +38,8 @@ RECEIVED = mavwire.specs(mavlink2.MAVLink_hil_sensor_message, mavlink2.MAVLink_h
 
 
 def _finite(vals: tuple[float, ...]) -> bool:
-    return all(math.isfinite(v) for v in vals)
+    """Every value finite (NaN and ±inf survive a sum; float32 wire values cannot overflow it)."""
+    return math.isfinite(sum(vals))
 
 
 class HilDecoder:
@@ -80,13 +81,14 @@ class HilDecoder:
         if not _finite(acc + gyr):
             self._drop("imu_not_finite")
             return "dropped", None, None, None
-        if max(abs(v) for v in acc) > MAX_ACCEL or max(abs(v) for v in gyr) > MAX_GYRO:
+        if (max(acc) > MAX_ACCEL or min(acc) < -MAX_ACCEL or max(gyr) > MAX_GYRO
+                or min(gyr) < -MAX_GYRO):
             self._drop("imu_out_of_range")
             return "dropped", None, None, None
         mag = baro = None
         if (bits & MAG) == MAG:
             f = (m.xmag, m.ymag, m.zmag)
-            if _finite(f) and max(abs(v) for v in f) <= MAX_MAG_GAUSS:
+            if _finite(f) and max(f) <= MAX_MAG_GAUSS and min(f) >= -MAX_MAG_GAUSS:
                 mag = MagSample(t, f)
             else:
                 self._drop("mag_invalid")

@@ -6,6 +6,7 @@ pressure, so it carries the noise as well (as the plugin's does).
 """
 from __future__ import annotations
 
+from typing import NamedTuple
 import math
 from dataclasses import dataclass
 
@@ -43,8 +44,7 @@ class BaroNoise:
         return self
 
 
-@dataclass(frozen=True, slots=True)
-class BaroSample:
+class BaroSample(NamedTuple):
     """One barometer reading."""
 
     time_us: int  # [µs] simulation time of the sample

@@ -7,6 +7,7 @@ then mapped to geodetic coordinates with the flat-earth :func:`simulator.environ
 """
 from __future__ import annotations
 
+from typing import NamedTuple
 import dataclasses
 import math
 from collections import deque
@@ -65,8 +66,7 @@ class GpsNoise:
         return self
 
 
-@dataclass(frozen=True, slots=True)
-class GpsSample:
+class GpsSample(NamedTuple):
     """One GPS fix as the receiver delivers it."""
 
     time_us: int  # [µs] simulation time at which the fix is delivered

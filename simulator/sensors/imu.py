@@ -6,6 +6,7 @@ Body frame FRD. Pure: randomness comes only from the injected ``numpy.random.Gen
 """
 from __future__ import annotations
 
+from typing import NamedTuple
 import math
 from dataclasses import dataclass
 
@@ -50,8 +51,7 @@ class ImuNoise:
         return self
 
 
-@dataclass(frozen=True, slots=True)
-class ImuSample:
+class ImuSample(NamedTuple):
     """One IMU reading."""
 
     time_us: int  # [µs] simulation time of the sample

@@ -5,6 +5,7 @@
 """
 from __future__ import annotations
 
+from typing import NamedTuple
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,8 +35,7 @@ class MagNoise:
         return self
 
 
-@dataclass(frozen=True, slots=True)
-class MagSample:
+class MagSample(NamedTuple):
     """One magnetometer reading."""
 
     time_us: int  # [µs] simulation time of the sample

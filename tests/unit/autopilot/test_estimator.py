@@ -4,7 +4,6 @@ The simulator only generates sensor data here; the estimator sees the samples, n
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -239,7 +238,7 @@ def test_gps_without_3d_fix_never_gives_position_ok():
     est = Estimator(EstimatorParams(gravity=G))
     syn = Synthetic((0.0, 0.0))
     # WHEN it runs 5 s
-    run_synthetic(est, syn, 5.0, gps_override=lambda s: dataclasses.replace(s, fix_type=0))
+    run_synthetic(est, syn, 5.0, gps_override=lambda s: s._replace(fix_type=0))
     st = est.estimate(syn.t_us)
     # THEN there is no origin and no position, every fix is counted as rejected, and the rest is healthy
     assert not st.health.position_ok and not st.health.gps_ok
@@ -279,7 +278,7 @@ def test_gps_jump_of_50_m_is_rejected_by_the_gate_and_counted():
     def jump(s: GpsSample) -> GpsSample:
         if not jumped:
             jumped.append(s.time_us)
-            return dataclasses.replace(s, lat_deg=s.lat_deg + math.degrees(50.0 / 6_367_000.0))
+            return s._replace(lat_deg=s.lat_deg + math.degrees(50.0 / 6_367_000.0))
         return s
 
     run_synthetic(est, syn, 0.25, gps_override=jump)
@@ -302,7 +301,7 @@ def test_persistent_gps_offset_is_adopted_after_the_reset_time():
     run_synthetic(est, syn, 3.0)
     shift = math.degrees(50.0 / 6_367_000.0)
     # WHEN every later fix is 50 m north (a real relocation, not an outlier)
-    run_synthetic(est, syn, 4.0, gps_override=lambda s: dataclasses.replace(s, lat_deg=s.lat_deg + shift))
+    run_synthetic(est, syn, 4.0, gps_override=lambda s: s._replace(lat_deg=s.lat_deg + shift))
     st = est.estimate(syn.t_us)
     # THEN after ~2 s of rejections the horizontal position is reset to the GPS once, and then tracks it
     assert est.resets["gps_pos"] == 1
@@ -336,7 +335,7 @@ def test_reset_forgets_everything_and_params_are_validated():
     est.reset()
     st = est.estimate(syn.t_us)
     # THEN nothing is initialised, nothing is healthy, and the output is the finite default
-    assert not any(dataclasses.astuple(st.health))
+    assert not any(st.health)
     assert st.q_ned_frd == (1.0, 0.0, 0.0, 0.0) and st.pos_ned == (0.0, 0.0, 0.0)
     assert math.isnan(st.origin_lat_deg)
     assert all(v == 0 for v in est.rejected.values())
