@@ -97,6 +97,10 @@ class Autopilot:
         self.param_proto = ParamProtocol(self.params, self.vehicle.check_param)
         self.decoder = HilDecoder()
         self._sim_parser = FrameParser(self.sim.is_stream, fast=RECEIVED)
+        self._sim_fd = self.sim.fileno()
+        self._poller = select.poll()  # registered once: cheaper per call than select.select on a list
+        for fd in (self._sim_fd, *(link.fileno() for link in self.gcs)):
+            self._poller.register(fd, select.POLLIN)
         self._sim_key: tuple[int, int] | None = None  # (sysid, compid) of the simulator
         self._sim_src: object = None  # its address (None on a serial line)
         self._sim_heard = 0.0  # [s] wall time it was last heard
@@ -112,12 +116,11 @@ class Autopilot:
 
     # ------------------------------------------------------------------ simulator link
     def poll(self, timeout_s: float) -> None:
-        fds = [self.sim, *self.gcs]
-        r, _, _ = select.select(fds, [], [], timeout_s)
-        if self.sim in r:
+        ready = {fd for fd, _ in self._poller.poll(timeout_s * 1000.0)}
+        if self._sim_fd in ready:
             self._read_sim()
         for link in self.gcs:
-            if link in r:
+            if link.fileno() in ready:
                 for msg in link.receive():
                     self.handle_gcs(link, msg)
         self._sensor_watchdog()
@@ -135,15 +138,25 @@ class Autopilot:
                                            self.model, self.sim_writer))
 
     def _read_sim(self) -> None:
-        for data, src in self.sim.recv():
-            msgs = self._sim_parser.parse(data)
-            for m in msgs:
-                if m.get_msgId() < 0:
+        """Read simulator datagrams one at a time until one held a HIL_SENSOR (the step is done and answered:
+        back to the loop, which comes straight back if more is queued) or none is left (at most 64)."""
+        for _ in range(64):
+            chunks = self.sim.recv(1)
+            if not chunks:
+                return
+            data, src = chunks[0]
+            stepped = False
+            for m in self._sim_parser.parse(data):
+                mid = m.get_msgId()
+                if mid < 0:
                     self.counts["bad_data"] += 1
                     continue
                 if not self._from_simulator(m, src):
                     continue
                 self.handle_sim(m)
+                stepped = stepped or mid == M.MAVLINK_MSG_ID_HIL_SENSOR
+            if stepped:
+                return
 
     def _from_simulator(self, m, src) -> bool:
         """Lock onto the first simulator (address and sysid/compid) that sends a HIL message; drop the rest.

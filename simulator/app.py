@@ -93,6 +93,8 @@ class Simulation:
             raise SystemExit(f"--hil-loss {args.hil_loss} must be in [0, 1)")
         self._loss_rng = np.random.default_rng([args.seed, 0x10557])  # its own stream: a seed reproduces the losses
         self.link = SimLink(args.connect)
+        self._poller = select.poll()
+        self._poller.register(self.link.fileno(), select.POLLIN)
         self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=200)
         self.writer = mavwire.Writer(1, 200)  # one sequence for everything sent on the link
         self.encoder = SensorEncoder(self.writer)
@@ -139,38 +141,53 @@ class Simulation:
             self.truth_log.event(self.core.time_us, f"fault {unit}:{ftype}:{instance} ({source})")
         return True
 
+    def _readable(self, timeout_s: float) -> bool:
+        """Wait up to timeout_s [s] for something to read on the link."""
+        return bool(self._poller.poll(timeout_s * 1000.0))
+
     def _poll(self, want_time_us: int) -> bool:
-        """Read what is pending; True when the actuator answer for want_time_us arrived."""
+        """Read pending datagrams one at a time until the actuator answer for want_time_us (True) or none is left
+        (False). Stopping at the answer saves the read that would only find the socket empty; anything after it
+        stays queued for the next call."""
+        for _ in range(64):
+            chunks = self.link.recv(1)
+            if not chunks:
+                return False
+            if self._handle(chunks[0], want_time_us):
+                return True
+        return False
+
+    def _handle(self, data: bytes, want_time_us: int) -> bool:
+        """Act on one received datagram; True when it held the actuator answer for want_time_us."""
+        if self._lost():
+            return False
+        msgs = None if self.link.is_stream else self.reader.parse(data)  # clean known frames: fast path
+        if msgs is None:  # anything else: pymavlink's robust parser, fresh state per datagram
+            parser = self._stream_parser if self.link.is_stream else mavlink2.MAVLink(None)
+            parser.robust_parsing = True
+            try:
+                msgs = parser.parse_buffer(data) or []
+            except Exception:
+                msgs = []
         answered = False
-        for data in self.link.recv():
-            if self._lost():
-                continue
-            msgs = None if self.link.is_stream else self.reader.parse(data)  # clean known frames: fast path
-            if msgs is None:  # anything else: pymavlink's robust parser, fresh state per datagram
-                parser = self._stream_parser if self.link.is_stream else mavlink2.MAVLink(None)
-                parser.robust_parsing = True
-                try:
-                    msgs = parser.parse_buffer(data) or []
-                except Exception:
-                    msgs = []
-            for m in msgs:
-                mid = m.get_msgId()
-                if mid < 0:
-                    self.stats["bad_datagrams"] += 1
-                elif mid == mavlink2.MAVLINK_MSG_ID_COMMAND_LONG and m.command == mavlink2.MAV_CMD_INJECT_FAILURE:
-                    ok = self._inject(int(m.param1), int(m.param2), int(m.param3), "MAV_CMD_INJECT_FAILURE")
-                    self._send(mavlink2.MAVLink_command_ack_message(
-                        m.command, mavlink2.MAV_RESULT_ACCEPTED if ok else mavlink2.MAV_RESULT_DENIED, 0, 0,
-                        m.get_srcSystem(), m.get_srcComponent()))
-                elif mid == mavlink2.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS:
-                    self.stats["actuator_msgs"] += 1
-                    self.armed, self.cmd = decode_actuators(m, self.core.airframe)
-                    self.last_act_us = self.core.time_us
-                    if not self.got_first:
-                        self.got_first = True
-                        self._linked_at = (time.monotonic(), self.core.time_us)
-                    if m.time_usec == want_time_us:
-                        answered = True
+        for m in msgs:
+            mid = m.get_msgId()
+            if mid < 0:
+                self.stats["bad_datagrams"] += 1
+            elif mid == mavlink2.MAVLINK_MSG_ID_COMMAND_LONG and m.command == mavlink2.MAV_CMD_INJECT_FAILURE:
+                ok = self._inject(int(m.param1), int(m.param2), int(m.param3), "MAV_CMD_INJECT_FAILURE")
+                self._send(mavlink2.MAVLink_command_ack_message(
+                    m.command, mavlink2.MAV_RESULT_ACCEPTED if ok else mavlink2.MAV_RESULT_DENIED, 0, 0,
+                    m.get_srcSystem(), m.get_srcComponent()))
+            elif mid == mavlink2.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS:
+                self.stats["actuator_msgs"] += 1
+                self.armed, self.cmd = decode_actuators(m, self.core.airframe)
+                self.last_act_us = self.core.time_us
+                if not self.got_first:
+                    self.got_first = True
+                    self._linked_at = (time.monotonic(), self.core.time_us)
+                if m.time_usec == want_time_us:
+                    answered = True
         return answered
 
     def run(self) -> None:
@@ -234,11 +251,10 @@ class Simulation:
                 self.link.send(b"".join(out))
             sent = time.perf_counter()
             if lockstep and self.got_first and not imu_off:
-                answered = self._poll(t_us)
+                answered = False  # wait first: reading now would almost always find the socket empty
                 tries = 0
                 while not answered and not self.stop:
-                    r, _, _ = select.select([self.link], [], [], timeout_s)
-                    if r:
+                    if self._readable(timeout_s):
                         answered = self._poll(t_us)
                         continue
                     if tries >= a.max_resends:
@@ -270,8 +286,7 @@ class Simulation:
                     delay = deadline - time.monotonic()
                     if delay <= 0:
                         break
-                    r, _, _ = select.select([self.link], [], [], delay)
-                    if r and self._poll(t_us) and not answered:
+                    if self._readable(delay) and self._poll(t_us) and not answered:
                         answered = True
                         self.latency_us.append((time.perf_counter() - sent) * 1e6)
                 if self.got_first and not answered and not imu_off:

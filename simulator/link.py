@@ -21,6 +21,7 @@ class SimLink:
         self._fd = -1
         self._peer: tuple[str, int] | None = None
         kind, _, rest = url.partition(":")
+        self._answer_sender = kind in ("udpin", "udp")  # listen: answer whoever sent last
         if kind in ("udpout", "udpin", "udp"):
             host, _, port = rest.rpartition(":")
             if not port.isdigit():
@@ -48,13 +49,13 @@ class SimLink:
     def fileno(self) -> int:
         return self._sock.fileno() if self._sock is not None else self._fd
 
-    def recv(self) -> list[bytes]:
+    def recv(self, max_chunks: int = 64) -> list[bytes]:
         out: list[bytes] = []
-        for _ in range(64):
+        for _ in range(max_chunks):
             try:
                 if self._sock is not None:
                     data, addr = self._sock.recvfrom(65535)
-                    if self._peer is None or self.url.startswith(("udpin", "udp:")):
+                    if self._peer is None or self._answer_sender:
                         self._peer = addr
                 else:
                     data = os.read(self._fd, 4096)

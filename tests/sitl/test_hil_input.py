@@ -52,9 +52,9 @@ def test_garbage_datagrams_cost_only_themselves(autopilot):
     for k in range(10):
         sim.sendto(junk[k % 3], addr)
         sim.sendto(_sensor(4000 * (k + 1)), addr)
-    # WHEN the autopilot reads them
-    for _ in range(5):
-        ap.poll(0.05)
+    # WHEN the autopilot reads them (its loop runs one control step per pass)
+    for _ in range(25):
+        ap.poll(0.02)
     # THEN every valid HIL_SENSOR was answered with HIL_ACTUATOR_CONTROLS for its own timestamp
     acts = [m for m in _replies(sim) if m.get_type() == "HIL_ACTUATOR_CONTROLS"]
     assert sorted(m.time_usec for m in acts) == [4000 * (k + 1) for k in range(10)]
