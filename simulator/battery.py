@@ -6,6 +6,7 @@ not physical, so the current is anchored to a typical 0.8 kg tricopter (≈ 8 A 
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 # Open-circuit voltage of one LiPo cell against state of charge (typical discharge curve, 0 → 1).
@@ -45,7 +46,10 @@ class Battery:
     def update(self, rotor_thrust_n: tuple[float, float, float], dt_s: float) -> None:
         """Drain for dt_s [s] at the load set by the rotor thrusts [N]."""
         c = self.cfg
-        load = sum((max(f, 0.0) / fh) ** 1.5 for f, fh in zip(rotor_thrust_n, self._f_hover)) / 3.0
+        h = self._f_hover
+        r0, r1, r2 = (max(rotor_thrust_n[0], 0.0) / h[0], max(rotor_thrust_n[1], 0.0) / h[1],
+                      max(rotor_thrust_n[2], 0.0) / h[2])
+        load = (r0 * math.sqrt(r0) + r1 * math.sqrt(r1) + r2 * math.sqrt(r2)) / 3.0  # Σ (f/f_hover)^1.5 / 3
         self.current_a = c.avionics_current_a + c.hover_current_a * load
         used = self.current_a * dt_s / 3.6 * self.drain_factor  # [mAh]
         self.consumed_mah += used

@@ -8,8 +8,8 @@ the noise of the others.
 """
 from __future__ import annotations
 
-from typing import NamedTuple
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 

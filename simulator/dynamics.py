@@ -31,8 +31,8 @@ exceeds ``tip_angle``.
 """
 from __future__ import annotations
 
-from typing import NamedTuple
 import math
+from typing import NamedTuple
 
 from simulator.airframe import Airframe
 from simulator.environment import DisturbanceMode, Environment
@@ -165,12 +165,12 @@ class Trirotor:
         """Limit a command (ω1c, ω2c, ω3c [rad/s], α_c [rad]) to what the hardware can do; NaN becomes 0."""
         a = self.airframe
         lo, hi, am = a.omega_min, a.omega_max, a.tilt_max
-        out = []
-        for i, v in enumerate(cmd):
-            if v != v:  # NaN
-                v = lo if i < 3 else 0.0
-            out.append(min(max(v, lo), hi) if i < 3 else min(max(v, -am), am))
-        return out[0], out[1], out[2], out[3]
+        w1, w2, w3, al = cmd
+        w1 = lo if w1 != w1 else (lo if w1 < lo else (hi if w1 > hi else w1))  # v != v: NaN
+        w2 = lo if w2 != w2 else (lo if w2 < lo else (hi if w2 > hi else w2))
+        w3 = lo if w3 != w3 else (lo if w3 < lo else (hi if w3 > hi else w3))
+        al = 0.0 if al != al else (-am if al < -am else (am if al > am else al))
+        return w1, w2, w3, al
 
     def _rates(self, vn: float, ve: float, vd: float, qw: float, qx: float, qy: float, qz: float, p: float,
                q: float, r: float, w1: float, w2: float, w3: float, al: float, cmd: tuple[float, float, float, float],

@@ -12,6 +12,7 @@ from enum import Enum
 import numpy as np
 
 from simulator.airframe import ConfigError
+from simulator.normals import NormalStream
 from simulator.rotation import Vec3
 
 # ISA troposphere (ICAO Doc 7488; the constants Gazebo's barometer plugin uses, mavlink-sitl.md §6).
@@ -141,19 +142,30 @@ class WindField:
 
     def __init__(self, wind: Wind, rng: np.random.Generator) -> None:
         self._wind = wind
-        self._rng = rng
+        self._normals = NormalStream(rng)
+        self._gusty = any(wind.gust_sigma)
         self._gust = [0.0, 0.0, 0.0]
+        self._dt = -1.0  # dt_s of the cached coefficients
+        self._phi = 0.0
+        self._q = (0.0, 0.0, 0.0)
 
     def update(self, dt_s: float) -> Vec3:
         """Advance the gusts by dt_s [s] and return the air velocity in NED [m/s]."""
         w = self._wind
-        if any(w.gust_sigma):
-            phi = math.exp(-dt_s / w.gust_tau)
+        s = w.steady_ned
+        if not self._gusty:
+            return (s[0], s[1], s[2])
+        if dt_s != self._dt:
+            self._dt = dt_s
+            self._phi = phi = math.exp(-dt_s / w.gust_tau)
             q = math.sqrt(1.0 - phi * phi)
-            n = self._rng.standard_normal(3)
-            for i in range(3):
-                self._gust[i] = phi * self._gust[i] + q * w.gust_sigma[i] * float(n[i])
-        return (w.steady_ned[0] + self._gust[0], w.steady_ned[1] + self._gust[1], w.steady_ned[2] + self._gust[2])
+            self._q = (q * w.gust_sigma[0], q * w.gust_sigma[1], q * w.gust_sigma[2])
+        phi, q, g = self._phi, self._q, self._gust
+        n, i = self._normals.take(3)
+        g[0] = phi * g[0] + q[0] * n[i]
+        g[1] = phi * g[1] + q[1] * n[i + 1]
+        g[2] = phi * g[2] + q[2] * n[i + 2]
+        return (s[0] + g[0], s[1] + g[1], s[2] + g[2])
 
 
 def disturbance_torque_frd(d: Disturbance, t_s: float, inertia: Vec3) -> Vec3:

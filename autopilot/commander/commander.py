@@ -6,9 +6,9 @@ on the ground (integrators and the NDO held at zero, as PX4 does while landed).
 """
 from __future__ import annotations
 
-from typing import NamedTuple
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from autopilot.commander.modes import AIRBORNE, Mode, transition
 from autopilot.control.attitude_model import euler_from_quat

@@ -22,8 +22,8 @@ Plain float arithmetic on scalars: the unsaturated path runs every 2 ms and nump
 """
 from __future__ import annotations
 
-from typing import NamedTuple
 import math
+from typing import NamedTuple
 
 from autopilot.control.model import VehicleModel
 

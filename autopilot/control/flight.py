@@ -5,8 +5,8 @@ state, setpoint and dt; the caller owns time. Outputs are always finite and with
 """
 from __future__ import annotations
 
-from typing import NamedTuple
 import math
+from typing import NamedTuple
 
 from autopilot.control.allocation import AllocationResult, Allocator
 from autopilot.control.attitude import AttitudeController, make_attitude_controller

@@ -6,9 +6,9 @@ pressure, so it carries the noise as well (as the plugin's does).
 """
 from __future__ import annotations
 
-from typing import NamedTuple
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 

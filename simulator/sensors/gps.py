@@ -7,11 +7,11 @@ then mapped to geodetic coordinates with the flat-earth :func:`simulator.environ
 """
 from __future__ import annotations
 
-from typing import NamedTuple
 import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 

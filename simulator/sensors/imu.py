@@ -6,12 +6,13 @@ Body frame FRD. Pure: randomness comes only from the injected ``numpy.random.Gen
 """
 from __future__ import annotations
 
-from typing import NamedTuple
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
+from simulator.normals import NormalStream
 from simulator.rotation import Vec3
 from simulator.sensors.noise import Vec3Noise, check_noise_fields
 
@@ -75,6 +76,7 @@ class Imu:
         self._accel = Vec3Noise(nz.accel_noise_density, nz.accel_random_walk, nz.accel_bias_tau, a_on)
         self._gyro = Vec3Noise(nz.gyro_noise_density, nz.gyro_random_walk, nz.gyro_bias_tau, g_on)
         self._k = self._accel.n_draws + self._gyro.n_draws
+        self._normals = NormalStream(rng)  # the same draws as one call per sample, fetched in blocks
 
     @property
     def accel_bias_frd(self) -> Vec3:
@@ -92,10 +94,9 @@ class Imu:
 
         The biases advance by dt_s first, then the reading gets bias plus white noise of σ = ND/√dt_s.
         """
-        k = self._k
-        n = self._rng.standard_normal(k).tolist() if k else []  # tolist(): Python floats, one C call
-        accel = self._accel.apply(specific_force_frd, n, 0, dt_s)
-        gyro = self._gyro.apply(omega_frd, n, self._accel.n_draws, dt_s)
+        n, i = self._normals.take(self._k)
+        accel = self._accel.apply(specific_force_frd, n, i, dt_s)
+        gyro = self._gyro.apply(omega_frd, n, i + self._accel.n_draws, dt_s)
         a, g = ACCEL_RANGE, GYRO_RANGE  # a real IMU saturates at its full-scale range
         accel = (min(max(accel[0], -a), a), min(max(accel[1], -a), a), min(max(accel[2], -a), a))
         gyro = (min(max(gyro[0], -g), g), min(max(gyro[1], -g), g), min(max(gyro[2], -g), g))

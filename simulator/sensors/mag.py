@@ -5,8 +5,8 @@
 """
 from __future__ import annotations
 
-from typing import NamedTuple
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 

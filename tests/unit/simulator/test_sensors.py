@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from simulator.environment import isa_pressure_pa, magnetic_field_ned_gauss
+from simulator.normals import NormalStream
 from simulator.rotation import quat_from_euler
 from simulator.sensors import (Barometer, BaroNoise, Gps, GpsNoise, Imu, ImuNoise, Magnetometer, MagNoise)
 from simulator.sensors.noise import gauss_markov_step, stationary_gm_coeffs
@@ -266,3 +267,14 @@ def test_disabled_gps_delivers_nothing_until_reenabled():
     zero = (0.0, 0.0, 0.0)
     back = [f for t in range(1_001_000, 1_200_000, 1000) if (f := gps.update(t, zero, zero))]
     assert [(f.sample_time_us, f.time_us) for f in back] == [(1_001_000, 1_121_000)]
+
+
+@pytest.mark.parametrize("block", [1, 7, 4096])
+def test_normal_stream_hands_out_exactly_the_sequence_of_single_draws(block):
+    # GIVEN two generators with one seed: one read in blocks through NormalStream, one a call at a time
+    stream, direct = NormalStream(np.random.default_rng(11), block=block), np.random.default_rng(11)
+    # WHEN both give out groups of 12, 3 and 10000 normals (crossing block boundaries, one larger than a block)
+    for k in [12, 3, 12, 10000, 3] * 3:
+        values, i = stream.take(k)
+        # THEN each group is exactly what one call per group would have drawn
+        assert values[i:i + k] == direct.standard_normal(k).tolist()
