@@ -18,27 +18,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ground.logs import read_csv
 from ground.takeoff_hover_land import fly, plot
-
-
-def _read_csv(path: Path) -> tuple[dict, list]:
-    lines = path.read_text().splitlines()
-    header = lines[0].split(",")
-    rows = [ln.split(",") for ln in lines[1:] if not ln.startswith("#") and ln.count(",") == len(header) - 1]
-    events = [(int(ln[2:].split(" ", 1)[0]), ln[2:].split(" ", 1)[1]) for ln in lines[1:] if ln.startswith("# ")]
-    cols = {}
-    for i, name in enumerate(header):
-        try:
-            cols[name] = np.array([r[i] for r in rows], dtype=float)
-        except ValueError:
-            cols[name] = np.array([r[i] for r in rows])
-    return cols, events
 
 
 def truth_hover_error(log_dir: Path, window_s: tuple[float, float], alt: float) -> dict:
     """True altitude error over the hover window (sim time = wall time from the takeoff at speed factor 1)."""
-    truth, _ = _read_csv(log_dir / "truth.csv")
-    _, events = _read_csv(log_dir / "flight.csv")
+    truth, _ = read_csv(log_dir / "truth.csv")
+    _, events = read_csv(log_dir / "flight.csv")
     t0 = next(t for t, text in events if "-> takeoff" in text)
     w = (truth["time_us"] >= t0 + window_s[0] * 1e6) & (truth["time_us"] <= t0 + window_s[1] * 1e6)
     h = -truth["pos_d"][w]

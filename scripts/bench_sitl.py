@@ -5,8 +5,8 @@ Lockstep mode (default): a 30 s simulated takeoff and hover as fast as possible;
 (simulated s per wall s), per-step wall time of each process (p50/p99) and lost HIL exchanges, for both processes
 on one core and on two cores, side by side (performance-notes.md: cross-core wake-ups cost ~100 µs here).
 ``--realtime``: free-running at 250 Hz for 60 s: sensor-to-actuator latency p50/p99 and deadline misses.
-``--json``: the last line is a JSON object with at least ``real_time_factor`` (of the launcher's default placement,
-both processes on one core).
+``--json``: the last line is a JSON object with at least ``real_time_factor`` (the median over ``--repeats`` runs
+of the launcher's default placement, both processes on one core).
 
     python scripts/bench_sitl.py [--json] [--realtime] [--duration S]
 """
@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import random
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -61,6 +62,7 @@ def main() -> int:
     p.add_argument("--json", action="store_true")
     p.add_argument("--realtime", action="store_true")
     p.add_argument("--duration", type=float, default=None)
+    p.add_argument("--repeats", type=int, default=3, help="lockstep runs per placement")
     args = p.parse_args()
     if args.realtime:
         dur = args.duration or 60.0
@@ -74,20 +76,30 @@ def main() -> int:
                "deadline_misses": s["deadline_misses"], "steps": s["steps"]}
     else:
         dur = args.duration or 30.0
-        results = {"one core": run_pair(dur, False, (0, 0)), "two cores": run_pair(dur, False, (0, 1)),
-                   "unpinned": run_pair(dur, False, None)}
-        print(f"lockstep, {dur:.0f} s simulated, as fast as possible")
-        print(f"{'placement':<12}{'RTF':>8}{'sim step p50/p99 [µs]':>26}{'autopilot loop p50/p99 [µs]':>30}"
-              f"{'lost':>6}{'resends':>9}")
-        for name, r in results.items():
-            s, a = r["sim"], r["ap"]
-            print(f"{name:<12}{fmt(s.get('real_time_factor'), 'x'):>8}"
-                  f"{fmt(s['step_wall_p50_us']) + ' / ' + fmt(s['step_wall_p99_us']):>26}"
-                  f"{fmt(a['loop_p50_us']) + ' / ' + fmt(a['loop_p99_us']):>30}{s['lost']:>6}{s['resends']:>9}")
-        best = max(results, key=lambda k: results[k]["sim"].get("real_time_factor") or 0)
-        s = results["one core"]["sim"]  # the launcher's default placement
-        out = {"mode": "lockstep", "real_time_factor": s.get("real_time_factor"), "lost": s["lost"],
-               "best_placement": best, "by_placement": {k: v["sim"].get("real_time_factor") for k, v in results.items()}}
+        placements = {"one core": (0, 0), "two cores": (0, 1), "unpinned": None}
+        runs: dict[str, list[dict]] = {k: [] for k in placements}
+        for _ in range(args.repeats):  # interleaved, so a slow spell of the host hits every placement alike
+            for name, cpus in placements.items():
+                runs[name].append(run_pair(dur, False, cpus))
+        print(f"lockstep, {dur:.0f} s simulated, as fast as possible, {args.repeats} runs per placement "
+              f"(the host's speed drifts between runs: median and range)")
+        print(f"{'placement':<12}{'RTF median':>11}{'range':>15}{'sim step p50/p99 [µs]':>24}"
+              f"{'autopilot loop p50/p99 [µs]':>30}{'lost':>6}{'resends':>9}")
+        out_runs = {}
+        for name, rs in runs.items():
+            rtf = sorted(r["sim"].get("real_time_factor") or 0.0 for r in rs)
+            med = statistics.median(rtf)
+            mid = min(rs, key=lambda r: abs((r["sim"].get("real_time_factor") or 0.0) - med))  # the median run
+            s, a = mid["sim"], mid["ap"]
+            lost, resends = sum(r["sim"]["lost"] for r in rs), sum(r["sim"]["resends"] for r in rs)
+            print(f"{name:<12}{fmt(med, 'x'):>11}{fmt(rtf[0], 'x') + ' - ' + fmt(rtf[-1], 'x'):>15}"
+                  f"{fmt(s['step_wall_p50_us']) + ' / ' + fmt(s['step_wall_p99_us']):>24}"
+                  f"{fmt(a['loop_p50_us']) + ' / ' + fmt(a['loop_p99_us']):>30}{lost:>6}{resends:>9}")
+            out_runs[name] = {"median": med, "min": rtf[0], "max": rtf[-1], "lost": lost, "resends": resends}
+        d = out_runs["one core"]  # the launcher's default placement
+        out = {"mode": "lockstep", "real_time_factor": d["median"], "real_time_factor_min": d["min"],
+               "lost": d["lost"], "best_placement": max(out_runs, key=lambda k: out_runs[k]["median"]),
+               "by_placement": out_runs}
     if args.json:
         print(json.dumps(out))
     return 0

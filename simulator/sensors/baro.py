@@ -15,6 +15,7 @@ import numpy as np
 from simulator.airframe import ConfigError
 from simulator.environment import (ISA_EXPONENT, ISA_LAPSE_K_PER_M, ISA_P0_PA, ISA_T0_K, isa_pressure_pa,
                                    isa_temperature_degc)
+from simulator.normals import NormalStream
 
 
 def isa_altitude_m(pressure_pa: float) -> float:
@@ -59,7 +60,7 @@ class Barometer:
     def __init__(self, noise: BaroNoise, home_alt_m: float, rng: np.random.Generator) -> None:
         self.noise = noise.validate()
         self.home_alt_m = float(home_alt_m)
-        self._rng = rng
+        self._normals = NormalStream(rng)
         self._drift_pa = 0.0
 
     @property
@@ -77,6 +78,7 @@ class Barometer:
         self._drift_pa += nz.drift_pa_per_s * dt_s
         p = isa_pressure_pa(alt) + self._drift_pa
         if nz.pressure_sigma_pa > 0.0:
-            p += nz.pressure_sigma_pa * float(self._rng.standard_normal())
+            n, i = self._normals.take(1)
+            p += nz.pressure_sigma_pa * n[i]
         return BaroSample(time_us=time_us, pressure_hpa=p / 100.0, temperature_degc=isa_temperature_degc(alt),
                           pressure_alt_m=isa_altitude_m(p))

@@ -10,6 +10,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from simulator.normals import NormalStream
 from simulator.rotation import Quat, Vec3, dcm_from_quat, rotate_transposed
 from simulator.sensors.noise import Vec3Noise, check_noise_fields
 
@@ -49,7 +50,7 @@ class Magnetometer:
         self.noise = noise.validate()
         self.field_ned_gauss: Vec3 = (float(field_ned_gauss[0]), float(field_ned_gauss[1]),
                                       float(field_ned_gauss[2]))
-        self._rng = rng
+        self._normals = NormalStream(rng)
         self._noise = Vec3Noise(noise.noise_density, noise.random_walk, noise.bias_tau)
 
     @property
@@ -60,6 +61,5 @@ class Magnetometer:
     def measure(self, time_us: int, q_ned_frd: Quat, dt_s: float) -> MagSample:
         """Read the field at attitude q_ned_frd (body FRD → NED); dt_s [s] is the time since the last one."""
         body = rotate_transposed(dcm_from_quat(q_ned_frd), self.field_ned_gauss)
-        k = self._noise.n_draws
-        n = self._rng.standard_normal(k).tolist() if k else []
-        return MagSample(time_us=time_us, field_frd_gauss=self._noise.apply(body, n, 0, dt_s))
+        n, i = self._normals.take(self._noise.n_draws)
+        return MagSample(time_us=time_us, field_frd_gauss=self._noise.apply(body, n, i, dt_s))

@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 
-from tests.sitl.logs import read_csv
+from ground.logs import read_csv
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 

@@ -12,7 +12,7 @@ import tty
 
 import pytest
 
-from tests.sitl.logs import read_csv
+from ground.logs import read_csv
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 

@@ -6,10 +6,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from tests.sitl.logs import euler, read_csv, wrap
+from ground.logs import hover_metrics, read_csv
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 
@@ -27,34 +26,17 @@ def _run_sitl(tmp_path: Path, duration_s: float, extra: list[str] = ()) -> Path:
 def test_takeoff_and_hover_on_noisy_sensors_against_truth(tmp_path):
     # GIVEN both processes, sensor noise on, light wind (launcher defaults), lockstep as fast as possible
     logs = _run_sitl(tmp_path, 26.0)
-    truth, _ = read_csv(logs / "truth.csv")
-    est, events = read_csv(logs / "flight.csv")
-    done = [t for t, text in events if text.startswith("takeoff complete")]
-    # WHEN the autopilot has taken off to 1 m and hovers for 10 s
-    assert done, f"no takeoff completed; events: {events}"
-    t0 = done[0] + 2_000_000
-    t1 = t0 + 10_000_000
-    assert truth["time_us"][-1] >= t1, "run too short for a 10 s hover window"
-    w = (truth["time_us"] >= t0) & (truth["time_us"] <= t1)
-    h = -truth["pos_d"][w]
+    # WHEN the autopilot has taken off to 1 m and hovers for 10 s (from 2 s after "takeoff complete")
+    m = hover_metrics(logs, settle_s=2.0, window_s=10.0, alt_m=1.0)
     # THEN the true altitude error is small in mean and spread
-    assert abs(h.mean() - 1.0) <= 0.03, h.mean()
-    assert h.std() <= 0.03, h.std()
+    assert abs(m["alt_mean_err_m"]) <= 0.03, m
+    assert m["alt_std_m"] <= 0.03, m
     # AND the true horizontal drift over the window (mean position of its last second against its first) and the
     # hold radius (largest distance from the window's mean position) stay below 0.3 m
-    xy = np.stack([truth["pos_n"][w], truth["pos_e"][w]], axis=1)
-    tt = truth["time_us"][w]
-    drift = np.linalg.norm(xy[tt > t1 - 1_000_000].mean(axis=0) - xy[tt < t0 + 1_000_000].mean(axis=0))
-    assert drift <= 0.3, drift
-    assert np.linalg.norm(xy - xy.mean(axis=0), axis=1).max() <= 0.3
-    # AND the attitude estimate matches truth within 1° RMS per axis (estimate interpolated on truth times)
-    te = est["time_us"]
-    er, ep, ey = euler(est["q_w"], est["q_x"], est["q_y"], est["q_z"])
-    tr, tp, ty = euler(truth["q_w"][w], truth["q_x"][w], truth["q_y"][w], truth["q_z"][w])
-    tt = truth["time_us"][w]
-    for e_axis, t_axis in ((er, tr), (ep, tp), (ey, ty)):
-        diff = wrap(np.interp(tt, te, np.unwrap(e_axis)) - t_axis)
-        assert np.sqrt((diff ** 2).mean()) <= np.radians(1.0), np.degrees(np.sqrt((diff ** 2).mean()))
+    assert m["drift_m"] <= 0.3, m
+    assert m["hold_radius_m"] <= 0.3, m
+    # AND the attitude estimate matches truth within 1° RMS per axis
+    assert max(m["att_rms_deg"]) <= 1.0, m
 
 
 def test_simulator_reset_bit_restarts_the_estimator_and_disarms(tmp_path):
