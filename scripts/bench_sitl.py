@@ -70,10 +70,14 @@ def main() -> int:
         s = r["sim"]
         print(f"real-time mode, 250 Hz, {dur:.0f} s: latency p50 {fmt(s['latency_p50_us'], ' µs')}, "
               f"p99 {fmt(s['latency_p99_us'], ' µs')}, max {fmt(s['latency_max_us'], ' µs')}, "
-              f"deadline misses {s['deadline_misses']} of {s['steps']} steps, autopilot loop p50/p99 "
+              f"deadline misses {s['deadline_misses']} of {s['steps']} steps (answer after the step's end, or after "
+              f"half a period when the sample left late: {s.get('late_steps', 0)} samples left over a quarter period "
+              f"late; the simulator woke late {s.get('late_wakeups', 0)} times, kernel receive times decide); "
+              f"autopilot loop p50/p99 "
               f"{fmt(r['ap']['loop_p50_us'])}/{fmt(r['ap']['loop_p99_us'])} µs")
         out = {"mode": "realtime", "latency_p50_us": s["latency_p50_us"], "latency_p99_us": s["latency_p99_us"],
-               "deadline_misses": s["deadline_misses"], "steps": s["steps"]}
+               "deadline_misses": s["deadline_misses"], "late_wakeups": s.get("late_wakeups", 0),
+               "late_steps": s.get("late_steps", 0), "steps": s["steps"]}
     else:
         dur = args.duration or 30.0
         placements = {"one core": (0, 0), "two cores": (0, 1), "unpinned": None}

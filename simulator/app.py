@@ -92,7 +92,8 @@ class Simulation:
         if not 0.0 <= args.hil_loss < 1.0:
             raise SystemExit(f"--hil-loss {args.hil_loss} must be in [0, 1)")
         self._loss_rng = np.random.default_rng([args.seed, 0x10557])  # its own stream: a seed reproduces the losses
-        self.link = SimLink(args.connect)
+        self.link = SimLink(args.connect, rx_timestamps=args.no_lockstep)  # real time: date the answers
+        self._answer_rx_ns = 0  # [ns, CLOCK_REALTIME] arrival of the last matching actuator answer
         self._poller = select.poll()
         self._poller.register(self.link.fileno(), select.POLLIN)
         self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=200)
@@ -113,7 +114,8 @@ class Simulation:
         self._linked_at: tuple[float, int] | None = None  # (wall, sim µs) of the first actuator answer
         self.stop = False
         self.stats = {"steps": 0, "resends": 0, "lost": 0, "bad_datagrams": 0, "actuator_msgs": 0,
-                      "deadline_misses": 0, "dropped_by_loss": 0}
+                      "deadline_misses": 0, "late_wakeups": 0, "late_steps": 0,
+                      "dropped_by_loss": 0}
         self.step_wall_us: list[float] = []
         self.latency_us: list[float] = []
         self.truth_log = TruthLog(Path(args.log_dir) / "truth.csv") if args.log_dir else None
@@ -141,8 +143,11 @@ class Simulation:
             self.truth_log.event(self.core.time_us, f"fault {unit}:{ftype}:{instance} ({source})")
         return True
 
-    def _readable(self, timeout_s: float) -> bool:
-        """Wait up to timeout_s [s] for something to read on the link."""
+    def _readable(self, timeout_s: float, precise: bool = False) -> bool:
+        """Wait up to timeout_s [s] for something to read on the link. poll() counts whole milliseconds (rounded
+        up), fine for the lockstep timeout; pacing to the wall clock (``precise``) needs select()'s microseconds."""
+        if precise:
+            return bool(select.select([self.link], [], [], timeout_s)[0])
         return bool(self._poller.poll(timeout_s * 1000.0))
 
     def _poll(self, want_time_us: int) -> bool:
@@ -188,6 +193,7 @@ class Simulation:
                     self._linked_at = (time.monotonic(), self.core.time_us)
                 if m.time_usec == want_time_us:
                     answered = True
+                    self._answer_rx_ns = self.link.last_rx_ns
         return answered
 
     def run(self) -> None:
@@ -247,9 +253,10 @@ class Simulation:
                     self.mav)
                 if not self._lost():
                     out.append(msg)
+            sent = time.perf_counter()  # taken before the send: the answer can come before send() returns
+            sent_mono, sent_ns = time.monotonic(), time.time_ns()
             if out:
                 self.link.send(b"".join(out))
-            sent = time.perf_counter()
             if lockstep and self.got_first and not imu_off:
                 answered = False  # wait first: reading now would almost always find the socket empty
                 tries = 0
@@ -280,17 +287,31 @@ class Simulation:
                 sp = speed if (speed > 0 and lockstep is False) else 1.0
                 if not lockstep and speed <= 0:
                     sp = 1.0
-                deadline = wall0 + (t_us + self.dt_us - sim0) * 1e-6 / sp
+                deadline = wall0 + (t_us + self.dt_us - sim0) * 1e-6 / sp  # end of this step on the wall clock
+                judged = self.got_first and not imu_off
+                # The autopilot's deadline: the end of the step, but never less than half a period after the
+                # sample left (when the simulator itself ran late, it waits that long for the answer, then goes
+                # on catching up). Kernel receive times (CLOCK_REALTIME) decide; the loop uses monotonic time.
+                answer_by = max(deadline, sent_mono + 0.5 * self.dt_us * 1e-6 / sp) if judged else deadline
+                answer_by_ns = sent_ns + round((answer_by - sent_mono) * 1e9)
                 answered = False
                 while not self.stop:
-                    delay = deadline - time.monotonic()
+                    delay = (deadline if answered else answer_by) - time.monotonic()
                     if delay <= 0:
                         break
-                    if self._readable(delay) and self._poll(t_us) and not answered:
+                    if self._readable(delay, precise=True) and self._poll(t_us) and not answered:
                         answered = True
-                        self.latency_us.append((time.perf_counter() - sent) * 1e6)
-                if self.got_first and not answered and not imu_off:
-                    self.stats["deadline_misses"] += 1
+                if judged:
+                    if not answered and self._poll(t_us):  # the simulator woke late: what had arrived by now
+                        answered = True
+                        self.stats["late_wakeups"] += 1
+                    if answered:
+                        self.latency_us.append((self._answer_rx_ns - sent_ns) * 1e-3)
+                    if sent_mono - (deadline - self.dt_us * 1e-6 / sp) > 0.25 * self.dt_us * 1e-6 / sp:
+                        self.stats["late_steps"] += 1  # the sample left over a quarter period late
+                    if not answered or self._answer_rx_ns > answer_by_ns:
+                        self.stats["deadline_misses"] += 1
+                delay = deadline - time.monotonic()
                 if lockstep and self.got_first and not imu_off:  # lockstep (re)begins: re-anchor the pacing clock
                     wall0, sim0 = time.monotonic(), t_us + self.dt_us
                 elif delay < -0.05:  # fell far behind the wall clock: re-anchor instead of racing

@@ -7,16 +7,29 @@ from __future__ import annotations
 
 import os
 import socket
+import struct
 import termios
+import time
 import tty
 
 
-class SimLink:
-    """Non-blocking send/receive of raw MAVLink bytes. ``recv()`` → list of byte chunks (datagrams or reads)."""
+SO_TIMESTAMPNS = 35  # Linux asm-generic/socket.h: a CLOCK_REALTIME receive timestamp on each datagram
+_TIMESPEC = struct.Struct("qq")
 
-    def __init__(self, url: str) -> None:
+
+class SimLink:
+    """Non-blocking send/receive of raw MAVLink bytes. ``recv()`` → list of byte chunks (datagrams or reads).
+
+    With ``rx_timestamps`` (UDP only) the kernel dates every datagram on arrival, and ``last_rx_ns`` is that
+    time [ns, CLOCK_REALTIME, as ``time.time_ns()``] for the last chunk returned: when the simulator itself runs
+    late, this still says when the autopilot's answer came. Without it (or on a serial line) it is the time of
+    the read.
+    """
+
+    def __init__(self, url: str, rx_timestamps: bool = False) -> None:
         self.url = url
         self.is_stream = False
+        self.last_rx_ns = 0
         self._sock: socket.socket | None = None
         self._fd = -1
         self._peer: tuple[str, int] | None = None
@@ -35,6 +48,13 @@ class SimLink:
                 s.bind((host or "0.0.0.0", int(port)))
             s.setblocking(False)
             self._sock = s
+            self._timestamps = False
+            if rx_timestamps:
+                try:
+                    s.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+                    self._timestamps = True
+                except OSError:
+                    pass  # not Linux: read times instead
         elif kind == "serial" or url.startswith("/dev/"):
             path = (rest if kind == "serial" else url).split(":")[0]
             self._fd = os.open(path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
@@ -54,13 +74,21 @@ class SimLink:
         for _ in range(max_chunks):
             try:
                 if self._sock is not None:
-                    data, addr = self._sock.recvfrom(65535)
+                    if self._timestamps:
+                        data, anc, _, addr = self._sock.recvmsg(65535, 64)
+                        self.last_rx_ns = next((sec * 1_000_000_000 + nsec for lvl, typ, d in anc
+                                                if lvl == socket.SOL_SOCKET and typ == SO_TIMESTAMPNS
+                                                for sec, nsec in [_TIMESPEC.unpack_from(d)]), time.time_ns())
+                    else:
+                        data, addr = self._sock.recvfrom(65535)
+                        self.last_rx_ns = time.time_ns()
                     if self._peer is None or self._answer_sender:
                         self._peer = addr
                 else:
                     data = os.read(self._fd, 4096)
                     if not data:
                         break
+                    self.last_rx_ns = time.time_ns()
             except (BlockingIOError, InterruptedError):
                 break
             except OSError:
