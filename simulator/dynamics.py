@@ -117,49 +117,8 @@ class Trirotor:
     # ------------------------------------------------------------------ dynamics
     def derivative(self, x: list[float], cmd: tuple[float, float, float, float], t_s: float) -> list[float]:
         """Time derivative of the 17-state vector under held actuator commands (ω1c, ω2c, ω3c, α_c) at t_s."""
-        kt, l, c, s, inv_m, g, kd, _, _, _ = self._k
-        vn, ve, vd = x[3], x[4], x[5]
-        qw, qx, qy, qz = x[6], x[7], x[8], x[9]
-        p, q, r = x[10], x[11], x[12]
-        w1, w2, w3, al = x[13], x[14], x[15], x[16]
-        f1, f2, f3 = kt * w1 * abs(w1), kt * w2 * abs(w2), kt * w3 * abs(w3)
-        fx, fy = f1 * math.cos(al), f1 * math.sin(al)
-        s23 = f2 + f3
-        thrust = fx + s23
-        mx = s * (f2 - f3)
-        my = 0.5 * l * s23 - l * fx + c * fy
-        mz = -l * fy - c * fx + c * s23
-        if self._dist_on:
-            (dx, dy, dz), a1, o1, a2, o2 = self._dist
-            dv = a1 * math.sin(o1 * t_s) + a2 * math.sin(o2 * t_s)
-            mx += dx * dv
-            my += dy * dv
-            mz += dz * dv
-        # R_ned_frd columns 2 and 3 (the body y and z axes in NED); F_ned = Y col2 − T col3.
-        c2n, c2e, c2d = 2.0 * (qx * qy - qw * qz), 1.0 - 2.0 * (qx * qx + qz * qz), 2.0 * (qy * qz + qw * qx)
-        c3n, c3e, c3d = 2.0 * (qx * qz + qw * qy), 2.0 * (qy * qz - qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy)
-        wn, we, wd = self.wind_ned
-        an = (fy * c2n - thrust * c3n - kd * (vn - wn)) * inv_m
-        ae = (fy * c2e - thrust * c3e - kd * (ve - we)) * inv_m
-        ad = g + (fy * c2d - thrust * c3d - kd * (vd - wd)) * inv_m
-        w1c, w2c, w3c, alc = cmd
-        ku, kdn, ks, rate, jx, jy, jz, ix, iy, iz = self._k2
-        dal = (alc - al) * ks
-        dal = rate if dal > rate else (-rate if dal < -rate else dal)
-        return [
-            vn, ve, vd, an, ae, ad,
-            0.5 * (-qx * p - qy * q - qz * r),
-            0.5 * (qw * p + qy * r - qz * q),
-            0.5 * (qw * q - qx * r + qz * p),
-            0.5 * (qw * r + qx * q - qy * p),
-            jx * q * r + mx * ix,
-            jy * p * r + my * iy,
-            jz * p * q + mz * iz,
-            (w1c - w1) * (ku if w1c > w1 else kdn),
-            (w2c - w2) * (ku if w2c > w2 else kdn),
-            (w3c - w3) * (ku if w3c > w3 else kdn),
-            dal,
-        ]
+        return [x[3], x[4], x[5], *self._rates(x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10], x[11], x[12],
+                                               x[13], x[14], x[15], x[16], cmd, t_s)]
 
     def clamp_command(self, cmd: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
         """Limit a command (ω1c, ω2c, ω3c [rad/s], α_c [rad]) to what the hardware can do; NaN becomes 0."""
@@ -175,8 +134,8 @@ class Trirotor:
     def _rates(self, vn: float, ve: float, vd: float, qw: float, qx: float, qy: float, qz: float, p: float,
                q: float, r: float, w1: float, w2: float, w3: float, al: float, cmd: tuple[float, float, float, float],
                t_s: float) -> tuple[float, ...]:
-        """The derivative of states 3..16 (the position rate is the velocity), as scalars: the same equations as
-        ``derivative`` (a test holds them equal), written for the RK4 hot path without lists."""
+        """The derivative of states 3..16 (the position rate is the velocity) as scalars: the model equations of
+        the module docstring, written once, for the RK4 hot path without lists (``derivative`` is the vector form)."""
         kt, l, c, s, inv_m, g, kd, _, _, _ = self._k
         f1, f2, f3 = kt * w1 * abs(w1), kt * w2 * abs(w2), kt * w3 * abs(w3)
         fx, fy = f1 * math.cos(al), f1 * math.sin(al)
@@ -216,7 +175,7 @@ class Trirotor:
         """Advance the state by one RK4 step of h_s [s] from time t_s [s] with held commands (already clamped).
 
         Classic RK4 on the 17 states, unrolled into scalars (list arithmetic per stage cost more than the
-        equations); ``derivative`` is the same model in vector form and a test holds the two equal."""
+        equations); a test holds it equal to textbook RK4 on ``derivative``."""
         x = self.x
         if self.crashed:
             x[IDX_ROTOR:] = [0.0, 0.0, 0.0, x[IDX_TILT]]
