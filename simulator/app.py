@@ -6,8 +6,10 @@ autopilot answers a repeated timestamp from its cache, it does not run twice), a
 goes on with the last command and counts a lost exchange. ``speed_factor`` paces simulated time to the wall
 clock (1 = real time, 10 = ten times faster, 0 = as fast as possible). Before the first answer the simulator
 "freewheels" at real time so an autopilot that starts later sees a live sensor stream (like jMAVSim).
-``--no-lockstep`` runs free at the wall clock and never waits. SIGUSR1 resets the vehicle to rest on the ground at
-home; the next HIL_SENSOR carries the reset bit (``fields_updated`` bit 31).
+``--no-lockstep`` runs free at the wall clock: it never waits for an answer beyond the end of the step (or half a
+period after a sample that itself left late), and counts deadline misses by the kernel's receive time of the
+answers. SIGUSR1 resets the vehicle to rest on the ground at home; the next HIL_SENSOR carries the reset bit
+(``fields_updated`` bit 31).
 """
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ import dataclasses
 import gc
 import json
 import logging
+import math
 import os
 import select
 import signal
@@ -46,11 +49,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--airframe", default="table1")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--speed-factor", type=float, default=1.0, help="sim seconds per wall second; 0 = max")
-    p.add_argument("--no-lockstep", action="store_true", help="free-running real time, never wait")
+    p.add_argument("--no-lockstep", action="store_true",
+                   help="free-running real time: the step never waits for the autopilot beyond its end")
     p.add_argument("--rate", type=float, default=250.0, help="HIL_SENSOR rate [Hz]")
     p.add_argument("--physics-rate", type=float, default=1e6 / PHYSICS_DT_US,
                    help="RK4 rate [Hz] (default one step per 4 ms, see simulator/dynamics.py); "
-                        "a multiple of --rate")
+                        "a whole multiple of --rate")
     p.add_argument("--truth-rate", type=float, default=50.0, help="HIL_STATE_QUATERNION and truth log rate [Hz]")
     p.add_argument("--duration", type=float, default=0.0, help="simulated seconds to run; 0 = until stopped")
     p.add_argument("--disturbance", choices=[m.value for m in DisturbanceMode], default="off")
@@ -61,7 +65,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--battery-soc", type=float, default=1.0, help="initial battery state of charge (0..1)")
     p.add_argument("--fault", action="append", default=[], metavar="UNIT:TYPE[:N]@T",
                    help="inject a fault at simulated time T [s], e.g. motor:off:1@12 (see simulator/faults.py)")
-    p.add_argument("--hil-loss", type=float, default=0.0, help="share of HIL datagrams dropped, both directions")
+    p.add_argument("--hil-loss", type=float, default=0.0,
+                   help="share of HIL traffic dropped: each message sent, each datagram received")
     p.add_argument("--log-dir", default="", help="write truth.csv here")
     p.add_argument("--stats-file", default="", help="write exchange statistics as JSON here at exit")
     p.add_argument("--lockstep-timeout-ms", type=float, default=20.0)
@@ -78,9 +83,17 @@ class Simulation:
         airframe = dataclasses.replace(by_name(args.airframe), drag_coeff=args.drag)
         if not 0.0 < args.physics_rate <= 20_000.0:
             raise SystemExit(f"--physics-rate {args.physics_rate:g} Hz must be in (0, 20000]")
-        self.core = SimCore(airframe, env, seed=args.seed,
-                            sensors=SensorConfig.noise_free() if args.no_noise else None,
-                            physics_dt_us=round(1e6 / args.physics_rate))
+        if not 0.0 < args.rate <= 2_000.0:
+            raise SystemExit(f"--rate {args.rate:g} Hz must be in (0, 2000]")
+        if round(1e6 / args.rate) % round(1e6 / args.physics_rate) != 0:
+            raise SystemExit(f"--physics-rate {args.physics_rate:g} Hz must be a whole multiple of --rate "
+                             f"{args.rate:g} Hz (equal RK4 steps within each HIL step)")
+        try:
+            self.core = SimCore(airframe, env, seed=args.seed,
+                                sensors=SensorConfig.noise_free() if args.no_noise else None,
+                                physics_dt_us=round(1e6 / args.physics_rate))
+        except ValueError as e:
+            raise SystemExit(str(e)) from None
         if not 0.0 <= args.battery_soc <= 1.0:
             raise SystemExit(f"--battery-soc {args.battery_soc} must be in [0, 1]")
         self.core.battery.soc = args.battery_soc
@@ -180,7 +193,12 @@ class Simulation:
             if mid < 0:
                 self.stats["bad_datagrams"] += 1
             elif mid == mavlink2.MAVLINK_MSG_ID_COMMAND_LONG and m.command == mavlink2.MAV_CMD_INJECT_FAILURE:
-                ok = self._inject(int(m.param1), int(m.param2), int(m.param3), "MAV_CMD_INJECT_FAILURE")
+                p = (m.param1, m.param2, m.param3)
+                if all(math.isfinite(v) and abs(v) < 1e6 for v in p):
+                    ok = self._inject(int(p[0]), int(p[1]), int(p[2]), "MAV_CMD_INJECT_FAILURE")
+                else:  # NaN / inf / absurd unit numbers: refused, never int()-ed
+                    log.warning("MAV_CMD_INJECT_FAILURE refused: parameters %s not finite unit numbers", p)
+                    ok = False
                 self._send(mavlink2.MAVLink_command_ack_message(
                     m.command, mavlink2.MAV_RESULT_ACCEPTED if ok else mavlink2.MAV_RESULT_DENIED, 0, 0,
                     m.get_srcSystem(), m.get_srcComponent()))
@@ -302,7 +320,7 @@ class Simulation:
                     if self._readable(delay, precise=True) and self._poll(t_us) and not answered:
                         answered = True
                 if judged:
-                    if not answered and self._poll(t_us):  # the simulator woke late: what had arrived by now
+                    if not answered and self._poll(t_us):  # an answer found only after the wait ended
                         answered = True
                         self.stats["late_wakeups"] += 1
                     if answered:
@@ -349,6 +367,7 @@ class Simulation:
             return s[min(len(s) - 1, int(p / 100.0 * len(s)))]
 
         s = dict(self.stats)
+        s["rx_kernel_timestamps"] = self.link.kernel_timestamps
         s.update(step_wall_p50_us=pct(self.step_wall_us, 50), step_wall_p99_us=pct(self.step_wall_us, 99),
                  latency_p50_us=pct(self.latency_us, 50), latency_p99_us=pct(self.latency_us, 99),
                  latency_max_us=max(self.latency_us) if self.latency_us else None,
