@@ -60,6 +60,14 @@ class SimCore:
         self.sensor_config = sensors or SensorConfig()
         if physics_dt_us <= 0:
             raise ValueError(f"physics_dt_us = {physics_dt_us} must be > 0")
+        # RK4 on a first-order lag diverges for h/τ > 2.785 and is inaccurate well before: keep h ≤ τ/2
+        af = self.airframe
+        for name in ("tau_motor_up", "tau_motor_down", "tau_servo"):
+            tau = getattr(af, name)
+            if physics_dt_us * 1e-6 > 0.5 * tau:
+                raise ValueError(f"physics step {physics_dt_us} µs is too long for airframe {af.name!r}: "
+                                 f"{name} = {tau} s needs a step of at most {0.5 * tau * 1e6:.0f} µs "
+                                 f"(a higher --physics-rate)")
         self.physics_dt_us = physics_dt_us
         self.seed = seed
         rngs = np.random.default_rng(seed).spawn(5)

@@ -1,8 +1,11 @@
 """SimCore: sensors stepped with the physics on integer-µs time; seeds reproduce runs (GIVEN / WHEN / THEN)."""
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
+from simulator.airframe import table1
 from simulator.core import SensorConfig, SimCore
 from simulator.environment import Disturbance, DisturbanceMode, Environment, Wind
 
@@ -69,3 +72,17 @@ def test_accelerometer_sees_the_touchdown_impulse():
     assert core.plant.on_ground
     assert min(z) < -100.0  # ~1 m/s stopped within one 4 ms sample: ≈ −250 m/s² − g
     assert abs(z[0]) < 1e-6 and z[-1] == pytest.approx(-9.8, abs=1e-9)
+
+
+def test_a_physics_step_too_long_for_the_actuator_lags_is_refused_with_the_field():
+    # GIVEN an airframe with a 1 ms motor lag (RK4 at 4 ms would diverge: h/τ = 4 > 2.785)
+    fast = dataclasses.replace(table1(), tau_motor_up=0.001, tau_motor_down=0.001)
+    # WHEN a core is built with the default 4 ms step THEN it is refused, naming the lag and the step it needs
+    with pytest.raises(ValueError, match=r"tau_motor_up = 0.001 s needs a step of at most 500 µs"):
+        SimCore(fast)
+    # AND a step short enough is accepted, and the rotor then follows its lag without blowing up
+    core = SimCore(fast, physics_dt_us=500)
+    core.reset_hover(5.0)
+    for _ in range(50):
+        core.advance((15.0, 15.0, 15.0, 0.0), 4000)
+    assert all(abs(w - 15.0) < 1e-6 for w in core.plant.x[13:16])
