@@ -72,7 +72,8 @@ def main() -> int:
               f"p99 {fmt(s['latency_p99_us'], ' µs')}, max {fmt(s['latency_max_us'], ' µs')}, "
               f"deadline misses {s['deadline_misses']} of {s['steps']} steps (answer after the step's end, or after "
               f"half a period when the sample left late: {s.get('late_steps', 0)} samples left over a quarter period "
-              f"late; the simulator woke late {s.get('late_wakeups', 0)} times, kernel receive times decide); "
+              f"late; {s.get('late_wakeups', 0)} answers found only after the wait ended, their kernel receive times decide; "
+              f"kernel timestamps {'on' if s.get('rx_kernel_timestamps') else 'OFF: read times used'}); "
               f"autopilot loop p50/p99 "
               f"{fmt(r['ap']['loop_p50_us'])}/{fmt(r['ap']['loop_p99_us'])} µs")
         out = {"mode": "realtime", "latency_p50_us": s["latency_p50_us"], "latency_p99_us": s["latency_p99_us"],

@@ -6,15 +6,21 @@
 from __future__ import annotations
 
 import os
+import platform
 import socket
 import struct
+import sys
 import termios
 import time
 import tty
 
 
-SO_TIMESTAMPNS = 35  # Linux asm-generic/socket.h: a CLOCK_REALTIME receive timestamp on each datagram
+# SO_TIMESTAMPNS (Linux asm-generic/socket.h, the value on x86-64 and arm64; Python 3.11 does not export it): a
+# CLOCK_REALTIME receive timestamp on each datagram. Elsewhere the read time is used instead.
+SO_TIMESTAMPNS = 35
+_TIMESTAMPS_KNOWN = sys.platform == "linux" and platform.machine() in ("x86_64", "aarch64")
 _TIMESPEC = struct.Struct("qq")
+MAX_ERROR_RETRIES = 8  # socket errors (e.g. ECONNREFUSED of an earlier send) skipped per recv() call
 
 
 class SimLink:
@@ -22,14 +28,15 @@ class SimLink:
 
     With ``rx_timestamps`` (UDP only) the kernel dates every datagram on arrival, and ``last_rx_ns`` is that
     time [ns, CLOCK_REALTIME, as ``time.time_ns()``] for the last chunk returned: when the simulator itself runs
-    late, this still says when the autopilot's answer came. Without it (or on a serial line) it is the time of
-    the read.
+    late, this still says when the autopilot's answer came. Without it (or on a serial line, or a platform
+    whose option number is not known here) it is the time of the read; ``kernel_timestamps`` says which was seen.
     """
 
     def __init__(self, url: str, rx_timestamps: bool = False) -> None:
         self.url = url
         self.is_stream = False
         self.last_rx_ns = 0
+        self.kernel_timestamps = False  # a kernel receive timestamp has been seen
         self._sock: socket.socket | None = None
         self._fd = -1
         self._peer: tuple[str, int] | None = None
@@ -49,7 +56,7 @@ class SimLink:
             s.setblocking(False)
             self._sock = s
             self._timestamps = False
-            if rx_timestamps:
+            if rx_timestamps and _TIMESTAMPS_KNOWN:
                 try:
                     s.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
                     self._timestamps = True
@@ -70,15 +77,19 @@ class SimLink:
         return self._sock.fileno() if self._sock is not None else self._fd
 
     def recv(self, max_chunks: int = 64) -> list[bytes]:
+        """Up to max_chunks datagrams (or reads); socket errors are skipped without using up the budget."""
         out: list[bytes] = []
-        for _ in range(max_chunks):
+        errors = 0
+        while len(out) < max_chunks:
             try:
                 if self._sock is not None:
                     if self._timestamps:
                         data, anc, _, addr = self._sock.recvmsg(65535, 64)
-                        self.last_rx_ns = next((sec * 1_000_000_000 + nsec for lvl, typ, d in anc
-                                                if lvl == socket.SOL_SOCKET and typ == SO_TIMESTAMPNS
-                                                for sec, nsec in [_TIMESPEC.unpack_from(d)]), time.time_ns())
+                        stamp = next((sec * 1_000_000_000 + nsec for lvl, typ, d in anc
+                                      if lvl == socket.SOL_SOCKET and typ == SO_TIMESTAMPNS
+                                      for sec, nsec in [_TIMESPEC.unpack_from(d)]), None)
+                        self.kernel_timestamps |= stamp is not None
+                        self.last_rx_ns = stamp if stamp is not None else time.time_ns()
                     else:
                         data, addr = self._sock.recvfrom(65535)
                         self.last_rx_ns = time.time_ns()
@@ -92,7 +103,8 @@ class SimLink:
             except (BlockingIOError, InterruptedError):
                 break
             except OSError:
-                if self._sock is None:
+                errors += 1
+                if self._sock is None or errors > MAX_ERROR_RETRIES:
                     break
                 continue
             out.append(data)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 BAUDS = {9600: termios.B9600, 57600: termios.B57600, 115200: termios.B115200, 230400: termios.B230400,
          460800: getattr(termios, "B460800", termios.B230400), 921600: getattr(termios, "B921600", termios.B230400)}
 MAX_DATAGRAM = 65535
+MAX_ERROR_RETRIES = 8  # socket errors skipped per recv() call
 
 
 class LinkError(ValueError):
@@ -93,13 +94,18 @@ class UdpTransport(Transport):
         return self.sock.fileno()
 
     def recv(self, max_chunks: int = 64) -> list[tuple[bytes, object]]:
+        """Up to max_chunks datagrams; socket errors are skipped without using up the budget (at most 8)."""
         out = []
-        for _ in range(max_chunks):
+        errors = 0
+        while len(out) < max_chunks:
             try:
                 data, addr = self.sock.recvfrom(MAX_DATAGRAM)
             except (BlockingIOError, InterruptedError):
                 break
             except OSError:  # e.g. ECONNREFUSED from an earlier send to a closed port
+                errors += 1
+                if errors > MAX_ERROR_RETRIES:
+                    break
                 continue
             out.append((data, addr))
         return out
