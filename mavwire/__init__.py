@@ -11,7 +11,8 @@ a run of unsigned MAVLink 2 frames of known types with correct lengths and CRCs;
 truncated or signed frame, MAVLink 1, an unknown message) returns ``None`` and the caller hands the datagram to
 pymavlink's robust parser, which counts the bad bytes as before. Decoded messages are light read-only views that
 answer the pymavlink calls the callers use (``get_msgId``, ``get_srcSystem``, ``get_srcComponent``, ``get_type``,
-field attributes in pymavlink's units and declared order; arrays as tuples).
+field attributes in pymavlink's units and declared order; arrays as tuples). Message types with text (char
+array) fields are refused when a Spec is built: they are not per-step traffic, and pymavlink handles them.
 
 Both processes use it the way both use pymavlink: it is a MAVLink library, not code of either side.
 """
@@ -40,23 +41,24 @@ class Spec:
         self.struct: struct.Struct = cls.unpacker
         self.size = self.struct.size
         names = list(cls.fieldnames)  # declared order; the wire order is cls.ordered_fieldnames
+        if "char" in cls.fieldtypes:  # pymavlink turns char[N] into NUL-cut text; not needed on the hot path
+            raise ValueError(f"{self.name}: has a char array field; mavwire handles numeric messages only "
+                             f"(use pymavlink)")
         for extra in ("src_system_", "src_component_"):
             if extra in names:
                 raise ValueError(f"{self.name}: field {extra!r} collides with the view's source fields")
         lengths = list(cls.lengths)  # per wire field: values it takes in the flat struct tuple
         starts = [sum(lengths[:k]) for k in range(len(lengths))]
         wire_of = list(cls.orders)  # declared index -> wire index
-        types = list(cls.fieldtypes)
-        self._pack_plan = [(cls.fieldnames.index(n), lengths[k], types[cls.fieldnames.index(n)] == "char")
-                           for k, n in enumerate(cls.ordered_fieldnames)]
-        # per declared field: (first flat index, length, is a char array)
-        self._unpack_plan = [(starts[wire_of[i]], lengths[wire_of[i]], types[i] == "char") for i in range(len(names))]
+        self._pack_plan = [(cls.fieldnames.index(n), lengths[k]) for k, n in enumerate(cls.ordered_fieldnames)]
+        # per declared field: (first flat index, length)
+        self._unpack_plan = [(starts[wire_of[i]], lengths[wire_of[i]]) for i in range(len(names))]
         # trailing fields with defaults in pymavlink's constructor (MAVLink 2 extensions) may be left out
         params = list(inspect.signature(cls.__init__).parameters.values())[1:]
         self._n_required = sum(1 for p in params if p.default is inspect.Parameter.empty)
         self._defaults = tuple(p.default for p in params)
-        self._scalar_only = all(n == 1 for _, n, _ in self._unpack_plan)
-        self._perm = tuple(s for s, _, _ in self._unpack_plan)
+        self._scalar_only = all(n == 1 for _, n in self._unpack_plan)
+        self._perm = tuple(s for s, _ in self._unpack_plan)
         spec = self
 
         class View(namedtuple(self.name.lower(), [*names, "src_system_", "src_component_"])):
@@ -86,9 +88,9 @@ class Spec:
                                  f"..{len(self._defaults)}")
             values = (*values, *self._defaults[len(values):])
         flat: list[Any] = []
-        for i, n, is_char in self._pack_plan:
+        for i, n in self._pack_plan:
             v = values[i]
-            if n == 1 or is_char:
+            if n == 1:
                 flat.append(v)
             else:
                 if len(v) != n:
@@ -104,13 +106,8 @@ class Spec:
         if self._scalar_only:
             return self.view(*[t[k] for k in self._perm], sysid, compid)
         vals: list[Any] = []
-        for s, n, is_char in self._unpack_plan:
-            if is_char:
-                vals.append(t[s].rstrip(b"\x00"))
-            elif n == 1:
-                vals.append(t[s])
-            else:
-                vals.append(t[s:s + n])
+        for s, n in self._unpack_plan:
+            vals.append(t[s] if n == 1 else t[s:s + n])
         return self.view(*vals, sysid, compid)
 
 

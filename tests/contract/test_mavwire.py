@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fastcrc.crc16 import mcrf4xx
 from pymavlink.dialects.v20 import common as M
 
 import mavwire
@@ -118,3 +119,38 @@ def test_wrong_array_length_is_refused_with_the_message_name():
     spec = mavwire.Spec(M.MAVLink_hil_actuator_controls_message)
     with pytest.raises(ValueError, match="HIL_ACTUATOR_CONTROLS"):
         spec.payload((1, [0.0] * 15, 129, 1))
+
+
+def test_text_messages_are_refused_when_the_spec_is_built():
+    # GIVEN a message with a char array (STATUSTEXT): pymavlink decodes it to NUL-cut text, mavwire does not try
+    with pytest.raises(ValueError, match="STATUSTEXT.*char"):
+        mavwire.Spec(M.MAVLink_statustext_message)
+
+
+def test_compat_flags_and_oversize_payloads_are_read_like_pymavlink():
+    # GIVEN a HIL_SENSOR frame with a compat flag set and two unknown extension bytes appended (a newer sender)
+    mav = M.MAVLink(None, srcSystem=1, srcComponent=200)
+    good = bytearray(M.MAVLink_hil_sensor_message(7, *([0.5] * 13), 0x3F).pack(mav))
+    n = good[1]
+    full = M.MAVLink_hil_sensor_message.unpacker.size
+    payload = bytes(good[10:10 + n]).ljust(full, b"\x00") + b"\x05\x06"  # untruncated, then 2 unknown bytes
+    head = bytes([0xFD, len(payload), 0, 0x01]) + bytes(good[4:10])  # compat flags 0x01: ignorable
+    spec = mavwire.Spec(M.MAVLink_hil_sensor_message)
+    body = head + payload
+    frame = body + mcrf4xx(body[1:] + spec.crc_extra).to_bytes(2, "little")
+    # WHEN both parsers read it THEN they agree on every field (extra bytes past the known payload are ignored)
+    ref = M.MAVLink(None).parse_buffer(frame)[0]
+    ours = mavwire.Reader([spec]).parse(frame)[0]
+    assert ours.time_usec == ref.time_usec == 7 and ours.fields_updated == ref.fields_updated == 0x3F
+
+
+def test_message_ids_above_65535_use_the_third_id_byte():
+    # GIVEN a made-up spec with a 24-bit id (no such message in the common dialect: a copy of HEARTBEAT's layout)
+    class Fake(M.MAVLink_heartbeat_message):
+        id = 0x12345
+        msgname = "FAKE_24BIT"
+    spec = mavwire.Spec(Fake)
+    data = mavwire.Writer(1, 1).pack(spec, 6, 8, 0, 0, 4, 3)
+    # THEN the header carries id bytes 0x45 0x23 0x01 and the reader maps it back
+    assert data[7:10] == bytes([0x45, 0x23, 0x01])
+    assert mavwire.Reader([spec]).parse(data)[0].get_msgId() == 0x12345
