@@ -70,7 +70,9 @@ def main() -> int:
         s = r["sim"]
         print(f"real-time mode, 250 Hz, {dur:.0f} s: latency p50 {fmt(s['latency_p50_us'], ' µs')}, "
               f"p99 {fmt(s['latency_p99_us'], ' µs')}, max {fmt(s['latency_max_us'], ' µs')}, "
-              f"deadline misses {s['deadline_misses']} of {s['steps']} steps (answer after the step's end, or after "
+              f"deadline misses {s['deadline_misses']} of {s['steps']} steps (answers that came later: "
+              f"{s.get('late_answers', 0)}, the latest {fmt(s.get('late_answers_max_us'), ' µs')}; "
+              f"a miss is an answer after the step's end, or after "
               f"half a period when the sample left late: {s.get('late_steps', 0)} samples left over a quarter period "
               f"late; {s.get('late_wakeups', 0)} answers found only after the wait ended, their kernel receive times decide; "
               f"kernel timestamps {'on' if s.get('rx_kernel_timestamps') else 'OFF: read times used'}); "

@@ -131,6 +131,9 @@ class Simulation:
                       "dropped_by_loss": 0}
         self.step_wall_us: list[float] = []
         self.latency_us: list[float] = []
+        # real time: answers that came after their step was over (a deadline miss), with their latency [µs]
+        self._recent_sent_ns: dict[int, int] = {}  # t_us -> send time [ns, CLOCK_REALTIME] of the last 8 samples
+        self.late_answer_us: list[float] = []
         self.truth_log = TruthLog(Path(args.log_dir) / "truth.csv") if args.log_dir else None
 
     def _lost(self) -> bool:
@@ -212,6 +215,8 @@ class Simulation:
                 if m.time_usec == want_time_us:
                     answered = True
                     self._answer_rx_ns = self.link.last_rx_ns
+                elif m.time_usec in self._recent_sent_ns:  # the answer to an earlier, already missed sample
+                    self.late_answer_us.append((self.link.last_rx_ns - self._recent_sent_ns.pop(m.time_usec)) * 1e-3)
         return answered
 
     def run(self) -> None:
@@ -320,6 +325,8 @@ class Simulation:
                     if self._readable(delay, precise=True) and self._poll(t_us) and not answered:
                         answered = True
                 if judged:
+                    if len(self._recent_sent_ns) >= 8:
+                        self._recent_sent_ns.pop(next(iter(self._recent_sent_ns)))
                     if not answered and self._poll(t_us):  # an answer found only after the wait ended
                         answered = True
                         self.stats["late_wakeups"] += 1
@@ -329,6 +336,8 @@ class Simulation:
                         self.stats["late_steps"] += 1  # the sample left over a quarter period late
                     if not answered or self._answer_rx_ns > answer_by_ns:
                         self.stats["deadline_misses"] += 1
+                        if not answered:
+                            self._recent_sent_ns[t_us] = sent_ns  # its answer may still come: date it then
                 delay = deadline - time.monotonic()
                 if lockstep and self.got_first and not imu_off:  # lockstep (re)begins: re-anchor the pacing clock
                     wall0, sim0 = time.monotonic(), t_us + self.dt_us
@@ -372,6 +381,8 @@ class Simulation:
                  latency_p50_us=pct(self.latency_us, 50), latency_p99_us=pct(self.latency_us, 99),
                  latency_max_us=max(self.latency_us) if self.latency_us else None,
                  latency_n=len(self.latency_us),
+                 late_answers_max_us=max(self.late_answer_us) if self.late_answer_us else None,
+                 late_answers=len(self.late_answer_us),
                  step_wall_mean_us=statistics.fmean(self.step_wall_us) if self.step_wall_us else None)
         return s
 
