@@ -37,6 +37,7 @@ class SimLink:
         self.is_stream = False
         self.last_rx_ns = 0
         self.kernel_timestamps = False  # a kernel receive timestamp has been seen
+        self._date_reads = rx_timestamps  # without the option, date reads only if asked (not in lockstep)
         self._sock: socket.socket | None = None
         self._fd = -1
         self._peer: tuple[str, int] | None = None
@@ -92,14 +93,16 @@ class SimLink:
                         self.last_rx_ns = stamp if stamp is not None else time.time_ns()
                     else:
                         data, addr = self._sock.recvfrom(65535)
-                        self.last_rx_ns = time.time_ns()
+                        if self._date_reads:
+                            self.last_rx_ns = time.time_ns()
                     if self._peer is None or self._answer_sender:
                         self._peer = addr
                 else:
                     data = os.read(self._fd, 4096)
                     if not data:
                         break
-                    self.last_rx_ns = time.time_ns()
+                    if self._date_reads:
+                        self.last_rx_ns = time.time_ns()
             except (BlockingIOError, InterruptedError):
                 break
             except OSError:
