@@ -26,7 +26,6 @@ def test_kill_9_keeps_everything_but_the_last_second(tmp_path):
                             "--log-dir", str(tmp_path)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     time.sleep(8.0)
     # WHEN both are killed with SIGKILL (no handler runs, nothing is flushed at exit)
-    sim_t = time.monotonic()
     for p in (sim, ap):
         os.kill(p.pid, signal.SIGKILL)
     for p in (sim, ap):

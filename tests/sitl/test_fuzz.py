@@ -70,7 +70,6 @@ def test_fuzz_and_flood_while_hovering(sitl_factory):
                 sent_cmds += 1
             if k % 50 == 0:
                 acks += sum(1 for x in gcs.recv(0.01) if x.get_type() == "COMMAND_ACK")
-        rate_during = None
         th.join()
         fuzz_s = time.monotonic() - t0
         acks += sum(1 for x in gcs.recv(1.0) if x.get_type() == "COMMAND_ACK")

@@ -1,7 +1,6 @@
 """Sensor models: noise statistics, geometry, timing and reproducibility (GIVEN / WHEN / THEN)."""
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
