@@ -23,28 +23,15 @@ Plain float arithmetic on scalars: the unsaturated path runs every 2 ms and nump
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
-
 from autopilot.control.model import VehicleModel
+from autopilot.core.topics import AllocationResult
 
 Vec3 = tuple[float, float, float]
 
+__all__ = ["AllocationResult", "Allocator", "wrench_from_actuators"]
+
 BISECT_ITERS = 36  # bisection steps on λ or k: resolution 2^-36 ≈ 1.5e-11
 _EDGE = 1e-12  # relative margin that keeps the zero-moment thrust range strictly inside the limits despite rounding
-
-
-class AllocationResult(NamedTuple):
-    """Actuator commands and the wrench they actually produce (body FRD)."""
-
-    rotor_speed_cmd: Vec3  # [rad/s] ω1 (tail), ω2 (front-left), ω3 (front-right), within [ω_min, ω_max]
-    tilt_cmd: float  # [rad] tail servo angle α about body x, within ±tilt_max
-    thrust: float  # [N] achieved T (body −z force)
-    moment_frd: Vec3  # [N m] achieved (M_x, M_y, M_z)
-    side_force: float  # [N] achieved Y (body +y force of the tilted tail rotor)
-    saturated: bool  # the demand was modified (limited, shed or non-finite)
-    yaw_scale: float  # λ applied to M_z (1.0 when none; 0.0 when yaw was dropped in step 3)
-    rp_scale: float  # k applied to (M_x, M_y) (1.0 when none)
-    thrust_clamped: bool  # T was clamped to [T_min0, T_max0]
 
 
 def _forward(kt: float, l: float, c: float, w1: float, w2: float, w3: float,

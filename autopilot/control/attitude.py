@@ -6,6 +6,9 @@
 * ``ndo_bks``: backstepping on η with the same NDO (§4.6 b).
 * ``cascade``: PX4-style quaternion P attitude → PI body rate, no NDO, no inversion (§4.6 c).
 
+They are registered, with their parameter-table index and the gains they read, in ``autopilot.control.registry``
+(the one place that lists them; docs/architecture.md says how to add one).
+
 Each step: ``moment = ctrl.update(eta_ref, q, eta, omega_frd, dt_s)``, then after allocation
 ``ctrl.feedback(achieved_moment, saturated, dt_s)`` feeds the NDO the achieved moment and freezes integrators on
 saturation. Non-finite inputs never reach the output: the controller holds its last output and counts a fault.
@@ -14,12 +17,12 @@ from __future__ import annotations
 
 import math
 
-from autopilot.control.attitude_model import EulerModel, Vec3, wrap_pi
+from autopilot.control.attitude_model import EulerModel
 from autopilot.control.gains import BksGains, CascadeGains, NdoGains, PidGains
 from autopilot.control.model import VehicleModel
 from autopilot.control.ndo import DisturbanceObserver
+from autopilot.core.rotation import Quat, Vec3, clamp_abs, quat_from_euler, wrap_pi
 
-Quat = tuple[float, float, float, float]
 ZERO: Vec3 = (0.0, 0.0, 0.0)
 
 
@@ -27,10 +30,6 @@ def _all_finite(values: tuple[float, ...]) -> bool:
     """True when every value is finite: NaN and ±inf survive a sum (inf − inf is NaN); only a sum of finite
     values near 1e308 could overflow, and refusing that is the safe side."""
     return math.isfinite(sum(values))
-
-
-def _clamp(v: float, lim: float) -> float:
-    return lim if v > lim else (-lim if v < -lim else v)
 
 
 class AttitudeController:
@@ -78,6 +77,11 @@ class AttitudeController:
     def _law(self, eta_ref: Vec3, q: Quat, eta: Vec3, omega_frd: Vec3, dt_s: float) -> Vec3:
         raise NotImplementedError
 
+    def set_observer_gains(self, ndo: NdoGains) -> None:
+        """New observer gains in flight: the estimate d̂ carries over (no jump, no re-initialisation)."""
+        if self.ndo is not None:
+            self.ndo.set_gains(ndo)
+
     def _invert(self, v: Vec3) -> Vec3:
         """M = g⁻¹ (v − f − d̂) (corrected eq. 30)."""
         f, d = self.euler.f, self.d_hat
@@ -106,11 +110,16 @@ class NdoPid(AttitudeController):
         if ndo is not None:
             ndo.check_rule(pid.omega_n, model.tau_motor)
         super().__init__(model, ndo)
+        self._int = [0.0, 0.0, 0.0]
+        self._err: Vec3 = ZERO
+        self.set_gains(pid)
+
+    def set_gains(self, pid: PidGains) -> None:
+        """New PID gains, in flight too: the integral state carries over (limited to the new clamp)."""
         self.gains = pid
         self._kp, self._ki, self._kd = pid.kp, pid.ki, pid.kd
         self._i_lim = pid.i_limit / pid.ki if pid.ki > 0.0 else 0.0  # limit on ∫e itself
-        self._int = [0.0, 0.0, 0.0]
-        self._err: Vec3 = ZERO
+        self._int = [clamp_abs(v, self._i_lim) for v in self._int]
 
     def _reset_law(self) -> None:
         self._int = [0.0, 0.0, 0.0]
@@ -127,7 +136,7 @@ class NdoPid(AttitudeController):
     def _integrate(self, dt_s: float) -> None:
         lim, e, i = self._i_lim, self._err, self._int
         for k in range(3):
-            i[k] = _clamp(i[k] + e[k] * dt_s, lim)
+            i[k] = clamp_abs(i[k] + e[k] * dt_s, lim)
 
 
 class Pid(NdoPid):
@@ -150,21 +159,16 @@ class NdoBks(AttitudeController):
         super().__init__(model, ndo)
         self.gains = bks
 
+    def set_gains(self, bks: BksGains) -> None:
+        """New backstepping gains (the law is static: nothing to carry over but the observer)."""
+        self.gains = bks
+
     def _law(self, eta_ref: Vec3, q: Quat, eta: Vec3, omega_frd: Vec3, dt_s: float) -> Vec3:
         c1, c2 = self.gains.c1, self.gains.c2
         ed = self.euler.eta_dot
         e1 = (eta[0] - eta_ref[0], eta[1] - eta_ref[1], wrap_pi(eta[2] - eta_ref[2]))
         v = tuple(-c1 * ed[k] - e1[k] - c2 * (ed[k] + c1 * e1[k]) for k in range(3))
         return self._invert(v)  # type: ignore[arg-type]
-
-
-def quat_from_euler(roll: float, pitch: float, yaw: float) -> Quat:
-    """q_ned_frd from ZYX Euler angles [rad]."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
 
 
 class Cascade(AttitudeController):
@@ -174,10 +178,15 @@ class Cascade(AttitudeController):
 
     def __init__(self, model: VehicleModel, gains: CascadeGains = CascadeGains()) -> None:
         super().__init__(model, None)
-        self.gains = gains
         self._int = [0.0, 0.0, 0.0]
         self._rate_err: Vec3 = ZERO
+        self.set_gains(gains)
+
+    def set_gains(self, gains: CascadeGains) -> None:
+        """New cascade gains, in flight too: the rate integral carries over (limited to the new clamp)."""
+        self.gains = gains
         self._i_lim = gains.i_limit / gains.ki_rate if gains.ki_rate > 0.0 else 0.0
+        self._int = [clamp_abs(v, self._i_lim) for v in self._int]
 
     def _reset_law(self) -> None:
         self._int = [0.0, 0.0, 0.0]
@@ -201,21 +210,4 @@ class Cascade(AttitudeController):
     def _integrate(self, dt_s: float) -> None:
         lim, e, i = self._i_lim, self._rate_err, self._int
         for k in range(3):
-            i[k] = _clamp(i[k] + e[k] * dt_s, lim)
-
-
-CONTROLLERS = ("ndo_pid", "pid", "ndo_bks", "cascade")
-
-
-def make_attitude_controller(name: str, model: VehicleModel, pid: PidGains = PidGains(), ndo: NdoGains = NdoGains(),
-                             bks: BksGains = BksGains(), cascade: CascadeGains = CascadeGains()) -> AttitudeController:
-    """One controller interface, selected by name (ValueError lists the known names)."""
-    if name == "ndo_pid":
-        return NdoPid(model, pid, ndo)
-    if name == "pid":
-        return Pid(model, pid)
-    if name == "ndo_bks":
-        return NdoBks(model, bks, ndo, omega_n_equiv=6.0)
-    if name == "cascade":
-        return Cascade(model, cascade)
-    raise ValueError(f"unknown attitude controller {name!r}; known: {', '.join(CONTROLLERS)}")
+            i[k] = clamp_abs(i[k] + e[k] * dt_s, lim)

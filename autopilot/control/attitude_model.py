@@ -14,23 +14,6 @@ import math
 Vec3 = tuple[float, float, float]
 
 
-def euler_from_quat(q: tuple[float, float, float, float]) -> Vec3:
-    """ZYX Euler angles (φ, θ, ψ) [rad] of q_ned_frd = [w, x, y, z]."""
-    w, x, y, z = q
-    s = 2.0 * (w * y - z * x)
-    s = 1.0 if s > 1.0 else (-1.0 if s < -1.0 else s)
-    return (math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)), math.asin(s),
-            math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
-
-
-def wrap_pi(a: float) -> float:
-    """Wrap an angle [rad] to (−π, π]."""
-    a = math.fmod(a + math.pi, 2.0 * math.pi)
-    if a <= 0.0:
-        a += 2.0 * math.pi
-    return a - math.pi
-
-
 class EulerModel:
     """f(x), g(x) and g⁻¹ of the attitude design model at one state, for inertia J = diag(ixx, iyy, izz)."""
 

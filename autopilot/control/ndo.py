@@ -23,21 +23,32 @@ Vec3 = tuple[float, float, float]
 class DisturbanceObserver:
     """Three-axis NDO on the Euler-angle dynamics; d̂ is in rad/s² (the η̈ channel)."""
 
-    __slots__ = ("gains", "_z", "_initialised")
+    __slots__ = ("gains", "_z", "_initialised", "_x2")
 
     def __init__(self, gains: NdoGains) -> None:
         self.gains = gains
         self._z = [0.0, 0.0, 0.0]
         self._initialised = False
+        self._x2: Vec3 = (0.0, 0.0, 0.0)  # [rad/s] the last η̇ seen
 
     def reset(self) -> None:
         self._z = [0.0, 0.0, 0.0]
         self._initialised = False
 
+    def set_gains(self, gains: NdoGains) -> None:
+        """Change L in flight without a jump in d̂: z is re-based so that d̂ = z + L_new x2 keeps its value at the
+        last η̇ (a rebuilt observer would restart from d̂ = 0, the loop would lose its disturbance rejection)."""
+        if self._initialised:
+            lo, ln, x2, z = self.gains.l, gains.l, self._x2, self._z
+            for i in range(3):
+                z[i] += (lo[i] - ln[i]) * x2[i]
+        self.gains = gains
+
     def estimate(self, x2: Vec3) -> Vec3:
         """d̂ = z + L x2 [rad/s²] for the current Euler rates x2 = η̇ [rad/s]."""
         l = self.gains.l
         z = self._z
+        self._x2 = x2
         if not self._initialised:  # z(0) = −L x2(0): start from d̂ = 0
             z[0], z[1], z[2] = -l[0] * x2[0], -l[1] * x2[1], -l[2] * x2[2]
             self._initialised = True

@@ -5,12 +5,7 @@ from __future__ import annotations
 import math
 
 from autopilot.control.gains import AltitudeGains, PositionGains
-
-Vec3 = tuple[float, float, float]
-
-
-def _sat(v: float, lim: float) -> float:
-    return lim if v > lim else (-lim if v < -lim else v)
+from autopilot.core.rotation import clamp_abs as _sat
 
 
 class AltitudePd:
@@ -21,9 +16,13 @@ class AltitudePd:
     """
 
     def __init__(self, mass: float, gravity: float, beta: float, gains: AltitudeGains = AltitudeGains()) -> None:
-        self.gains = gains
         self._mass, self._g, self._beta, self._cb = mass, gravity, beta, math.cos(beta)
-        self._a_lim = gains.accel_limit_g * gravity
+        self.set_gains(gains)
+
+    def set_gains(self, gains: AltitudeGains) -> None:
+        """New gains (the law is static: nothing to carry over)."""
+        self.gains = gains
+        self._a_lim = gains.accel_limit_g * self._g
 
     def update(self, h_ref: float, h: float, h_dot: float, roll: float, pitch: float) -> float:
         """Collective thrust T [N] for altitude reference h_ref [m], altitude h = −z [m], climb rate ḣ [m/s]."""
@@ -45,6 +44,10 @@ class PositionLoop:
         self.gains = gains
         self._g, self._trim_roll = gravity, trim_roll
         self.reset()
+
+    def set_gains(self, gains: PositionGains) -> None:
+        """New gains, in flight too: the filtered acceleration carries over."""
+        self.gains = gains
 
     def reset(self) -> None:
         self._prev_v: tuple[float, float] | None = None

@@ -2,16 +2,13 @@
 from __future__ import annotations
 
 import math
+from typing import Mapping
 
 from autopilot.control.gains import (AltitudeGains, BksGains, CascadeGains, GainError, NdoGains, PidGains,
                                      PositionGains)
-from autopilot.core.params import INT32, ParamDef
+from autopilot.core.params import ParamDef
 
-CONTROLLER_NAMES = ("ndo_pid", "pid", "ndo_bks", "cascade")
-
-PARAMS = [
-    ParamDef("ATT_CTRL", 0, 0, 3, "", "Attitude law: 0 NDO-PID (paper), 1 PID, 2 NDO-BKS, 3 PX4-style cascade",
-             INT32, in_flight=False),
+PARAMS = [  # ATT_CTRL, which selects the law, is declared with the controller table (registry.py)
     ParamDef("ATT_OMEGA_N", 6.0, 0.5, 30.0, "rad/s", "Attitude PID natural frequency (pole placement, §4.4)"),
     ParamDef("ATT_ZETA", 1.0, 0.2, 3.0, "", "Attitude PID damping ratio"),
     ParamDef("ATT_P_I", 2.0, 0.0, 20.0, "rad/s", "Attitude PID integral pole"),
@@ -34,33 +31,35 @@ PARAMS = [
     ParamDef("POS_TILT_MAX", 20.0, 1.0, 45.0, "deg", "Roll/pitch reference limit about trim"),
 ]
 
+NAMES = frozenset(d.name for d in PARAMS)
 
-def pid_gains(v: dict[str, float]) -> PidGains:
+
+def pid_gains(v: Mapping[str, float]) -> PidGains:
     return PidGains(omega_n=v["ATT_OMEGA_N"], zeta=v["ATT_ZETA"], p_i=v["ATT_P_I"], i_limit=v["ATT_I_LIM"])
 
 
-def ndo_gains(v: dict[str, float]) -> NdoGains:
+def ndo_gains(v: Mapping[str, float]) -> NdoGains:
     return NdoGains(v["NDO_L_ROLL"], v["NDO_L_PITCH"], v["NDO_L_YAW"])
 
 
-def bks_gains(v: dict[str, float]) -> BksGains:
+def bks_gains(v: Mapping[str, float]) -> BksGains:
     return BksGains(c1=v["BKS_C1"], c2=v["BKS_C2"])
 
 
-def cascade_gains(v: dict[str, float]) -> CascadeGains:
+def cascade_gains(v: Mapping[str, float]) -> CascadeGains:
     return CascadeGains(k_att=v["CAS_K_ATT"], k_rate=v["CAS_K_RATE"], ki_rate=v["CAS_KI_RATE"])
 
 
-def altitude_gains(v: dict[str, float]) -> AltitudeGains:
+def altitude_gains(v: Mapping[str, float]) -> AltitudeGains:
     return AltitudeGains(kp=v["ALT_KP"], kd=v["ALT_KD"], accel_limit_g=v["ALT_ACC_LIM"])
 
 
-def position_gains(v: dict[str, float]) -> PositionGains:
+def position_gains(v: Mapping[str, float]) -> PositionGains:
     return PositionGains(k_pos=v["POS_K"], v_max=v["POS_V_MAX"], kp_vel=v["VEL_KP"], kd_vel=v["VEL_KD"],
                          tilt_max=math.radians(v["POS_TILT_MAX"]))
 
 
-def check(v: dict[str, float], tau_motor: float) -> None:
+def check(v: Mapping[str, float], tau_motor: float) -> None:
     """Raise GainError if the parameter set breaks a stability bound (used to refuse a PARAM_SET)."""
     pid = pid_gains(v)
     ndo_gains(v).check_rule(pid.omega_n, tau_motor)
@@ -70,4 +69,4 @@ def check(v: dict[str, float], tau_motor: float) -> None:
     position_gains(v)
 
 
-__all__ = ["PARAMS", "CONTROLLER_NAMES", "GainError", "check"]
+__all__ = ["NAMES", "PARAMS", "GainError", "check"]

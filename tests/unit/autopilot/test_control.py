@@ -7,9 +7,12 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from autopilot.control.attitude import NdoPid, Pid, make_attitude_controller, CONTROLLERS
-from autopilot.control.attitude_model import EulerModel, wrap_pi
-from autopilot.control.flight import FlightController, FlightSetpoint, VehicleStateEstimate
+from autopilot.control.attitude import NdoPid, Pid
+from autopilot.control.attitude_model import EulerModel
+from autopilot.control.registry import NAMES as CONTROLLERS
+from autopilot.control.registry import make_attitude_controller, make_flight_controller
+from autopilot.core.rotation import wrap_pi
+from autopilot.core.topics import HEALTH_ALL_OK, FlightSetpoint, VehicleEstimate
 from autopilot.control.gains import AltitudeGains, BksGains, CascadeGains, GainError, NdoGains, PidGains, PositionGains
 from autopilot.control.model import table1
 from autopilot.control.ndo import DisturbanceObserver
@@ -143,14 +146,19 @@ def test_non_finite_input_never_reaches_the_output(name):
     assert all(math.isfinite(v) for v in after)
 
 
+def _estimate(pos_ned) -> VehicleEstimate:
+    z = (0.0, 0.0, 0.0)
+    return VehicleEstimate(0, pos_ned, z, (1.0, 0.0, 0.0, 0.0), z, z, z, math.nan, math.nan, math.nan, HEALTH_ALL_OK)
+
+
 def test_flight_controller_holds_on_nan_state():
     # GIVEN a flight controller after one valid step
-    fc = FlightController(table1(), "ndo_pid")
-    ok = VehicleStateEstimate((0.0, 0.0, -1.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    fc = make_flight_controller("ndo_pid", table1())
+    ok = _estimate((0.0, 0.0, -1.0))
     sp = FlightSetpoint(pos_ned=(0.0, 0.0, -1.0))
     first = fc.update(ok, sp, 0.002)
     # WHEN the estimate turns NaN
-    bad = VehicleStateEstimate((0.0, math.nan, -1.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    bad = _estimate((0.0, math.nan, -1.0))
     out = fc.update(bad, sp, 0.002)
     # THEN the actuators keep the last safe command and the fault is counted
     assert out.rotor_speed_cmd == first.rotor_speed_cmd and out.tilt_cmd == first.tilt_cmd and fc.faults == 1
