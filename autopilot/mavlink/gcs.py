@@ -13,8 +13,8 @@ from collections import Counter
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+from mavwire import FrameParser, open_transport
 from autopilot.mavlink.signing import setup_outgoing, signing_time
-from autopilot.mavlink.transport import FrameParser, open_transport
 
 log = logging.getLogger(__name__)
 
