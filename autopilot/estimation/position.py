@@ -22,29 +22,20 @@ Horizontal axes are aided by GPS position and velocity; the vertical axis by bar
 velocity (GPS altitude is not used: its slowly drifting bias, metres on real receivers, would pull the height
 away from the barometer, which is the better short-to-medium-term height reference).
 
-Frames: world NED, local origin chosen by the caller. Units SI.
+The measurement models that compute these innovations are :mod:`~autopilot.estimation.fuse_gps` and
+:mod:`~autopilot.estimation.fuse_baro`; :class:`FlatEarth` maps GPS fixes to the local frame. Frames: world NED,
+local origin chosen by the caller. Units SI.
 """
 from __future__ import annotations
 
 import math
 from collections import deque
 
-Vec3 = tuple[float, float, float]
+from autopilot.core.rotation import Vec3, clamp_abs
 
 # WGS84 ellipsoid (flat-earth map around the origin).
 WGS84_A_M = 6378137.0  # [m] semi-major axis
 WGS84_E2 = 6.69437999014e-3  # [-] first eccentricity squared
-
-# ISA troposphere.
-ISA_T0_K = 288.15  # [K]
-ISA_LAPSE_K_PER_M = 0.0065  # [K/m]
-ISA_P0_PA = 101325.0  # [Pa]
-ISA_EXPONENT = 5.25588  # [-] g M / (R L)
-
-
-def baro_altitude_m(pressure_pa: float) -> float:
-    """ISA pressure altitude AMSL [m] of a static pressure [Pa]: h = (T0/L)(1 − (p/p0)^(1/5.25588))."""
-    return ISA_T0_K / ISA_LAPSE_K_PER_M * (1.0 - (pressure_pa / ISA_P0_PA) ** (1.0 / ISA_EXPONENT))
 
 
 class FlatEarth:
@@ -176,6 +167,4 @@ class PositionFilter:
         self.b[axis] = 0.0
 
     def _add_bias(self, axis: int, db: float) -> None:
-        lim = self.accel_bias_limit
-        x = self.b[axis] + db
-        self.b[axis] = lim if x > lim else (-lim if x < -lim else x)
+        self.b[axis] = clamp_abs(self.b[axis] + db, self.accel_bias_limit)

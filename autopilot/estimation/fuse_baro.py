@@ -1,0 +1,118 @@
+"""Barometer fusion: the height reference, the height correction of the vertical filter, gating and resets.
+
+Each static pressure becomes an ISA altitude AMSL. The mean of the first ``baro_init_samples`` altitudes is the
+height reference (the vehicle starts on the ground: local z = 0 there, v_z = 0), refined with every sample while
+the vehicle is still aligning on the ground (1 Pa noise ≈ 8 cm per sample: 25 samples leave a 1.7 cm reference
+error, 150 samples 0.7 cm; z stays 0 meanwhile). Then the height innovation z_meas − ẑ(t), z_meas = reference −
+altitude, corrects the vertical filter (:meth:`~autopilot.estimation.position.PositionFilter.correct_position`
+over the time since the previous sample, bounded by max_fusion_dt_s).
+
+Innovations beyond gate_sigma · baro_sigma_m are rejected and counted; after reject_reset_s of continuous
+rejection, or when samples resume after more than baro_timeout_us, the height jumps to the measurement (a reset,
+counted). Pure: no I/O, no clock, no globals.
+"""
+from __future__ import annotations
+
+import math
+
+from autopilot.core.topics import BaroSample
+from autopilot.estimation.core import EstimatorCore
+from autopilot.estimation.health import fresh
+
+# ISA troposphere.
+ISA_T0_K = 288.15  # [K]
+ISA_LAPSE_K_PER_M = 0.0065  # [K/m]
+ISA_P0_PA = 101325.0  # [Pa]
+ISA_EXPONENT = 5.25588  # [-] g M / (R L)
+
+
+def baro_altitude_m(pressure_pa: float) -> float:
+    """ISA pressure altitude AMSL [m] of a static pressure [Pa]: h = (T0/L)(1 − (p/p0)^(1/5.25588))."""
+    return ISA_T0_K / ISA_LAPSE_K_PER_M * (1.0 - (pressure_pa / ISA_P0_PA) ** (1.0 / ISA_EXPONENT))
+
+
+class BaroFusion:
+    """The barometer model: builds the core's height reference, then corrects the vertical filter."""
+
+    __slots__ = ("core", "_reject_reset_us", "baro_us", "_sum_m", "_n", "ok_last", "accept_us", "_reject_since")
+
+    def __init__(self, core: EstimatorCore) -> None:
+        self.core = core
+        self._reject_reset_us = round(core.params.reject_reset_s * 1e6)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the sample times, the reference averages and the reject timer."""
+        self.baro_us: int | None = None  # [µs] last sample
+        self._sum_m = 0.0  # [m] sum of the altitudes averaged into the reference
+        self._n = 0
+        self.ok_last = False  # the last sample was accepted
+        self.accept_us: int | None = None  # [µs] last accepted sample
+        self._reject_since: int | None = None  # [µs] first of the current run of rejections
+
+    def ok(self, now_us: int) -> bool:
+        """baro_ok: reference set, last innovation within the gate, samples fresh."""
+        return (self.core.height_ref_m is not None and self.ok_last
+                and fresh(self.baro_us, now_us, self.core.params.baro_timeout_us))
+
+    def height_valid(self, now_us: int) -> bool:
+        """Reference set and a height accepted within baro_timeout_us before now_us [µs]."""
+        return self.core.height_ref_m is not None and fresh(self.accept_us, now_us,
+                                                            self.core.params.baro_timeout_us)
+
+    def fuse(self, s: BaroSample) -> None:
+        """One barometer sample (see the module docstring). Samples with non-increasing time or a non-finite or
+        non-positive pressure are ignored and counted in the core."""
+        core = self.core
+        t = s.time_us
+        prev = self.baro_us
+        if prev is not None and t <= prev:
+            core.rejected["baro_time"] += 1
+            return
+        pa = s.pressure_pa
+        if not (math.isfinite(pa) and pa > 0.0):
+            core.rejected["baro_nan"] += 1
+            return
+        self.baro_us = t
+        h = baro_altitude_m(pa)
+        p = core.params
+        pos = core.pos
+        if core.height_ref_m is None:
+            self._sum_m += h
+            self._n += 1
+            if self._n >= p.baro_init_samples:
+                core.height_ref_m = self._sum_m / self._n
+                pos.reset_axis(2, 0.0, 0.0)  # starts at rest on the ground: z = 0, v_z = 0
+                core.resets["baro_init"] += 1
+                self._accept(t)
+            return
+        if core.aligning:  # still on the ground: keep averaging the reference (σ of the mean ∝ 1/√n), z stays 0
+            self._sum_m += h
+            self._n += 1
+            core.height_ref_m = self._sum_m / self._n
+            pos.reset_axis(2, 0.0, 0.0)
+            self._accept(t)
+            return
+        err = (core.height_ref_m - h) - pos.delayed(t)[2]
+        if prev is None or t - prev > p.baro_timeout_us:
+            pos.shift(2, err)  # aiding resumes after an outage: jump to the measurement
+            core.resets["baro"] += 1
+            self._accept(t)
+            return
+        if abs(err) <= p.gate_sigma * p.baro_sigma_m:
+            pos.correct_position(2, err, min((t - prev) * 1e-6, p.max_fusion_dt_s))
+            self._accept(t)
+            return
+        core.rejected["baro_gate"] += 1
+        self.ok_last = False
+        if self._reject_since is None:
+            self._reject_since = t
+        elif t - self._reject_since >= self._reject_reset_us:
+            pos.shift(2, err)
+            core.resets["baro"] += 1
+            self._accept(t)
+
+    def _accept(self, t: int) -> None:
+        self.ok_last = True
+        self.accept_us = t
+        self._reject_since = None

@@ -1,0 +1,198 @@
+"""GPS fusion: the local origin, delayed position and velocity fusion, gating, resets, and the GPS-derived
+acceleration.
+
+Only fixes with fix_type ≥ gps_min_fix_type, satellites ≥ gps_min_satellites and eph ≤ gps_max_eph_m are used.
+A fix arriving at t_a measures the vehicle at t_m = t_a − gps_delay_s; its innovations are taken against the
+estimate at t_m (:meth:`~autopilot.estimation.position.PositionFilter.delayed`). The first usable fix sets the local
+origin (flat-earth map around it; local N, E = 0 at t_m, velocity from the fix; the origin's AMSL altitude is the
+fix altitude plus the local z at t_m — the only use of the GPS altitude). Later ones correct horizontal position
+(gate gate_sigma · max(eph, gps_min_sigma_m)), horizontal velocity and vertical velocity (gate gate_sigma ·
+gps_vel_sigma_mps; the vertical one only once the barometer has set the height reference) over the time since the
+previous usable fix, bounded by max_fusion_dt_s. GPS altitude is not fused: its bias drifts; the barometer is the
+height reference.
+
+A channel (position, velocity) rejected for reject_reset_s, or any fix after more than gps_timeout_us without a
+usable one, jumps to the measurement (a reset, counted). Consecutive accepted GPS velocities also give a low-passed
+kinematic acceleration (time constant accel_comp_tau_s, clamped to ±2 g) that the IMU model uses to predict the
+specific force: it is independent of the attitude estimate, unlike R f, which would make the accelerometer
+correction vanish. Pure: no I/O, no clock, no globals.
+"""
+from __future__ import annotations
+
+import math
+
+from autopilot.core.rotation import Vec3, clamp_abs
+from autopilot.core.topics import GpsSample
+from autopilot.estimation.core import ZERO3, EstimatorCore
+from autopilot.estimation.health import fresh
+from autopilot.estimation.position import FlatEarth
+
+
+class GpsFusion:
+    """The GPS model: sets the origin, then corrects the core's horizontal position and velocity and its vertical
+    velocity, and feeds the core's GPS-derived acceleration.
+
+    ``origin`` (None until the first usable fix) and ``origin_alt_m`` [m AMSL] describe local (0, 0, 0).
+    """
+
+    __slots__ = ("core", "_delay_us", "_reject_reset_us", "gps_us", "good_us", "pos_us", "innov_ok",
+                 "_pos_reject_since", "_vel_reject_since", "origin", "origin_alt_m", "_vel_prev")
+
+    def __init__(self, core: EstimatorCore) -> None:
+        self.core = core
+        self._delay_us = round(core.params.gps_delay_s * 1e6)
+        self._reject_reset_us = round(core.params.reject_reset_s * 1e6)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the origin, the sample times, the reject timers and the last velocity."""
+        self.gps_us: int | None = None  # [µs] last sample of any quality
+        self.good_us: int | None = None  # [µs] last fix of sufficient quality
+        self.pos_us: int | None = None  # [µs] last accepted horizontal position
+        self.innov_ok = False  # every innovation of the last usable fix within its gate
+        self._pos_reject_since: int | None = None
+        self._vel_reject_since: int | None = None
+        self.origin: FlatEarth | None = None
+        self.origin_alt_m = math.nan
+        self._vel_prev: tuple[int, float, float, float] | None = None  # (time, vn, ve, vd) of the last velocity
+
+    def ok(self, now_us: int) -> bool:
+        """gps_ok: the last usable fix passed every gate and usable fixes are fresh."""
+        return self.innov_ok and fresh(self.good_us, now_us, self.core.params.gps_timeout_us)
+
+    def position_valid(self, now_us: int) -> bool:
+        """An origin exists and a position was accepted within gps_timeout_us before now_us [µs]."""
+        return self.origin is not None and fresh(self.pos_us, now_us, self.core.params.gps_timeout_us)
+
+    def fuse(self, s: GpsSample) -> None:
+        """One GPS fix (arrival time s.time_us; it measures the vehicle gps_delay_s earlier). Samples with
+        non-increasing time or non-finite values are ignored and counted in the core."""
+        core = self.core
+        t = s.time_us
+        if self.gps_us is not None and t <= self.gps_us:
+            core.rejected["gps_time"] += 1
+            return
+        vel = s.vel_ned
+        if not math.isfinite(s.lat_deg + s.lon_deg + s.alt_m + vel[0] + vel[1] + vel[2] + s.eph_m + s.epv_m):
+            core.rejected["gps_nan"] += 1
+            return
+        self.gps_us = t
+        p = core.params
+        if s.fix_type < p.gps_min_fix_type or s.satellites < p.gps_min_satellites or s.eph_m > p.gps_max_eph_m:
+            core.rejected["gps_fix"] += 1
+            self.innov_ok = False
+            return
+        prev_good = self.good_us
+        self.good_us = t
+        pos = core.pos
+        d = pos.delayed(t - self._delay_us)
+        if self.origin is None:
+            self.origin = FlatEarth(s.lat_deg, s.lon_deg)
+            self.origin_alt_m = s.alt_m + d[2]  # AMSL of local z = 0 (the GPS altitude is used only here)
+            for i in (0, 1):  # local N, E = 0 at the measurement time; velocity from the GPS
+                pos.reset_axis(i, pos.p[i] - d[i], vel[i] + (pos.v[i] - d[3 + i]))
+            core.resets["gps_origin"] += 1
+            self._accept_pos(t)
+            self._accept_vel(t, vel)
+            self.innov_ok = True
+            return
+        dt = min((t - prev_good) * 1e-6, p.max_fusion_dt_s) if prev_good is not None else p.max_fusion_dt_s
+        north, east = self.origin.to_ne(s.lat_deg, s.lon_deg)
+        outage = prev_good is None or t - prev_good > p.gps_timeout_us  # no usable fix for a while
+        ok_pos = self._fuse_pos(t, north - d[0], east - d[1], dt, max(s.eph_m, p.gps_min_sigma_m), outage)
+        ok_vel = self._fuse_vel(t, vel, vel[0] - d[3], vel[1] - d[4], vel[2] - d[5], dt, outage)
+        self.innov_ok = ok_pos and ok_vel
+
+    def _fuse_pos(self, t: int, en: float, ee: float, dt: float, sigma: float, outage: bool) -> bool:
+        """Horizontal position innovation (en, ee) [m] covering dt [s], gate sigma [m]; True if accepted."""
+        core = self.core
+        pos = core.pos
+        if outage:
+            pos.shift(0, en)  # aiding resumes after an outage: jump to the measurement
+            pos.shift(1, ee)
+            core.resets["gps_pos"] += 1
+            self._accept_pos(t)
+            return True
+        if en * en + ee * ee <= (core.params.gate_sigma * sigma) ** 2:
+            pos.correct_position(0, en, dt)
+            pos.correct_position(1, ee, dt)
+            self._accept_pos(t)
+            return True
+        core.rejected["gps_pos_gate"] += 1
+        if self._pos_reject_since is None:
+            self._pos_reject_since = t
+        elif t - self._pos_reject_since >= self._reject_reset_us:
+            pos.shift(0, en)
+            pos.shift(1, ee)
+            core.resets["gps_pos"] += 1
+            self._accept_pos(t)
+        return False
+
+    def _fuse_vel(self, t: int, vel: Vec3, evn: float, eve: float, evd: float, dt: float, outage: bool) -> bool:
+        """Velocity innovation (evn, eve, evd) [m/s] of the measured vel [m/s, NED] covering dt [s]; True if every
+        component was accepted."""
+        core = self.core
+        p, pos = core.params, core.pos
+        gate = p.gate_sigma * p.gps_vel_sigma_mps
+        if outage:
+            self._reset_vel(t, vel, evn, eve)
+            return True
+        ok = True
+        if evn * evn + eve * eve <= gate * gate:
+            pos.correct_velocity(0, evn, dt)
+            pos.correct_velocity(1, eve, dt)
+        else:
+            core.rejected["gps_vel_gate"] += 1
+            ok = False
+        if abs(evd) <= gate:
+            if core.height_ref_m is not None:
+                pos.correct_velocity(2, evd, dt)
+        else:
+            core.rejected["gps_vd_gate"] += 1
+            ok = False
+        if ok:
+            self._accept_vel(t, vel)
+        elif self._vel_reject_since is None:
+            self._vel_reject_since = t
+        elif t - self._vel_reject_since >= self._reject_reset_us:
+            self._reset_vel(t, vel, evn, eve)
+        return ok
+
+    def _reset_vel(self, t: int, vel: Vec3, evn: float, eve: float) -> None:
+        """Jump the horizontal velocity to the measurement; the acceleration estimate restarts from it."""
+        pos = self.core.pos
+        pos.shift(0, 0.0, evn)
+        pos.shift(1, 0.0, eve)
+        self.core.resets["gps_vel"] += 1
+        self._vel_prev = None
+        self._accept_vel(t, vel)
+
+    def _accept_pos(self, t: int) -> None:
+        self.pos_us = t
+        self._pos_reject_since = None
+
+    def _accept_vel(self, t: int, vel: Vec3) -> None:
+        """An accepted velocity vel [m/s, NED] at t [µs]: low-pass its difference with the previous one into the
+        core's GPS-derived acceleration (reset to zero across gaps longer than 0.5 s)."""
+        core = self.core
+        p = core.params
+        core.gps_vel_us = t
+        self._vel_reject_since = None
+        prev = self._vel_prev
+        self._vel_prev = (t, vel[0], vel[1], vel[2])
+        if prev is None:
+            return
+        dt = (t - prev[0]) * 1e-6
+        if not 0.0 < dt <= 0.5:
+            core.gps_accel_ned = ZERO3
+            return
+        if not p.accel_comp:
+            return
+        k = dt / (p.accel_comp_tau_s + dt)
+        lim = 2.0 * p.gravity
+        a = core.gps_accel_ned
+        out = []
+        for i in range(3):
+            raw = clamp_abs((vel[i] - prev[i + 1]) / dt, lim)
+            out.append(a[i] + k * (raw - a[i]))
+        core.gps_accel_ned = (out[0], out[1], out[2])
