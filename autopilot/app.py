@@ -1,10 +1,12 @@
-"""The autopilot process (I/O shell): simulator link, GCS/API links, the loop, logs. The vehicle logic is pure
-(``autopilot.vehicle``); this file only moves bytes, reads clocks and writes files.
+"""The autopilot process (I/O shell): simulator link, GCS/API links, the loop, logs.
+
+This file reads sockets and clocks, calls the pure vehicle (``autopilot.vehicle``) and the pure protocol modules
+(``autopilot.mavlink``), and writes bytes and files; it decides nothing about flight.
 
 Time: the control loop runs once per HIL_SENSOR and its clock is HIL_SENSOR ``time_usec`` (lockstep). Each
 HIL_SENSOR is answered at once with the HIL_ACTUATOR_CONTROLS for that timestamp; a repeated timestamp (the
 simulator resending after a lost reply) is answered from the cache without running the loop again. Links to people
-(telemetry rates, heartbeats, the duplicate-command window) run on the wall clock.
+(telemetry rates, heartbeats, the duplicate-command window, the GCS-loss age) run on the wall clock.
 """
 from __future__ import annotations
 
@@ -12,7 +14,6 @@ import argparse
 import gc
 import json
 import logging
-import math
 import os
 import select
 import signal
@@ -23,24 +24,27 @@ from pathlib import Path
 from pymavlink.dialects.v20 import common as mavlink2
 
 import mavwire
-from autopilot.commander.checks import BatteryState
-from autopilot.commander.modes import Mode
-from autopilot.control.attitude_model import euler_from_quat
-from autopilot.control.flight import FlightSetpoint
-from autopilot.control.model import by_name
-from autopilot.core.params import ParamStore
+from autopilot.commander.script import FlightScript
+from autopilot.control.model import ModelError, by_name
+from autopilot.core.params import ParamError, ParamStore
+from autopilot.core.topics import Event, StepResult, VehicleInputs
 from autopilot.flightlog import FlightLog
 from autopilot.mavlink import telemetry
 from autopilot.mavlink.commands import CommandHandler, from_command_int, from_command_long
 from autopilot.mavlink.gcs import GcsLink
 from autopilot.mavlink.hil_codec import RECEIVED, HilDecoder, encode_actuators
+from autopilot.mavlink.offboard import decode_local_ned
 from autopilot.mavlink.param_protocol import ParamProtocol
+from autopilot.mavlink.peer import PeerLock
 from autopilot.mavlink.signing import SignatureVerifier
-from autopilot.mavlink.transport import FrameParser, open_transport
-from autopilot.vehicle import Vehicle, vehicle_params
+from autopilot.mavlink.statustext import StatusTextEncoder
+from autopilot.parameters import all_params
+from autopilot.vehicle import Vehicle
+from mavwire import FrameParser, open_transport
 
 log = logging.getLogger("autopilot")
 M = mavlink2
+DEFAULT_DT_S = 0.004  # [s] the first cycle's step (one 250 Hz period)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -63,21 +67,33 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _load_params(args: argparse.Namespace) -> ParamStore:
+    params = ParamStore(all_params())
+    for pr in params.load(Path(args.params_file)) if args.params_file else []:
+        log.warning("%s", pr)
+    for item in args.param:
+        name, _, value = item.partition("=")
+        try:
+            params.set(name.strip(), float(value))
+        except (ParamError, ValueError) as e:
+            raise SystemExit(f"--param {item}: {e}") from None
+    return params
+
+
 class Autopilot:
     def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
-        self.model = by_name(args.airframe)
-        self.params = ParamStore(vehicle_params())
-        problems = self.params.load(Path(args.params_file)) if args.params_file else []
-        for pr in problems:
-            log.warning("%s", pr)
-        for item in args.param:
-            name, _, value = item.partition("=")
-            self.params.set(name.strip(), float(value))
-        self.vehicle = Vehicle(self.model, self.params)
+        try:
+            self.model = by_name(args.airframe)
+        except ModelError as e:
+            raise SystemExit(str(e)) from None
+        self.params = _load_params(args)
+        script = FlightScript(args.auto_takeoff, args.auto_land_after) if args.auto_takeoff > 0.0 else None
+        self.vehicle = Vehicle(self.model, self.params, script)
         sysid, compid = int(self.params["MAV_SYS_ID"]), int(self.params["MAV_COMP_ID"])
         self.sysid, self.compid = sysid, compid
-        self.px4_identity = self.params["MAV_IDENTITY"] == 1
+        self.ident = telemetry.LinkIdentity(px4=self.params["MAV_IDENTITY"] == 1,
+                                            battery_min=self.params["COM_ARM_BAT_MIN"])
         self.sim = open_transport(args.sim)
         self.sim_mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.sim_writer = mavwire.Writer(sysid, compid)  # one sequence for everything sent to the simulator
@@ -95,26 +111,24 @@ class Autopilot:
         self.scheduler = telemetry.StreamScheduler()
         self.commands = CommandHandler(self.vehicle, self.scheduler)
         self.param_proto = ParamProtocol(self.params, self.vehicle.check_param)
+        self.texts = StatusTextEncoder()
         self.decoder = HilDecoder()
+        self.peer = PeerLock()
         self._sim_parser = FrameParser(self.sim.is_stream, fast=RECEIVED)
         self._sim_fd = self.sim.fileno()
         self._poller = select.poll()  # registered once: cheaper per call than select.select on a list
         for fd in (self._sim_fd, *(link.fileno() for link in self.gcs)):
             self._poller.register(fd, select.POLLIN)
-        self._sim_key: tuple[int, int] | None = None  # (sysid, compid) of the simulator
-        self._sim_src: object = None  # its address (None on a serial line)
-        self._sim_heard = 0.0  # [s] wall time it was last heard
         self.cached_reply: bytes | None = None
         self.stop = False
         self.counts: Counter[str] = Counter()
         self.loop_us: list[float] = []
         self.log = FlightLog(Path(args.log_dir) / "flight.csv") if args.log_dir else None
-        self.takeoff_at_us: int | None = None
         self._n = 0
-        self._text_id = 0
         self._last_sensor_wall: float | None = None  # [s] wall time of the last accepted HIL_SENSOR
+        self._offboard_refusals: set[str] = set()
 
-    # ------------------------------------------------------------------ simulator link
+    # ------------------------------------------------------------------ the loop
     def poll(self, timeout_s: float) -> None:
         ready = {fd for fd, _ in self._poller.poll(timeout_s * 1000.0)}
         if self._sim_fd in ready:
@@ -123,20 +137,18 @@ class Autopilot:
             if link.fileno() in ready:
                 for msg in link.receive():
                     self.handle_gcs(link, msg)
-        self._sensor_watchdog()
+        if self._last_sensor_wall is not None:
+            r = self.vehicle.sensors_silent(time.monotonic() - self._last_sensor_wall)
+            if r is not None:
+                self.sim.send(encode_actuators(r.actuators, True, self.model, self.sim_writer))
+                self.publish(r.events, r.heartbeat_due)
         self.service_gcs()
 
-    def _sensor_watchdog(self) -> None:
-        """HIL_SENSOR is the loop's clock: when it stops while armed (wall time COM_SENS_LOSS_T), cut the motors
-        (a disarmed HIL_ACTUATOR_CONTROLS goes out at once); nothing is computed from the stale data."""
-        v = self.vehicle
-        if not v.commander.armed or self._last_sensor_wall is None:
-            return
-        if time.monotonic() - self._last_sensor_wall >= self.params["COM_SENS_LOSS_T"]:
-            v.sensor_stream_lost()
-            self.sim.send(encode_actuators(max(v.last_time_us, 0), (0.0, 0.0, 0.0), 0.0, False, True,
-                                           self.model, self.sim_writer))
+    def run(self) -> None:
+        while not self.stop:
+            self.poll(0.05)
 
+    # ------------------------------------------------------------------ simulator link
     def _read_sim(self) -> None:
         """Read simulator datagrams one at a time until one held a HIL_SENSOR (the step is done and answered:
         back to the loop, which comes straight back if more is queued) or none is left (at most 64)."""
@@ -151,35 +163,23 @@ class Autopilot:
                 if mid < 0:
                     self.counts["bad_data"] += 1
                     continue
-                if not self._from_simulator(m, src):
+                verdict = self.peer.admit(mid, (m.get_srcSystem(), m.get_srcComponent()), src, time.monotonic())
+                if verdict == "early":
+                    self.counts["before_simulator"] += 1
                     continue
+                if verdict == "stranger":
+                    if "unexpected_source" not in self.counts:
+                        log.warning("dropping HIL traffic from an unexpected source %s (first of its kind)", src)
+                    self.counts["unexpected_source"] += 1
+                    continue
+                if verdict in ("locked", "relocked"):
+                    if verdict == "relocked":
+                        log.warning("simulator link re-locked to %s %s", src, self.peer.key)
+                    self.sim.accept_peer(src)
                 self.handle_sim(m)
                 stepped = stepped or mid == M.MAVLINK_MSG_ID_HIL_SENSOR
             if stepped:
                 return
-
-    def _from_simulator(self, m, src) -> bool:
-        """Lock onto the first simulator (address and sysid/compid) that sends a HIL message; drop the rest.
-
-        The lock is released when the locked simulator has been silent for 1 s of wall time (a restarted simulator
-        comes back from a new port)."""
-        now = time.monotonic()
-        key = (m.get_srcSystem(), m.get_srcComponent())
-        if self._sim_key is None or now - self._sim_heard > 1.0:
-            if m.get_msgId() not in (M.MAVLINK_MSG_ID_HIL_SENSOR, M.MAVLINK_MSG_ID_HEARTBEAT):
-                self.counts["before_simulator"] += 1
-                return False
-            if self._sim_key is not None:
-                log.warning("simulator link re-locked to %s %s", src, key)
-            self._sim_key, self._sim_src = key, src
-            self.sim.accept_peer(src)
-        if key != self._sim_key or (src is not None and src != self._sim_src):
-            if "unexpected_source" not in self.counts:
-                log.warning("dropping HIL traffic from an unexpected source %s %s (first of its kind)", src, key)
-            self.counts["unexpected_source"] += 1
-            return False
-        self._sim_heard = now
-        return True
 
     def handle_sim(self, m) -> None:
         mid = m.get_msgId()
@@ -187,22 +187,18 @@ class Autopilot:
         if mid == M.MAVLINK_MSG_ID_HIL_SENSOR:
             self.on_sensor(m)
         elif mid == M.MAVLINK_MSG_ID_HIL_GPS:
-            s = self.decoder.gps(m, max(v.last_time_us, 0))
+            s = self.decoder.gps(m, max(v.time_us, 0))
             if s is not None:
-                v.on_gps(s)
-            self._log_first_drops()
+                self.publish(v.on_gps(s))
         elif mid == M.MAVLINK_MSG_ID_BATTERY_STATUS:
-            cells = [c for c in m.voltages if c != 65535]
-            volt = sum(cells) / 1000.0
-            rem = m.battery_remaining / 100.0 if m.battery_remaining >= 0 else math.nan
-            if cells and 0.0 < volt < 100.0 and 0.0 <= rem <= 1.0:
-                v.on_battery(BatteryState(volt, m.current_battery / 100.0, rem, max(v.last_time_us, 0)))
-            else:
-                self.counts["battery_invalid"] += 1
+            b = self.decoder.battery(m, max(v.time_us, 0))
+            if b is not None:
+                v.on_battery(b)
         elif mid == M.MAVLINK_MSG_ID_HIL_STATE_QUATERNION:
             self.counts["truth_msgs"] += 1  # truth: for logs only, never the estimator
         else:
             self.counts[f"sim_{m.get_type()}"] += 1
+        self._log_first_drops()
 
     def _log_first_drops(self) -> None:
         for reason in self.decoder.first_drops:
@@ -211,7 +207,6 @@ class Autopilot:
 
     def on_sensor(self, m) -> None:
         status, imu, mag, baro = self.decoder.sensor(m)
-        self._log_first_drops()
         if status == "duplicate":
             self.counts["duplicate_sensor"] += 1
             if self.cached_reply is not None:
@@ -220,43 +215,23 @@ class Autopilot:
         if status == "dropped":
             return
         t0 = time.perf_counter()
-        self._last_sensor_wall = time.monotonic()
+        now = time.monotonic()
+        self._last_sensor_wall = now
         v = self.vehicle
         if status == "reset":
-            v.reset_estimator()
-        dt_s = (imu.time_us - v.last_time_us) * 1e-6 if v.last_time_us >= 0 else 0.004
-        self._auto_mission(imu.time_us)
+            self.publish(v.on_simulator_reset())
+        dt_s = (imu.time_us - v.time_us) * 1e-6 if v.time_us >= 0 else DEFAULT_DT_S
         heard = [l.last_gcs_heartbeat_s for l in self.gcs if l.last_gcs_heartbeat_s is not None]
-        v.gcs_age_s = time.monotonic() - max(heard) if heard else None  # links to people run on wall time
-        rotors, tilt, armed = v.step(imu, mag, baro, dt_s)
-        reply = encode_actuators(imu.time_us, rotors, tilt, armed, True, self.model, self.sim_writer)
+        r: StepResult = v.step(VehicleInputs(imu, mag, baro, dt_s, now - max(heard) if heard else None))
+        reply = encode_actuators(r.actuators, True, self.model, self.sim_writer)
         self.cached_reply = reply
         self.sim.send(reply)
         self.loop_us.append((time.perf_counter() - t0) * 1e6)
         self._n += 1
-        if self.log is not None and v.est is not None and self._n % 5 == 0:
-            self._write_log(imu.time_us, rotors, tilt, armed)
-
-    def _auto_mission(self, t_us: int) -> None:
-        """--auto-takeoff / --auto-land-after: the scripted flight of the two-process tests (no GCS needed)."""
-        a, v = self.args, self.vehicle
-        if a.auto_takeoff > 0.0 and self.takeoff_at_us is None and v.est is not None and not v.prearm_failures():
-            if v.arm(False)[0] == 0 and v.takeoff(a.auto_takeoff)[0] == 0:
-                self.takeoff_at_us = t_us
-        if (a.auto_land_after > 0.0 and self.takeoff_at_us is not None and v.commander.mode is Mode.HOLD
-                and t_us - self.takeoff_at_us > a.auto_land_after * 1e6):
-            v.set_mode(Mode.LAND)
-
-    def _write_log(self, t_us: int, rotors, tilt, armed: bool) -> None:
-        v = self.vehicle
-        est, out, fo = v.est, v.out, v.flight
-        eta = euler_from_quat(est.q_ned_frd)
-        sp = out.setpoint if out is not None else None
-        nan3 = (math.nan,) * 3
-        vals = (*est.pos_ned, *est.vel_ned, *est.q_ned_frd, *eta, *(sp.pos_ned if sp else nan3),
-                sp.yaw if sp else math.nan, *(fo.eta_ref[:2] if fo else (math.nan, math.nan)), *rotors, tilt,
-                fo.allocation.thrust if fo else math.nan, *(fo.d_hat if fo else nan3))
-        self.log.write(t_us, vals, armed, v.commander.mode.value, est.health.all_ok)
+        if self.log is not None and self._n % 5 == 0:
+            self.log.write(v.snapshot(), r.actuators)
+        if r.events or r.heartbeat_due:
+            self.publish(r.events, r.heartbeat_due)
 
     # ------------------------------------------------------------------ GCS links
     def _for_us(self, msg) -> bool:
@@ -278,23 +253,7 @@ class Autopilot:
             link.counts["not_for_us"] += 1
             return
         if mid in (M.MAVLINK_MSG_ID_COMMAND_LONG, M.MAVLINK_MSG_ID_COMMAND_INT):
-            cmd = from_command_long(msg) if mid == M.MAVLINK_MSG_ID_COMMAND_LONG else from_command_int(msg)
-            out = self.commands.handle(cmd, time.monotonic())
-            if cmd.command == M.MAV_CMD_INJECT_FAILURE and out.result == 0 and not out.duplicate:
-                p = cmd.params  # forwarded to the simulator, which owns the failures (PX4: SimulatorMavlink)
-                self.sim.send(self.sim_writer.pack_message(M.MAVLink_command_long_message(
-                    self._sim_key[0] if self._sim_key else 0, self._sim_key[1] if self._sim_key else 0,
-                    cmd.command, 0, *p), self.sim_mav))
-            ack = M.MAVLink_command_ack_message(cmd.command, out.result, 0, 0, cmd.source[0], cmd.source[1])
-            link.send(ack)
-            if out.reason and not out.duplicate:
-                log.info("command %d from %s: result %d: %s", cmd.command, cmd.source, out.result, out.reason)
-            for want in out.send_messages:
-                m = telemetry.build(want, self.vehicle, self.px4_identity)
-                if m is not None:
-                    link.send(m)
-            if self.vehicle.mode_changed:
-                self._heartbeat_now()
+            self._command(link, msg)
         elif mid == M.MAVLINK_MSG_ID_PARAM_REQUEST_LIST:
             self.param_proto.request_list()
         elif mid == M.MAVLINK_MSG_ID_PARAM_REQUEST_READ:
@@ -304,77 +263,73 @@ class Autopilot:
             msgs, why = self.param_proto.set(msg)
             self._param_answer(link, msgs, why, broadcast=True)
         elif mid == M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED:
-            self._offboard(msg)
+            self._offboard(link, msg)
         else:
             link.counts[f"ignored_{msg.get_type()}"] += 1
+
+    def _command(self, link: GcsLink, msg) -> None:
+        cmd = from_command_long(msg) if msg.get_msgId() == M.MAVLINK_MSG_ID_COMMAND_LONG else from_command_int(msg)
+        out = self.commands.handle(cmd, time.monotonic())
+        if cmd.command == M.MAV_CMD_INJECT_FAILURE and out.result == 0 and not out.duplicate:
+            key = self.peer.key or (0, 0)  # forwarded to the simulator, which owns the failures (PX4: SimulatorMavlink)
+            self.sim.send(self.sim_writer.pack_message(M.MAVLink_command_long_message(
+                key[0], key[1], cmd.command, 0, *cmd.params), self.sim_mav))
+        link.send(M.MAVLink_command_ack_message(cmd.command, out.result, 0, 0, cmd.source[0], cmd.source[1]))
+        if out.reason and not out.duplicate:
+            log.info("command %d from %s: result %d: %s", cmd.command, cmd.source, out.result, out.reason)
+        for want in out.send_messages:
+            m = telemetry.build(want, self.vehicle.snapshot(), self.ident)
+            if m is not None:
+                link.send(m)
+        if not out.duplicate:
+            self.publish(out.events, out.heartbeat_due)
 
     def _param_answer(self, link: GcsLink, msgs: list, why: str, broadcast: bool = False) -> None:
         for m in msgs:
             for target in (self.gcs if broadcast else [link]):
                 target.send(m)
         if why:
-            self.vehicle.statustexts.append((4, why))
+            self.publish((Event(max(self.vehicle.time_us, 0), 4, why),))
 
-    def _offboard(self, msg) -> None:
-        vals = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, msg.yaw)
-        if msg.coordinate_frame != M.MAV_FRAME_LOCAL_NED:
-            self.counts["offboard_bad_frame"] += 1
+    def _offboard(self, link: GcsLink, msg) -> None:
+        d = decode_local_ned(msg)
+        if d.setpoint is None:
+            link.counts["offboard_refused"] += 1
+            if d.reason not in self._offboard_refusals:  # a stream at 20 Hz: say it once per kind
+                self._offboard_refusals.add(d.reason)
+                self.publish((Event(max(self.vehicle.time_us, 0), 4, d.reason),))
             return
-        tm = msg.type_mask
-        pos_ok, vel_ok = not (tm & 0b111), not (tm & 0b111000)
-        yaw = msg.yaw if not (tm & 0x400) else (euler_from_quat(self.vehicle.est.q_ned_frd)[2]
-                                                if self.vehicle.est is not None else 0.0)
-        used = [vals[i] for i in range(3) if pos_ok] + [vals[3 + i] for i in range(3) if vel_ok] + [yaw]
-        if not all(math.isfinite(x) for x in used) or not (pos_ok or vel_ok):
-            self.counts["offboard_invalid"] += 1
-            return
-        pos = (msg.x, msg.y, msg.z) if pos_ok else (0.0, 0.0, 0.0)
-        vel = (msg.vx, msg.vy, msg.vz) if vel_ok else (0.0, 0.0, 0.0)
-        self.vehicle.commander.offboard_setpoint(FlightSetpoint(pos_ned=pos, yaw=yaw, vel_ff_ned=vel),
-                                                 max(self.vehicle.last_time_us, 0), velocity_only=not pos_ok)
+        self.vehicle.offboard_setpoint(d.setpoint, d.velocity_only)
 
-    def _heartbeat_now(self) -> None:
-        hb = telemetry.heartbeat(self.vehicle, self.px4_identity)
-        for link in self.gcs:
-            link.send(hb)
-        self.vehicle.mode_changed = False
-
-    def service_gcs(self) -> None:
-        """Telemetry due now, queued parameter values, STATUSTEXTs, immediate heartbeats on state changes."""
-        v = self.vehicle
-        if v.mode_changed:
-            self._heartbeat_now()
-        for severity, text in v.statustexts:
-            for st in self._statustext_chunks(severity, text):
+    # ------------------------------------------------------------------ output to people
+    def publish(self, events: tuple[Event, ...], heartbeat_due: bool = False) -> None:
+        """STATUSTEXT (and a flight-log line) for each event; a HEARTBEAT at once when arming or mode changed."""
+        for ev in events:
+            for st in self.texts.messages(ev.severity, ev.text):
                 for link in self.gcs:
                     link.send(st)
             if self.log is not None:
-                self.log.event(max(v.last_time_us, 0), text)
-            log.info("statustext: %s", text)
-        v.statustexts.clear()
+                self.log.event(ev.time_us, ev.text)
+            log.info("statustext: %s", ev.text)
+        if heartbeat_due:
+            hb = telemetry.heartbeat(self.vehicle.snapshot(), self.ident)
+            for link in self.gcs:
+                link.send(hb)
+
+    def service_gcs(self) -> None:
+        """Telemetry due now and queued parameter values."""
         for msg in self.param_proto.pending(20):
             for link in self.gcs:
                 link.send(msg)
-        for mid in self.scheduler.due(time.monotonic()):
-            msg = telemetry.build(mid, v, self.px4_identity)
+        due = self.scheduler.due(time.monotonic())
+        if not due:
+            return
+        snap = self.vehicle.snapshot()
+        for mid in due:
+            msg = telemetry.build(mid, snap, self.ident)
             if msg is not None:
                 for link in self.gcs:
                     link.send(msg)
-
-    def _statustext_chunks(self, severity: int, text: str) -> list:
-        """STATUSTEXT holds 50 characters; longer texts go out in chunks sharing one id (MAVLink 2 chunk_seq)."""
-        raw = text.encode("ascii", errors="replace")
-        if len(raw) <= 50:
-            return [M.MAVLink_statustext_message(severity, raw)]
-        self._text_id = self._text_id % 65535 + 1
-        chunks = [raw[i:i + 50] for i in range(0, len(raw), 50)]
-        if len(chunks[-1]) == 50:
-            chunks.append(b"")  # a short (here empty) chunk marks the end
-        return [M.MAVLink_statustext_message(severity, c, self._text_id, k) for k, c in enumerate(chunks)]
-
-    def run(self) -> None:
-        while not self.stop:
-            self.poll(0.05)
 
     def close(self) -> None:
         if self.log is not None:
@@ -411,7 +366,7 @@ def main(argv: list[str] | None = None) -> int:
     gc.freeze()
     gc.set_threshold(50_000, 50, 100)
     log.info("autopilot: model %s, controller %s, sysid %d, simulator link %s, GCS links %s", args.airframe,
-             ap.vehicle.fc.attitude.name, ap.sysid, args.sim, [l.url for l in ap.gcs] or "none")
+             ap.vehicle.snapshot().controller, ap.sysid, args.sim, [l.url for l in ap.gcs] or "none")
     try:
         ap.run()
     finally:

@@ -1,11 +1,16 @@
-"""The autopilot's flight log: estimate, setpoints, outputs and mode as CSV rows, line-buffered so a crash or a
-kill loses at most the row being written."""
+"""The autopilot's flight log (I/O): estimate, setpoints, outputs and mode as CSV rows, line-buffered so a crash
+or a kill loses at most the row being written. Rows are built from the vehicle's snapshot only."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
+
+from autopilot.core.rotation import euler_from_quat
+from autopilot.core.topics import ActuatorCommand, VehicleSnapshot
 
 COLUMNS = ("time_us,pos_n,pos_e,pos_d,vel_n,vel_e,vel_d,q_w,q_x,q_y,q_z,roll,pitch,yaw,sp_n,sp_e,sp_d,sp_yaw,"
            "roll_ref,pitch_ref,rotor1,rotor2,rotor3,tilt,thrust,d_hat_x,d_hat_y,d_hat_z,armed,mode,health_ok")
+NAN3 = (math.nan,) * 3
 
 
 class FlightLog:
@@ -14,9 +19,18 @@ class FlightLog:
         self._f = open(path, "w", buffering=1)
         self._f.write(COLUMNS + "\n")
 
-    def write(self, time_us: int, values: tuple[float, ...], armed: bool, mode: str, health_ok: bool) -> None:
-        self._f.write(f"{time_us}," + ",".join(f"{v:.6g}" for v in values)
-                      + f",{int(armed)},{mode},{int(health_ok)}\n")
+    def write(self, s: VehicleSnapshot, act: ActuatorCommand) -> None:
+        """One row for the cycle that produced ``act`` (nothing before the first estimate)."""
+        est = s.estimate
+        if est is None:
+            return
+        sp, fo = s.setpoint, s.flight
+        vals = (*est.pos_ned, *est.vel_ned, *est.q_ned_frd, *euler_from_quat(est.q_ned_frd),
+                *(sp.pos_ned if sp else NAN3), sp.yaw if sp else math.nan,
+                *(fo.eta_ref[:2] if fo else (math.nan, math.nan)), *act.rotor_speed_cmd, act.tilt_cmd,
+                fo.allocation.thrust if fo else math.nan, *(fo.d_hat if fo else NAN3))
+        self._f.write(f"{act.time_us}," + ",".join(f"{v:.6g}" for v in vals)
+                      + f",{int(act.armed)},{s.mode.value},{int(est.health.all_ok)}\n")
 
     def event(self, time_us: int, text: str) -> None:
         self._f.write(f"# {time_us} {text}\n")

@@ -1,76 +1,94 @@
-"""The vehicle (pure composition): parameters, estimator, commander, flight controller, battery, home.
+"""The vehicle (pure composition): parameters, estimator, commander, failsafe monitor, flight controller, home.
 
-No I/O and no clock: the app feeds it samples with their times and asks it for actuator outputs; commands return
-``(MAV_RESULT, reason)``. Events meant for a person (refusals, mode changes, failsafes) collect in
-``statustexts`` as (severity, text) for the MAVLink layer to send and the log to record.
+No I/O and no clock. The I/O shell (``autopilot.app``) drives it through three kinds of entry points, and reads it
+only through ``snapshot()``:
+
+* the control cycle: ``step(VehicleInputs) -> StepResult`` once per HIL_SENSOR (actuator command, events for
+  people, whether a HEARTBEAT is due); ``sensors_silent(age_s)`` when HIL_SENSOR stops;
+* samples that arrive between cycles: ``on_gps``, ``on_battery``, ``on_simulator_reset``, ``offboard_setpoint``;
+* requests, each answered at once with a ``CommandResult`` (MAV_RESULT and the reason): ``arm``, ``disarm``,
+  ``takeoff``, ``set_mode``, ``set_home``, ``set_param``.
+
+Per cycle (docs/architecture.md): estimator → failsafe monitor (every 5th cycle, 50 Hz) → scripted flight →
+commander (once, with the failsafe decision) → flight controller → actuator command.
 """
 from __future__ import annotations
 
 import math
 
 from autopilot.commander import params as cparams
-from autopilot.commander.checks import BatteryState, prearm_failures
-from autopilot.commander.commander import Commander, CommanderOutput
-from autopilot.commander.failsafe import FAILSAFE_PARAMS, Action, FailsafeInputs, FailsafeMonitor
-from autopilot.commander.modes import AIRBORNE, Mode
+from autopilot.commander.checks import prearm_failures
+from autopilot.commander.commander import Commander
+from autopilot.commander.failsafe import FailsafeMonitor
+from autopilot.commander.modes import AIRBORNE
+from autopilot.commander.script import FlightScript, ScriptRequest
 from autopilot.control import params as ctlparams
-from autopilot.control.attitude import make_attitude_controller
-from autopilot.control.attitude_model import euler_from_quat
-from autopilot.control.flight import FlightController, FlightOutput, FlightSetpoint, VehicleStateEstimate
+from autopilot.control import registry
 from autopilot.control.model import VehicleModel
-from autopilot.core.messages import BaroSample, GpsSample, ImuSample, MagSample, StateEstimate
-from autopilot.core.params import ParamDef, ParamError, ParamStore
-from autopilot.estimation import Estimator, EstimatorParams
+from autopilot.core.params import ParamError, ParamStore
+from autopilot.core.rotation import euler_from_quat, yaw_from_quat
+from autopilot.core.topics import (ActuatorCommand, BatteryState, CommandResult, Event, FailsafeInputs, FlightOutput,
+                                   FlightSetpoint, GpsSample, Mode, Result, Severity, StepResult, VehicleEstimate,
+                                   VehicleInputs, VehicleSnapshot)
+from autopilot.estimation import EstimatorParams
 from autopilot.estimation.geomag import declination_deg
+from autopilot.estimation.position import FlatEarth
+from autopilot.estimation.registry import make_estimator
 
 FAILSAFE_DECIMATION = 5  # failsafe monitor every 5th 250 Hz control step (50 Hz): +20 ms worst-case latency
-
-# MAV_RESULT values (common.xml)
-ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
-# MAV_SEVERITY
-SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = 2, 4, 5, 6
-
-
-def vehicle_params() -> list[ParamDef]:
-    from autopilot.mavlink.identity import PARAMS as LINK_PARAMS
-    return [*ctlparams.PARAMS, *cparams.PARAMS, *FAILSAFE_PARAMS, *LINK_PARAMS]
+ESTIMATOR = "complementary"  # the estimator flown (autopilot.estimation.registry)
+ZERO3 = (0.0, 0.0, 0.0)
 
 
 class Vehicle:
-    def __init__(self, model: VehicleModel, params: ParamStore) -> None:
+    def __init__(self, model: VehicleModel, params: ParamStore, script: FlightScript | None = None) -> None:
         self.model = model
-        self.params = params
-        self.estimator: Estimator | None = None
-        self.est: StateEstimate | None = None
-        self.battery: BatteryState | None = None
-        self.last_gps: GpsSample | None = None
-        self.home: tuple[float, float, float] | None = None  # (lat [deg], lon [deg], alt AMSL [m])
-        self.crashed = False
-        self.statustexts: list[tuple[int, str]] = []
-        self.commander = Commander(cparams.commander_params(params.values))
-        self.fc = self._make_controller()
-        self.out: CommanderOutput | None = None
-        self.flight: FlightOutput | None = None
-        self.last_time_us = -1
-        self.mode_changed = False  # set on any arm/mode change (the app sends a HEARTBEAT at once)
-        self.failsafe = FailsafeMonitor(params.values)
-        self.failsafe_action = Action.NONE  # the action applied for the current failsafe condition
-        self.gcs_age_s: float | None = None  # [s] wall time since the last GCS heartbeat (set by the app)
+        self._params = params
+        self._estimator = None
+        self._est: VehicleEstimate | None = None
+        self._battery: BatteryState | None = None
+        self._gps: GpsSample | None = None
+        self._home: tuple[float, float, float] | None = None  # (lat [deg], lon [deg], alt AMSL [m])
+        self._commander = Commander(cparams.commander_params(params.values))
+        self._controller = registry.entry(int(params["ATT_CTRL"])).name
+        self._fc = registry.make_flight_controller(self._controller, model, params.values)
+        self._setpoint: FlightSetpoint | None = None
+        self._flight: FlightOutput | None = None
+        self._time_us = -1
+        self._failsafe = FailsafeMonitor(params.values)
+        self._script = script
         self._n_steps = 0
+        self._state = (False, Mode.IDLE)  # (armed, mode) last reported
         params.on_change(self._param_changed)
 
-    # ------------------------------------------------------------------ parameters
-    def _make_controller(self) -> FlightController:
-        v = self.params.values
-        name = ctlparams.CONTROLLER_NAMES[int(v["ATT_CTRL"])]
-        att = make_attitude_controller(name, self.model, ctlparams.pid_gains(v), ctlparams.ndo_gains(v),
-                                       ctlparams.bks_gains(v), ctlparams.cascade_gains(v))
-        return FlightController(self.model, att, ctlparams.altitude_gains(v), ctlparams.position_gains(v))
+    # ------------------------------------------------------------------ views
+    @property
+    def time_us(self) -> int:
+        """[µs] time of the last control cycle (−1 before the first)."""
+        return self._time_us
 
+    @property
+    def params(self) -> ParamStore:
+        return self._params
+
+    def prearm_failures(self) -> list[str]:
+        v = self._params.values
+        return prearm_failures(self._est, self._battery, self._time_us, bat_min=v["COM_ARM_BAT_MIN"],
+                               require_gps=not v["COM_ARM_WO_GPS"], crashed=self._commander.terminated)
+
+    def snapshot(self) -> VehicleSnapshot:
+        c = self._commander
+        return VehicleSnapshot(
+            time_us=self._time_us, estimate=self._est, armed=c.armed, mode=c.mode, landed=c.landed,
+            crashed=c.terminated, home=self._home, battery=self._battery, gps=self._gps, setpoint=self._setpoint,
+            flight=self._flight if c.armed else None, controller=self._controller, controller_faults=self._fc.faults,
+            prearm_failures=tuple(self.prearm_failures()), failsafe=c.failsafe)
+
+    # ------------------------------------------------------------------ parameters
     def check_param(self, name: str, value: float) -> float:
         """Validate one PARAM_SET against its range and the cross-parameter stability rules (ParamError)."""
-        v = self.params.check(name, value, armed=self.commander.armed)
-        trial = dict(self.params.values)
+        v = self._params.check(name, value, armed=self._commander.armed)
+        trial = dict(self._params.values)
         trial[name] = v
         try:
             ctlparams.check(trial, self.model.tau_motor)
@@ -78,172 +96,191 @@ class Vehicle:
             raise ParamError(f"{name}={value:g}: {e}") from None
         return v
 
-    def _param_changed(self, name: str, value: float) -> None:
-        self.commander.p = cparams.commander_params(self.params.values)
-        self.failsafe.p = dict(self.params.values)
-        if name in {d.name for d in ctlparams.PARAMS}:
-            # gains are frozen dataclasses: rebuild the controller (its integrators restart; the NDO re-initialises)
-            self.fc = self._make_controller()
+    def set_param(self, name: str, value: float) -> float:
+        """Validate and store one parameter (ParamError with the reason when refused); returns the stored value."""
+        return self._params.set(name, self.check_param(name, value))
 
-    # ------------------------------------------------------------------ sensors
-    def on_gps(self, s: GpsSample) -> None:
-        self.last_gps = s
-        if self.estimator is None and s.fix_type >= 3:
+    def _param_changed(self, name: str, value: float) -> None:
+        self._commander.p = cparams.commander_params(self._params.values)
+        self._failsafe.p = dict(self._params.values)
+        if name == "ATT_CTRL":  # another law (only while disarmed): a new controller
+            self._controller = registry.entry(int(value)).name
+            self._fc = registry.make_flight_controller(self._controller, self.model, self._params.values)
+        elif name in ctlparams.NAMES:
+            registry.retune(self._fc, self._controller, self._params.values)  # in flight: state carries over
+
+    # ------------------------------------------------------------------ samples between cycles
+    def on_gps(self, s: GpsSample) -> tuple[Event, ...]:
+        self._gps = s
+        out: tuple[Event, ...] = ()
+        if self._estimator is None and s.fix_type >= 3:
             decl = declination_deg(s.lat_deg, s.lon_deg)
-            self.estimator = Estimator(EstimatorParams(mag_declination_deg=decl, gravity=self.model.gravity))
-            self.statustexts.append((SEV_INFO, f"estimator started, declination {decl:.1f} deg"))
-        if self.estimator is not None:
-            self.estimator.push_gps(s)
+            self._estimator = make_estimator(ESTIMATOR, EstimatorParams(mag_declination_deg=decl,
+                                                                        gravity=self.model.gravity))
+            out = (Event(s.time_us, Severity.INFO, f"estimator started, declination {decl:.1f} deg"),)
+        if self._estimator is not None:
+            self._estimator.push_gps(s)
+        return out
 
     def on_battery(self, b: BatteryState) -> None:
-        self.battery = b
+        self._battery = b
 
-    def reset_estimator(self) -> None:
+    def on_simulator_reset(self) -> tuple[Event, ...]:
         """The simulator reset its world (HIL_SENSOR bit 31): restart the estimator and disarm; arming needs the
         estimator healthy again."""
-        if self.estimator is not None:
-            self.estimator.reset()
-        self.est = None
-        self.home = None
-        if self.commander.armed:
-            self.commander.disarm(force=True)
-            self.mode_changed = True
-        self.commander.landed = True
-        self.commander.mode = Mode.IDLE
-        self.statustexts.append((SEV_WARNING, "simulator reset: estimator restarted, disarmed"))
+        if self._estimator is not None:
+            self._estimator.reset()
+        self._est = None
+        self._home = None
+        c = self._commander
+        if c.armed:
+            c.disarm(force=True)
+        c.landed = True
+        c.mode = Mode.IDLE
+        c.events.clear()
+        return (Event(max(self._time_us, 0), Severity.WARNING, "simulator reset: estimator restarted, disarmed"),)
 
-    def step(self, imu: ImuSample, mag: MagSample | None, baro: BaroSample | None,
-             dt_s: float) -> tuple[tuple[float, float, float], float, bool]:
-        """One control cycle at imu.time_us: (rotor speed commands [rad/s], tilt [rad], armed)."""
-        t_us = imu.time_us
-        self.last_time_us = t_us
-        e = self.estimator
+    def offboard_setpoint(self, sp: FlightSetpoint, velocity_only: bool) -> None:
+        """One setpoint of an offboard stream, stamped with vehicle time (its arrivals are the proof of life).
+        A NaN yaw means "keep the heading": the current estimated heading is used."""
+        if math.isnan(sp.yaw):
+            sp = sp._replace(yaw=yaw_from_quat(self._est.q_ned_frd) if self._est is not None else 0.0)
+        self._commander.offboard_setpoint(sp, max(self._time_us, 0), velocity_only=velocity_only)
+
+    # ------------------------------------------------------------------ the control cycle
+    def step(self, inp: VehicleInputs) -> StepResult:
+        """One control cycle at inp.imu.time_us."""
+        t_us = inp.imu.time_us
+        self._time_us = t_us
+        e = self._estimator
         if e is None:
-            return (0.0, 0.0, 0.0), 0.0, False
-        e.push_imu(imu)
-        if mag is not None:
-            e.push_mag(mag)
-        if baro is not None:
-            e.push_baro(baro)
-        est = self.est = e.estimate(t_us)
-        if self.home is None and est.health.position_ok and math.isfinite(est.origin_lat_deg):
-            self.home = (est.origin_lat_deg, est.origin_lon_deg, est.origin_alt_m)
-        cmdr = self.commander
-        was = (cmdr.armed, cmdr.mode)
-        out = self.out = cmdr.update(t_us, est)
-        self._drain_events()
+            return StepResult(ActuatorCommand(t_us, ZERO3, 0.0, False), self._take_events(), self._state_changed())
+        e.push_imu(inp.imu)
+        if inp.mag is not None:
+            e.push_mag(inp.mag)
+        if inp.baro is not None:
+            e.push_baro(inp.baro)
+        est = self._est = e.estimate(t_us)
+        if self._home is None and est.health.position_ok and math.isfinite(est.origin_lat_deg):
+            self._home = (est.origin_lat_deg, est.origin_lon_deg, est.origin_alt_m)
+        self._run_script(t_us)
+        cmdr = self._commander
         self._n_steps += 1
+        decision = None
         if self._n_steps % FAILSAFE_DECIMATION == 0:  # the monitor runs at 50 Hz, like PX4's commander
-            self._failsafes(t_us, est)
-        out = self.out = cmdr.update(t_us, est) if (cmdr.armed, cmdr.mode) != (out.armed, out.mode) else out
-        if (cmdr.armed, cmdr.mode) != was:
-            self.mode_changed = True
-        if not cmdr.armed:
-            self.fc.reset()
-            return (0.0, 0.0, 0.0), 0.0, False
-        if out.idle:
-            self.fc.reset()
-            w = self.model.omega_max * cmdr.p.idle_fraction
-            return (w, w, w), 0.0, True
-        if out.on_ground:
-            self.fc.attitude.reset()
-            self.fc.position.reset()
-        state = VehicleStateEstimate(est.pos_ned, est.vel_ned, est.q_ned_frd, est.omega_frd)
-        fo = self.flight = self.fc.update(state, out.setpoint, max(dt_s, 1e-4))
-        return fo.rotor_speed_cmd, fo.tilt_cmd, True
+            decision = self._failsafe.update(self._failsafe_inputs(t_us, est, inp.gcs_age_s))
+        out = cmdr.update(t_us, est, decision, rtl_possible=self._home is not None)
+        self._setpoint = out.setpoint
+        act = self._control(t_us, est, out, inp.dt_s)
+        return StepResult(act, self._take_events(), self._state_changed())
 
-    def _failsafes(self, t_us: int, est: StateEstimate) -> None:
-        """Evaluate the failsafe monitor and apply a new, more severe action once (termination is final)."""
-        cmdr = self.commander
+    def _control(self, t_us: int, est: VehicleEstimate, out, dt_s: float) -> ActuatorCommand:
+        if not out.armed:
+            self._fc.reset()
+            self._flight = None
+            return ActuatorCommand(t_us, ZERO3, 0.0, False)
+        if out.idle:
+            self._fc.reset()
+            self._flight = None
+            w = self.model.omega_max * self._commander.p.idle_fraction
+            return ActuatorCommand(t_us, (w, w, w), 0.0, True)
+        if out.on_ground:
+            self._fc.hold_on_ground()
+        fo = self._flight = self._fc.update(est, out.setpoint, max(dt_s, 1e-4))
+        return ActuatorCommand(t_us, fo.rotor_speed_cmd, fo.tilt_cmd, True)
+
+    def _failsafe_inputs(self, t_us: int, est: VehicleEstimate, gcs_age_s: float | None) -> FailsafeInputs:
+        cmdr = self._commander
         roll, pitch, _ = euler_from_quat(est.q_ned_frd)
         n, e = est.pos_ned[0] - cmdr.home_ne[0], est.pos_ned[1] - cmdr.home_ne[1]
-        b = self.battery
-        d = self.failsafe.update(FailsafeInputs(
-            t_s=t_us * 1e-6, armed=cmdr.armed, airborne=cmdr.armed and not cmdr.landed, position_ok=est.health.position_ok,
-            estimator_ok=est.health.attitude_ok and est.health.height_ok, gcs_age_s=self.gcs_age_s,
-            battery_remaining=b.remaining if b is not None else None, tilt_rad=max(abs(roll), abs(pitch)),
-            rate_rad_s=math.sqrt(sum(w * w for w in est.omega_frd)),
-            dist_home_m=math.hypot(n, e), height_m=-est.pos_ned[2]))
-        for ev in d.events:
-            self.statustexts.append((SEV_CRITICAL if "cleared" not in ev else SEV_NOTICE, ev))
-        if d.action <= self.failsafe_action:
-            if d.action is Action.NONE:
-                self.failsafe_action = Action.NONE
+        b = self._battery
+        return FailsafeInputs(
+            t_s=t_us * 1e-6, armed=cmdr.armed, airborne=cmdr.armed and not cmdr.landed,
+            position_ok=est.health.position_ok, estimator_ok=est.health.attitude_ok and est.health.height_ok,
+            gcs_age_s=gcs_age_s, battery_remaining=b.remaining if b is not None else None,
+            tilt_rad=max(abs(roll), abs(pitch)), rate_rad_s=math.sqrt(sum(w * w for w in est.omega_frd)),
+            dist_home_m=math.hypot(n, e), height_m=-est.pos_ned[2])
+
+    def _run_script(self, t_us: int) -> None:
+        s = self._script
+        if s is None or self._est is None:
             return
-        self.failsafe_action = d.action
-        why = d.reasons[0] if d.reasons else ""
-        if d.action is Action.TERMINATE:
-            self.crashed = True
-            if cmdr.armed:
-                cmdr.disarm(force=True)
-                self.statustexts.append((SEV_CRITICAL, f"flight terminated ({why}): motors cut"))
-            self.mode_changed = True
-        elif d.action in (Action.HOLD, Action.RTL, Action.LAND) and cmdr.armed and not cmdr.landed:
-            mode = {Action.HOLD: Mode.HOLD, Action.RTL: Mode.RTL, Action.LAND: Mode.LAND}[d.action]
-            if cmdr.mode is not mode and self.set_mode(mode)[0] != ACCEPTED and mode is not Mode.LAND:
-                self.set_mode(Mode.LAND)
-            self.statustexts.append((SEV_CRITICAL, f"failsafe action: {mode.value} ({why})"))
+        req = s.next_request(t_us, not self.prearm_failures(), self._commander.mode)
+        if req is ScriptRequest.ARM_AND_TAKEOFF:
+            ok = self.arm(False).result == Result.ACCEPTED and self.takeoff(s.takeoff_alt_m).result == Result.ACCEPTED
+            s.done(req, t_us, ok)
+        elif req is ScriptRequest.LAND:
+            s.done(req, t_us, self.set_mode(Mode.LAND).result == Result.ACCEPTED)
 
-    def sensor_stream_lost(self) -> None:
-        """The HIL_SENSOR stream stopped while armed: cut the motors (disarm), once."""
-        if self.commander.armed:
-            self.commander.disarm(force=True)
-            self.mode_changed = True
-            self.statustexts.append((SEV_CRITICAL, "failsafe: sensor stream lost, motors cut"))
+    def sensors_silent(self, age_s: float) -> StepResult | None:
+        """HIL_SENSOR (the loop's clock) has been silent for age_s [s] of wall time: after COM_SENS_LOSS_T while
+        armed, cut the motors (disarm) and return the command to send at once; None when nothing is to be done."""
+        c = self._commander
+        if not c.armed or age_s < self._params["COM_SENS_LOSS_T"]:
+            return None
+        c.disarm(force=True)
+        c.events.clear()
+        t = max(self._time_us, 0)
+        ev = (Event(t, Severity.CRITICAL, "failsafe: sensor stream lost, motors cut"),)
+        return StepResult(ActuatorCommand(t, ZERO3, 0.0, False), ev, self._state_changed())
 
-    def _drain_events(self) -> None:
-        for ev in self.commander.events:
-            self.statustexts.append((SEV_INFO, ev))
-        self.commander.events.clear()
+    def _take_events(self) -> tuple[Event, ...]:
+        """The commander's events since the last call, stamped with vehicle time."""
+        c = self._commander
+        if not c.events:
+            return ()
+        t = max(self._time_us, 0)
+        out = tuple(Event(t, sev, text) for sev, text in c.events)
+        c.events.clear()
+        return out
 
-    # ------------------------------------------------------------------ commands → (MAV_RESULT, reason)
-    def prearm_failures(self) -> list[str]:
-        v = self.params.values
-        return prearm_failures(self.est, self.battery, self.last_time_us, bat_min=v["COM_ARM_BAT_MIN"],
-                               require_gps=not v["COM_ARM_WO_GPS"], crashed=self.crashed)
+    def _state_changed(self) -> bool:
+        now = (self._commander.armed, self._commander.mode)
+        changed, self._state = now != self._state, now
+        return changed
 
-    def arm(self, force: bool) -> tuple[int, str]:
-        if self.commander.armed:
-            return ACCEPTED, ""
-        if self.est is None:
-            return TEMPORARILY_REJECTED, "arming refused: no sensor data yet"
-        why = self.commander.arm(self.last_time_us, [] if force else self.prearm_failures(), force=force)
-        return self._result(why)
+    # ------------------------------------------------------------------ requests → CommandResult
+    def _result(self, why: str, refused: int = Result.TEMPORARILY_REJECTED) -> CommandResult:
+        return CommandResult(refused if why else Result.ACCEPTED, why, self._take_events(), self._state_changed())
 
-    def disarm(self, force: bool) -> tuple[int, str]:
-        return self._result(self.commander.disarm(force=force))
+    def arm(self, force: bool) -> CommandResult:
+        if self._commander.armed:
+            return self._result("")
+        if self._est is None:
+            return self._result("arming refused: no sensor data yet")
+        return self._result(self._commander.arm(self._time_us, [] if force else self.prearm_failures(), force=force))
 
-    def takeoff(self, altitude: float | None) -> tuple[int, str]:
-        alt = self.params["MIS_TAKEOFF_ALT"] if altitude is None else altitude
-        limit = self.params["GF_MAX_VER_DIST"]
+    def disarm(self, force: bool) -> CommandResult:
+        return self._result(self._commander.disarm(force=force))
+
+    def takeoff(self, altitude: float | None) -> CommandResult:
+        alt = self._params["MIS_TAKEOFF_ALT"] if altitude is None else altitude
+        limit = self._params["GF_MAX_VER_DIST"]
+        c = self._commander
         if not math.isfinite(alt) or alt <= 0.0 or alt > limit:
-            return DENIED, f"takeoff refused: altitude {alt:g} m outside (0, {limit:g}] m"
-        if not self.commander.armed:
-            return TEMPORARILY_REJECTED, "takeoff refused: vehicle is disarmed"
-        if self.commander.mode in AIRBORNE - {Mode.TAKEOFF} and not self.commander.landed:
-            return TEMPORARILY_REJECTED, f"takeoff refused: already flying in {self.commander.mode.value}"
+            return self._result(f"takeoff refused: altitude {alt:g} m outside (0, {limit:g}] m", Result.DENIED)
+        if not c.armed:
+            return self._result("takeoff refused: vehicle is disarmed")
+        if c.mode in AIRBORNE - {Mode.TAKEOFF} and not c.landed:
+            return self._result(f"takeoff refused: already flying in {c.mode.value}")
         return self.set_mode(Mode.TAKEOFF, altitude=alt)
 
-    def set_mode(self, mode: Mode, altitude: float | None = None) -> tuple[int, str]:
-        if self.est is None:
-            return TEMPORARILY_REJECTED, f"{mode.value} refused: no estimate yet"
-        if mode is Mode.RTL and self.home is None:
-            return TEMPORARILY_REJECTED, "rtl refused: no home position"
-        was = self.commander.mode
-        r = self._result(self.commander.request_mode(mode, self.est, altitude=altitude))
-        if self.commander.mode is not was:
-            self.mode_changed = True
-        return r
+    def set_mode(self, mode: Mode, altitude: float | None = None) -> CommandResult:
+        if self._est is None:
+            return self._result(f"{mode.value} refused: no estimate yet")
+        if mode is Mode.RTL and self._home is None:
+            return self._result("rtl refused: no home position")
+        return self._result(self._commander.request_mode(mode, self._est, altitude=altitude))
 
-    def _result(self, why: str) -> tuple[int, str]:
-        self._drain_events()
-        self.mode_changed = True
-        if why:
-            return TEMPORARILY_REJECTED, why
-        return ACCEPTED, ""
+    def set_home(self, lat_deg: float, lon_deg: float, alt_m: float) -> CommandResult:
+        """DO_SET_HOME with a location (validated by the caller's protocol layer)."""
+        self._home = (lat_deg, lon_deg, alt_m)
+        return self._result("")
 
-    def offboard_setpoint(self, sp: FlightSetpoint) -> None:
-        self.commander.offboard_setpoint(sp, max(self.last_time_us, 0))
-
-    def set_home(self, lat: float, lon: float, alt: float) -> None:
-        self.home = (lat, lon, alt)
+    def set_home_here(self) -> CommandResult:
+        """DO_SET_HOME param1 = 1: home where the vehicle is now."""
+        e = self._est
+        if e is None or not math.isfinite(e.origin_lat_deg):
+            return self._result("set home: no position yet")
+        lat, lon = FlatEarth(e.origin_lat_deg, e.origin_lon_deg).to_geodetic(e.pos_ned[0], e.pos_ned[1])
+        return self.set_home(lat, lon, e.origin_alt_m - e.pos_ned[2])

@@ -18,7 +18,6 @@ import dataclasses
 import gc
 import json
 import logging
-import math
 import os
 import select
 import signal
@@ -34,7 +33,8 @@ from simulator.airframe import by_name
 from simulator.core import SensorConfig, SimCore
 from simulator.dynamics import PHYSICS_DT_US
 from simulator.environment import Disturbance, DisturbanceMode, Environment, Wind
-from simulator.hil import RECEIVED, SensorEncoder, decode_actuators, encode_battery, encode_gps, encode_truth
+from simulator.hil import (RECEIVED, SensorEncoder, decode_actuators, decode_inject_failure, encode_battery,
+                           encode_gps, encode_truth)
 from simulator.faults import parse_fault_spec
 from simulator.link import SimLink
 from simulator.truthlog import TruthLog
@@ -94,9 +94,10 @@ class Simulation:
                                 physics_dt_us=round(1e6 / args.physics_rate))
         except ValueError as e:
             raise SystemExit(str(e)) from None
-        if not 0.0 <= args.battery_soc <= 1.0:
-            raise SystemExit(f"--battery-soc {args.battery_soc} must be in [0, 1]")
-        self.core.battery.soc = args.battery_soc
+        try:
+            self.core.set_battery_soc(args.battery_soc)
+        except ValueError as e:
+            raise SystemExit(f"--battery-soc: {e}") from None
         self.args = args
         try:
             self.fault_schedule = sorted(parse_fault_spec(f) for f in args.fault)
@@ -137,7 +138,7 @@ class Simulation:
         self.truth_log = TruthLog(Path(args.log_dir) / "truth.csv") if args.log_dir else None
 
     def _lost(self) -> bool:
-        p = max(self.args.hil_loss, self.core.faults.hil_drop)
+        p = max(self.args.hil_loss, self.core.link_loss)
         if p > 0.0 and self._loss_rng.random() < p:
             self.stats["dropped_by_loss"] += 1
             return True
@@ -150,7 +151,7 @@ class Simulation:
 
     def _inject(self, unit: int, ftype: int, instance: int, source: str) -> bool:
         try:
-            what = self.core.faults.apply(unit, ftype, instance)
+            what = self.core.inject_fault(unit, ftype, instance)
         except ValueError as e:
             log.warning("fault injection refused (%s): %s", source, e)
             return False
@@ -196,11 +197,12 @@ class Simulation:
             if mid < 0:
                 self.stats["bad_datagrams"] += 1
             elif mid == mavlink2.MAVLINK_MSG_ID_COMMAND_LONG and m.command == mavlink2.MAV_CMD_INJECT_FAILURE:
-                p = (m.param1, m.param2, m.param3)
-                if all(math.isfinite(v) and abs(v) < 1e6 for v in p):
-                    ok = self._inject(int(p[0]), int(p[1]), int(p[2]), "MAV_CMD_INJECT_FAILURE")
-                else:  # NaN / inf / absurd unit numbers: refused, never int()-ed
-                    log.warning("MAV_CMD_INJECT_FAILURE refused: parameters %s not finite unit numbers", p)
+                fault = decode_inject_failure(m)
+                if fault is not None:
+                    ok = self._inject(*fault, "MAV_CMD_INJECT_FAILURE")
+                else:
+                    log.warning("MAV_CMD_INJECT_FAILURE refused: parameters %s not finite unit numbers",
+                                (m.param1, m.param2, m.param3))
                     ok = False
                 self._send(mavlink2.MAVLink_command_ack_message(
                     m.command, mavlink2.MAV_RESULT_ACCEPTED if ok else mavlink2.MAV_RESULT_DENIED, 0, 0,
@@ -236,7 +238,7 @@ class Simulation:
         while not self.stop and (end_us is None or core.time_us < end_us):
             if self.reset_requested:  # SIGUSR1: the vehicle back on the ground at home, time runs on
                 self.reset_requested = False
-                core.plant.reset()
+                core.reset_to_ground()
                 self.cmd = (0.0, 0.0, 0.0, 0.0)
                 self.encoder.mark_reset()
                 frame = core.sample_sensors()
@@ -246,7 +248,7 @@ class Simulation:
                 _, unit, ftype, inst = self.fault_schedule.pop(0)
                 self._inject(unit, ftype, inst, "--fault")
             w_start = time.perf_counter()
-            imu_off = core.faults.imu_off
+            imu_off = core.imu_failed
             # One datagram per step (one wake-up of the autopilot): HIL_SENSOR first, then what else is due, so
             # the autopilot runs its step, answers, and only then reads GPS and the rest stamped at this step's time
             # (as when they came in datagrams of their own). Each message is lost or not on its own (--hil-loss).

@@ -115,6 +115,38 @@ class SimCore:
         if airborne:
             self.plant.on_ground = False
 
+    # ------------------------------------------------------------------ what the I/O shell may ask for
+    def reset_to_ground(self) -> None:
+        """The vehicle back at rest on the ground at home (time runs on); the next HIL_SENSOR says so."""
+        self.plant.reset()
+        self.command = (0.0, 0.0, 0.0, 0.0)
+
+    def set_battery_soc(self, soc: float) -> None:
+        """Start the pack at state of charge soc (0..1)."""
+        if not 0.0 <= soc <= 1.0:
+            raise ValueError(f"battery state of charge {soc} must be in [0, 1]")
+        self.battery.soc = soc
+
+    def inject_fault(self, unit: int, ftype: int, instance: int = 0) -> str:
+        """Set or clear a fault (simulator/faults.py); a description, or ValueError for an unsupported pair."""
+        return self.faults.apply(unit, ftype, instance)
+
+    @property
+    def imu_failed(self) -> bool:
+        """The IMU is off: no HIL_SENSOR goes out (the HIL link's clock stops)."""
+        return self.faults.imu_off
+
+    @property
+    def link_loss(self) -> float:
+        """Share of HIL traffic a link fault drops (0 when none)."""
+        return self.faults.hil_drop
+
+    @property
+    def home(self) -> tuple[float, float, float]:
+        """(lat [deg], lon [deg], alt AMSL [m]) of the local origin."""
+        e = self.env
+        return (e.home_lat_deg, e.home_lon_deg, e.home_alt_m)
+
     def advance(self, command: Command, dt_us: int) -> None:
         """Hold ``command`` (clamped to the hardware) for dt_us [µs] of physics; no sensor sampling."""
         plant = self.plant

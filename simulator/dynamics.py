@@ -104,16 +104,6 @@ class Trirotor:
             self.x[IDX_OMEGA:IDX_OMEGA + 3] = [0.0, 0.0, 0.0]
         self.crashed = False
 
-    def wrench_frd(self) -> tuple[Vec3, Vec3]:
-        """Rotor force [N] and moment [N m] on the body, FRD, from the current rotor speeds and tilt."""
-        kt, l, c, s, *_ = self._k
-        x = self.x
-        w1, w2, w3, al = x[13], x[14], x[15], x[16]
-        f1, f2, f3 = kt * w1 * abs(w1), kt * w2 * abs(w2), kt * w3 * abs(w3)
-        fx, fy = f1 * math.cos(al), f1 * math.sin(al)
-        return ((0.0, fy, -(fx + f2 + f3)),
-                (s * (f2 - f3), 0.5 * l * (f2 + f3) - l * fx + c * fy, -l * fy - c * fx + c * (f2 + f3)))
-
     # ------------------------------------------------------------------ dynamics
     def derivative(self, x: list[float], cmd: tuple[float, float, float, float], t_s: float) -> list[float]:
         """Time derivative of the 17-state vector under held actuator commands (ω1c, ω2c, ω3c, α_c) at t_s."""

@@ -130,5 +130,14 @@ def decode_actuators(msg, airframe: Airframe) -> tuple[bool, tuple[float, float,
     return True, (out[0], out[1], out[2], s * airframe.tilt_max)
 
 
+def decode_inject_failure(msg) -> tuple[int, int, int] | None:
+    """(unit, type, instance) of a MAV_CMD_INJECT_FAILURE COMMAND_LONG, or None when its parameters are not
+    finite, reasonably small numbers (NaN, inf or absurd values are refused, never int()-ed)."""
+    p = (msg.param1, msg.param2, msg.param3)
+    if not all(math.isfinite(v) and abs(v) < 1e6 for v in p):
+        return None
+    return int(p[0]), int(p[1]), int(p[2])
+
+
 def _i16(v: float) -> int:
     return max(-32768, min(32767, round(v)))

@@ -1,20 +1,10 @@
 """Pre-arm checks (pure): each failed check gives a reason a pilot can act on (PX4 HealthAndArmingChecks style)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-from autopilot.core.messages import StateEstimate
+from autopilot.core.topics import BatteryState, VehicleEstimate
 
 
-@dataclass(frozen=True, slots=True)
-class BatteryState:
-    voltage_v: float  # [V] pack voltage
-    current_a: float  # [A]
-    remaining: float  # [-] 0..1
-    time_us: int  # [µs] when measured
-
-
-def prearm_failures(est: StateEstimate | None, battery: BatteryState | None, now_us: int, *, bat_min: float,
+def prearm_failures(est: VehicleEstimate | None, battery: BatteryState | None, now_us: int, *, bat_min: float,
                     require_gps: bool, crashed: bool, battery_timeout_us: int = 2_000_000) -> list[str]:
     """Reasons arming must be refused now (empty: may arm)."""
     out: list[str] = []

@@ -9,19 +9,10 @@ the vehicle's own signals, wall time for the link to people (the caller computes
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from enum import IntEnum
 
 from autopilot.core.params import INT32, ParamDef
-
-
-class Action(IntEnum):
-    NONE = 0
-    WARN = 1
-    HOLD = 2
-    RTL = 3
-    LAND = 4
-    TERMINATE = 5
+from autopilot.core.topics import FailsafeAction as Action
+from autopilot.core.topics import FailsafeDecision, FailsafeInputs
 
 
 # NAV_DLL_ACT-style selector → action
@@ -45,28 +36,6 @@ FAILSAFE_PARAMS = [
 ]
 
 
-@dataclass(frozen=True, slots=True)
-class FailsafeInputs:
-    t_s: float  # [s] vehicle time
-    armed: bool
-    airborne: bool
-    position_ok: bool  # horizontal position valid (GPS)
-    estimator_ok: bool  # attitude and height valid
-    gcs_age_s: float | None  # [s] wall time since the last GCS heartbeat; None = never connected (no failsafe)
-    battery_remaining: float | None  # [-] 0..1; None = unknown
-    tilt_rad: float  # [rad] max(|roll|, |pitch|)
-    rate_rad_s: float  # [rad/s] |ω| of the body
-    dist_home_m: float  # [m] horizontal distance from home
-    height_m: float  # [m] above home
-
-
-@dataclass
-class Decision:
-    action: Action
-    reasons: list[str] = field(default_factory=list)  # the conditions behind the action, most severe first
-    events: list[str] = field(default_factory=list)  # new conditions (and clearings) since the last update
-
-
 class FailsafeMonitor:
     def __init__(self, values: dict[str, float]) -> None:
         self.p = dict(values)
@@ -76,7 +45,7 @@ class FailsafeMonitor:
         self._tilt_since: float | None = None
         self._active: set[str] = set()
 
-    def update(self, i: FailsafeInputs) -> Decision:
+    def update(self, i: FailsafeInputs) -> FailsafeDecision:
         p = self.p
         cands: list[tuple[Action, str]] = []
         if i.armed and i.airborne:
@@ -119,4 +88,4 @@ class FailsafeMonitor:
         events = [f"failsafe: {n}" for n in sorted(names - self._active)]
         events += [f"failsafe cleared: {n}" for n in sorted(self._active - names)]
         self._active = names
-        return Decision(cands[0][0] if cands else Action.NONE, [n for _, n in cands], events)
+        return FailsafeDecision(cands[0][0] if cands else Action.NONE, tuple(n for _, n in cands), tuple(events))

@@ -1,17 +1,9 @@
 """Flight modes and the pure transition function (PX4 style: a table of allowed transitions, a reason when not)."""
 from __future__ import annotations
 
-from enum import Enum
+from autopilot.core.topics import Mode
 
-
-class Mode(str, Enum):
-    IDLE = "idle"  # disarmed (or armed on the ground, waiting for a takeoff)
-    TAKEOFF = "takeoff"
-    HOLD = "hold"  # hold position and altitude (PX4 AUTO.LOITER)
-    POSCTL = "posctl"  # position control from setpoints (manual in PX4; here the same as hold without sticks)
-    OFFBOARD = "offboard"
-    LAND = "land"
-    RTL = "rtl"
+__all__ = ["AIRBORNE", "TRANSITIONS", "Mode", "transition"]
 
 
 AIRBORNE = {Mode.TAKEOFF, Mode.HOLD, Mode.POSCTL, Mode.OFFBOARD, Mode.LAND, Mode.RTL}

@@ -17,10 +17,11 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as m
 
-from autopilot.commander.modes import Mode
-from autopilot.estimation.position import FlatEarth
+from autopilot.core.topics import CommandResult, Event, Mode, Result, Severity
 from autopilot.mavlink.identity import mode_from_px4
-from autopilot.vehicle import ACCEPTED, DENIED, UNSUPPORTED, Vehicle
+from autopilot.vehicle import Vehicle
+
+ACCEPTED, DENIED, UNSUPPORTED = Result.ACCEPTED, Result.DENIED, Result.UNSUPPORTED
 
 INJECTABLE_UNITS = {0, 1, 2, 3, 4, 100, 101, 102, 105}  # see simulator/faults.py
 FORCE_MAGIC = 21196  # ARM_DISARM param2 for force (PX4, ArduPilot)
@@ -42,6 +43,12 @@ class CommandOutcome:
     reason: str = ""
     send_messages: tuple[int, ...] = ()  # message ids to send right away (REQUEST_MESSAGE)
     duplicate: bool = False
+    events: tuple[Event, ...] = ()  # for people: the vehicle's events and, for a refusal, its reason
+    heartbeat_due: bool = False  # arming or the mode changed
+
+
+def _outcome(r: CommandResult) -> CommandOutcome:
+    return CommandOutcome(int(r.result), r.reason, events=r.events, heartbeat_due=r.heartbeat_due)
 
 
 def from_command_long(msg) -> Command:
@@ -72,7 +79,7 @@ class CommandHandler:
             return CommandOutcome(hit[1].result, hit[1].reason, hit[1].send_messages, duplicate=True)
         out = self._execute(cmd)
         if out.result != ACCEPTED and out.reason:  # every refusal tells the person why
-            self.v.statustexts.append((4, out.reason))
+            out.events = (*out.events, Event(max(self.v.time_us, 0), Severity.WARNING, out.reason))
         if len(self._recent) > 64:  # bounded memory
             self._recent = {k: t for k, t in self._recent.items() if now_s - t[0] <= DUPLICATE_WINDOW_S}
         self._recent[key] = (now_s, out)
@@ -86,17 +93,17 @@ class CommandHandler:
             if p[0] not in (0.0, 1.0):
                 return self._deny(f"ARM_DISARM param1 = {p[0]} must be 0 (disarm) or 1 (arm)")
             force = p[1] == FORCE_MAGIC
-            return CommandOutcome(*(v.arm(force) if p[0] == 1.0 else v.disarm(force)))
+            return _outcome(v.arm(force) if p[0] == 1.0 else v.disarm(force))
         if cmd == m.MAV_CMD_NAV_TAKEOFF:
             alt = p[6]
             if c.is_int and c.frame not in (m.MAV_FRAME_GLOBAL_RELATIVE_ALT, m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
                                             m.MAV_FRAME_LOCAL_NED):
                 return CommandOutcome(m.MAV_RESULT_UNSUPPORTED, f"takeoff: frame {c.frame} not supported")
-            return CommandOutcome(*v.takeoff(None if math.isnan(alt) else alt))
+            return _outcome(v.takeoff(None if math.isnan(alt) else alt))
         if cmd == m.MAV_CMD_NAV_LAND:
-            return CommandOutcome(*v.set_mode(Mode.LAND))
+            return _outcome(v.set_mode(Mode.LAND))
         if cmd == m.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            return CommandOutcome(*v.set_mode(Mode.RTL))
+            return _outcome(v.set_mode(Mode.RTL))
         if cmd == m.MAV_CMD_DO_SET_MODE:
             if not math.isfinite(p[0]) or not (int(p[0]) & m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED):
                 return self._deny(f"DO_SET_MODE: base mode {p[0]} lacks CUSTOM_MODE_ENABLED (only custom modes)")
@@ -106,12 +113,12 @@ class CommandHandler:
             if mode is None:
                 return self._deny(f"DO_SET_MODE: this vehicle has no mode {int(p[1])}/{int(p[2])} "
                                   "(modes: hold, takeoff, land, rtl, posctl, offboard)")
-            return CommandOutcome(*v.set_mode(mode))
+            return _outcome(v.set_mode(mode))
         if cmd in (m.MAV_CMD_REQUEST_MESSAGE, m.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES):
             mid = m.MAVLINK_MSG_ID_AUTOPILOT_VERSION if cmd == m.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES else p[0]
             if not math.isfinite(mid) or not self.scheduler.supported(int(mid)):
                 return self._deny(f"REQUEST_MESSAGE: message {mid} not available")
-            if int(mid) == m.MAVLINK_MSG_ID_HOME_POSITION and v.home is None:
+            if int(mid) == m.MAVLINK_MSG_ID_HOME_POSITION and v.snapshot().home is None:
                 return CommandOutcome(m.MAV_RESULT_TEMPORARILY_REJECTED, "home position not set yet")
             return CommandOutcome(ACCEPTED, "", (int(mid),))
         if cmd == m.MAV_CMD_SET_MESSAGE_INTERVAL:
@@ -121,17 +128,11 @@ class CommandHandler:
             return CommandOutcome(ACCEPTED)
         if cmd == m.MAV_CMD_DO_SET_HOME:
             if p[0] == 1.0:
-                if v.est is None or not math.isfinite(v.est.origin_lat_deg):
-                    return CommandOutcome(m.MAV_RESULT_TEMPORARILY_REJECTED, "set home: no position yet")
-                e = v.est
-                lat, lon = FlatEarth(e.origin_lat_deg, e.origin_lon_deg).to_geodetic(e.pos_ned[0], e.pos_ned[1])
-                v.set_home(lat, lon, e.origin_alt_m - e.pos_ned[2])
-                return CommandOutcome(ACCEPTED)
+                return _outcome(v.set_home_here())
             lat, lon, alt = p[4], p[5], p[6]
             if not all(math.isfinite(x) for x in (lat, lon, alt)) or not (-90 <= lat <= 90 and -180 <= lon <= 180):
                 return self._deny(f"DO_SET_HOME: location ({lat}, {lon}, {alt}) is not valid")
-            v.set_home(lat, lon, alt)
-            return CommandOutcome(ACCEPTED)
+            return _outcome(v.set_home(lat, lon, alt))
         if cmd == m.MAV_CMD_INJECT_FAILURE:
             if not v.params["SYS_FAILURE_EN"]:
                 return self._deny("failure injection disabled (set SYS_FAILURE_EN=1)")

@@ -19,7 +19,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 import mavwire
 from autopilot.control.model import VehicleModel
-from autopilot.core.messages import BaroSample, GpsSample, ImuSample, MagSample
+from autopilot.core.topics import ActuatorCommand, BaroSample, BatteryState, GpsSample, ImuSample, MagSample
 
 ACCEL, GYRO, MAG, BARO, RESET = 0b111, 0b111000, 0b111000000, 0b1101000000000, 1 << 31
 # Physical ranges (PX4's simulated FIFO: ±16 g, ±2000 deg/s), with 1 % headroom: a saturated sensor reads its
@@ -122,13 +122,25 @@ class HilDecoder:
                          fix_type=m.fix_type, satellites=m.satellites_visible if m.satellites_visible != 255 else 0)
 
 
-def encode_actuators(time_us: int, rotor_speed_cmd: tuple[float, float, float], tilt_cmd: float, armed: bool,
-                     lockstep: bool, model: VehicleModel, writer: mavwire.Writer) -> bytes:
+    def battery(self, m, now_us: int) -> BatteryState | None:
+        """A BatteryState from BATTERY_STATUS (cells [mV] summed, current [cA], remaining [%]) stamped now_us, or
+        None when the reading is not plausible (no cells, voltage outside (0, 100) V, remaining unknown)."""
+        cells = [c for c in m.voltages if c != 65535]
+        volt = sum(cells) / 1000.0
+        rem = m.battery_remaining / 100.0 if m.battery_remaining >= 0 else math.nan
+        if cells and 0.0 < volt < 100.0 and 0.0 <= rem <= 1.0:
+            return BatteryState(volt, m.current_battery / 100.0, rem, now_us)
+        self._drop("battery_invalid")
+        return None
+
+
+def encode_actuators(cmd: ActuatorCommand, lockstep: bool, model: VehicleModel, writer: mavwire.Writer) -> bytes:
     """One HIL_ACTUATOR_CONTROLS frame (the channel map in the module docstring)."""
     controls = [0.0] * 16
-    if armed:
+    if cmd.armed:
+        w = cmd.rotor_speed_cmd
         for i in range(3):
-            controls[i] = min(max(rotor_speed_cmd[i] / model.omega_max, 0.0), 1.0)
-        controls[3] = min(max(tilt_cmd / model.tilt_max, -1.0), 1.0)
-    mode = mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink2.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
-    return writer.pack(HIL_ACTUATOR_CONTROLS, time_us, controls, mode, 1 if lockstep else 0)
+            controls[i] = min(max(w[i] / model.omega_max, 0.0), 1.0)
+        controls[3] = min(max(cmd.tilt_cmd / model.tilt_max, -1.0), 1.0)
+    mode = mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink2.MAV_MODE_FLAG_SAFETY_ARMED if cmd.armed else 0)
+    return writer.pack(HIL_ACTUATOR_CONTROLS, cmd.time_us, controls, mode, 1 if lockstep else 0)

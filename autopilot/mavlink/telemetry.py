@@ -1,7 +1,9 @@
 """Telemetry to ground stations: message builders from the vehicle's state and a stream scheduler. Pure.
 
 Rates are in wall-clock time (links to people are wall-clock); SET_MESSAGE_INTERVAL / REQUEST_MESSAGE change them.
-SYS_STATUS bits come from the estimator's real health and the pre-arm checks, never constants.
+SYS_STATUS bits come from the estimator's real health and the pre-arm checks, never constants. Every builder reads
+one ``VehicleSnapshot`` (the vehicle's only view for telemetry) and returns a message, or None when there is
+nothing to say yet.
 """
 from __future__ import annotations
 
@@ -9,10 +11,19 @@ import math
 
 from pymavlink.dialects.v20 import common as m
 
-from autopilot.commander.modes import Mode
-from autopilot.control.attitude_model import euler_from_quat
+from typing import NamedTuple
+
+from autopilot.core.rotation import euler_from_quat
+from autopilot.core.topics import Mode, VehicleSnapshot
 from autopilot.estimation.position import FlatEarth
 from autopilot.mavlink.identity import custom_mode
+
+
+class LinkIdentity(NamedTuple):
+    """How the vehicle presents itself (fixed for a run)."""
+
+    px4: bool  # HEARTBEAT autopilot PX4 (else GENERIC with PX4 mode encoding)
+    battery_min: float  # [-] COM_ARM_BAT_MIN: the battery counts as healthy at or above it
 
 S = m  # MAV_SYS_STATUS_* flags
 SENSORS = (S.MAV_SYS_STATUS_SENSOR_3D_GYRO | S.MAV_SYS_STATUS_SENSOR_3D_ACCEL | S.MAV_SYS_STATUS_SENSOR_3D_MAG
@@ -70,25 +81,24 @@ class StreamScheduler:
         return out
 
 
-def heartbeat(v, px4_identity: bool):  # v: autopilot.vehicle.Vehicle
-    c = v.commander
+def heartbeat(v: VehicleSnapshot, ident: LinkIdentity):
     base = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | m.MAV_MODE_FLAG_HIL_ENABLED | m.MAV_MODE_FLAG_STABILIZE_ENABLED
-    if c.armed:
+    if v.armed:
         base |= m.MAV_MODE_FLAG_SAFETY_ARMED
-    if c.mode in (Mode.TAKEOFF, Mode.HOLD, Mode.LAND, Mode.RTL, Mode.IDLE):
+    if v.mode in (Mode.TAKEOFF, Mode.HOLD, Mode.LAND, Mode.RTL, Mode.IDLE):
         base |= m.MAV_MODE_FLAG_AUTO_ENABLED | m.MAV_MODE_FLAG_GUIDED_ENABLED
     if v.crashed:
         status = m.MAV_STATE_EMERGENCY
-    elif c.armed:
+    elif v.armed:
         status = m.MAV_STATE_ACTIVE
     else:
-        status = m.MAV_STATE_STANDBY if v.est is not None else m.MAV_STATE_BOOT
-    ap = m.MAV_AUTOPILOT_PX4 if px4_identity else m.MAV_AUTOPILOT_GENERIC
-    return m.MAVLink_heartbeat_message(m.MAV_TYPE_TRICOPTER, ap, base, custom_mode(c.mode), status, 3)
+        status = m.MAV_STATE_STANDBY if v.estimate is not None else m.MAV_STATE_BOOT
+    ap = m.MAV_AUTOPILOT_PX4 if ident.px4 else m.MAV_AUTOPILOT_GENERIC
+    return m.MAVLink_heartbeat_message(m.MAV_TYPE_TRICOPTER, ap, base, custom_mode(v.mode), status, 3)
 
 
-def sys_status(v):
-    est = v.est
+def sys_status(v: VehicleSnapshot, ident: LinkIdentity):
+    est = v.estimate
     health = 0
     if est is not None:
         h = est.health
@@ -102,15 +112,15 @@ def sys_status(v):
             health |= S.MAV_SYS_STATUS_SENSOR_GPS
         if h.attitude_ok:
             health |= S.MAV_SYS_STATUS_AHRS
-        if not v.crashed and v.fc.faults == 0:
+        if not v.crashed and v.controller_faults == 0:
             health |= (S.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | S.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
                        | S.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL | S.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
                        | S.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
     health |= S.MAV_SYS_STATUS_GEOFENCE  # no fence is configured, so it is never breached (MAVProxy reads this)
     b = v.battery
-    if b is not None and b.remaining >= v.params["COM_ARM_BAT_MIN"]:
+    if b is not None and b.remaining >= ident.battery_min:
         health |= S.MAV_SYS_STATUS_SENSOR_BATTERY
-    if not v.prearm_failures():
+    if not v.prearm_failures:
         health |= S.MAV_SYS_STATUS_PREARM_CHECK
     volt = round(b.voltage_v * 1000) if b is not None else 65535
     cur = round(b.current_a * 100) if b is not None else -1
@@ -118,25 +128,25 @@ def sys_status(v):
     return m.MAVLink_sys_status_message(SENSORS, SENSORS, health, 0, volt, cur, rem, 0, 0, 0, 0, 0, 0)
 
 
-def _boot_ms(v) -> int:
-    return max(v.last_time_us, 0) // 1000 & 0xFFFFFFFF
+def _boot_ms(v: VehicleSnapshot) -> int:
+    return max(v.time_us, 0) // 1000 & 0xFFFFFFFF
 
 
 def attitude(v):
-    est = v.est
+    est = v.estimate
     r, p, y = euler_from_quat(est.q_ned_frd)
     w = est.omega_frd
     return m.MAVLink_attitude_message(_boot_ms(v), r, p, y, w[0], w[1], w[2])
 
 
 def attitude_quaternion(v):
-    est = v.est
+    est = v.estimate
     q, w = est.q_ned_frd, est.omega_frd
     return m.MAVLink_attitude_quaternion_message(_boot_ms(v), q[0], q[1], q[2], q[3], w[0], w[1], w[2])
 
 
 def global_position_int(v):
-    est = v.est
+    est = v.estimate
     if not math.isfinite(est.origin_lat_deg):
         return None
     lat, lon = FlatEarth(est.origin_lat_deg, est.origin_lon_deg).to_geodetic(est.pos_ned[0], est.pos_ned[1])
@@ -150,29 +160,28 @@ def global_position_int(v):
 
 
 def local_position_ned(v):
-    est = v.est
+    est = v.estimate
     p, vel = est.pos_ned, est.vel_ned
     return m.MAVLink_local_position_ned_message(_boot_ms(v), p[0], p[1], p[2], vel[0], vel[1], vel[2])
 
 
 def gps_raw_int(v):
-    g = v.last_gps
+    g = v.gps
     if g is None:
         return None
     speed = math.hypot(g.vel_ned[0], g.vel_ned[1])
-    return m.MAVLink_gps_raw_int_message(max(v.last_time_us, 0), g.fix_type, round(g.lat_deg * 1e7),
+    return m.MAVLink_gps_raw_int_message(max(v.time_us, 0), g.fix_type, round(g.lat_deg * 1e7),
                                          round(g.lon_deg * 1e7), round(g.alt_m * 1000), min(round(g.eph_m * 100), 65535),
                                          min(round(g.epv_m * 100), 65535), min(round(speed * 100), 65534), 65535,
                                          g.satellites)
 
 
 def extended_sys_state(v):
-    c = v.commander
-    if not c.armed or c.mode is Mode.IDLE or c.landed and c.mode is not Mode.TAKEOFF:
+    if not v.armed or v.mode is Mode.IDLE or v.landed and v.mode is not Mode.TAKEOFF:
         state = m.MAV_LANDED_STATE_ON_GROUND
-    elif c.mode is Mode.TAKEOFF:
+    elif v.mode is Mode.TAKEOFF:
         state = m.MAV_LANDED_STATE_TAKEOFF
-    elif c.mode is Mode.LAND:
+    elif v.mode is Mode.LAND:
         state = m.MAV_LANDED_STATE_LANDING
     else:
         state = m.MAV_LANDED_STATE_IN_AIR
@@ -180,16 +189,16 @@ def extended_sys_state(v):
 
 
 def home_position(v):
-    if v.home is None or v.est is None:
+    if v.home is None or v.estimate is None:
         return None
     lat, lon, alt = v.home
-    est = v.est
+    est = v.estimate
     n, e = (0.0, 0.0)
     if math.isfinite(est.origin_lat_deg):
         n, e = FlatEarth(est.origin_lat_deg, est.origin_lon_deg).to_ne(lat, lon)
     z = -(alt - est.origin_alt_m) if math.isfinite(est.origin_alt_m) else 0.0
     return m.MAVLink_home_position_message(round(lat * 1e7), round(lon * 1e7), round(alt * 1000), n, e, z,
-                                           [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, max(v.last_time_us, 0))
+                                           [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, max(v.time_us, 0))
 
 
 def battery_status(v):
@@ -203,8 +212,8 @@ def battery_status(v):
 
 def debug_vect(v):
     f = v.flight
-    d = f.d_hat if f is not None and v.commander.armed else (0.0, 0.0, 0.0)  # the observer is reset on the ground
-    return m.MAVLink_debug_vect_message(b"NDO_DHAT", max(v.last_time_us, 0), d[0], d[1], d[2])
+    d = f.d_hat if f is not None else (0.0, 0.0, 0.0)  # the observer is reset on the ground (no flight output)
+    return m.MAVLink_debug_vect_message(b"NDO_DHAT", max(v.time_us, 0), d[0], d[1], d[2])
 
 
 def autopilot_version(v):
@@ -216,7 +225,6 @@ def autopilot_version(v):
 
 
 BUILDERS = {
-    m.MAVLINK_MSG_ID_SYS_STATUS: sys_status,
     m.MAVLINK_MSG_ID_ATTITUDE: attitude,
     m.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: attitude_quaternion,
     m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: global_position_int,
@@ -232,11 +240,13 @@ NEEDS_ESTIMATE = {m.MAVLINK_MSG_ID_ATTITUDE, m.MAVLINK_MSG_ID_ATTITUDE_QUATERNIO
                   m.MAVLINK_MSG_ID_LOCAL_POSITION_NED}
 
 
-def build(msg_id: int, v, px4_identity: bool):
+def build(msg_id: int, v: VehicleSnapshot, ident: LinkIdentity):
     """The message for msg_id now, or None when there is nothing to say yet."""
     if msg_id == m.MAVLINK_MSG_ID_HEARTBEAT:
-        return heartbeat(v, px4_identity)
-    if msg_id in NEEDS_ESTIMATE and v.est is None:
+        return heartbeat(v, ident)
+    if msg_id == m.MAVLINK_MSG_ID_SYS_STATUS:
+        return sys_status(v, ident)
+    if msg_id in NEEDS_ESTIMATE and v.estimate is None:
         return None
     fn = BUILDERS.get(msg_id)
     return fn(v) if fn is not None else None

@@ -83,17 +83,13 @@ class GpsSample(NamedTuple):
 
 class Gps:
     """A GPS receiver at the vehicle's CG; home is the NED origin at (home_lat_deg, home_lon_deg, home_alt_m).
-
-    ``enabled`` may be cleared at any time (fault injection): the receiver then delivers nothing, samples
-    nothing and drops the fixes still in flight.
-    """
+    (A GPS fault is applied by the simulator core to the receiver's output, so the receiver keeps its state.)"""
 
     def __init__(self, noise: GpsNoise, home_lat_deg: float, home_lon_deg: float, home_alt_m: float,
                  rng: np.random.Generator) -> None:
         self.noise = noise.validate()
         self.home = (float(home_lat_deg), float(home_lon_deg), float(home_alt_m))
         self._rng = rng
-        self.enabled = True
         self._period_us = round(1e6 / noise.rate_hz)
         self._latency_us = round(noise.latency_s * 1e6)
         self._next_us = 0
@@ -118,9 +114,6 @@ class Gps:
 
     def update(self, time_us: int, pos_ned: Vec3, vel_ned: Vec3) -> GpsSample | None:
         """Call every simulation step with the truth at time_us [µs]; return the fix due now (at most one)."""
-        if not self.enabled:
-            self._queue.clear()
-            return None
         if time_us >= self._next_us:
             self._sample(time_us, pos_ned, vel_ned)
             while self._next_us <= time_us:

@@ -12,8 +12,9 @@ from autopilot.control.model import table1 as ap_table1
 from autopilot.estimation.geomag import field_ned_gauss
 import mavwire
 from autopilot.mavlink.hil_codec import RECEIVED as AP_RECEIVED
+from autopilot.core.topics import ActuatorCommand
 from autopilot.mavlink.hil_codec import HilDecoder, encode_actuators
-from autopilot.mavlink.transport import FrameParser
+from mavwire import FrameParser
 from simulator.airframe import table1 as sim_table1
 from simulator.core import SimCore
 from simulator.environment import magnetic_field_ned_gauss
@@ -102,7 +103,7 @@ def test_actuator_channel_map_round_trips(armed):
     assert (model.omega_max, model.tilt_max) == (airframe.omega_max, airframe.tilt_max)
     rotors, tilt = (15.5, 11.7, 11.9), math.radians(15.3)
     # WHEN the autopilot encodes and the simulator decodes
-    data = encode_actuators(123, rotors, tilt, armed, True, model, mavwire.Writer(1, 1))
+    data = encode_actuators(ActuatorCommand(123, rotors, tilt, armed), True, model, mavwire.Writer(1, 1))
     got_armed, cmd = decode_actuators(_to_simulator(data), airframe)
     # THEN the same rotor speeds [rad/s] and tilt [rad] arrive, or zeros when disarmed
     assert got_armed is armed

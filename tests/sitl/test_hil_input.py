@@ -84,4 +84,4 @@ def test_invalid_foreign_and_repeated_inputs(autopilot):
     assert ap.counts["duplicate_sensor"] == 1 and ap.counts["unexpected_source"] == 1
     acts = [m for m in _replies(sim) if m.get_type() == "HIL_ACTUATOR_CONTROLS"]
     assert [m.time_usec for m in acts] == [4000, 4000]
-    assert ap.vehicle.last_time_us == 4000
+    assert ap.vehicle.time_us == 4000

@@ -5,13 +5,13 @@ import pytest
 
 from autopilot.commander.commander import Commander, CommanderParams
 from autopilot.commander.modes import Mode, transition
-from autopilot.core.messages import EstimatorHealth, StateEstimate
+from autopilot.core.topics import EstimatorHealth, FlightSetpoint, VehicleEstimate
 
 OK = EstimatorHealth(True, True, True, True, True, True, True)
 
 
-def est(t_us: int, h: float = 0.0, climb: float = 0.0) -> StateEstimate:
-    return StateEstimate(t_us, (0.0, 0.0, -h), (0.0, 0.0, -climb), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
+def est(t_us: int, h: float = 0.0, climb: float = 0.0) -> VehicleEstimate:
+    return VehicleEstimate(t_us, (0.0, 0.0, -h), (0.0, 0.0, -climb), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
                          (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 47.0, 8.0, 488.0, OK)
 
 
@@ -33,6 +33,11 @@ def test_mode_transition_table(current, requested, armed, landed, expected, refu
     assert new is expected and bool(why) is refused
 
 
+def texts(c: Commander) -> list[str]:
+    """The commander's events for people, without their severities."""
+    return [t for _, t in c.events]
+
+
 def test_arming_refused_with_reasons_then_accepted():
     c = Commander()
     assert c.arm(0, ["battery low: 10% < 20%"]) == "arming refused: battery low: 10% < 20%" and not c.armed
@@ -47,7 +52,7 @@ def test_auto_disarm_without_takeoff_after_the_configured_time():
     c.update(9_990_000, est(9_990_000))
     assert c.armed
     c.update(10_000_000, est(10_000_000))
-    assert not c.armed and "auto-disarmed: no takeoff" in c.events
+    assert not c.armed and "auto-disarmed: no takeoff" in texts(c)
 
 
 def test_takeoff_ramps_to_the_target_then_holds():
@@ -88,7 +93,7 @@ def test_land_detection_and_disarm_count_from_touchdown():
         if k == 1_000_000:
             assert c.landed and c.armed and c.mode is Mode.IDLE
     # THEN it disarms 1.5 s after the touchdown (< 2 s)
-    assert not c.armed and "auto-disarmed after landing" in c.events
+    assert not c.armed and "auto-disarmed after landing" in texts(c)
 
 
 def test_disarm_in_the_air_needs_force():
@@ -103,7 +108,6 @@ def test_disarm_in_the_air_needs_force():
 
 
 def test_offboard_needs_a_recent_setpoint_and_falls_back_to_hold():
-    from autopilot.control.flight import FlightSetpoint
     c = Commander()
     c.arm(0, [])
     c.request_mode(Mode.TAKEOFF, est(0), altitude=1.0)

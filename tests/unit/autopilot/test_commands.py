@@ -1,36 +1,45 @@
 """The command protocol, table by table: results, reasons, duplicates (GIVEN / WHEN / THEN)."""
 from __future__ import annotations
 
+import copy
 import math
 
 import pytest
 from pymavlink.dialects.v20 import common as m
 
-from autopilot.commander.checks import BatteryState
-from autopilot.commander.modes import Mode
 from autopilot.control.model import table1
 from autopilot.core.params import ParamStore
+from autopilot.core.topics import BatteryState, Mode
 from autopilot.mavlink.commands import Command, CommandHandler
 from autopilot.mavlink.telemetry import StreamScheduler
-from autopilot.vehicle import Vehicle, vehicle_params
-from tests.unit.autopilot.test_commander import est
+from autopilot.parameters import all_params
+from autopilot.vehicle import Vehicle
+from trirotor_sitl.inprocess import InProcessSitl
 
 NAN = math.nan
 
 
-def _vehicle(healthy: bool = True, battery: float = 0.9) -> tuple[Vehicle, CommandHandler]:
-    v = Vehicle(table1(), ParamStore(vehicle_params()))
-    if healthy:
-        v.est = est(5_000_000)
-        v.home = (47.0, 8.0, 488.0)
-    v.battery = BatteryState(12.0, 1.0, battery, 5_000_000)
-    v.last_time_us = 5_000_000
+@pytest.fixture(scope="module")
+def healthy() -> Vehicle:
+    """A vehicle on the ground whose pre-arm checks pass: the in-process SITL run until they do."""
+    sitl = InProcessSitl(seed=1)
+    assert sitl.run_until(lambda s: s.vehicle.time_us > 0 and not s.vehicle.prearm_failures(), 30.0)
+    return sitl.vehicle
+
+
+def _vehicle(healthy_vehicle: Vehicle | None, battery: float = 0.9) -> tuple[Vehicle, CommandHandler]:
+    v = copy.deepcopy(healthy_vehicle) if healthy_vehicle is not None else Vehicle(table1(), ParamStore(all_params()))
+    v.on_battery(BatteryState(12.0, 1.0, battery, max(v.time_us, 0)))
     return v, CommandHandler(v, StreamScheduler())
 
 
 def cmd(c: int, *p: float) -> Command:
     p = tuple(p) + (NAN,) * (7 - len(p))
     return Command(c, p, (245, 190))
+
+
+def texts(out) -> list[str]:
+    return [e.text for e in out.events]
 
 
 @pytest.mark.parametrize("command,result,needle", [
@@ -49,47 +58,48 @@ def cmd(c: int, *p: float) -> Command:
     (cmd(m.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, NAN, 8.0, 400.0), m.MAV_RESULT_DENIED, "not valid"),
     (cmd(m.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 95.0, 8.0, 400.0), m.MAV_RESULT_DENIED, "not valid"),
 ])
-def test_command_results_and_reasons(command, result, needle):
-    v, h = _vehicle()
+def test_command_results_and_reasons(healthy, command, result, needle):
+    v, h = _vehicle(healthy)
     out = h.handle(command, 0.0)
     assert out.result == result and needle in out.reason
     if result != m.MAV_RESULT_ACCEPTED:  # every refusal becomes a STATUSTEXT, nothing changes state
-        assert any(needle in t for _, t in v.statustexts)
-        assert not v.commander.armed and v.commander.mode is Mode.IDLE
+        assert any(needle in t for t in texts(out))
+        s = v.snapshot()
+        assert not s.armed and s.mode is Mode.IDLE
 
 
-def test_arming_refusals_name_the_failed_checks():
-    v, h = _vehicle(battery=0.1)
+def test_arming_refusals_name_the_failed_checks(healthy):
+    v, h = _vehicle(healthy, battery=0.1)
     out = h.handle(cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 1.0), 0.0)
     assert out.result == m.MAV_RESULT_TEMPORARILY_REJECTED and "battery low" in out.reason
-    v2, h2 = _vehicle(healthy=False)
+    v2, h2 = _vehicle(None)
     out = h2.handle(cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 1.0), 0.0)
     assert out.result == m.MAV_RESULT_TEMPORARILY_REJECTED and "no sensor data" in out.reason
     # force (param2 = 21196) arms despite the checks
     out = h.handle(cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 21196), 0.0)
-    assert out.result == m.MAV_RESULT_ACCEPTED and v.commander.armed
+    assert out.result == m.MAV_RESULT_ACCEPTED and v.snapshot().armed
 
 
-def test_a_repeated_command_is_answered_again_but_executed_once():
+def test_a_repeated_command_is_answered_again_but_executed_once(healthy):
     # GIVEN an armed vehicle
-    v, h = _vehicle()
+    v, h = _vehicle(healthy)
     assert h.handle(cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 1.0), 0.0).result == m.MAV_RESULT_ACCEPTED
     take = cmd(m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 1.0)
     # WHEN the same takeoff arrives twice within the window (an ACK was lost) and once more much later
     a = h.handle(take, 10.0)
-    v.commander.events.clear()
     b = h.handle(take, 10.4)
     # THEN both get the same ACK, the second is flagged a duplicate and did nothing
     assert a.result == b.result == m.MAV_RESULT_ACCEPTED and b.duplicate and not a.duplicate
-    assert v.commander.events == [] and h.counts["duplicates"] == 1
+    assert any("-> takeoff" in t for t in texts(a)) and b.events == () and h.counts["duplicates"] == 1
     c = h.handle(take, 12.0)
     assert not c.duplicate
 
 
-def test_commands_with_nan_where_optional_use_defaults():
+def test_commands_with_nan_where_optional_use_defaults(healthy):
     # NAV_TAKEOFF with NaN altitude (PX4 identity) flies to MIS_TAKEOFF_ALT
-    v, h = _vehicle()
+    v, h = _vehicle(healthy)
     h.handle(cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 1.0), 0.0)
-    v.params.set("MIS_TAKEOFF_ALT", 1.7)
-    assert h.handle(cmd(m.MAV_CMD_NAV_TAKEOFF), 0.0).result == m.MAV_RESULT_ACCEPTED
-    assert v.commander.mode is Mode.TAKEOFF and v.commander._target_h == pytest.approx(1.7)
+    v.set_param("MIS_TAKEOFF_ALT", 1.7)
+    out = h.handle(cmd(m.MAV_CMD_NAV_TAKEOFF), 0.0)
+    assert out.result == m.MAV_RESULT_ACCEPTED
+    assert v.snapshot().mode is Mode.TAKEOFF and any("takeoff to 1.7 m" in t for t in texts(out))

@@ -2,12 +2,17 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
-
 import pytest
 
-from autopilot.commander.failsafe import FAILSAFE_PARAMS, Action, FailsafeInputs, FailsafeMonitor
+from autopilot.commander.failsafe import FAILSAFE_PARAMS, FailsafeMonitor
+from autopilot.core.topics import FailsafeAction as Action
+from autopilot.core.topics import FailsafeInputs
 from autopilot.commander.params import PARAMS as COMMANDER_PARAMS
+
+
+def replace(i: FailsafeInputs, **change) -> FailsafeInputs:
+    return i._replace(**change)
+
 
 DEFAULTS = {d.name: d.default for d in FAILSAFE_PARAMS + COMMANDER_PARAMS}
 FLYING = FailsafeInputs(t_s=0.0, armed=True, airborne=True, position_ok=True, estimator_ok=True, gcs_age_s=0.5,
@@ -27,10 +32,10 @@ def test_gcs_loss_acts_at_the_threshold_with_the_configured_action(dll_act, expe
     m = monitor(NAV_DLL_ACT=dll_act, COM_DL_LOSS_T=5.0)
     assert m.update(replace(FLYING, gcs_age_s=4.99)).action is Action.NONE
     d = m.update(replace(FLYING, gcs_age_s=5.0))
-    assert d.action is expected and d.events == ["failsafe: GCS link lost"]
+    assert d.action is expected and d.events == ("failsafe: GCS link lost",)
     # regained: cleared, with an event
     d = m.update(replace(FLYING, gcs_age_s=0.2))
-    assert d.action is Action.NONE and d.events == ["failsafe cleared: GCS link lost"]
+    assert d.action is Action.NONE and d.events == ("failsafe cleared: GCS link lost",)
 
 
 def test_a_gcs_that_never_connected_triggers_nothing():
@@ -97,4 +102,4 @@ def test_most_severe_wins():
 def test_on_the_ground_only_the_battery_warns():
     ground = replace(FLYING, airborne=False, gcs_age_s=60.0, position_ok=False, battery_remaining=0.1)
     d = monitor(NAV_DLL_ACT=3).update(ground)
-    assert d.action is Action.WARN and d.reasons == ["battery critical"]
+    assert d.action is Action.WARN and d.reasons == ("battery critical",)

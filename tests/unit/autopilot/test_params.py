@@ -10,7 +10,8 @@ from pymavlink.dialects.v20 import common as m
 from autopilot.control.model import table1
 from autopilot.core.params import INT32, ParamDef, ParamError, ParamStore
 from autopilot.mavlink.param_protocol import ParamProtocol
-from autopilot.vehicle import Vehicle, vehicle_params
+from autopilot.parameters import all_params as vehicle_params
+from autopilot.vehicle import Vehicle
 
 
 def test_every_declared_parameter_is_valid_and_unique():
@@ -80,14 +81,12 @@ def test_refused_param_set_echoes_the_old_value_with_a_reason(proto, name, value
     assert v.params[name] == old
 
 
-def test_accepted_param_set_is_echoed_and_rebuilds_the_controller(proto):
+def test_accepted_param_set_is_echoed_and_applied_to_the_controller(proto):
     v, p = proto
-    before = v.fc
     msgs, why = p.set(_set("ATT_OMEGA_N", 7.0))
-    assert why == "" and msgs[0].param_value == pytest.approx(7.0)
-    assert v.fc is not before and v.fc.attitude.gains.omega_n == 7.0
+    assert why == "" and msgs[0].param_value == pytest.approx(7.0) and v.params["ATT_OMEGA_N"] == 7.0
     msgs, why = p.set(_set("ATT_CTRL", 3.0, m.MAV_PARAM_TYPE_INT32))
-    assert why == "" and v.fc.attitude.name == "cascade"
+    assert why == "" and v.snapshot().controller == "cascade"
 
 
 def test_unknown_name_and_index_reads(proto):

@@ -252,22 +252,6 @@ def test_stationary_gauss_markov_keeps_variance_and_decorrelates():
     assert np.corrcoef(x0, x)[0, 1] == pytest.approx(math.exp(-300 * dt / tau), rel=0.10)
 
 
-def test_disabled_gps_delivers_nothing_until_reenabled():
-    # GIVEN a GPS whose receiver is switched off
-    gps = Gps(GpsNoise.zero(), LAT0, LON0, ALT0, np.random.default_rng(16))
-    gps.update(0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))  # a fix in flight when it fails
-    gps.enabled = False
-    # WHEN it is stepped for 1 s
-    out = [gps.update(t, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)) for t in range(1000, 1_000_001, 1000)]
-    # THEN nothing comes out, not even the fix that was in flight
-    assert all(f is None for f in out)
-    # AND once re-enabled the first fix is a fresh sample, delivered latency later
-    gps.enabled = True
-    zero = (0.0, 0.0, 0.0)
-    back = [f for t in range(1_001_000, 1_200_000, 1000) if (f := gps.update(t, zero, zero))]
-    assert [(f.sample_time_us, f.time_us) for f in back] == [(1_001_000, 1_121_000)]
-
-
 @pytest.mark.parametrize("block", [1, 7, 4096])
 def test_normal_stream_hands_out_exactly_the_sequence_of_single_draws(block):
     # GIVEN two generators with one seed: one read in blocks through NormalStream, one a call at a time

@@ -1,0 +1,52 @@
+"""Every parameter of the autopilot, in the order it is served over MAVLink. Each one is declared once, in the
+module that uses it; ``docs/parameters.md`` is generated from this list (``python -m autopilot.parameters``), and
+``tests/unit/autopilot/test_param_docs.py`` fails when the file is stale."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from autopilot.commander import params as commander_params
+from autopilot.commander.failsafe import FAILSAFE_PARAMS
+from autopilot.control import params as control_params
+from autopilot.control import registry
+from autopilot.core.params import ParamDef
+from autopilot.mavlink.identity import PARAMS as LINK_PARAMS
+
+DOC_PATH = Path(__file__).resolve().parents[1] / "docs" / "parameters.md"
+GROUPS = (("Attitude controller selection", "autopilot/control/registry.py", registry.PARAMS),
+          ("Flight-control gains", "autopilot/control/params.py", control_params.PARAMS),
+          ("Commander: takeoff, landing, arming", "autopilot/commander/params.py", commander_params.PARAMS),
+          ("Failsafes", "autopilot/commander/failsafe.py", FAILSAFE_PARAMS),
+          ("MAVLink identity", "autopilot/mavlink/identity.py", LINK_PARAMS))
+
+
+def all_params() -> list[ParamDef]:
+    return [d for _, _, defs in GROUPS for d in defs]
+
+
+def _num(v: float) -> str:
+    return f"{v:g}"
+
+
+def markdown() -> str:
+    """docs/parameters.md: one table per declaring module."""
+    lines = ["# Parameters", "",
+             "Generated from the parameter declarations by `python -m autopilot.parameters`; do not edit by hand.",
+             "Served over the MAVLink parameter protocol (REAL32, or INT32 sent C-cast as a float), persisted in",
+             "the parameters file, validated on every set (range, integer, stability rules). \"in flight: no\" means",
+             "the value can only be changed while disarmed.", ""]
+    for title, where, defs in GROUPS:
+        lines += [f"## {title}", "", f"Declared in `{where}`.", "",
+                  "| name | default | min | max | unit | type | in flight | description |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for d in defs:
+            lines.append(f"| `{d.name}` | {_num(d.default)} | {_num(d.min)} | {_num(d.max)} | {d.unit} | {d.type} | "
+                         f"{'yes' if d.in_flight else 'no'} | {d.description.replace('|', '/')} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    DOC_PATH.write_text(markdown())
+    print(f"wrote {DOC_PATH} ({len(all_params())} parameters)", file=sys.stderr)
