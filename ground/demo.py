@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ground.logs import read_csv
+from trirotor_sitl.logs import read_csv
 from ground.takeoff_hover_land import fly, plot
 
 
@@ -45,7 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     log_dir = out / "log"
-    cmd = [sys.executable, "-m", "ground.sitl", "--log-dir", str(log_dir), "--speed-factor", str(a.speed_factor),
+    cmd = [sys.executable, "-m", "trirotor_sitl.launcher",
+           "--log-dir", str(log_dir), "--speed-factor", str(a.speed_factor),
            "--seed", str(a.seed), "--param", f"MAV_IDENTITY={1 if a.identity == 'PX4' else 0}", "--quiet",
            "--params-file", str(out / "params.json")]
     print(f"starting the SITL: {' '.join(cmd[1:])}", flush=True)

@@ -9,14 +9,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from simulator.core import SensorConfig, SimCore  # noqa: E402
-from simulator.environment import Environment, Wind  # noqa: E402
+from simulator.core import SensorConfig, SimCore
+from simulator.environment import Environment, Wind
 
 BUDGET_US = 100.0  # goal: ≤ 100 µs of physics per 4 ms of simulated time (10 % of a 250 Hz real-time loop)
 

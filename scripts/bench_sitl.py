@@ -22,8 +22,6 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-
 
 def run_pair(duration: float, realtime: bool, cpus: tuple[int, int] | None) -> dict:
     port = random.randint(20000, 40000)
@@ -40,10 +38,10 @@ def run_pair(duration: float, realtime: bool, cpus: tuple[int, int] | None) -> d
         if cpus is not None:
             ap += ["--cpu", str(cpus[0])]
             sim += ["--cpu", str(cpus[1])]
-        pa = subprocess.Popen(ap, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        pa = subprocess.Popen(ap, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         time.sleep(0.5)
         t0 = time.monotonic()
-        subprocess.run(sim, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True,
+        subprocess.run(sim, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True,
                        timeout=600)
         wall = time.monotonic() - t0
         pa.terminate()

@@ -17,10 +17,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from ground.logs import hover_metrics  # noqa: E402
+from trirotor_sitl.logs import hover_metrics
 
 LIMITS = {"alt_mean_err_m": 0.03, "alt_std_m": 0.03, "drift_m": 0.3, "hold_radius_m": 0.3}
 
@@ -35,10 +32,10 @@ def seeds_from(text: str) -> list[int]:
 
 def fly(seed: int, extra: list[str]) -> dict:
     with tempfile.TemporaryDirectory() as d:
-        cmd = [sys.executable, "-m", "ground.sitl", "--speed-factor", "0", "--duration", "26", "--auto-takeoff",
-               "1.0", "--log-dir", d, "--port", str(random.randint(20000, 40000)), "--seed", str(seed), "--quiet",
-               *extra]
-        subprocess.run(cmd, cwd=ROOT, check=True, timeout=300, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        cmd = [sys.executable, "-m", "trirotor_sitl.launcher", "--speed-factor", "0", "--duration", "26",
+               "--auto-takeoff", "1.0", "--log-dir", d, "--port", str(random.randint(20000, 40000)), "--seed",
+               str(seed), "--quiet", *extra]
+        subprocess.run(cmd, check=True, timeout=300, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         return hover_metrics(Path(d))
 
 

@@ -4,11 +4,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from autopilot.control.attitude import CONTROLLERS
-from scripts.closed_loop import Scenario, run
+from autopilot.control.registry import NAMES
+from trirotor_sitl.closed_loop import Scenario, run
 
 
-@pytest.mark.parametrize("controller", CONTROLLERS)
+@pytest.mark.parametrize("controller", NAMES)
 def test_attitude_and_altitude_converge_from_the_papers_initial_condition(controller):
     # GIVEN the paper's initial attitude (−0.01, 0.4, 0.01) rad at h = 0, reference 1 m, no disturbance
     trace = run(Scenario(controller=controller, disturbance="off", duration_s=12.0))

@@ -10,9 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from scripts.closed_loop import Scenario, Trace
-from scripts.metrics import (ATT_BAND_RAD, compute_metrics, hold_steps, integral_abs, ndo_check, settling_time,
-                             steady_mask, wrap_pi)
+from autopilot.control.registry import NAMES
+from trirotor_sitl.closed_loop import Scenario, Trace
+from trirotor_sitl.metrics import (ATT_BAND_RAD, compute_metrics, hold_steps, integral_abs, ndo_check,
+                                   settling_time, steady_mask, wrap_pi)
+from trirotor_sitl.paper.spec import COLORS, LABELS
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DT = 0.002  # [s] the 500 Hz control step of the paper's scenario
@@ -246,6 +248,15 @@ def test_ndo_check_without_disturbance_has_undefined_correlation():
     assert c["rms_d_phi"] == 0.0 and c["rms_err_phi"] == 0.0
 
 
+# --- the controllers flown ------------------------------------------------------------------------------------
+def test_every_registered_controller_has_a_label_and_a_colour():
+    # GIVEN the controllers of the registry, which the reproduction flies
+    # WHEN the report and the figures look up their label and colour
+    # THEN every registered controller has both (a new registry entry needs them in trirotor_sitl/paper/spec.py)
+    assert set(NAMES) <= set(LABELS), sorted(set(NAMES) - set(LABELS))
+    assert set(NAMES) <= set(COLORS), sorted(set(NAMES) - set(COLORS))
+
+
 # --- the script end to end -------------------------------------------------------------------------------------------
 NUMERIC_KEYS = ("rms_e_phi", "rms_e_theta", "rms_e_psi", "rms_h", "os_th_pct", "os_h_pct", "amp_deg", "iae_att",
                 "iae_h", "peak_omega", "peak_alpha_deg", "sat_pct", "max_xy", "mean_roll", "wall_s")
@@ -266,7 +277,7 @@ def test_reproduce_paper_quick(tmp_path):
         assert (tmp_path / name).stat().st_size > 0, name
     # AND metrics.json holds every controller's primary metrics as finite numbers (settling times may be null)
     doc = json.loads((tmp_path / "metrics.json").read_text())
-    for ctrl in ("ndo_pid", "pid", "ndo_bks", "cascade"):
+    for ctrl in NAMES:
         m = doc[ctrl]
         for k in NUMERIC_KEYS:
             assert isinstance(m[k], (int, float)) and math.isfinite(m[k]), (ctrl, k, m[k])

@@ -36,7 +36,8 @@ def start_sitl(tmp_path: Path, *extra: str, speed: float = 1.0) -> Sitl:
     hil, gcs, api = base, base + 1, base + 2
     log_dir = tmp_path / "log"
     tmp_path.mkdir(parents=True, exist_ok=True)
-    cmd = [sys.executable, "-m", "ground.sitl", "--speed-factor", str(speed), "--log-dir", str(log_dir),
+    cmd = [sys.executable, "-m", "trirotor_sitl.launcher",
+           "--speed-factor", str(speed), "--log-dir", str(log_dir),
            "--port", str(hil), "--gcs-port", str(gcs), "--api-port", str(api), "--seed", "2", "--quiet", *extra]
     proc = subprocess.Popen(cmd)
     return Sitl(proc, log_dir, hil, gcs, api, time.monotonic())

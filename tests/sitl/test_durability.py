@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 
-from ground.logs import read_csv
+from trirotor_sitl.logs import read_csv
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 
@@ -43,7 +43,8 @@ def test_kill_9_keeps_everything_but_the_last_second(tmp_path):
 def test_hover_with_10_percent_hil_datagram_loss_in_real_time(tmp_path):
     # GIVEN the free-running real-time link (no lockstep) losing 10 % of HIL datagrams in both directions
     port = random.randrange(20000, 60000, 10)
-    cmd = [sys.executable, "-m", "ground.sitl", "--no-lockstep", "--hil-loss", "0.1", "--duration", "22",
+    cmd = [sys.executable, "-m", "trirotor_sitl.launcher",
+           "--no-lockstep", "--hil-loss", "0.1", "--duration", "22",
            "--auto-takeoff", "1.0", "--log-dir", str(tmp_path), "--port", str(port), "--gcs-port", str(port + 1),
            "--api-port", str(port + 2), "--seed", "5", "--quiet"]
     # WHEN it takes off and hovers

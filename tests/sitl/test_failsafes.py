@@ -47,9 +47,10 @@ def _run(tmp_path, duration: float, *extra: str, speed: float = 0.0):
     import random
     import subprocess
     import sys
-    from ground.logs import read_csv
+    from trirotor_sitl.logs import read_csv
     port = random.randrange(20000, 60000, 10)
-    cmd = [sys.executable, "-m", "ground.sitl", "--speed-factor", str(speed), "--duration", str(duration),
+    cmd = [sys.executable, "-m", "trirotor_sitl.launcher",
+           "--speed-factor", str(speed), "--duration", str(duration),
            "--auto-takeoff", "1.0", "--log-dir", str(tmp_path), "--port", str(port), "--gcs-port", str(port + 1),
            "--api-port", str(port + 2), "--seed", "3", "--quiet", *extra]
     assert subprocess.run(cmd, timeout=300).returncode == 0
@@ -138,7 +139,7 @@ def test_one_motor_out_terminates_within_0_4_s_of_loss_of_control(tmp_path):
     # THEN the flight is terminated within 0.4 s of the loss of control: the true attitude beyond 60° or the true
     # body rate beyond 8 rad/s (the tail-rotor-out yaw spin), whichever comes first
     import numpy as np
-    from ground.logs import euler
+    from trirotor_sitl.logs import euler
     r, p, _ = euler(truth["q_w"], truth["q_x"], truth["q_y"], truth["q_z"])
     rate = np.sqrt(truth["omega_x"] ** 2 + truth["omega_y"] ** 2 + truth["omega_z"] ** 2)
     lost = (np.maximum(np.abs(r), np.abs(p)) > np.radians(60)) | (rate > 8.0)

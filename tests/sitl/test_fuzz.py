@@ -13,7 +13,7 @@ from pymavlink.dialects.v20 import common as m
 
 from tests.sitl.fuzz import Fuzzer
 from tests.sitl.gcs_client import PymavlinkGcs
-from ground.logs import read_csv
+from trirotor_sitl.logs import read_csv
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 N_PER_LINK = 50_000

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ground.takeoff_hover_land import fly
-from ground.logs import read_csv
+from trirotor_sitl.logs import read_csv
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 

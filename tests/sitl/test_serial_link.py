@@ -12,7 +12,7 @@ import tty
 
 import pytest
 
-from ground.logs import read_csv
+from trirotor_sitl.logs import read_csv
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 

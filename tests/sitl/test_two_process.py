@@ -8,14 +8,15 @@ from pathlib import Path
 
 import pytest
 
-from ground.logs import hover_metrics, read_csv
+from trirotor_sitl.logs import hover_metrics, read_csv
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 
 
 def _run_sitl(tmp_path: Path, duration_s: float, extra: list[str] = ()) -> Path:
     port = random.randint(20000, 40000)
-    cmd = [sys.executable, "-m", "ground.sitl", "--speed-factor", "0", "--duration", str(duration_s),
+    cmd = [sys.executable, "-m", "trirotor_sitl.launcher",
+           "--speed-factor", "0", "--duration", str(duration_s),
            "--auto-takeoff", "1.0", "--log-dir", str(tmp_path), "--port", str(port), "--seed", "4", "--quiet",
            *extra]
     r = subprocess.run(cmd, timeout=240)

@@ -7,10 +7,11 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from scripts.metrics import ATT_BAND_RAD, NEVER_SETTLED_MARGIN_S, SPEED_BAND_MPS
-from scripts.paper_spec import (ACCEPT_PITCH_FACTOR_VS_PID, ACCEPT_RMS_H_M, ACCEPT_RMS_RAD, CLAIM1_T_S, CLAIM2_T_S,
-                                CLAIM4_ALPHA_TOL_DEG, CLAIM4_M_TOL_NM, CLAIM4_T_TOL_N, CLAIM_TIME_TOL, CONTROLLERS,
-                                PRIMARY, inf_if_none)
+from autopilot.control.registry import NAMES
+from trirotor_sitl.metrics import ATT_BAND_RAD, NEVER_SETTLED_MARGIN_S, SPEED_BAND_MPS
+from trirotor_sitl.paper.spec import (ACCEPT_PITCH_FACTOR_VS_PID, ACCEPT_RMS_H_M, ACCEPT_RMS_RAD, CLAIM1_T_S,
+                                      CLAIM2_T_S, CLAIM4_ALPHA_TOL_DEG, CLAIM4_M_TOL_NM, CLAIM4_T_TOL_N,
+                                      CLAIM_TIME_TOL, PRIMARY, inf_if_none)
 
 # ---------------------------------------------------------------------------------------------------------------
 # Verdicts (all derived from the measured metrics)
@@ -160,10 +161,10 @@ def losses(ms: dict[str, dict[str, dict[str, Any]]]
             continue
         for k in keys:
             own = inf_if_none(ms[s]["ndo_pid"][k])
-            best_c = min(CONTROLLERS, key=lambda c: inf_if_none(ms[s][c][k]))
+            best_c = min(NAMES, key=lambda c: inf_if_none(ms[s][c][k]))
             best = inf_if_none(ms[s][best_c][k])
             margin = max(WIN_REL_TOL * abs(own if math.isfinite(own) else best), WIN_ABS_TOL[k])
-            beaten_by = [c for c in CONTROLLERS if c != "ndo_pid" and inf_if_none(ms[s][c][k]) < own - margin]
+            beaten_by = [c for c in NAMES if c != "ndo_pid" and inf_if_none(ms[s][c][k]) < own - margin]
             if beaten_by:
                 out.append((s, k, ms[s]["ndo_pid"][k], best_c, ms[s][best_c][k], beaten_by))
     return out

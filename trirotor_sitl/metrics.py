@@ -1,4 +1,4 @@
-"""Metrics of model-and-control.md §5.4 computed from a closed-loop :class:`~scripts.closed_loop.Trace`.
+"""Metrics of model-and-control.md §5.4 computed from a closed-loop :class:`~trirotor_sitl.closed_loop.Trace`.
 
 Pure functions, no side effects: every metric is a vectorised numpy reduction over the trace arrays.
 
@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from scripts.closed_loop import Trace
+from trirotor_sitl.closed_loop import Trace
 
 #: Steady-state window W_ss [s].
 W_SS: tuple[float, float] = (10.0, 30.0)

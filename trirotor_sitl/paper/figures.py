@@ -7,9 +7,9 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from scripts.closed_loop import Trace
-from scripts.metrics import altitude
-from scripts.paper_spec import COLORS, LABELS, PRIMARY
+from trirotor_sitl.closed_loop import Trace
+from trirotor_sitl.metrics import altitude
+from trirotor_sitl.paper.spec import COLORS, LABELS, PRIMARY
 from simulator import airframe as sim_airframe
 from simulator.environment import Environment
 from simulator.trim import hover_trim

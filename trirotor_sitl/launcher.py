@@ -2,7 +2,8 @@
 
 Real time, lockstep, default airframe, light wind, sensor noise on. Ctrl-C / SIGTERM stops both cleanly; if
 either child dies the other is stopped and the exit code says which (10 + the simulator's code, 20 + the
-autopilot's). Spawns ``python -m simulator`` and ``python -m autopilot``; it imports neither.
+autopilot's). Spawns ``python -m simulator`` and ``python -m autopilot``; it imports neither. Run it as
+``trirotor-sitl`` (the console script) or ``python -m trirotor_sitl.launcher``.
 """
 from __future__ import annotations
 

@@ -1,8 +1,11 @@
 """In-process closed loop: the autopilot's flight controller on the simulator core's true state, no sockets.
 
-Used by the tests and by ``scripts/reproduce_paper.py``. It flies on truth (perfect state, as in the paper and
-model-and-control.md §6.6); the two-process SITL is where the estimator flies on noisy sensors.
-Imports both packages, which is allowed here and only here (and in tests): it is neither process.
+Used by the tests and by the paper reproduction (:mod:`trirotor_sitl.paper.reproduce`). It flies on truth
+(perfect state, as in the paper and model-and-control.md §6.6): the estimate the controller gets is the
+plant's state with ``HEALTH_ALL_OK``, zero gyro bias and acceleration, and no geodetic origin; the two-process
+SITL is where the estimator flies on noisy sensors. The controller is built from the registry with every
+parameter at its declared default. Imports both packages, which is allowed in the harness (``trirotor_sitl``)
+and in tests: it is neither process.
 """
 from __future__ import annotations
 
@@ -12,7 +15,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from autopilot.control import model as ap_model
-from autopilot.control.flight import FlightController, FlightSetpoint, VehicleStateEstimate
+from autopilot.control.registry import make_flight_controller
+from autopilot.core.topics import HEALTH_ALL_OK, NAN, ZERO3, FlightSetpoint, VehicleEstimate
 from simulator import airframe as sim_airframe
 from simulator.dynamics import Trirotor
 from simulator.environment import DisturbanceMode, Environment, disturbance_torque_frd
@@ -24,7 +28,7 @@ from simulator.trim import hover_trim
 class Scenario:
     """The paper's §4 scenario (model-and-control.md §5.1) by default."""
 
-    controller: str = "ndo_pid"
+    controller: str = "ndo_pid"  # a name in autopilot.control.registry.NAMES
     disturbance: str = "torque"  # "torque" | "accel" | "off"
     duration_s: float = 30.0
     control_rate_hz: float = 500.0
@@ -59,8 +63,17 @@ class Trace:
     wall_s: float = 0.0
 
 
+def truth_estimate(x: list[float], t_s: float) -> VehicleEstimate:
+    """The estimate the controller flies on in this loop: the plant's true state ``x`` (simulator.dynamics
+    layout: NED position [m], NED velocity [m/s], quaternion FRD → NED, FRD body rate [rad/s]) at time t_s [s]."""
+    return VehicleEstimate(time_us=round(t_s * 1e6), pos_ned=(x[0], x[1], x[2]), vel_ned=(x[3], x[4], x[5]),
+                           q_ned_frd=(x[6], x[7], x[8], x[9]), omega_frd=(x[10], x[11], x[12]),
+                           gyro_bias_frd=ZERO3, accel_ned=ZERO3, origin_lat_deg=NAN, origin_lon_deg=NAN,
+                           origin_alt_m=NAN, health=HEALTH_ALL_OK)
+
+
 def run(sc: Scenario) -> Trace:
-    """Fly one scenario and return its trace."""
+    """Fly one scenario and return its trace (ValueError for a controller name the registry does not know)."""
     env = Environment(ground_contact=False).with_disturbance(DisturbanceMode(sc.disturbance))
     af = sim_airframe.by_name(sc.airframe)
     if sc.plant_tau_motor is not None:
@@ -70,7 +83,7 @@ def run(sc: Scenario) -> Trace:
     plant.reset(pos_ned=(0.0, 0.0, 0.0), q_ned_frd=quat_from_euler(*sc.eta0), rotor_speed=trim.rotor_speed,
                 tilt=trim.tilt)
     plant.on_ground = False
-    fc = FlightController(ap_model.by_name(sc.airframe), sc.controller)
+    fc = make_flight_controller(sc.controller, ap_model.by_name(sc.airframe))
     setpoint = FlightSetpoint(pos_ned=(0.0, 0.0, -sc.h_ref), yaw=0.0, attitude_only=sc.attitude_only)
     n_sub = round(sc.physics_rate_hz / sc.control_rate_hz)
     dt = 1.0 / sc.control_rate_hz
@@ -84,8 +97,7 @@ def run(sc: Scenario) -> Trace:
     for k in range(n):
         t = k * dt
         x = plant.x
-        est = VehicleStateEstimate(pos_ned=(x[0], x[1], x[2]), vel_ned=(x[3], x[4], x[5]),
-                                   q_ned_frd=(x[6], x[7], x[8], x[9]), omega_frd=(x[10], x[11], x[12]))
+        est = truth_estimate(x, t)
         out = fc.update(est, setpoint, dt)
         cmd = plant.clamp_command((*out.rotor_speed_cmd, out.tilt_cmd))
         # the disturbance in the η̈ channel at the sample (for the NDO check): E J⁻¹ d_τ

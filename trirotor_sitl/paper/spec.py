@@ -1,5 +1,10 @@
 """What the paper reproduction flies and the figures it is judged against (model-and-control.md §5–§6), and the
-formatting helpers its report shares. Data and pure helpers only; ``scripts/reproduce_paper.py`` runs it all.
+formatting helpers its report shares. Data and pure helpers only; :mod:`trirotor_sitl.paper.reproduce` runs it
+all.
+
+The controllers flown are every entry of ``autopilot.control.registry.NAMES`` (not repeated here); this module
+only gives each registered name a short label and a plot colour (a test fails if a registered controller has
+none).
 """
 from __future__ import annotations
 
@@ -8,8 +13,9 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-CONTROLLERS: tuple[str, ...] = ("ndo_pid", "pid", "ndo_bks", "cascade")
+#: registry name -> short label for tables and legends
 LABELS: dict[str, str] = {"ndo_pid": "NDO-PID", "pid": "PID", "ndo_bks": "NDO-BKS", "cascade": "PX4-casc"}
+#: registry name -> matplotlib colour
 COLORS: dict[str, str] = {"ndo_pid": "tab:blue", "pid": "tab:red", "ndo_bks": "tab:green", "cascade": "tab:orange"}
 #: scenario set name -> keyword arguments of Scenario (besides the controller)
 SCENARIO_SETS: dict[str, dict[str, Any]] = {

@@ -1,0 +1,10 @@
+"""The harness: code that runs the simulator and the autopilot together (the one package that may import both).
+
+* :mod:`trirotor_sitl.closed_loop` — the in-process closed loop: the autopilot's flight controller on the
+  simulator core's true state, no sockets.
+* :mod:`trirotor_sitl.metrics` — the paper's metrics (docs/model.md) computed from a closed-loop trace.
+* :mod:`trirotor_sitl.paper` — the paper reproduction (scenario sets, reference figures, claims, figures,
+  report).
+* :mod:`trirotor_sitl.launcher` — the ``trirotor-sitl`` console script: both processes over UDP.
+* :mod:`trirotor_sitl.logs` — readers for the simulator's truth log and the autopilot's flight log.
+"""

@@ -1,0 +1,112 @@
+"""The whole SITL in one process, without sockets or a clock (PX4 calls its version SIH): the simulator core and the
+full autopilot vehicle (estimator, commander, failsafes, flight controller), joined through the real HIL byte
+codecs of both sides, so every cycle crosses the same MAVLink contract as the two-process SITL.
+
+Per 4 ms step, in the two-process order: the simulator frames HIL_SENSOR (and HIL_GPS, BATTERY_STATUS when due),
+the autopilot decodes HIL_SENSOR and runs its cycle, answers HIL_ACTUATOR_CONTROLS, then reads the GPS and battery
+messages stamped at this step; the simulator decodes the answer and advances the physics. The autopilot never
+sees truth; ``core.truth()`` is there for tests and metrics.
+"""
+from __future__ import annotations
+
+from typing import Mapping
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+import mavwire
+from autopilot.commander.script import FlightScript
+from autopilot.control.model import by_name as model_by_name
+from autopilot.core.params import ParamStore
+from autopilot.core.topics import Event, StepResult, VehicleInputs
+from autopilot.mavlink.hil_codec import RECEIVED as AP_RECEIVED
+from autopilot.mavlink.hil_codec import HilDecoder, encode_actuators
+from autopilot.parameters import all_params
+from autopilot.vehicle import Vehicle
+from simulator.airframe import by_name as airframe_by_name
+from simulator.core import SensorConfig, SimCore
+from simulator.environment import Environment
+from simulator.hil import RECEIVED as SIM_RECEIVED
+from simulator.hil import SensorEncoder, decode_actuators, encode_battery, encode_gps
+
+STEP_US = 4000  # [µs] one HIL_SENSOR period (250 Hz)
+BATTERY_EVERY = 125  # steps between BATTERY_STATUS (2 Hz), as the simulator process sends it
+
+
+class InProcessSitl:
+    """One vehicle: ``step()`` advances 4 ms; ``events`` collects what the vehicle told people."""
+
+    def __init__(self, seed: int = 0, airframe: str = "table1", env: Environment | None = None,
+                 sensors: SensorConfig | None = None, params: Mapping[str, float] | None = None,
+                 script: FlightScript | None = None, battery_soc: float = 1.0) -> None:
+        self.core = SimCore(airframe_by_name(airframe), env, seed=seed, sensors=sensors)
+        self.core.set_battery_soc(battery_soc)
+        self.model = model_by_name(airframe)
+        store = ParamStore(all_params())
+        for name, value in (params or {}).items():
+            store.set(name, value)
+        self.vehicle = Vehicle(self.model, store, script)
+        self._sim_writer = mavwire.Writer(1, 200)
+        self._ap_writer = mavwire.Writer(1, 1)
+        self._encoder = SensorEncoder(self._sim_writer)
+        self._ap_reader = mavwire.Reader(AP_RECEIVED)
+        self._sim_reader = mavwire.Reader(SIM_RECEIVED)
+        self._decoder = HilDecoder()
+        self._frame = self.core.sample_sensors()
+        self._cmd = (0.0, 0.0, 0.0, 0.0)
+        self._k = 0
+        self.events: list[Event] = []
+        self.last: StepResult | None = None
+
+    @property
+    def time_us(self) -> int:
+        return self.core.time_us
+
+    def step(self) -> StepResult | None:
+        """One exchange and 4 ms of physics; the vehicle's StepResult (None if HIL_SENSOR was not decoded)."""
+        core, frame = self.core, self._frame
+        sensor = self._encoder.encode(frame)
+        extra = [encode_gps(frame, self._sim_writer)]
+        if self._k % BATTERY_EVERY == 0:
+            extra.append(encode_battery(core.battery, self._sim_writer))
+        result = None
+        for m in self._ap_reader.parse(sensor) or ():
+            status, imu, mag, baro = self._decoder.sensor(m)
+            if status in ("ok", "reset"):
+                v = self.vehicle
+                dt_s = (imu.time_us - v.time_us) * 1e-6 if v.time_us >= 0 else STEP_US * 1e-6
+                result = v.step(VehicleInputs(imu, mag, baro, dt_s, None))
+                self.events.extend(result.events)
+                reply = encode_actuators(result.actuators, True, self.model, self._ap_writer)
+                for a in self._sim_reader.parse(reply) or ():
+                    if a.get_msgId() == mavlink2.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS:
+                        _, self._cmd = decode_actuators(a, core.airframe)
+        for data in extra:
+            if data is None:
+                continue
+            for m in self._ap_reader.parse(data) or ():
+                mid = m.get_msgId()
+                if mid == mavlink2.MAVLINK_MSG_ID_HIL_GPS:
+                    s = self._decoder.gps(m, max(self.vehicle.time_us, 0))
+                    if s is not None:
+                        self.events.extend(self.vehicle.on_gps(s))
+                elif mid == mavlink2.MAVLINK_MSG_ID_BATTERY_STATUS:
+                    b = self._decoder.battery(m, max(self.vehicle.time_us, 0))
+                    if b is not None:
+                        self.vehicle.on_battery(b)
+        self._frame = core.step(self._cmd, STEP_US)
+        self._k += 1
+        self.last = result
+        return result
+
+    def run(self, seconds: float) -> None:
+        """Advance ``seconds`` of simulated time."""
+        for _ in range(round(seconds * 1e6 / STEP_US)):
+            self.step()
+
+    def run_until(self, predicate, timeout_s: float) -> bool:
+        """Step until ``predicate(self)`` holds (True) or timeout_s of simulated time passed (False)."""
+        for _ in range(round(timeout_s * 1e6 / STEP_US)):
+            self.step()
+            if predicate(self):
+                return True
+        return False
