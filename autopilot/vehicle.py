@@ -32,7 +32,7 @@ from autopilot.core.topics import (ActuatorCommand, BatteryState, CommandResult,
                                    VehicleInputs, VehicleSnapshot)
 from autopilot.estimation import EstimatorParams
 from autopilot.estimation.geomag import declination_deg
-from autopilot.estimation.position import FlatEarth
+from autopilot.core.geo import FlatEarth
 from autopilot.estimation.registry import make_estimator
 
 FAILSAFE_DECIMATION = 5  # failsafe monitor every 5th 250 Hz control step (50 Hz): +20 ms worst-case latency

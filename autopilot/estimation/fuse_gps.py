@@ -25,7 +25,7 @@ from autopilot.core.rotation import Vec3, clamp_abs
 from autopilot.core.topics import GpsSample
 from autopilot.estimation.core import ZERO3, EstimatorCore
 from autopilot.estimation.health import fresh
-from autopilot.estimation.position import FlatEarth
+from autopilot.core.geo import FlatEarth
 
 
 class GpsFusion:

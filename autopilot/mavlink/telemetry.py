@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 from autopilot.core.rotation import euler_from_quat
 from autopilot.core.topics import Mode, VehicleSnapshot
-from autopilot.estimation.position import FlatEarth
+from autopilot.core.geo import FlatEarth
 from autopilot.mavlink.identity import custom_mode
 
 

@@ -8,7 +8,7 @@ import pytest
 
 from autopilot.core.topics import GpsSample
 from autopilot.estimation.fuse_gps import GpsFusion
-from autopilot.estimation.position import FlatEarth
+from autopilot.core.geo import FlatEarth
 from tests.unit.autopilot.estimation.support import IMU_DT_US, make_core
 
 ORIGIN = FlatEarth(47.0, 8.0)

@@ -5,7 +5,8 @@ import math
 
 import pytest
 
-from autopilot.estimation.position import FlatEarth, PositionFilter
+from autopilot.core.geo import FlatEarth
+from autopilot.estimation.position import PositionFilter
 
 DT_US = 4000
 
