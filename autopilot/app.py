@@ -38,6 +38,7 @@ from autopilot.mavlink.param_protocol import ParamProtocol
 from autopilot.mavlink.peer import PeerLock
 from autopilot.mavlink.signing import SignatureVerifier
 from autopilot.mavlink.statustext import StatusTextEncoder
+from autopilot.paramfile import ParamFile
 from autopilot.parameters import all_params
 from autopilot.vehicle import Vehicle
 from mavwire import FrameParser, open_transport
@@ -68,15 +69,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _load_params(args: argparse.Namespace) -> ParamStore:
+    """Declared defaults, then the parameter file (persisted), then --param overrides (this run only)."""
     params = ParamStore(all_params())
-    for pr in params.load(Path(args.params_file)) if args.params_file else []:
+    pfile = ParamFile(params, Path(args.params_file)) if args.params_file else None
+    for pr in pfile.load() if pfile is not None else []:
         log.warning("%s", pr)
+    if pfile is not None:
+        log.info("parameters: %d loaded from %s", len(pfile.persisted), args.params_file)
     for item in args.param:
         name, _, value = item.partition("=")
         try:
             params.set(name.strip(), float(value))
         except (ParamError, ValueError) as e:
             raise SystemExit(f"--param {item}: {e}") from None
+    if args.param:
+        log.info("parameters: %s set for this run only (not persisted)", ", ".join(args.param))
+    if pfile is not None:
+        params.on_change(pfile.persist)  # from now on every accepted PARAM_SET is persisted
     return params
 
 

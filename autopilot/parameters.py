@@ -1,10 +1,7 @@
 """Every parameter of the autopilot, in the order it is served over MAVLink. Each one is declared once, in the
-module that uses it; ``docs/parameters.md`` is generated from this list (``python -m autopilot.parameters``), and
+module that uses it; ``docs/parameters.md`` is generated from this list (``python scripts/gen_param_docs.py``), and
 ``tests/unit/autopilot/test_param_docs.py`` fails when the file is stale."""
 from __future__ import annotations
-
-import sys
-from pathlib import Path
 
 from autopilot.commander import params as commander_params
 from autopilot.commander.failsafe import FAILSAFE_PARAMS
@@ -13,7 +10,6 @@ from autopilot.control import registry
 from autopilot.core.params import ParamDef
 from autopilot.mavlink.identity import PARAMS as LINK_PARAMS
 
-DOC_PATH = Path(__file__).resolve().parents[1] / "docs" / "parameters.md"
 GROUPS = (("Attitude controller selection", "autopilot/control/registry.py", registry.PARAMS),
           ("Flight-control gains", "autopilot/control/params.py", control_params.PARAMS),
           ("Commander: takeoff, landing, arming", "autopilot/commander/params.py", commander_params.PARAMS),
@@ -32,7 +28,7 @@ def _num(v: float) -> str:
 def markdown() -> str:
     """docs/parameters.md: one table per declaring module."""
     lines = ["# Parameters", "",
-             "Generated from the parameter declarations by `python -m autopilot.parameters`; do not edit by hand.",
+             "Generated from the parameter declarations by `python scripts/gen_param_docs.py`; do not edit by hand.",
              "Served over the MAVLink parameter protocol (REAL32, or INT32 sent C-cast as a float), persisted in",
              "the parameters file, validated on every set (range, integer, stability rules). \"in flight: no\" means",
              "the value can only be changed while disarmed.", ""]
@@ -46,7 +42,3 @@ def markdown() -> str:
         lines.append("")
     return "\n".join(lines)
 
-
-if __name__ == "__main__":
-    DOC_PATH.write_text(markdown())
-    print(f"wrote {DOC_PATH} ({len(all_params())} parameters)", file=sys.stderr)

@@ -7,13 +7,16 @@ on one core and on two cores, side by side (performance-notes.md: cross-core wak
 ``--realtime``: free-running at 250 Hz for 60 s: sensor-to-actuator latency p50/p99 and deadline misses.
 ``--json``: the last line is a JSON object with at least ``real_time_factor`` (the median over ``--repeats`` runs
 of the launcher's default placement, both processes on one core).
+``--against DIR``: also run the code checked out in DIR (e.g. ``git worktree add /tmp/old <commit>``), interleaved
+with this code on one core, and print both side by side with their ratio (the host's speed drifts between runs).
 
-    python scripts/bench_sitl.py [--json] [--realtime] [--duration S]
+    python scripts/bench_sitl.py [--json] [--realtime] [--duration S] [--against DIR]
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import random
 import statistics
 import subprocess
@@ -23,8 +26,10 @@ import time
 from pathlib import Path
 
 
-def run_pair(duration: float, realtime: bool, cpus: tuple[int, int] | None) -> dict:
+def run_pair(duration: float, realtime: bool, cpus: tuple[int, int] | None, tree: Path | None = None) -> dict:
+    """One two-process run; ``tree``: run the code checked out there instead of this one."""
     port = random.randint(20000, 40000)
+    env = dict(os.environ, PYTHONPATH=str(tree)) if tree is not None else None
     with tempfile.TemporaryDirectory() as d:
         ap_stats, sim_stats = Path(d) / "ap.json", Path(d) / "sim.json"
         ap = [sys.executable, "-m", "autopilot", "--sim", f"udpin:127.0.0.1:{port}", "--auto-takeoff", "1.0",
@@ -38,11 +43,11 @@ def run_pair(duration: float, realtime: bool, cpus: tuple[int, int] | None) -> d
         if cpus is not None:
             ap += ["--cpu", str(cpus[0])]
             sim += ["--cpu", str(cpus[1])]
-        pa = subprocess.Popen(ap, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        pa = subprocess.Popen(ap, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, cwd=tree)
         time.sleep(0.5)
         t0 = time.monotonic()
         subprocess.run(sim, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True,
-                       timeout=600)
+                       timeout=600, env=env, cwd=tree)
         wall = time.monotonic() - t0
         pa.terminate()
         pa.wait(timeout=10)
@@ -61,7 +66,10 @@ def main() -> int:
     p.add_argument("--realtime", action="store_true")
     p.add_argument("--duration", type=float, default=None)
     p.add_argument("--repeats", type=int, default=3, help="lockstep runs per placement")
+    p.add_argument("--against", type=Path, default=None, help="another checkout to compare with (one core)")
     args = p.parse_args()
+    if args.against is not None:
+        return compare(args)
     if args.realtime:
         dur = args.duration or 60.0
         r = run_pair(dur, True, (0, 0))  # the launcher's default placement
@@ -107,6 +115,28 @@ def main() -> int:
                "by_placement": out_runs}
     if args.json:
         print(json.dumps(out))
+    return 0
+
+
+def compare(args: argparse.Namespace) -> int:
+    """This code against ``--against``, interleaved, both processes on one core: real-time factor side by side."""
+    dur = args.duration or 30.0
+    trees = {"this code": None, str(args.against): args.against.resolve()}
+    rtf: dict[str, list[float]] = {k: [] for k in trees}
+    loop: dict[str, list[float]] = {k: [] for k in trees}
+    for _ in range(args.repeats):
+        for name, tree in trees.items():
+            r = run_pair(dur, False, (0, 0), tree)
+            rtf[name].append(r["sim"].get("real_time_factor") or 0.0)
+            loop[name].append(r["ap"]["loop_p50_us"] or 0.0)
+    print(f"lockstep, {dur:.0f} s simulated, one core, {args.repeats} interleaved runs each")
+    for name in trees:
+        print(f"{name:<40} RTF median {statistics.median(rtf[name]):6.1f}x (runs {', '.join(f'{v:.1f}' for v in rtf[name])})"
+              f"  autopilot loop p50 {statistics.median(loop[name]):6.1f} µs")
+    a, b = (statistics.median(v) for v in rtf.values())
+    print(f"ratio this / other: {a / b:.2f}")
+    if args.json:
+        print(json.dumps({"mode": "compare", "real_time_factor": a, "other_real_time_factor": b, "ratio": a / b}))
     return 0
 
 

@@ -2,6 +2,8 @@
 
 * :mod:`trirotor_sitl.closed_loop` — the in-process closed loop: the autopilot's flight controller on the
   simulator core's true state, no sockets.
+* :mod:`trirotor_sitl.inprocess` — the whole SITL in one process (simulator core + the full autopilot vehicle,
+  joined through the real HIL byte codecs, no sockets, no clock; PX4 calls its version SIH).
 * :mod:`trirotor_sitl.metrics` — the paper's metrics (docs/model.md) computed from a closed-loop trace.
 * :mod:`trirotor_sitl.paper` — the paper reproduction (scenario sets, reference figures, claims, figures,
   report).

@@ -1,16 +1,13 @@
 """Parameters: declared once (name ≤ 16 chars, default, min, max, unit, description), validated on set,
 persisted to a JSON file, served over the MAVLink parameter protocol. A name is never reused or renamed.
 
-Pure except :meth:`ParamStore.save` / :meth:`ParamStore.load`, which take a path from the caller.
+Pure: persistence is the I/O shell's (``autopilot/paramfile.py``), which listens to changes.
 """
 from __future__ import annotations
 
-import json
 import logging
 import math
-import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Callable
 
 log = logging.getLogger(__name__)
@@ -54,7 +51,6 @@ class ParamStore:
         self.order = names
         self.values = {d.name: float(d.default) for d in defs}
         self._listeners: list[Callable[[str, float], None]] = []
-        self.path: Path | None = None
 
     def __len__(self) -> int:
         return len(self.order)
@@ -89,34 +85,16 @@ class ParamStore:
             self.values[name] = v
             for fn in self._listeners:
                 fn(name, v)
-            if self.path is not None:
-                self.save(self.path)
         return v
 
-    # ------------------------------------------------------------------ persistence (I/O at the caller's path)
-    def save(self, path: Path) -> None:
-        """Write the non-default values atomically (write a temp file, fsync, rename)."""
-        data = {n: v for n, v in self.values.items() if v != self.defs[n].default}
-        tmp = Path(str(path) + ".tmp")
-        with open(tmp, "w") as f:
-            json.dump(data, f, indent=1, sort_keys=True)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-
-    def load(self, path: Path) -> list[str]:
-        """Load saved values; unknown names and invalid values are skipped and reported (never fatal)."""
-        self.path = path
+    def load_values(self, data: dict, source: str) -> tuple[dict[str, float], list[str]]:
+        """Take stored values (a name → value mapping read by the caller): (the values taken, the problems).
+        Unknown names and invalid values are skipped and reported, never fatal. No listener is told (start-up)."""
+        taken: dict[str, float] = {}
         problems: list[str] = []
-        if not path.exists():
-            return problems
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, ValueError) as e:
-            return [f"{path}: unreadable ({e}); defaults used"]
         for name, v in data.items():
             try:
-                self.values[name] = self.check(name, v)
+                taken[name] = self.values[name] = self.check(name, v)
             except ParamError as e:
-                problems.append(f"{path}: {e}; default kept")
-        return problems
+                problems.append(f"{source}: {e}; default kept")
+        return taken, problems

@@ -10,6 +10,7 @@ from pymavlink.dialects.v20 import common as m
 from autopilot.control.model import table1
 from autopilot.core.params import INT32, ParamDef, ParamError, ParamStore
 from autopilot.mavlink.param_protocol import ParamProtocol
+from autopilot.paramfile import ParamFile
 from autopilot.parameters import all_params as vehicle_params
 from autopilot.vehicle import Vehicle
 
@@ -32,9 +33,19 @@ def test_bad_declarations_are_refused():
         ParamStore([ParamDef("X", 1, 0, 2, "", "x"), ParamDef("X", 1, 0, 2, "", "x")])
 
 
+def _filed(path, *defs: ParamDef) -> tuple[ParamStore, ParamFile, list[str]]:
+    store = ParamStore(list(defs))
+    pf = ParamFile(store, path)
+    problems = pf.load()
+    store.on_change(pf.persist)
+    return store, pf, problems
+
+
+KP = ParamDef("ALT_KP", 4.0, 0.1, 50.0, "1/s^2", "kp")
+
+
 def test_set_validates_and_persists_atomically(tmp_path):
-    store = ParamStore([ParamDef("ALT_KP", 4.0, 0.1, 50.0, "1/s^2", "kp"), ParamDef("N", 1, 0, 3, "", "n", INT32)])
-    store.load(tmp_path / "p.json")
+    store, _, _ = _filed(tmp_path / "p.json", KP, ParamDef("N", 1, 0, 3, "", "n", INT32))
     for bad in (math.nan, math.inf, 100.0, -1.0):
         with pytest.raises(ParamError):
             store.set("ALT_KP", bad)
@@ -43,17 +54,35 @@ def test_set_validates_and_persists_atomically(tmp_path):
     assert store["ALT_KP"] == 4.0
     store.set("ALT_KP", 5.0)
     assert json.loads((tmp_path / "p.json").read_text()) == {"ALT_KP": 5.0}
-    again = ParamStore([ParamDef("ALT_KP", 4.0, 0.1, 50.0, "1/s^2", "kp")])
-    assert again.load(tmp_path / "p.json") == [] and again["ALT_KP"] == 5.0
+    again, _, problems = _filed(tmp_path / "p.json", KP)
+    assert problems == [] and again["ALT_KP"] == 5.0
+    # back to the default: the file no longer holds it
+    again.set("ALT_KP", 4.0)
+    assert json.loads((tmp_path / "p.json").read_text()) == {}
+
+
+def test_a_run_only_override_is_never_persisted(tmp_path):
+    # GIVEN a persisted value and an override applied before persistence is wired (the app's order)
+    (tmp_path / "p.json").write_text('{"ALT_KP": 5.0}')
+    store = ParamStore([KP, ParamDef("ALT_KD", 4.0, 0.1, 50.0, "1/s", "kd")])
+    pf = ParamFile(store, tmp_path / "p.json")
+    pf.load()
+    store.set("ALT_KD", 6.0)  # --param ALT_KD=6 for this run
+    store.on_change(pf.persist)
+    # WHEN another parameter is set over MAVLink
+    store.set("ALT_KP", 7.0)
+    # THEN the file holds the MAVLink value, not the override
+    assert json.loads((tmp_path / "p.json").read_text()) == {"ALT_KP": 7.0} and store["ALT_KD"] == 6.0
 
 
 def test_a_corrupt_or_out_of_range_file_never_stops_the_vehicle(tmp_path):
     (tmp_path / "p.json").write_text('{"ALT_KP": 1000, "GONE": 1}')
-    store = ParamStore([ParamDef("ALT_KP", 4.0, 0.1, 50.0, "1/s^2", "kp")])
-    problems = store.load(tmp_path / "p.json")
-    assert len(problems) == 2 and store["ALT_KP"] == 4.0
+    store, pf, problems = _filed(tmp_path / "p.json", KP)
+    assert len(problems) == 2 and store["ALT_KP"] == 4.0 and pf.persisted == {}
     (tmp_path / "p.json").write_text("{not json")
-    assert "unreadable" in store.load(tmp_path / "p.json")[0]
+    assert "unreadable" in ParamFile(store, tmp_path / "p.json").load()[0]
+    (tmp_path / "p.json").write_text("[1, 2]")
+    assert "not a JSON object" in ParamFile(store, tmp_path / "p.json").load()[0]
 
 
 @pytest.fixture

@@ -1,0 +1,98 @@
+"""Architecture boundaries, checked on the source (docs/architecture.md, "Boundaries"):
+
+* the autopilot never imports the simulator or the harness, and the simulator never imports the autopilot or the
+  harness; ``mavwire`` (the shared MAVLink library) imports neither process;
+* pure modules (everything but the listed I/O shells) import no socket, clock, process, thread or terminal module,
+  call no ``open()`` and declare no ``global``.
+
+Each rule is also run against a small bad example, so the checker itself is shown to fail when a rule is broken.
+"""
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+FORBIDDEN_IMPORTS = {
+    "autopilot": {"simulator", "trirotor_sitl", "ground"},
+    "simulator": {"autopilot", "trirotor_sitl", "ground"},
+    "mavwire": {"autopilot", "simulator", "trirotor_sitl", "ground"},
+}
+# the thin I/O shells: the only modules of the three packages allowed to touch sockets, clocks, files, processes
+IO_SHELLS = {
+    "autopilot/__main__.py", "autopilot/app.py", "autopilot/flightlog.py", "autopilot/paramfile.py",
+    "autopilot/mavlink/gcs.py",
+    "simulator/__main__.py", "simulator/app.py", "simulator/link.py", "simulator/truthlog.py",
+    "mavwire/transport.py",
+}
+IMPURE_MODULES = {"socket", "select", "selectors", "time", "datetime", "os", "subprocess", "threading",
+                  "multiprocessing", "termios", "tty", "signal", "asyncio", "shutil", "tempfile"}
+
+
+def _imports(tree: ast.AST) -> set[str]:
+    out: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            out.add(node.module.split(".")[0])
+    return out
+
+
+def crossings(tree: ast.AST, package: str) -> set[str]:
+    """Packages this module imports that its package must not."""
+    return _imports(tree) & FORBIDDEN_IMPORTS[package]
+
+
+def impurities(tree: ast.AST) -> list[str]:
+    """What makes a module impure: I/O or clock imports, open() calls, global statements."""
+    found = sorted(f"import {m}" for m in _imports(tree) & IMPURE_MODULES)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "open":
+            found.append(f"open() at line {node.lineno}")
+        elif isinstance(node, ast.Global):
+            found.append(f"global {', '.join(node.names)} at line {node.lineno}")
+    return found
+
+
+def _sources(package: str) -> list[Path]:
+    return sorted((ROOT / package).rglob("*.py"))
+
+
+@pytest.mark.parametrize("package", sorted(FORBIDDEN_IMPORTS))
+def test_packages_do_not_cross_the_process_boundary(package):
+    bad = {str(p.relative_to(ROOT)): crossings(ast.parse(p.read_text()), package) for p in _sources(package)}
+    assert {k: v for k, v in bad.items() if v} == {}
+
+
+@pytest.mark.parametrize("package", sorted(FORBIDDEN_IMPORTS))
+def test_pure_modules_do_no_io_and_read_no_clock(package):
+    found = {}
+    for p in _sources(package):
+        rel = str(p.relative_to(ROOT))
+        if rel not in IO_SHELLS:
+            what = impurities(ast.parse(p.read_text()))
+            if what:
+                found[rel] = what
+    assert found == {}
+
+
+def test_the_io_shell_list_names_real_files():
+    assert all((ROOT / f).is_file() for f in IO_SHELLS)
+
+
+@pytest.mark.parametrize("source,package", [
+    ("from simulator.core import SimCore", "autopilot"),
+    ("import autopilot.vehicle", "simulator"),
+    ("from trirotor_sitl import inprocess", "autopilot"),
+])
+def test_the_boundary_checker_catches_a_crossing(source, package):
+    assert crossings(ast.parse(source), package)
+
+
+@pytest.mark.parametrize("source", ["import time", "from socket import socket", "x = open('f')",
+                                    "def f():\n    global X\n    X = 1"])
+def test_the_purity_checker_catches_io_clocks_and_globals(source):
+    assert impurities(ast.parse(source))
