@@ -1,6 +1,6 @@
 """MAVLink messages from received chunks, for both processes. Pure: no I/O, no clock.
 
-A datagram is parsed with fresh parser state (garbage costs at most its own datagram, reliability.md §5); a
+A datagram is parsed with fresh parser state (garbage costs at most its own datagram, docs/mavlink.md §9); a
 byte stream with one persistent parser (frames may span reads). With ``fast`` (mavwire specs) a datagram
 made only of clean frames of those types is decoded by :class:`mavwire.codec.Reader` in one pass; any other
 datagram goes to pymavlink's robust parser exactly as without it.

@@ -1,7 +1,7 @@
 """Non-blocking byte transports behind connection strings (I/O): the socket / device code of both processes.
 
 ``recv()`` returns a list of ``(bytes, source)`` chunks: one per datagram on UDP (the caller parses each with
-fresh parser state, reliability.md §5; ``source`` is the sender's ``(host, port)``), one per read on a serial
+fresh parser state, docs/mavlink.md §9; ``source`` is the sender's ``(host, port)``), one per read on a serial
 line (a byte stream: one persistent parser; ``source`` is None). A UDP transport answers its ``peer``: the
 ``udpout`` target from the start, or whoever :meth:`Transport.accept_peer` names (the caller calls it after a
 valid message, so garbage cannot steal the link).

@@ -2,8 +2,9 @@
 """SITL benchmark with both real processes over UDP on 127.0.0.1.
 
 Lockstep mode (default): a 30 s simulated takeoff and hover as fast as possible; prints the real-time factor
-(simulated s per wall s), per-step wall time of each process (p50/p99) and lost HIL exchanges, for both processes
-on one core and on two cores, side by side (performance-notes.md: cross-core wake-ups cost ~100 µs here).
+(simulated s per wall s), per-step wall time of each process (p50/p99) and lost HIL exchanges, for both
+processes on one core and on two cores, side by side (docs/architecture.md §7: cross-core wake-ups
+cost ~100 µs here).
 ``--realtime``: free-running at 250 Hz for 60 s: sensor-to-actuator latency p50/p99 and deadline misses.
 ``--json``: the last line is a JSON object with at least ``real_time_factor`` (the median over ``--repeats`` runs
 of the launcher's default placement, both processes on one core).

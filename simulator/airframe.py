@@ -1,6 +1,6 @@
 """Airframes as data: the paper's Table 1 trirotor and a variant with a realistic torque/thrust ratio.
 
-Geometry (model-and-control.md §2.2, Y configuration, body FRD, hubs in the plane of the CG)::
+Geometry (docs/model.md §2, Y configuration, body FRD, hubs in the plane of the CG)::
 
                  x (forward)
                  ^
@@ -17,8 +17,9 @@ Actuator channel map (0-based, the HIL_ACTUATOR_CONTROLS contract, documented on
 ``controls[0]`` = rotor 1 (tail), ``controls[1]`` = rotor 2 (front-left), ``controls[2]`` = rotor 3 (front-right),
 all in [0, 1]; ``controls[3]`` = tail tilt servo in [-1, 1], mapped linearly onto [-tilt_max, +tilt_max].
 
-Rotor thrust f = k_thrust ω|ω| [N], reaction torque τ = k_torque ω|ω| [N m] (§2.3). With Table 1's constants ω is a
-scaled actuator variable (hover ≈ 12–15 rad/s), not a physical rpm (§1 #3).
+Rotor thrust f = k_thrust ω|ω| [N], reaction torque τ = k_torque ω|ω| [N m] (docs/model.md §3.1). With
+Table 1's constants ω is a scaled actuator variable (hover ≈ 12–15 rad/s), not a physical rpm
+(docs/model.md §8, #3).
 """
 from __future__ import annotations
 
@@ -44,8 +45,8 @@ class Airframe:
     k_thrust: float  # [N s^2/rad^2] K_t
     k_torque: float  # [N m s^2/rad^2] K_τ
     omega_min: float = 0.0  # [rad/s] lowest rotor speed (ESCs spin one way)
-    omega_max: float = 22.0  # [rad/s] §2.6: thrust/weight 2.0 on the Table 1 scale
-    tau_motor_up: float = 0.03  # [s] first-order rotor lag when speeding up (§2.6)
+    omega_max: float = 22.0  # [rad/s] docs/model.md §3.4: thrust/weight 2.0 on the Table 1 scale
+    tau_motor_up: float = 0.03  # [s] first-order rotor lag when speeding up (docs/model.md §3.4)
     tau_motor_down: float = 0.03  # [s] ... when slowing down
     tau_servo: float = 0.02  # [s] tail servo first-order time constant
     servo_rate_max: float = 10.0  # [rad/s] tail servo slew limit (0.105 s / 60°)
@@ -61,7 +62,7 @@ class Airframe:
 
     @property
     def trim_tilt(self) -> float:
-        """Hover tail tilt α* [rad] = atan(c l / (l² + 2c²)) (model-and-control.md §2.7)."""
+        """Hover tail tilt α* [rad] = atan(c l / (l² + 2c²)) (docs/model.md §4)."""
         c, l = self.torque_ratio, self.arm_length
         return math.atan2(c * l, l * l + 2.0 * c * c)
 
@@ -101,7 +102,8 @@ class Airframe:
 
 
 def table1() -> Airframe:
-    """The seed paper's Table 1 airframe (K_t unit corrected to N s²/rad², §1 #2), actuators per §2.6."""
+    """The seed paper's Table 1 airframe (K_t unit corrected to N s²/rad², docs/model.md §8, #2), actuators
+    per docs/model.md §3.4."""
     return Airframe(name="table1", mass=0.81, ixx=0.012, iyy=0.012, izz=0.027, arm_length=0.2995,
                     k_thrust=0.0156, k_torque=0.007).validate()
 

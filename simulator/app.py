@@ -71,7 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stats-file", default="", help="write exchange statistics as JSON here at exit")
     p.add_argument("--lockstep-timeout-ms", type=float, default=20.0)
     p.add_argument("--max-resends", type=int, default=5)
-    p.add_argument("--cpu", type=int, default=-1, help="pin to this CPU (see performance-notes)")
+    p.add_argument("--cpu", type=int, default=-1, help="pin to this CPU (docs/architecture.md §7)")
     return p
 
 

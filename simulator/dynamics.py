@@ -1,6 +1,6 @@
 """6-DOF rigid-body dynamics of the trirotor with rotor lag and tail servo, fixed-step RK4, ground contact.
 
-Model (model-and-control.md §2.4–§2.6, the corrected eq. 03)::
+Model (docs/model.md §3.2–§3.4, the corrected eq. 03)::
 
     f_i = K_t ω_i|ω_i|,  X = f1 cos α,  Y = f1 sin α,  T = X + f2 + f3
     F_frd = (0, Y, −T)

@@ -15,7 +15,7 @@ from simulator.airframe import ConfigError
 from simulator.normals import NormalStream
 from simulator.rotation import Vec3
 
-# ISA troposphere (ICAO Doc 7488; the constants Gazebo's barometer plugin uses, mavlink-sitl.md §6).
+# ISA troposphere (ICAO Doc 7488; the constants Gazebo's barometer plugin uses, docs/model.md §7).
 ISA_T0_K = 288.15  # [K] sea-level temperature
 ISA_P0_PA = 101325.0  # [Pa] sea-level pressure
 ISA_LAPSE_K_PER_M = 0.0065  # [K/m] temperature lapse rate
@@ -30,7 +30,7 @@ IGRF_G10_NT, IGRF_G11_NT, IGRF_H11_NT = -29404.8, -1450.9, 4652.5
 
 
 class DisturbanceMode(str, Enum):
-    """How eq. 34 enters the attitude dynamics (model-and-control.md §5.2)."""
+    """How eq. 34 enters the attitude dynamics (docs/model.md §3.7)."""
 
     OFF = "off"
     TORQUE = "torque"  # primary reading: body torque d_τ [N m]

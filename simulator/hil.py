@@ -1,4 +1,4 @@
-"""The simulator's side of the HIL contract, as PX4's simulators speak it (mavlink-sitl.md §1, §5). Pure.
+"""The simulator's side of the HIL contract, as PX4's simulators speak it (docs/mavlink.md §2, §3). Pure.
 
 Simulator → autopilot
 * HIL_SENSOR (id 0): ``xacc..zacc`` specific force [m/s²] body FRD; ``xgyro..zgyro`` [rad/s] FRD; ``xmag..zmag``

@@ -47,7 +47,7 @@ def quat_from_euler(roll: float, pitch: float, yaw: float) -> Quat:
 
 
 def euler_from_quat(q: Quat) -> Vec3:
-    """ZYX Euler angles (roll φ, pitch θ, yaw ψ) [rad] of q_ned_frd (paper §2.1 formulas)."""
+    """ZYX Euler angles (roll φ, pitch θ, yaw ψ) [rad] of q_ned_frd (docs/model.md §1 formulas)."""
     w, x, y, z = q
     roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     s = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
@@ -67,7 +67,7 @@ def dcm_from_quat(q: Quat) -> Mat3:
 
 
 def c_be_from_euler(roll: float, pitch: float, yaw: float) -> Mat3:
-    """The paper's eq. 01 as corrected (model-and-control.md §1 #1): C_be = R_x(φ) R_y(θ) R_z(ψ), earth→body.
+    """The paper's eq. 01 as corrected (docs/model.md §8, #1): C_be = R_x(φ) R_y(θ) R_z(ψ), earth→body.
 
     Its transpose is R_ned_frd; tests check this against :func:`dcm_from_quat`.
     """

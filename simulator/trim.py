@@ -1,4 +1,4 @@
-"""Hover trim of any airframe (model-and-control.md §2.7), computed in closed form, never hard-coded.
+"""Hover trim of any airframe (docs/model.md §4), computed in closed form, never hard-coded.
 
 Unknowns f1, f2, f3, α, φ with v = ω = 0, θ = 0 (F_frd has no x component), ψ free:
 

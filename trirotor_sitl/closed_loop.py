@@ -1,7 +1,7 @@
 """In-process closed loop: the autopilot's flight controller on the simulator core's true state, no sockets.
 
 Used by the tests and by the paper reproduction (:mod:`trirotor_sitl.paper.reproduce`). It flies on truth
-(perfect state, as in the paper and model-and-control.md §6.6): the estimate the controller gets is the
+(perfect state, as in the paper and docs/model.md §9.1): the estimate the controller gets is the
 plant's state with ``HEALTH_ALL_OK``, zero gyro bias and acceleration, and no geodetic origin; the two-process
 SITL is where the estimator flies on noisy sensors. The controller is built from the registry with every
 parameter at its declared default. Imports both packages, which is allowed in the harness (``trirotor_sitl``)
@@ -26,7 +26,7 @@ from simulator.trim import hover_trim
 
 @dataclass(frozen=True)
 class Scenario:
-    """The paper's §4 scenario (model-and-control.md §5.1) by default."""
+    """The paper's §4 scenario (docs/model.md §9.1) by default."""
 
     controller: str = "ndo_pid"  # a name in autopilot.control.registry.NAMES
     disturbance: str = "torque"  # "torque" | "accel" | "off"

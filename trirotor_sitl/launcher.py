@@ -36,7 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-lockstep", action="store_true")
     p.add_argument("--cpu-placement", choices=["same", "split", "none"], default="same",
                    help="pin both processes to one core (default: a lockstep hand-off across cores costs ~100 µs "
-                        "here, performance-notes.md), to two cores, or not at all")
+                        "here, docs/architecture.md §7), to two cores, or not at all")
     p.add_argument("--gcs-port", type=int, default=14550, help="UDP port ground stations listen on (127.0.0.1)")
     p.add_argument("--api-port", type=int, default=14540, help="UDP port MAVSDK / API clients listen on (127.0.0.1)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="autopilot parameter at start")

@@ -1,8 +1,9 @@
-"""Metrics of model-and-control.md §5.4 computed from a closed-loop :class:`~trirotor_sitl.closed_loop.Trace`.
+"""Metrics of docs/model.md §9.2 computed from a closed-loop :class:`~trirotor_sitl.closed_loop.Trace`.
 
 Pure functions, no side effects: every metric is a vectorised numpy reduction over the trace arrays.
 
-Conventions and the choices made where §5.4 leaves room (stated once here, repeated where they matter):
+Conventions and the choices made where docs/model.md §9.2 leaves room (stated once here, repeated where they
+matter):
 
 * **Windows.** W_ss = [10, 30] s is the set of samples with 10 ≤ t ≤ 30 s (closed interval; with the 500 Hz
   trace of a 30 s run that is t = 10.000 … 29.998 s). Steady means η̄, h̄ are the sample means over W_ss.
@@ -117,7 +118,7 @@ def attitude_error(trace: Trace) -> np.ndarray:
 
 
 def compute_metrics(trace: Trace) -> dict[str, Any]:
-    """All §5.4 metrics of one run, as a flat dict of floats (``None`` = never settled).
+    """All docs/model.md §9.2 metrics of one run, as a flat dict of floats (``None`` = never settled).
 
     Keys and units:
 
@@ -198,7 +199,8 @@ def compute_metrics(trace: Trace) -> dict[str, Any]:
 
 
 def ndo_check(trace: Trace) -> dict[str, Any]:
-    """The §6.2 observer check over W_ss: d̂ against the true E J⁻¹ d_τ, per axis (rad/s²).
+    """The observer check (docs/model.md §9.2, "NDO check") over W_ss: d̂ against the true E J⁻¹ d_τ, per axis
+    (rad/s²).
 
     Keys ``corr_<axis>`` (Pearson correlation, NaN when either signal is constant, e.g. no disturbance),
     ``rms_err_<axis>`` = RMS(d̂ − d_true) [rad/s²] and ``rms_d_<axis>`` = RMS(d_true) [rad/s²], for

@@ -1,8 +1,8 @@
 """Failsafe decisions (pure): a function of the inputs and the time, unit-tested table by table with injected time.
 
 Each monitored condition proposes an action; the most severe wins (NONE < WARN < HOLD < RTL < LAND < TERMINATE),
-and termination is final (PX4 failsafe engine rules, reliability.md §1). Levels latch: once a battery level or a
-loss of control has been reached it does not clear on noise (battery hysteresis). Thresholds and actions are
+and termination is final (PX4 failsafe engine rules, docs/mavlink.md §4). Levels latch: once a battery level
+or a loss of control has been reached it does not clear on noise (battery hysteresis). Thresholds and actions are
 parameters (``FAILSAFE_PARAMS``); times are seconds of whichever clock the input comes from: vehicle time for
 the vehicle's own signals, wall time for the link to people (the caller computes the GCS heartbeat age).
 """

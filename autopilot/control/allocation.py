@@ -1,6 +1,6 @@
 """Control allocation: virtual input (T, M_x, M_y, M_z) → rotor speeds (ω1, ω2, ω3) and tail tilt α.
 
-Exact inverse of the corrected eq. 03 (model-and-control.md §2.4, §3). The map (X, Y, f2, f3) → (T, M) is linear
+Exact inverse of the corrected eq. 03 (docs/model.md §3.2, §5). The map (X, Y, f2, f3) → (T, M) is linear
 and invertible, with den = (3/2) l² + 2c²::
 
     D = f2 − f3 = M_x / ((√3/2) l)
@@ -9,14 +9,15 @@ and invertible, with den = (3/2) l² + 2c²::
     X = T − S,   f2 = (S + D)/2,   f3 = (S − D)/2
     f1 = √(X² + Y²),   α = atan2(Y, X),   ω_i = √(f_i / K_t)
 
-Constraints (§3), all convex in (X, Y, f2, f3), so the feasible wrench set is convex and bisection along a ray from a
-feasible point is exact: X ≥ f_min, |Y| ≤ X tan α_max, X² + Y² ≤ f_max², f_min ≤ f2, f3 ≤ f_max. (X ≥ f_min is the
-convex, slightly conservative form of f1 ≥ f_min; it is X ≥ 0 for the shipped models, where ω_min = 0.)
+Constraints (docs/model.md §5.2), all convex in (X, Y, f2, f3), so the feasible wrench set is convex and
+bisection along a ray from a feasible point is exact: X ≥ f_min, |Y| ≤ X tan α_max, X² + Y² ≤ f_max², f_min ≤
+f2, f3 ≤ f_max. (X ≥ f_min is the convex, slightly conservative form of f1 ≥ f_min; it is X ≥ 0 for the
+shipped models, where ω_min = 0.)
 
-Saturation priority (§3, PX4-like): 1. the full demand if feasible; 2. else, if (T, M_x, M_y, 0) is feasible, M_z
-scaled by the largest feasible λ ∈ [0, 1] (yaw shed first); 3. else T clamped to [T_min0, T_max0] and (M_x, M_y)
-scaled by the largest feasible k ∈ [0, 1], M_z = 0; 4. commands clipped to the hardware limits and the *achieved*
-wrench recomputed from the clipped commands (the NDO is fed the achieved wrench).
+Saturation priority (docs/model.md §5.3, PX4-like): 1. the full demand if feasible; 2. else, if (T, M_x, M_y,
+0) is feasible, M_z scaled by the largest feasible λ ∈ [0, 1] (yaw shed first); 3. else T clamped to [T_min0,
+T_max0] and (M_x, M_y) scaled by the largest feasible k ∈ [0, 1], M_z = 0; 4. commands clipped to the hardware
+limits and the *achieved* wrench recomputed from the clipped commands (the NDO is fed the achieved wrench).
 
 Plain float arithmetic on scalars: the unsaturated path runs every 2 ms and numpy's per-call overhead would dominate.
 """
@@ -36,7 +37,8 @@ _EDGE = 1e-12  # relative margin that keeps the zero-moment thrust range strictl
 
 def _forward(kt: float, l: float, c: float, w1: float, w2: float, w3: float,
              tilt: float) -> tuple[float, float, Vec3]:
-    """Corrected eq. 03 (§2.4): (T [N], Y [N], M_frd [N m]) from rotor speeds [rad/s] and tilt [rad]."""
+    """Corrected eq. 03 (docs/model.md §3.2): (T [N], Y [N], M_frd [N m]) from rotor speeds [rad/s] and
+    tilt [rad]."""
     f1, f2, f3 = kt * w1 * abs(w1), kt * w2 * abs(w2), kt * w3 * abs(w3)
     x, y = f1 * math.cos(tilt), f1 * math.sin(tilt)
     s = f2 + f3
@@ -44,12 +46,14 @@ def _forward(kt: float, l: float, c: float, w1: float, w2: float, w3: float,
 
 
 def wrench_from_actuators(model: VehicleModel, rotor_speed: Vec3, tilt: float) -> tuple[float, float, Vec3]:
-    """Forward map §2.4: (thrust T [N], side force Y [N], moment_frd [N m]) from ω_i [rad/s] and α [rad]."""
+    """Forward map of docs/model.md §3.2: (thrust T [N], side force Y [N], moment_frd [N m]) from ω_i [rad/s]
+    and α [rad]."""
     return _forward(model.k_thrust, model.arm_length, model.c, rotor_speed[0], rotor_speed[1], rotor_speed[2], tilt)
 
 
 class Allocator:
-    """Wrench → actuator allocation of §3 for one vehicle model, with the §3 saturation priorities."""
+    """Wrench → actuator allocation for one vehicle model, with its saturation priorities
+    (docs/model.md §5)."""
 
     __slots__ = ("model", "t_min0", "t_max0", "_kt", "_l", "_c", "_inv_kt", "_kx", "_a_s", "_b_s", "_a_y", "_b_y",
                  "_yr", "_f_min", "_f_max", "_f_max2", "_tan", "_tilt_max", "_w_min", "_w_max")
@@ -58,7 +62,7 @@ class Allocator:
         m = model.validate()
         self.model = m
         l, c = m.arm_length, m.c
-        den = 1.5 * l * l + 2.0 * c * c  # [m²] §3
+        den = 1.5 * l * l + 2.0 * c * c  # [m²] docs/model.md §5.1
         self._kt, self._l, self._c, self._inv_kt = m.k_thrust, l, c, 1.0 / m.k_thrust
         self._kx = 1.0 / (0.5 * math.sqrt(3.0) * l)  # D = M_x · _kx
         self._a_s, self._b_s = l / den, c / den  # S = _a_s (M_y + l T) + _b_s (M_z + c T)
@@ -76,15 +80,17 @@ class Allocator:
             t_max = 0.0
         else:
             t_max = min(m.f_max / math.hypot(x_r, y_r), 2.0 * m.f_max / s_r)
-        self.t_max0 = t_max * (1.0 - _EDGE)  # [N] largest zero-moment thrust (15.89 N for table1, §2.6)
+        self.t_max0 = t_max * (1.0 - _EDGE)  # [N] largest zero-moment thrust (15.89 N for table1, docs/model.md §3.4)
         self.t_min0 = max(2.0 * m.f_min / s_r, m.f_min / x_r) * (1.0 + _EDGE)  # [N] smallest (0 when ω_min = 0)
 
     def hover_side_force_ratio(self) -> float:
-        """Y/T at M = 0 (0.125 for table1, §3); the trim roll is φ* = −atan(Y/T) (§2.7)."""
+        """Y/T at M = 0 (0.125 for table1, docs/model.md §5.1); the trim roll is φ* = −atan(Y/T)
+        (docs/model.md §4)."""
         return self._yr
 
     def _feasible(self, t: float, mx: float, my: float, mz: float) -> bool:
-        """True when the §3 inverse of (T [N], M [N m]) satisfies every actuator constraint."""
+        """True when the inverse (docs/model.md §5.1) of (T [N], M [N m]) satisfies every actuator
+        constraint."""
         p, q = my + self._l * t, mz + self._c * t
         s = self._a_s * p + self._b_s * q
         y = self._a_y * p - self._b_y * q
@@ -103,7 +109,8 @@ class Allocator:
         return self._feasible(thrust, mx, my, mz)
 
     def allocate(self, thrust: float, moment_frd: Vec3) -> AllocationResult:
-        """Actuator commands for a demanded thrust T [N] (body −z) and moment M [N m] (body FRD), §3.
+        """Actuator commands for a demanded thrust T [N] (body −z) and moment M [N m] (body FRD),
+        docs/model.md §5.
 
         Never raises and never returns NaN: a non-finite moment component is taken as 0 and a non-finite thrust
         as T_min0, with saturated=True (callers should still guard their own NaNs).
@@ -114,7 +121,8 @@ class Allocator:
             forced = True
             thrust = thrust if math.isfinite(thrust) else self.t_min0
             mx, my, mz = (v if math.isfinite(v) else 0.0 for v in (mx, my, mz))
-        # Step 1: the full demand (the §3 inverse and the feasibility test inlined: this is the 500 Hz hot path).
+        # Step 1: the full demand (the docs/model.md §5.1 inverse and the feasibility test inlined: this is
+        # the 500 Hz hot path).
         p, q = my + self._l * thrust, mz + self._c * thrust
         s = self._a_s * p + self._b_s * q
         y = self._a_y * p - self._b_y * q
@@ -158,7 +166,7 @@ class Allocator:
 
     def _result(self, t: float, mx: float, my: float, mz: float, saturated: bool, yaw_scale: float,
                 rp_scale: float, clamped: bool) -> AllocationResult:
-        """Invert (T [N], M [N m]) by §3, then finish as `_commands`."""
+        """Invert (T [N], M [N m]) by docs/model.md §5.1, then finish as `_commands`."""
         p, q = my + self._l * t, mz + self._c * t
         s = self._a_s * p + self._b_s * q
         d = mx * self._kx

@@ -1,10 +1,10 @@
-"""Attitude controllers sharing one interface, selected by name (model-and-control.md §4.3–§4.6).
+"""Attitude controllers sharing one interface, selected by name (docs/model.md §6.4–§6.7).
 
 * ``ndo_pid``: the paper's hybrid law: PID (pole placement, derivative on measurement, anti-windup) plus the
   NDO, through the exact model inversion M = g⁻¹(v − f − d̂) (corrected eqs. 20 and 30).
 * ``pid``: the same with d̂ ≡ 0 (the NDO is the only difference).
-* ``ndo_bks``: backstepping on η with the same NDO (§4.6 b).
-* ``cascade``: PX4-style quaternion P attitude → PI body rate, no NDO, no inversion (§4.6 c).
+* ``ndo_bks``: backstepping on η with the same NDO (docs/model.md §6.7 b).
+* ``cascade``: PX4-style quaternion P attitude → PI body rate, no NDO, no inversion (docs/model.md §6.7 c).
 
 They are registered, with their parameter-table index and the gains they read, in ``autopilot.control.registry``
 (the one place that lists them; docs/architecture.md says how to add one).

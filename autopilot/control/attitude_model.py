@@ -1,11 +1,11 @@
-"""Exact Euler-form attitude design model (model-and-control.md §4.3, the corrected eq. 14 / 17).
+"""Exact Euler-form attitude design model (docs/model.md §6.4, the corrected eq. 14 / 17).
 
 With η = (φ, θ, ψ) (ZYX), x1 = η and x2 = η̇ = E(η) ω::
 
     η̈ = f(x) + g(x) M + d,   f = Ė(η, η̇) ω − E J⁻¹ (ω × J ω),   g = E J⁻¹
 
 Near hover f ≈ ((I_y − I_z)/I_x q r, …) and g ≈ diag(1/I_x, 1/I_y, 1/I_z), the paper's form once corrected
-(§1 #8, #9). Valid for |θ| < 90° (E invertible). Plain floats: this runs every control step.
+(docs/model.md §8, #8, #9). Valid for |θ| < 90° (E invertible). Plain floats: this runs every control step.
 """
 from __future__ import annotations
 

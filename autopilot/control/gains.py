@@ -23,7 +23,7 @@ def _finite(name: str, v: float) -> None:
 
 @dataclass(frozen=True, slots=True)
 class PidGains:
-    """Attitude PID on the nominal loop η̈ = v (model-and-control.md §4.4, corrected eq. 20).
+    """Attitude PID on the nominal loop η̈ = v (docs/model.md §6.5, corrected eq. 20).
 
     v = K_P e + K_I ∫e − K_D η̇ has characteristic polynomial s³ + K_D s² + K_P s + K_I, matched to
     (s² + 2ζω_n s + ω_n²)(s + p_I): K_D = 2ζω_n + p_I, K_P = ω_n² + 2ζω_n p_I, K_I = ω_n² p_I.
@@ -60,7 +60,8 @@ class PidGains:
 
 @dataclass(frozen=True, slots=True)
 class NdoGains:
-    """Nonlinear disturbance observer gain L = diag(ℓ_φ, ℓ_θ, ℓ_ψ) [rad/s] (§4.5, Chen 2004).
+    """Nonlinear disturbance observer gain L = diag(ℓ_φ, ℓ_θ, ℓ_ψ) [rad/s] (docs/model.md §6.6, Chen
+    2004).
 
     Gain rule: L > 0; L >= 3 ω_n so the observer is faster than the loop it serves; L τ_m <= 1 so the
     observer–actuator poles τ_m s² + s + L keep ζ_a = 1/(2√(L τ_m)) >= 0.5.
@@ -80,7 +81,8 @@ class NdoGains:
         return (self.l_roll, self.l_pitch, self.l_yaw)
 
     def check_rule(self, omega_n: float, tau_motor: float) -> None:
-        """Refuse an observer gain that breaks the §4.5 rule for a loop of ω_n [rad/s] and motor lag τ_m [s]."""
+        """Refuse an observer gain that breaks the rule of docs/model.md §6.6 for a loop of ω_n [rad/s] and
+        motor lag τ_m [s]."""
         for name, v in zip(("l_roll", "l_pitch", "l_yaw"), self.l):
             _require(v >= 3.0 * omega_n,
                      f"{name} = {v} rad/s must be >= 3 * omega_n = {3.0 * omega_n} rad/s (observer faster than loop)")
@@ -90,7 +92,8 @@ class NdoGains:
 
 @dataclass(frozen=True, slots=True)
 class BksGains:
-    """Backstepping on η (§4.6 b): V̇ = −c1|e1|² − c2|e2|² + e2ᵀ(d − d̂); c1 = 5, c2 = 7 give (s + 6)²."""
+    """Backstepping on η (docs/model.md §6.7 b): V̇ = −c1|e1|² − c2|e2|² + e2ᵀ(d − d̂); c1 = 5, c2 = 7 give
+    (s + 6)²."""
 
     c1: float = 5.0  # [1/s]
     c2: float = 7.0  # [1/s]
@@ -103,7 +106,8 @@ class BksGains:
 
 @dataclass(frozen=True, slots=True)
 class CascadeGains:
-    """PX4-style quaternion P attitude → PI rate (§4.6 c): poles −6.85 ± 5.50j and −1.29 with the defaults."""
+    """PX4-style quaternion P attitude → PI rate (docs/model.md §6.7 c): poles −6.85 ± 5.50j and −1.29 with
+    the defaults."""
 
     k_att: float = 5.0  # [1/s] attitude P
     k_rate: float = 15.0  # [1/s] rate P (on angular acceleration per rad/s)
@@ -124,7 +128,8 @@ class CascadeGains:
 
 @dataclass(frozen=True, slots=True)
 class AltitudeGains:
-    """Altitude PD (§4.2): a_up = K_pz (h_r − h) − K_dz ḣ; defaults give poles (s + 2)²."""
+    """Altitude PD (docs/model.md §6.3): a_up = K_pz (h_r − h) − K_dz ḣ; the defaults give poles
+    (s + 2)²."""
 
     kp: float = 4.0  # [1/s²]
     kd: float = 4.0  # [1/s]
@@ -138,7 +143,7 @@ class AltitudeGains:
 
 @dataclass(frozen=True, slots=True)
 class PositionGains:
-    """Position → velocity → attitude reference (§4.1, corrected eqs. 32–33)."""
+    """Position → velocity → attitude reference (docs/model.md §6.2, corrected eqs. 32–33)."""
 
     k_pos: float = 1.0  # [1/s] position error → velocity demand
     v_max: float = 2.0  # [m/s] horizontal velocity demand limit

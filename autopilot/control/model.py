@@ -1,6 +1,6 @@
 """The autopilot's model of the vehicle it flies (like a PX4 airframe file), independent of the simulator.
 
-Geometry (body FRD, model-and-control.md §2.2): rotor 1 (tail) at (−l, 0, 0) tilted by the servo angle α about
+Geometry (body FRD, docs/model.md §2): rotor 1 (tail) at (−l, 0, 0) tilted by the servo angle α about
 body x, thrust direction (0, sin α, −cos α); rotor 2 (front-left) at (l/2, −(√3/2) l, 0); rotor 3 (front-right)
 at (l/2, +(√3/2) l, 0). Rotor 1 spins CW, rotors 2 and 3 CCW. Thrust f = K_t ω|ω|, reaction torque c·f with
 c = K_τ/K_t.

@@ -1,5 +1,5 @@
-"""Nonlinear disturbance observer in W.-H. Chen's (2004) standard form (model-and-control.md §4.5; the paper's
-eqs. 21–29 once corrected, §1 #16–#20).
+"""Nonlinear disturbance observer in W.-H. Chen's (2004) standard form (docs/model.md §6.6; the paper's
+eqs. 21–29 once corrected, docs/model.md §8, #16–#20).
 
 For ẋ1 = x2, ẋ2 = f(x) + g(x) u + d choose p(x) = L x2, L = diag(ℓ) > 0::
 

@@ -1,5 +1,6 @@
-"""Outer loops: altitude PD with gravity and tilt feed-forward (§4.2) and the position → attitude-reference loop
-with trim-roll feed-forward (§4.1, the paper's eqs. 32–33 corrected: §1 #11, #15, #22, #23)."""
+"""Outer loops: altitude PD with gravity and tilt feed-forward (docs/model.md §6.3) and the position →
+attitude-reference loop with trim-roll feed-forward (docs/model.md §6.2, the paper's eqs. 32–33 corrected:
+docs/model.md §8, #11, #15, #22, #23)."""
 from __future__ import annotations
 
 import math

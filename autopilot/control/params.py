@@ -9,7 +9,7 @@ from autopilot.control.gains import (AltitudeGains, BksGains, CascadeGains, Gain
 from autopilot.core.params import ParamDef
 
 PARAMS = [  # ATT_CTRL, which selects the law, is declared with the controller table (registry.py)
-    ParamDef("ATT_OMEGA_N", 6.0, 0.5, 30.0, "rad/s", "Attitude PID natural frequency (pole placement, §4.4)"),
+    ParamDef("ATT_OMEGA_N", 6.0, 0.5, 30.0, "rad/s", "Attitude PID natural frequency (pole placement, docs/model.md §6.5)"),
     ParamDef("ATT_ZETA", 1.0, 0.2, 3.0, "", "Attitude PID damping ratio"),
     ParamDef("ATT_P_I", 2.0, 0.0, 20.0, "rad/s", "Attitude PID integral pole"),
     ParamDef("ATT_I_LIM", 40.0, 0.0, 200.0, "rad/s^2", "Attitude integral clamp |K_I int e|"),
@@ -21,10 +21,10 @@ PARAMS = [  # ATT_CTRL, which selects the law, is declared with the controller t
     ParamDef("CAS_K_ATT", 5.0, 0.1, 30.0, "1/s", "Cascade attitude P gain"),
     ParamDef("CAS_K_RATE", 15.0, 0.1, 100.0, "1/s", "Cascade rate P gain"),
     ParamDef("CAS_KI_RATE", 20.0, 0.0, 200.0, "1/s^2", "Cascade rate I gain"),
-    ParamDef("ALT_KP", 4.0, 0.1, 50.0, "1/s^2", "Altitude PD proportional gain (§4.2)"),
+    ParamDef("ALT_KP", 4.0, 0.1, 50.0, "1/s^2", "Altitude PD proportional gain (docs/model.md §6.3)"),
     ParamDef("ALT_KD", 4.0, 0.1, 50.0, "1/s", "Altitude PD derivative gain"),
     ParamDef("ALT_ACC_LIM", 0.5, 0.05, 1.0, "g", "Altitude loop acceleration limit, fraction of g"),
-    ParamDef("POS_K", 1.0, 0.0, 10.0, "1/s", "Position error to velocity demand (§4.1)"),
+    ParamDef("POS_K", 1.0, 0.0, 10.0, "1/s", "Position error to velocity demand (docs/model.md §6.2)"),
     ParamDef("POS_V_MAX", 2.0, 0.1, 10.0, "m/s", "Horizontal velocity demand limit"),
     ParamDef("VEL_KP", 2.5, 0.1, 20.0, "1/s", "Velocity error to acceleration gain"),
     ParamDef("VEL_KD", 0.2, 0.0, 5.0, "", "Velocity loop acceleration damping"),

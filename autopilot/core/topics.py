@@ -99,19 +99,25 @@ class VehicleEstimate(NamedTuple):
 
 # ---------------------------------------------------------------------------------------------------- commander
 class Mode(str, Enum):
-    """Flight modes (PX4 nav states; their MAVLink encoding is in ``mavlink.identity``)."""
+    """Flight modes: PX4's multicopter nav states (their MAVLink encoding is in ``mavlink.identity``)."""
 
-    IDLE = "idle"  # disarmed (or armed on the ground, waiting for a takeoff)
-    TAKEOFF = "takeoff"
-    HOLD = "hold"  # hold position and altitude (PX4 AUTO.LOITER)
-    POSCTL = "posctl"  # position control from setpoints (manual in PX4; here the same as hold without sticks)
+    IDLE = "idle"  # (being retired) disarmed, or armed on the ground waiting for a takeoff
+    STABILIZED = "stabilized"  # sticks → attitude, throttle → thrust
+    ALTCTL = "altctl"  # sticks → attitude, throttle → climb rate, altitude held
+    POSCTL = "posctl"  # sticks → horizontal velocity and climb rate, position held with centred sticks
+    TAKEOFF = "takeoff"  # AUTO.TAKEOFF
+    HOLD = "hold"  # AUTO.LOITER: hold position and altitude
+    MISSION = "mission"  # AUTO.MISSION
+    RTL = "rtl"  # AUTO.RTL
+    LAND = "land"  # AUTO.LAND
+    FOLLOW = "follow"  # AUTO.FOLLOW_TARGET
+    ORBIT = "orbit"  # POSCTL sub-mode ORBIT (MAV_CMD_DO_ORBIT)
     OFFBOARD = "offboard"
-    LAND = "land"
-    RTL = "rtl"
+    TERMINATION = "termination"  # flight terminated: motors off, final until a reboot
 
 
 class FlightSetpoint(NamedTuple):
-    """What the flight controller flies (PX4 ``trajectory_setpoint``), local NED."""
+    """What the flight controller flies (PX4 ``trajectory_setpoint`` + ``vehicle_attitude_setpoint``), local NED."""
 
     pos_ned: Vec3  # [m] position reference; pos_ned[2] = −h_r
     yaw: float = 0.0  # [rad] heading reference ψ_r
@@ -119,6 +125,79 @@ class FlightSetpoint(NamedTuple):
     accel_ned: Vec3 = ZERO3  # [m/s²] acceleration feed-forward (reserved: not yet flown)
     yaw_rate: float = 0.0  # [rad/s] heading-rate feed-forward (reserved: not yet flown)
     attitude_only: bool = False  # horizontal loops off: η_r = (φ*, 0, ψ_r)
+
+
+class TrajectoryPoint(NamedTuple):
+    """One sample of a smooth reference trajectory (navigation/trajectory.py), local NED."""
+
+    pos_ned: Vec3  # [m]
+    vel_ned: Vec3  # [m/s]
+    accel_ned: Vec3  # [m/s²]
+    done: bool = False  # the trajectory reached its end (and, for a stop, is at rest)
+
+
+class MissionItem(NamedTuple):
+    """One plan item exactly as MISSION_ITEM_INT carries it (a download returns it bit for bit)."""
+
+    seq: int
+    frame: int  # MAV_FRAME
+    command: int  # MAV_CMD
+    current: int
+    autocontinue: int
+    param1: float
+    param2: float
+    param3: float
+    param4: float
+    x: int  # latitude [degE7] in global frames, else param5 as an int
+    y: int  # longitude [degE7] in global frames, else param6 as an int
+    z: float  # altitude [m] (frame decides AMSL or relative to home), else param7
+    mission_type: int  # MAV_MISSION_TYPE: 0 mission, 1 fence, 2 rally
+
+
+class Plan(NamedTuple):
+    """A complete plan of one type, as uploaded (never partly replaced)."""
+
+    mission_type: int  # 0 mission, 1 fence, 2 rally
+    items: tuple[MissionItem, ...] = ()
+    opaque_id: int = 0  # CRC32 of the items (PX4's plan id; 0 for an empty plan)
+
+
+class MissionStatus(NamedTuple):
+    """Mission progress, for MISSION_CURRENT / MISSION_ITEM_REACHED and the log."""
+
+    current_seq: int  # the item being flown (or next to fly)
+    total: int  # items in the plan (0 = none)
+    state: int  # MISSION_STATE: 1 no mission, 2 not started, 3 active, 4 paused, 5 complete
+    reached_seq: int  # the last item reached (−1 = none yet)
+    reached_count: int  # increments at every item reached (so a repeat of the same seq is seen)
+
+
+class ManualInput(NamedTuple):
+    """Pilot sticks (MANUAL_CONTROL or RC), normalised."""
+
+    time_us: int  # [µs] vehicle time of arrival
+    pitch: float  # [-1, 1] forward (+) / back stick (MANUAL_CONTROL x)
+    roll: float  # [-1, 1] right (+) / left (y)
+    throttle: float  # [0, 1] (z / 1000 from MANUAL_CONTROL's 0..1000; 0.5 = centre)
+    yaw: float  # [-1, 1] clockwise (+) (r)
+    buttons: int
+    source: tuple[int, int]  # (sysid, compid) of the sender
+
+
+class OffboardSetpoint(NamedTuple):
+    """One offboard setpoint, decoded and already resolved to local NED by the vehicle (PX4 semantics: NaN = not
+    controlled). Either a trajectory (position / velocity / acceleration, any combination that PX4 accepts) or an
+    attitude (quaternion or body rates, with a collective thrust)."""
+
+    time_us: int  # [µs] vehicle time of arrival (the stream's proof of life)
+    pos_ned: Vec3 = (NAN, NAN, NAN)  # [m]
+    vel_ned: Vec3 = (NAN, NAN, NAN)  # [m/s]
+    accel_ned: Vec3 = (NAN, NAN, NAN)  # [m/s²]
+    yaw: float = NAN  # [rad]
+    yaw_rate: float = NAN  # [rad/s]
+    q_ned_frd: Quat | None = None  # attitude setpoint (None = not an attitude setpoint)
+    body_rates_frd: Vec3 | None = None  # [rad/s] body-rate setpoint (None = not a rate setpoint)
+    thrust: float = NAN  # [0, 1] collective thrust of an attitude or rate setpoint
 
 
 class CommanderOutput(NamedTuple):

@@ -23,13 +23,11 @@ velocity (GPS altitude is not used: its slowly drifting bias, metres on real rec
 away from the barometer, which is the better short-to-medium-term height reference).
 
 The measurement models that compute these innovations are :mod:`~autopilot.estimation.fuse_gps` and
-:mod:`~autopilot.estimation.fuse_baro`; :class:`FlatEarth` maps GPS fixes to the local frame. Frames: world NED,
+:mod:`~autopilot.estimation.fuse_baro`; :class:`~autopilot.core.geo.FlatEarth` maps GPS fixes to the local frame. Frames: world NED,
 local origin chosen by the caller. Units SI.
 """
 from __future__ import annotations
 
-
-import math
 from collections import deque
 
 from autopilot.core.rotation import Vec3, clamp_abs

@@ -1,6 +1,6 @@
 """The MAVLink command protocol (COMMAND_LONG / COMMAND_INT → exactly one COMMAND_ACK). Pure.
 
-Results follow one rule (reliability.md §1, §C; only codes MAVSDK can take, 0–6):
+Results follow one rule (docs/mavlink.md §6; only codes MAVSDK can take, 0–6):
 * unknown command → UNSUPPORTED;
 * bad parameters (NaN where a number is needed, ARM param1 not 0/1, a mode the vehicle does not have, an
   altitude ≤ 0 or above GF_MAX_VER_DIST, an unknown message id) → DENIED;
@@ -13,6 +13,7 @@ executed twice.
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as m
@@ -72,7 +73,9 @@ class CommandHandler:
     def handle(self, cmd: Command, now_s: float) -> CommandOutcome:
         """Execute (or recognise as a repeat) and return the ACK outcome. now_s: wall time [s] (duplicate window)."""
         self.counts["commands"] += 1
-        key = (cmd.source, cmd.command, cmd.params, cmd.is_int)
+        # NaN ≠ NaN (and hashes by identity): key the parameters by their bit patterns, so a resend whose unused
+        # parameters are NaN (MAVSDK's default) is recognised as the same command
+        key = (cmd.source, cmd.command, struct.pack("<7d", *cmd.params), cmd.is_int)
         hit = self._recent.get(key)
         if hit is not None and now_s - hit[0] <= DUPLICATE_WINDOW_S:
             self.counts["duplicates"] += 1

@@ -1,4 +1,4 @@
-"""The autopilot's side of the HIL contract (PX4's simulator_mavlink conventions, mavlink-sitl.md §1.3–§1.5). Pure.
+"""The autopilot's side of the HIL contract (PX4's simulator_mavlink conventions, docs/mavlink.md §2). Pure.
 
 Decoding converts wire units once into typed samples and validates every field: a message with a NaN/inf field,
 a value out of physical range, time going backwards or a duplicate is dropped and counted by kind, never fed to the

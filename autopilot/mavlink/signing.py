@@ -1,6 +1,6 @@
 """MAVLink 2 message signing on the GCS links (optional; on when a key is configured). Pure: time is passed in.
 
-Checks, in this order (mavlink-devguide message_signing; reliability.md §3, §5):
+Checks, in this order (mavlink-devguide message_signing; docs/mavlink.md §9):
 1. MAVLink 1 frames cannot be signed: dropped unless their message is in ``allow_unsigned`` (downgrade attack).
 2. Unsigned MAVLink 2 frames: dropped unless in ``allow_unsigned`` (RADIO_STATUS by default, as the spec suggests).
 3. The signature, sha256(key ‖ frame up to and including the timestamp)[:6], must match. **Only then** is the

@@ -1,4 +1,4 @@
-"""Sensor models (IMU, magnetometer, barometer, GPS) with Gazebo Classic noise models (mavlink-sitl.md §6).
+"""Sensor models (IMU, magnetometer, barometer, GPS) with Gazebo Classic noise models (docs/model.md §7).
 
 Pure: each sensor draws from the ``numpy.random.Generator`` it is given and reads no clock.
 """

@@ -1,6 +1,6 @@
 """Barometer: ISA troposphere pressure and temperature at the vehicle, plus the Gazebo barometer errors.
 
-``p = p_ISA(home_alt − pos_down) + drift + σ·n`` (``gazebo_barometer_plugin.cpp``, mavlink-sitl.md §6):
+``p = p_ISA(home_alt − pos_down) + drift + σ·n`` (``gazebo_barometer_plugin.cpp``, docs/model.md §7):
 1 Pa RMS white noise and an optional linear drift. ``pressure_alt_m`` is the ISA altitude of the noisy
 pressure, so it carries the noise as well (as the plugin's does).
 """

@@ -1,6 +1,6 @@
 """GPS receiver: fixes at a fixed rate, delivered after a latency, with white noise and a slow position bias.
 
-Timing follows the Gazebo GPS plugin (5 Hz, 120 ms delay buffer; mavlink-sitl.md §6): a truth sample is taken
+Timing follows the Gazebo GPS plugin (5 Hz, 120 ms delay buffer; docs/model.md §7): a truth sample is taken
 on a fixed grid (t = 0, 1/rate, 2/rate, ...), queued, and handed out once its latency has passed. The position
 error is white noise plus a first-order Gauss–Markov bias (stationary from the first fix), both in NED metres,
 then mapped to geodetic coordinates with the flat-earth :func:`simulator.environment.ned_to_geodetic`.

@@ -1,4 +1,4 @@
-"""Accelerometer and gyroscope: the Gazebo Classic IMU error model (mavlink-sitl.md §6).
+"""Accelerometer and gyroscope: the Gazebo Classic IMU error model (docs/model.md §7).
 
 Per axis and sample: ``meas = true + turn_on_bias + bias + (ND/√dt)·n`` where the bias is a Gauss–Markov walk
 (:func:`simulator.sensors.noise.gauss_markov_step`) and the turn-on bias is drawn once when the IMU is built.
@@ -17,7 +17,7 @@ from simulator.rotation import Vec3
 from simulator.sensors.noise import Vec3Noise, check_noise_fields
 
 
-# Full-scale ranges (PX4's simulated IMU FIFO: ±16 g, ±2000 deg/s; mavlink-sitl.md §1.3).
+# Full-scale ranges (PX4's simulated IMU FIFO: ±16 g, ±2000 deg/s; docs/mavlink.md §2).
 ACCEL_RANGE = 16.0 * 9.80665  # [m/s²]
 GYRO_RANGE = math.radians(2000.0)  # [rad/s]
 

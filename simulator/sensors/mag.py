@@ -1,7 +1,7 @@
 """Magnetometer: the Earth field rotated into the body, plus the Gazebo magnetometer plugin's noise model.
 
 ``field_frd = R_ned_frdᵀ · field_ned + bias + (ND/√dt)·n`` with the same Gauss–Markov bias as the IMU
-(``gazebo_magnetometer_plugin.cpp`` uses the IMU plugin's formulas; mavlink-sitl.md §6). Gauss, body FRD.
+(``gazebo_magnetometer_plugin.cpp`` uses the IMU plugin's formulas; docs/model.md §7). Gauss, body FRD.
 """
 from __future__ import annotations
 

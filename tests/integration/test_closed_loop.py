@@ -31,7 +31,8 @@ def test_ndo_pid_meets_the_reference_figures_in_the_primary_scenario():
     def rms(tr):
         return np.sqrt(((tr.eta_ref[w] - tr.eta[w]) ** 2).mean(axis=0))
 
-    # THEN the project's acceptance figures hold (model-and-control.md §6.3 reference: 0.0283 / 0.0372 / 0.0065)
+    # THEN the project's acceptance figures hold (reference figures of docs/model.md §9.3 and
+    # docs/paper/report.md: 0.0283 / 0.0372 / 0.0065)
     r = rms(ndo)
     assert r[0] <= 0.035 and r[1] <= 0.045 and r[2] <= 0.010, r
     assert np.sqrt(((1.0 + ndo.pos_ned[w, 2]) ** 2).mean()) <= 0.005

@@ -1,4 +1,5 @@
-"""§5.4 metrics on synthetic traces with known answers, and the reproduction script end to end (GIVEN / WHEN / THEN)."""
+"""docs/model.md §9.2 metrics on synthetic traces with known answers, and the reproduction script end to end
+(GIVEN / WHEN / THEN)."""
 from __future__ import annotations
 
 import json

@@ -1,4 +1,4 @@
-"""Malformed-datagram generator for the fuzz tests (reliability.md §G classes). Seeded; no I/O."""
+"""Malformed-datagram generator for the fuzz tests (the classes of docs/mavlink.md §9). Seeded; no I/O."""
 from __future__ import annotations
 
 import random

@@ -1,5 +1,6 @@
-"""Hostile input while the vehicle hovers: 100,000 malformed datagrams of the reliability.md §G classes at the
-GCS link and the simulator link, valid commands interleaved; then a flood of valid traffic (GIVEN / WHEN / THEN)."""
+"""Hostile input while the vehicle hovers: 100,000 malformed datagrams of the docs/mavlink.md §9 classes at
+the GCS link and the simulator link, valid commands interleaved; then a flood of valid traffic
+(GIVEN / WHEN / THEN)."""
 from __future__ import annotations
 
 import json

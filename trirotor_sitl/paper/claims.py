@@ -1,5 +1,5 @@
 """The verdicts on the paper's claims and the project's acceptance checks, derived from the measured metrics only
-(model-and-control.md §5.3; the criteria are printed next to each verdict in the report). Pure.
+(docs/model.md §9.3; the criteria are printed next to each verdict in the report). Pure.
 """
 from __future__ import annotations
 
@@ -112,7 +112,7 @@ def claim3(ms: dict[str, dict[str, dict[str, Any]]]) -> Verdict:
     return Verdict("3: NDO-PID has less steady-state error / is more robust than NDO-BKS",
                    "in every disturbed reading flown (torque, accel) NDO-PID's W_ss RMS attitude error is lower on "
                    "all three axes and its oscillation amplitude amp_deg is lower than NDO-BKS's",
-                   _outcome(flags), "; ".join(ev) + ". Both use the same NDO; §6.5 item 3 attributes the margin to the "
+                   _outcome(flags), "; ".join(ev) + ". Both use the same NDO; the design check attributes the margin to the "
                    "PID's integral action and stiffer gains rather than to the observer")
 
 

@@ -1,4 +1,4 @@
-"""Reproduce the seed paper's §4 results (model-and-control.md §5–§6) with the in-process closed loop.
+"""Reproduce the seed paper's §4 results (docs/model.md §9) with the in-process closed loop.
 
 Front end: ``python scripts/reproduce_paper.py --out DIR [--quick] [--jobs N]`` (or ``python -m
 trirotor_sitl.paper.reproduce``), which calls :func:`main`.
@@ -14,7 +14,7 @@ For each controller of the registry (``autopilot.control.registry.NAMES``: "ndo_
 and writes figures 3–7 of the paper for the primary scenario (plus the accel reading's attitude), ``metrics.json``
 and ``report.md`` into DIR. ``--quick`` flies only the primary scenario (used by the integration test).
 
-Every run flies on the true state (no sensor noise, no estimator), as the paper does (model-and-control.md §6.6).
+Every run flies on the true state (no sensor noise, no estimator), as the paper does (docs/model.md §9.1).
 The claims' verdicts in the report are derived from the measured numbers with the criteria printed next to them.
 :func:`main` is the command line (it prints a summary); everything else logs.
 """
@@ -149,7 +149,7 @@ def _side_by_side(m: dict[str, Any], ref: dict[str, float | None], cols: Sequenc
         else:
             rel = f"{(v - r) / abs(r):+.1%}"
         rows.append([head, fmt(v, spec), fmt(r, spec), rel])
-    return md_table(["metric", "measured", "reference (§6)", "Δ rel."], rows)
+    return md_table(["metric", "measured", "reference", "Δ rel."], rows)
 
 
 def write_report(out: Path, ms: dict[str, dict[str, dict[str, Any]]], ndo: dict[str, Any], meta: dict[str, Any],
@@ -161,24 +161,24 @@ def write_report(out: Path, ms: dict[str, dict[str, dict[str, Any]]], ndo: dict[
              f"Python {meta['python'].split()[0]}, numpy {meta['numpy']}; {meta['n_runs']} runs, "
              f"{meta['jobs']} process(es); total wall time **{meta['total_wall_s']:.1f} s**.\n")
     L.append("**Conditions.** All runs fly on the *true* state: perfect measurement, no sensor noise and no "
-             "estimator, as in the paper (model-and-control.md §6.6). Initial attitude η₀ = (−0.01, 0.4, 0.01) rad, "
+             "estimator, as in the paper (docs/model.md §9.4). Initial attitude η₀ = (−0.01, 0.4, 0.01) rad, "
              f"h_r = 1 m, x_r = y_r = ψ_r = 0; controller {meta['control_rate_hz']:.0f} Hz (ZOH), plant RK4 "
              f"{meta['physics_rate_hz']:.0f} Hz, {meta['duration_s']:.0f} s. Disturbance d(t) = 0.15 sin(πt) + "
              "0.15 sin(πt/10) on each body axis: *torque* = body torque in N m (primary reading), *accel* = angular "
              "acceleration in rad/s² (d_τ = J d).\n")
-    L.append(f"**Metric definitions** (§5.4, `trirotor_sitl/metrics.py`): W_ss = [{W_SS[0]:.0f}, {W_SS[1]:.0f}] s; "
+    L.append(f"**Metric definitions** (docs/model.md §9.2, `trirotor_sitl/metrics.py`): W_ss = [{W_SS[0]:.0f}, {W_SS[1]:.0f}] s; "
              f"settling = last time outside the band (±{ATT_BAND_RAD} rad attitude, ±{ALT_BAND_M} m altitude, "
              f"{SPEED_BAND_MPS} m/s speed) around the W_ss mean; \"n/s\" = never settled (last exceedance within "
              f"the final {NEVER_SETTLED_MARGIN_S:.0f} s). IAE by the ZOH rectangle rule over [0, 30] s.\n")
     L.append("Figures: " + ", ".join(f"`{f}`" for f in figures) + ".\n")
 
-    L.append("## Primary scenario (torque disturbance, all loops on) — cf. §6.3\n")
-    L.append("Cells: measured (reference figure of §6.3).\n")
+    L.append("## Primary scenario (torque disturbance, all loops on) — cf. docs/model.md §9.3\n")
+    L.append("Cells: measured (reference figure, docs/model.md §9.3).\n")
     L.append(_measured_table(ms[PRIMARY], PRIMARY_COLS, REF_PRIMARY) + "\n")
     L.append("### NDO-PID, measured vs reference\n")
     L.append(_side_by_side(ms[PRIMARY]["ndo_pid"], REF_PRIMARY["ndo_pid"], PRIMARY_COLS) + "\n")
 
-    L.append("### NDO check (§6.2; NDO-PID, torque, over W_ss, rad/s²)\n")
+    L.append("### NDO check (docs/model.md §9.3; NDO-PID, torque, over W_ss, rad/s²)\n")
     rows = []
     for ax, sym in (("phi", "φ"), ("theta", "θ"), ("psi", "ψ")):
         rows.append([sym, f"{ndo[f'corr_{ax}']:.4f} ({REF_NDO[f'corr_{ax}']:.3f})",
@@ -187,15 +187,15 @@ def write_report(out: Path, ms: dict[str, dict[str, dict[str, Any]]], ndo: dict[
     L.append(md_table(["axis", "corr(d̂, d) (ref)", "RMS(d̂ − d) (ref)", "RMS(d) (ref)"], rows) + "\n")
 
     if "accel" in ms:
-        L.append("## Sensitivity: accel reading (rad/s²), all loops on — cf. §6.4\n")
+        L.append("## Sensitivity: accel reading (rad/s²), all loops on — cf. docs/model.md §9.3\n")
         L.append(_measured_table(ms["accel"], ACCEL_COLS, REF_ACCEL) + "\n")
     if "off" in ms:
         L.append("## No disturbance, all loops on\n")
-        L.append("(No reference table in the spec; §6.5 item 4 quotes transient IAE 0.19–0.32 for the cascade "
+        L.append("(No reference table; the design check quoted transient IAE 0.19–0.32 for the cascade "
                  "against 0.37–0.39 for the others with no or small disturbance.)\n")
         L.append(_measured_table(ms["off"], OFF_COLS, None) + "\n")
     if "attitude_only" in ms:
-        L.append("## No disturbance, attitude-only (position loop off, η_r = (φ*, 0, 0)) — cf. §6.4\n")
+        L.append("## No disturbance, attitude-only (position loop off, η_r = (φ*, 0, 0)) — cf. docs/model.md §9.3\n")
         L.append(_measured_table(ms["attitude_only"], ATT_COLS, REF_ATT_ONLY) + "\n")
 
     L.append("## Improvement factors of NDO-PID (primary scenario, W_ss RMS error ratio other / NDO-PID)\n")
@@ -206,7 +206,7 @@ def write_report(out: Path, ms: dict[str, dict[str, dict[str, Any]]], ndo: dict[
             for k in ("rms_e_phi", "rms_e_theta", "rms_e_psi")])
     L.append(md_table(["", "φ", "**θ (pitch)**", "ψ"], rows) + "\n")
 
-    L.append("## The paper's claims (§5.3), verdicts computed from the numbers above\n")
+    L.append("## The paper's claims (docs/model.md §9), verdicts computed from the numbers above\n")
     verdicts = [claim1(ms), claim2(ms), claim3(ms), claim4(ms, mg)]
     for v in verdicts:
         L.append(f"- **Claim {v.claim}** — **{v.outcome}**.  \n  Criterion: {v.criterion}.  \n  Measured: {v.evidence}.")

@@ -1,4 +1,4 @@
-"""What the paper reproduction flies and the figures it is judged against (model-and-control.md §5–§6), and the
+"""What the paper reproduction flies and the figures it is judged against (docs/model.md §9), and the
 formatting helpers its report shares. Data and pure helpers only; :mod:`trirotor_sitl.paper.reproduce` runs it
 all.
 
@@ -29,7 +29,8 @@ PRIMARY = "torque"
 PLOTTED_SETS = ("torque", "accel")
 
 # ---------------------------------------------------------------------------------------------------------------
-# Reference figures of the throwaway reference simulation (model-and-control.md §6.2–§6.4). None = "n/s".
+# Reference figures of the throwaway reference simulation (docs/model.md §9.3, docs/paper/report.md).
+# None = "n/s".
 # These are the numbers to meet or beat; the verdicts below never read them.
 REF_PRIMARY: dict[str, dict[str, float | None]] = {
     "ndo_pid": dict(ts_th=None, ts_att=None, os_th_pct=67.8, ts_h=3.10, os_h_pct=0.62, t_v=None, rms_e_phi=0.0283,
@@ -70,7 +71,7 @@ ACCEPT_RMS_RAD: tuple[float, float, float] = (0.035, 0.045, 0.010)  # φ, θ, ψ
 ACCEPT_RMS_H_M: float = 0.005
 ACCEPT_PITCH_FACTOR_VS_PID: float = 5.0
 
-# Criteria of the claims' verdicts (§5.3)
+# Criteria of the verdicts on the paper's claims (docs/model.md §9.3, docs/paper/report.md)
 CLAIM1_T_S, CLAIM2_T_S, CLAIM_TIME_TOL = 5.0, 4.0, 0.20  # "≈ 5 s", "≈ 4 s" accepted up to +20 %
 CLAIM4_T_TOL_N, CLAIM4_M_TOL_NM, CLAIM4_ALPHA_TOL_DEG = 0.1, 0.01, 1.0
 

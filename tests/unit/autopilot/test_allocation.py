@@ -1,4 +1,4 @@
-"""Control allocation of model-and-control.md §3: exact inverse, saturation priorities, limits (GIVEN / WHEN / THEN)."""
+"""Control allocation of docs/model.md §5: exact inverse, saturation priorities, limits (GIVEN / WHEN / THEN)."""
 from __future__ import annotations
 
 import math
@@ -11,7 +11,7 @@ from autopilot.control.model import realistic_c, table1
 
 
 def _hover_thrust(alloc: Allocator) -> float:
-    """T* [N] from the force balance |F_B| = mg with Y = (Y/T) T (§2.7)."""
+    """T* [N] from the force balance |F_B| = mg with Y = (Y/T) T (docs/model.md §4)."""
     m = alloc.model
     return m.mass * m.gravity / math.hypot(1.0, alloc.hover_side_force_ratio())
 
@@ -36,7 +36,7 @@ def test_round_trip_is_exact_when_unsaturated(make):
     for _ in range(2000):
         t = float(t_star * rng.uniform(0.5, 1.5))
         m = tuple(float(v) for v in rng.uniform(-1.0, 1.0, 3) * (0.6, 0.6, 0.6))
-        # WHEN it is allocated and the commands are pushed through the forward map of §2.4
+        # WHEN it is allocated and the commands are pushed through the forward map of docs/model.md §3.2
         r = alloc.allocate(t, m)
         if r.saturated:
             continue
@@ -59,7 +59,7 @@ def test_hover_table1_matches_spec_trim():
     t_star = _hover_thrust(alloc)
     # WHEN the hover wrench (T*, 0) is allocated
     r = alloc.allocate(t_star, (0.0, 0.0, 0.0))
-    # THEN the trim of §2.7 is reproduced
+    # THEN the trim of docs/model.md §4 is reproduced
     assert not r.saturated
     assert t_star == pytest.approx(7.8766, rel=1e-3)
     assert r.rotor_speed_cmd == pytest.approx((15.487, 11.695, 11.695), rel=1e-3)
@@ -75,7 +75,7 @@ def test_hover_table1_matches_spec_trim():
 
 
 def test_hover_realistic_c_tilt():
-    # GIVEN the realistic-c vehicle, WHEN hover is allocated, THEN α* ≈ 3.04° (§2.7)
+    # GIVEN the realistic-c vehicle, WHEN hover is allocated, THEN α* ≈ 3.04° (docs/model.md §4)
     alloc = Allocator(realistic_c())
     r = alloc.allocate(_hover_thrust(alloc), (0.0, 0.0, 0.0))
     assert not r.saturated
@@ -123,7 +123,8 @@ def test_large_roll_pitch_drops_yaw_and_scales_roll_pitch():
 
 
 def test_thrust_is_clamped_to_zero_moment_capacity():
-    # GIVEN table1, whose zero-moment capacity is f_max T*/f1* = 15.9 N (§2.6; f1* = 3.7416 N, T* = 7.8766 N, §2.7)
+    # GIVEN table1, whose zero-moment capacity is f_max T*/f1* = 15.9 N (docs/model.md §3.4; f1* = 3.7416 N,
+    # T* = 7.8766 N, docs/model.md §4)
     model = table1()
     alloc = Allocator(model)
     expected = model.f_max * 7.8766 / 3.7416
@@ -159,7 +160,7 @@ def test_authority_at_hover_matches_spec(axis, plus, minus):
         return sign * lo
 
     # WHEN the largest feasible pure-axis moment is found by bisection
-    # THEN it matches the authority figures of §3
+    # THEN it matches the authority figures of docs/model.md §5.2
     assert largest(1.0) == pytest.approx(plus, abs=0.02)
     assert largest(-1.0) == pytest.approx(minus, abs=0.02)
 

@@ -95,6 +95,17 @@ def test_a_repeated_command_is_answered_again_but_executed_once(healthy):
     assert not c.duplicate
 
 
+def test_a_resend_with_nan_parameters_is_a_duplicate(healthy):
+    # GIVEN MAVSDK's arm: unused parameters are NaN
+    v, h = _vehicle(healthy)
+    arm = cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+    assert h.handle(arm, 5.0).result == m.MAV_RESULT_ACCEPTED
+    # WHEN the same command arrives again as a new message (its NaNs are new float objects) within the window
+    again = Command(m.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,) + tuple(float("nan") for _ in range(6)), (245, 190))
+    # THEN it is answered from the cache, not executed again
+    assert h.handle(again, 5.3).duplicate and h.counts["duplicates"] == 1
+
+
 def test_commands_with_nan_where_optional_use_defaults(healthy):
     # NAV_TAKEOFF with NaN altitude (PX4 identity) flies to MIS_TAKEOFF_ALT
     v, h = _vehicle(healthy)
