@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from autopilot.control import model as ap_model
-from autopilot.control.registry import make_flight_controller
+from autopilot.control.registry import default_values, make_flight_controller
 from autopilot.core.topics import HEALTH_ALL_OK, NAN, ZERO3, FlightSetpoint, VehicleEstimate
 from simulator import airframe as sim_airframe
 from simulator.dynamics import Trirotor
@@ -72,6 +72,11 @@ def truth_estimate(x: list[float], t_s: float) -> VehicleEstimate:
                            origin_alt_m=NAN, health=HEALTH_ALL_OK)
 
 
+# The paper's design (docs/model.md §6.2): the position loop has no integral and a 20° tilt limit. The SITL's
+# defaults add a velocity integral and PX4's 45° for navigation; the paper's scenario flies the paper's values.
+PAPER_VALUES = {"MPC_TILTMAX_AIR": 20.0, "MPC_XY_VEL_I_ACC": 0.0}
+
+
 def run(sc: Scenario) -> Trace:
     """Fly one scenario and return its trace (ValueError for a controller name the registry does not know)."""
     env = Environment(ground_contact=False).with_disturbance(DisturbanceMode(sc.disturbance))
@@ -83,7 +88,7 @@ def run(sc: Scenario) -> Trace:
     plant.reset(pos_ned=(0.0, 0.0, 0.0), q_ned_frd=quat_from_euler(*sc.eta0), rotor_speed=trim.rotor_speed,
                 tilt=trim.tilt)
     plant.on_ground = False
-    fc = make_flight_controller(sc.controller, ap_model.by_name(sc.airframe))
+    fc = make_flight_controller(sc.controller, ap_model.by_name(sc.airframe), {**default_values(), **PAPER_VALUES})
     setpoint = FlightSetpoint(pos_ned=(0.0, 0.0, -sc.h_ref), yaw=0.0, attitude_only=sc.attitude_only)
     n_sub = round(sc.physics_rate_hz / sc.control_rate_hz)
     dt = 1.0 / sc.control_rate_hz

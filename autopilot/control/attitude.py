@@ -44,6 +44,7 @@ class AttitudeController:
         self.d_hat: Vec3 = ZERO  # [rad/s²] disturbance estimate in the η̈ channel
         self.last_moment: Vec3 = ZERO  # [N m] last safe output, FRD
         self.faults = 0  # steps refused for non-finite input
+        self._yaw_rate_ref = 0.0  # [rad/s] ψ̇_r of the current step
 
     def reset(self) -> None:
         if self.ndo is not None:
@@ -55,13 +56,15 @@ class AttitudeController:
     def _reset_law(self) -> None:
         pass
 
-    def update(self, eta_ref: Vec3, q: Quat, eta: Vec3, omega_frd: Vec3, dt_s: float) -> Vec3:
-        """Body moment demand [N m, FRD] for reference eta_ref [rad] from attitude q / eta and rate omega_frd."""
-        if not (_all_finite((*eta_ref, *q, *eta, *omega_frd, dt_s)) and dt_s > 0.0):
+    def update(self, eta_ref: Vec3, q: Quat, eta: Vec3, omega_frd: Vec3, dt_s: float, yaw_rate_ref: float = 0.0) -> Vec3:
+        """Body moment demand [N m, FRD] for reference eta_ref [rad] (and a heading-rate feed-forward ψ̇_r [rad/s],
+        0 in the paper) from attitude q / eta and rate omega_frd."""
+        if not (_all_finite((*eta_ref, *q, *eta, *omega_frd, dt_s, yaw_rate_ref)) and dt_s > 0.0):
             self.faults += 1
             self._valid = False
             return self.last_moment
         self._valid = True
+        self._yaw_rate_ref = yaw_rate_ref
         em = self.euler
         em.evaluate(eta, omega_frd)
         if self.ndo is not None:
@@ -130,7 +133,8 @@ class NdoPid(AttitudeController):
         self._err = e
         kp, ki, kd = self._kp, self._ki, self._kd
         i, ed = self._int, self.euler.eta_dot
-        v = (kp * e[0] + ki * i[0] - kd * ed[0], kp * e[1] + ki * i[1] - kd * ed[1], kp * e[2] + ki * i[2] - kd * ed[2])
+        v = (kp * e[0] + ki * i[0] - kd * ed[0], kp * e[1] + ki * i[1] - kd * ed[1],
+             kp * e[2] + ki * i[2] - kd * (ed[2] - self._yaw_rate_ref))
         return self._invert(v)
 
     def _integrate(self, dt_s: float) -> None:
@@ -166,6 +170,7 @@ class NdoBks(AttitudeController):
     def _law(self, eta_ref: Vec3, q: Quat, eta: Vec3, omega_frd: Vec3, dt_s: float) -> Vec3:
         c1, c2 = self.gains.c1, self.gains.c2
         ed = self.euler.eta_dot
+        ed = (ed[0], ed[1], ed[2] - self._yaw_rate_ref)  # the error rate ė1 (η̇_r = (0, 0, ψ̇_r))
         e1 = (eta[0] - eta_ref[0], eta[1] - eta_ref[1], wrap_pi(eta[2] - eta_ref[2]))
         v = tuple(-c1 * ed[k] - e1[k] - c2 * (ed[k] + c1 * e1[k]) for k in range(3))
         return self._invert(v)  # type: ignore[arg-type]
@@ -202,7 +207,10 @@ class Cascade(AttitudeController):
         ey = w * sy + x * sz - y * sw - z * sx
         ez = w * sz - x * sy + y * sx - z * sw
         k = 2.0 * g.k_att * (1.0 if ew >= 0.0 else -1.0)
-        err = (k * ex - omega_frd[0], k * ey - omega_frd[1], k * ez - omega_frd[2])
+        r = self._yaw_rate_ref  # ψ̇_r as a body rate: E⁻¹ (0, 0, ψ̇_r)
+        ct = math.cos(eta[1])
+        ff = (-math.sin(eta[1]) * r, math.sin(eta[0]) * ct * r, math.cos(eta[0]) * ct * r) if r else ZERO
+        err = (k * ex - omega_frd[0] + ff[0], k * ey - omega_frd[1] + ff[1], k * ez - omega_frd[2] + ff[2])
         self._rate_err = err
         i, ki, kr, m = self._int, g.ki_rate, g.k_rate, self.model
         return (m.ixx * (kr * err[0] + ki * i[0]), m.iyy * (kr * err[1] + ki * i[1]), m.izz * (kr * err[2] + ki * i[2]))

@@ -46,21 +46,28 @@ class FlightController:
 
     def update(self, est: VehicleEstimate, sp: FlightSetpoint, dt_s: float) -> FlightOutput:
         """One control step of dt_s [s] from the estimate toward the setpoint (local NED)."""
-        vals = (*est.pos_ned, *est.vel_ned, *est.q_ned_frd, *est.omega_frd, *sp.pos_ned, sp.yaw,
-                *sp.vel_ned, dt_s)
-        if not math.isfinite(sum(vals)) or dt_s <= 0.0:  # NaN or ±inf anywhere survives the sum
-            self.faults += 1
+        vals = (*est.pos_ned, *est.vel_ned, *est.q_ned_frd, *est.omega_frd, sp.yaw, *sp.vel_ned, *sp.accel_ned,
+                sp.yaw_rate, dt_s)
+        if not math.isfinite(sum(vals)) or dt_s <= 0.0 or math.isinf(sum(sp.pos_ned)) or \
+                (sp.tilt is not None and not math.isfinite(sp.tilt[0] + sp.tilt[1])) or math.isinf(sp.thrust):
+            self.faults += 1  # NaN or ±inf anywhere survives the sum (a NaN position is an uncontrolled axis)
             return self._hold()
         eta = euler_from_quat(est.q_ned_frd)
-        if sp.attitude_only:
+        if sp.tilt is not None:
+            eta_ref = (sp.tilt[0], sp.tilt[1], sp.yaw)
+        elif sp.attitude_only:
             eta_ref = (self.trim_roll, 0.0, sp.yaw)
         else:
             roll_r, pitch_r = self.position.update((sp.pos_ned[0], sp.pos_ned[1]), (est.pos_ned[0], est.pos_ned[1]),
                                                    (est.vel_ned[0], est.vel_ned[1]), eta[2], dt_s,
-                                                   (sp.vel_ned[0], sp.vel_ned[1]))
+                                                   (sp.vel_ned[0], sp.vel_ned[1]), (sp.accel_ned[0], sp.accel_ned[1]))
             eta_ref = (roll_r, pitch_r, sp.yaw)
-        thrust = self.altitude.update(-sp.pos_ned[2], -est.pos_ned[2], -est.vel_ned[2], eta[0], eta[1])
-        moment = self.attitude.update(eta_ref, est.q_ned_frd, eta, est.omega_frd, dt_s)
+        if sp.thrust == sp.thrust:  # a commanded collective thrust (not NaN)
+            thrust = sp.thrust
+        else:
+            thrust = self.altitude.update(-sp.pos_ned[2], -est.pos_ned[2], -est.vel_ned[2], eta[0], eta[1],
+                                          -sp.vel_ned[2], -sp.accel_ned[2])
+        moment = self.attitude.update(eta_ref, est.q_ned_frd, eta, est.omega_frd, dt_s, sp.yaw_rate)
         alloc = self.allocator.allocate(thrust, moment)
         self.attitude.feedback(alloc.moment_frd, alloc.saturated, dt_s)
         out = FlightOutput(rotor_speed_cmd=alloc.rotor_speed_cmd, tilt_cmd=alloc.tilt_cmd, thrust_demand=thrust,

@@ -143,17 +143,22 @@ class AltitudeGains:
 
 @dataclass(frozen=True, slots=True)
 class PositionGains:
-    """Position → velocity → attitude reference (docs/model.md §6.2, corrected eqs. 32–33)."""
+    """Position → velocity → attitude reference (docs/model.md §6.2, corrected eqs. 32–33), with the trajectory
+    feed-forward and the velocity integral of the navigation modes (both off in the paper's scenario)."""
 
     k_pos: float = 1.0  # [1/s] position error → velocity demand
-    v_max: float = 2.0  # [m/s] horizontal velocity demand limit
+    v_max: float = 2.0  # [m/s] limit on the position-error part of the velocity demand
     kp_vel: float = 2.5  # [1/s] velocity error → acceleration
     kd_vel: float = 0.2  # [-] acceleration feedback (damping)
     tilt_max: float = math.radians(20.0)  # [rad] roll/pitch reference limit about trim
     accel_filter_tau: float = 0.02  # [s] low-pass on the differentiated velocity
+    v_total_max: float = 12.0  # [m/s] limit on the whole horizontal velocity demand (feed-forward included)
+    ki_vel: float = 0.0  # [1/s²] velocity-error integral → acceleration (a steady wind leaves no offset)
+    i_limit: float = 3.0  # [m/s²] |integral term| clamp
 
     def __post_init__(self) -> None:
-        for name in ("k_pos", "v_max", "kp_vel", "kd_vel", "tilt_max", "accel_filter_tau"):
+        for name in ("k_pos", "v_max", "kp_vel", "kd_vel", "tilt_max", "accel_filter_tau", "v_total_max", "ki_vel",
+                     "i_limit"):
             _finite(name, getattr(self, name))
         _require(self.k_pos >= 0.0, f"k_pos = {self.k_pos} must be >= 0")
         _require(self.v_max > 0.0, f"v_max = {self.v_max} must be > 0")
@@ -161,3 +166,11 @@ class PositionGains:
         _require(self.kd_vel >= 0.0, f"kd_vel = {self.kd_vel} must be >= 0 (a negative sign is anti-damping)")
         _require(0.0 < self.tilt_max < math.pi / 2, f"tilt_max = {self.tilt_max} must be in (0, pi/2) rad")
         _require(self.accel_filter_tau > 0.0, f"accel_filter_tau = {self.accel_filter_tau} must be > 0")
+        _require(self.v_total_max > 0.0, f"v_total_max = {self.v_total_max} must be > 0")
+        _require(self.ki_vel >= 0.0, f"ki_vel = {self.ki_vel} must be >= 0")
+        # With a fast attitude response the velocity loop per axis is (1 + kd) s² + kp s + ki: its damping
+        # ζ = kp / (2 √((1 + kd) ki)) stays >= 0.5 while ki <= kp² / (1 + kd)
+        ki_max = self.kp_vel ** 2 / (1.0 + self.kd_vel)
+        _require(self.ki_vel <= ki_max, f"ki_vel = {self.ki_vel} must be <= kp_vel² / (1 + kd_vel) = {ki_max:.3g} "
+                                        "(velocity-loop damping >= 0.5)")
+        _require(self.i_limit >= 0.0, f"i_limit = {self.i_limit} must be >= 0")

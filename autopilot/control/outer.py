@@ -10,10 +10,12 @@ from autopilot.core.rotation import clamp_abs as _sat
 
 
 class AltitudePd:
-    """T = m (g + a_up) cos β / max(cos θ cos(φ + β), 0.5),  a_up = sat(K_pz (h_r − h) − K_dz ḣ, ±a_max).
+    """T = m (g + a_up) cos β / max(cos θ cos(φ + β), 0.5), with
+    a_up = sat(K_pz (h_r − h) + K_dz (ḣ_r − ḣ) + ḧ_r, ±a_max).
 
     β = atan(Y/T) is the side-force angle of the allocation at zero moment (φ* = −β), so the upward force
-    (T / cos β) cos θ cos(φ + β) is exactly m (g + a_up) when Y/T = tan β.
+    (T / cos β) cos θ cos(φ + β) is exactly m (g + a_up) when Y/T = tan β. The paper's PD has ḣ_r = ḧ_r = 0; a
+    trajectory supplies both as feed-forward, and a NaN h_r drops the position term (climb-rate control).
     """
 
     def __init__(self, mass: float, gravity: float, beta: float, gains: AltitudeGains = AltitudeGains()) -> None:
@@ -25,20 +27,32 @@ class AltitudePd:
         self.gains = gains
         self._a_lim = gains.accel_limit_g * self._g
 
-    def update(self, h_ref: float, h: float, h_dot: float, roll: float, pitch: float) -> float:
-        """Collective thrust T [N] for altitude reference h_ref [m], altitude h = −z [m], climb rate ḣ [m/s]."""
+    def update(self, h_ref: float, h: float, h_dot: float, roll: float, pitch: float, h_dot_ref: float = 0.0,
+               h_ddot_ref: float = 0.0) -> float:
+        """Collective thrust T [N] for altitude reference h_ref [m] (NaN: none), altitude h = −z [m], climb rate ḣ
+        [m/s], climb-rate and climb-acceleration feed-forward ḣ_r [m/s], ḧ_r [m/s²]."""
         g = self.gains
-        a_up = _sat(g.kp * (h_ref - h) - g.kd * h_dot, self._a_lim)
+        p_term = g.kp * (h_ref - h) if h_ref == h_ref else 0.0  # NaN: climb-rate control
+        a_up = _sat(p_term + g.kd * (h_dot_ref - h_dot) + h_ddot_ref, self._a_lim)
+        tilt = max(math.cos(pitch) * math.cos(roll + self._beta), 0.5)
+        return self._mass * (self._g + a_up) * self._cb / tilt
+
+    def thrust_for(self, a_up: float, roll: float, pitch: float) -> float:
+        """The collective thrust [N] that gives an upward acceleration a_up [m/s²] at this attitude."""
         tilt = max(math.cos(pitch) * math.cos(roll + self._beta), 0.5)
         return self._mass * (self._g + a_up) * self._cb / tilt
 
 
 class PositionLoop:
-    """Horizontal position → velocity (P, limited) → acceleration (PD) → (φ_r, θ_r).
+    """Horizontal position → velocity (P, limited) → acceleration (PD, + integral, + feed-forward) → (φ_r, θ_r).
 
-    v_d = sat_{|v| <= v_max}(K_pos (p_r − p)),  e_v^h = R_ψᵀ (v_d − v),  a^h = R_ψᵀ v̇_f,
-    a_c = K_Pv e_v^h − K_Dv a^h,  θ_r = sat(−a_c,x / g),  φ_r = sat(a_c,y / g) + φ*.
-    v̇_f: backward difference of the NED velocity, first-order low-pass with τ = accel_filter_tau. No integral.
+    v_d = sat_{|v| <= v_max}(K_pos (p_r − p)) + v_ff, limited to |v_d| <= v_total_max;
+    a_c = K_Pv (v_d − v) − K_Dv v̇_f + a_ff + K_Iv ∫(v_d − v) dt   (NED, then rotated into the heading frame),
+    θ_r = sat(−a_c,x / g),  φ_r = sat(a_c,y / g) + φ*.
+    v̇_f: backward difference of the NED velocity, first-order low-pass with τ = accel_filter_tau. A NaN position
+    reference on an axis makes v_ff that axis's velocity target (velocity control). The paper's law is the case
+    v_ff = a_ff = 0, K_Iv = 0. The integral is held while a tilt reference is at its limit (anti-windup) and
+    clamped to ±i_limit.
     """
 
     def __init__(self, gravity: float, trim_roll: float, gains: PositionGains = PositionGains()) -> None:
@@ -47,22 +61,37 @@ class PositionLoop:
         self.reset()
 
     def set_gains(self, gains: PositionGains) -> None:
-        """New gains, in flight too: the filtered acceleration carries over."""
+        """New gains, in flight too: the filtered acceleration and the integral carry over (limited)."""
         self.gains = gains
+        lim = gains.i_limit
+        self._int = [_sat(self._int[0], lim), _sat(self._int[1], lim)]
 
     def reset(self) -> None:
         self._prev_v: tuple[float, float] | None = None
         self._acc = [0.0, 0.0]
+        self._int = [0.0, 0.0]  # [m/s²] K_Iv ∫ e_v dt, NED (a wind is fixed in NED, not in the heading frame)
+        self.saturated = False
+
+    @property
+    def integral_ne(self) -> tuple[float, float]:
+        """[m/s²] the integral term (what it holds against: wind, trim errors)."""
+        return (self._int[0], self._int[1])
 
     def update(self, pos_ref_ne: tuple[float, float], pos_ne: tuple[float, float], vel_ne: tuple[float, float],
-               yaw: float, dt_s: float, vel_ff_ne: tuple[float, float] = (0.0, 0.0)) -> tuple[float, float]:
-        """(φ_r, θ_r) [rad] from the N/E position reference and estimate [m], velocity [m/s], yaw [rad]."""
+               yaw: float, dt_s: float, vel_ff_ne: tuple[float, float] = (0.0, 0.0),
+               acc_ff_ne: tuple[float, float] = (0.0, 0.0)) -> tuple[float, float]:
+        """(φ_r, θ_r) [rad] from the N/E position reference and estimate [m], velocity [m/s], yaw [rad], and the
+        velocity and acceleration feed-forward [m/s, m/s²] (NED)."""
         g = self.gains
-        vdn = g.k_pos * (pos_ref_ne[0] - pos_ne[0]) + vel_ff_ne[0]
-        vde = g.k_pos * (pos_ref_ne[1] - pos_ne[1]) + vel_ff_ne[1]
-        n = math.hypot(vdn, vde)
+        pn = g.k_pos * (pos_ref_ne[0] - pos_ne[0]) if pos_ref_ne[0] == pos_ref_ne[0] else 0.0
+        pe = g.k_pos * (pos_ref_ne[1] - pos_ne[1]) if pos_ref_ne[1] == pos_ref_ne[1] else 0.0
+        n = math.hypot(pn, pe)
         if n > g.v_max:
-            vdn, vde = vdn * g.v_max / n, vde * g.v_max / n
+            pn, pe = pn * g.v_max / n, pe * g.v_max / n
+        vdn, vde = pn + vel_ff_ne[0], pe + vel_ff_ne[1]
+        n = math.hypot(vdn, vde)
+        if n > g.v_total_max:
+            vdn, vde = vdn * g.v_total_max / n, vde * g.v_total_max / n
         if self._prev_v is not None and dt_s > 0.0:
             k = dt_s / (g.accel_filter_tau + dt_s)
             a = self._acc
@@ -71,8 +100,15 @@ class PositionLoop:
         self._prev_v = vel_ne
         c, s = math.cos(yaw), math.sin(yaw)
         en, ee = vdn - vel_ne[0], vde - vel_ne[1]
+        if g.ki_vel > 0.0 and not self.saturated:
+            i, lim = self._int, g.i_limit
+            i[0] = _sat(i[0] + g.ki_vel * en * dt_s, lim)
+            i[1] = _sat(i[1] + g.ki_vel * ee * dt_s, lim)
+        fn, fe = acc_ff_ne[0] + self._int[0], acc_ff_ne[1] + self._int[1]
         ex, ey = c * en + s * ee, -s * en + c * ee  # heading frame
         ax, ay = c * self._acc[0] + s * self._acc[1], -s * self._acc[0] + c * self._acc[1]
-        acx = g.kp_vel * ex - g.kd_vel * ax
-        acy = g.kp_vel * ey - g.kd_vel * ay
-        return (_sat(acy / self._g, g.tilt_max) + self._trim_roll, _sat(-acx / self._g, g.tilt_max))
+        acx = g.kp_vel * ex - g.kd_vel * ax + (c * fn + s * fe)
+        acy = g.kp_vel * ey - g.kd_vel * ay + (-s * fn + c * fe)
+        rx, ry = -acx / self._g, acy / self._g
+        self.saturated = abs(rx) >= g.tilt_max or abs(ry) >= g.tilt_max
+        return (_sat(ry, g.tilt_max) + self._trim_roll, _sat(rx, g.tilt_max))

@@ -25,10 +25,15 @@ PARAMS = [  # ATT_CTRL, which selects the law, is declared with the controller t
     ParamDef("ALT_KD", 4.0, 0.1, 50.0, "1/s", "Altitude PD derivative gain"),
     ParamDef("ALT_ACC_LIM", 0.5, 0.05, 1.0, "g", "Altitude loop acceleration limit, fraction of g"),
     ParamDef("POS_K", 1.0, 0.0, 10.0, "1/s", "Position error to velocity demand (docs/model.md §6.2)"),
-    ParamDef("POS_V_MAX", 2.0, 0.1, 10.0, "m/s", "Horizontal velocity demand limit"),
+    ParamDef("POS_V_MAX", 2.0, 0.1, 10.0, "m/s", "Limit on the position-error part of the velocity demand"),
     ParamDef("VEL_KP", 2.5, 0.1, 20.0, "1/s", "Velocity error to acceleration gain"),
     ParamDef("VEL_KD", 0.2, 0.0, 5.0, "", "Velocity loop acceleration damping"),
-    ParamDef("POS_TILT_MAX", 20.0, 1.0, 45.0, "deg", "Roll/pitch reference limit about trim"),
+    # POS_TILT_MAX (retired, never reused) was the tilt limit: MPC_TILTMAX_AIR replaces it
+    ParamDef("MPC_TILTMAX_AIR", 45.0, 20.0, 89.0, "deg", "Roll/pitch reference limit about trim in the position "
+             "and velocity modes (the paper's scenario uses 20)"),
+    ParamDef("MPC_XY_VEL_MAX", 12.0, 0.5, 20.0, "m/s", "Limit on the whole horizontal velocity demand"),
+    ParamDef("MPC_XY_VEL_I_ACC", 0.4, 0.0, 5.0, "1/s^2", "Velocity-error integral gain (holds against wind; "
+             "the paper's law has none)"),
 ]
 
 NAMES = frozenset(d.name for d in PARAMS)
@@ -56,7 +61,8 @@ def altitude_gains(v: Mapping[str, float]) -> AltitudeGains:
 
 def position_gains(v: Mapping[str, float]) -> PositionGains:
     return PositionGains(k_pos=v["POS_K"], v_max=v["POS_V_MAX"], kp_vel=v["VEL_KP"], kd_vel=v["VEL_KD"],
-                         tilt_max=math.radians(v["POS_TILT_MAX"]))
+                         tilt_max=math.radians(v["MPC_TILTMAX_AIR"]), v_total_max=v["MPC_XY_VEL_MAX"],
+                         ki_vel=v["MPC_XY_VEL_I_ACC"])
 
 
 def check(v: Mapping[str, float], tau_motor: float) -> None:

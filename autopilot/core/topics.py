@@ -117,14 +117,20 @@ class Mode(str, Enum):
 
 
 class FlightSetpoint(NamedTuple):
-    """What the flight controller flies (PX4 ``trajectory_setpoint`` + ``vehicle_attitude_setpoint``), local NED."""
+    """What the flight controller flies (PX4 ``trajectory_setpoint`` + ``vehicle_attitude_setpoint``), local NED.
 
-    pos_ned: Vec3  # [m] position reference; pos_ned[2] = −h_r
+    A NaN position component leaves that axis to velocity control: ``vel_ned`` is then the target, otherwise
+    the feed-forward. ``tilt`` replaces the horizontal loops by a roll/pitch reference, ``thrust`` the altitude
+    loop by a collective thrust (manual and offboard attitude modes)."""
+
+    pos_ned: Vec3  # [m] position reference; pos_ned[2] = −h_r; NaN per axis = not position-controlled
     yaw: float = 0.0  # [rad] heading reference ψ_r
-    vel_ned: Vec3 = ZERO3  # [m/s] velocity feed-forward (horizontal components used)
-    accel_ned: Vec3 = ZERO3  # [m/s²] acceleration feed-forward (reserved: not yet flown)
-    yaw_rate: float = 0.0  # [rad/s] heading-rate feed-forward (reserved: not yet flown)
-    attitude_only: bool = False  # horizontal loops off: η_r = (φ*, 0, ψ_r)
+    vel_ned: Vec3 = ZERO3  # [m/s] velocity feed-forward, or the target of an axis without position
+    accel_ned: Vec3 = ZERO3  # [m/s²] acceleration feed-forward
+    yaw_rate: float = 0.0  # [rad/s] heading-rate feed-forward (ψ̇_r)
+    attitude_only: bool = False  # horizontal loops off: η_r = (φ*, 0, ψ_r) (the paper's attitude-only case)
+    tilt: tuple[float, float] | None = None  # [rad] (φ_r, θ_r) absolute, instead of the horizontal loops
+    thrust: float = NAN  # [N] collective thrust instead of the altitude loop (NaN = altitude / climb-rate loop)
 
 
 class TrajectoryPoint(NamedTuple):
