@@ -101,7 +101,6 @@ class VehicleEstimate(NamedTuple):
 class Mode(str, Enum):
     """Flight modes: PX4's multicopter nav states (their MAVLink encoding is in ``mavlink.identity``)."""
 
-    IDLE = "idle"  # (being retired) disarmed, or armed on the ground waiting for a takeoff
     STABILIZED = "stabilized"  # sticks → attitude, throttle → thrust
     ALTCTL = "altctl"  # sticks → attitude, throttle → climb rate, altitude held
     POSCTL = "posctl"  # sticks → horizontal velocity and climb rate, position held with centred sticks
@@ -236,8 +235,8 @@ class FailsafeInputs(NamedTuple):
     battery_remaining: float | None  # [-] 0..1; None = unknown
     tilt_rad: float  # [rad] max(|roll|, |pitch|)
     rate_rad_s: float  # [rad/s] |ω| of the body
-    dist_home_m: float  # [m] horizontal distance from home
-    height_m: float  # [m] above home
+    fence: str = ""  # a geofence breach, predicted (stopping from here would cross it) or actual: its reason
+    manual_lost: bool = False  # in a manual mode, the sticks have been silent for COM_RC_LOSS_T
 
 
 class FailsafeDecision(NamedTuple):
@@ -359,3 +358,10 @@ class VehicleSnapshot(NamedTuple):
     controller_faults: int  # steps the flight controller refused for non-finite input
     prearm_failures: tuple[str, ...]
     failsafe: FailsafeAction  # the action in force
+    mission: MissionStatus | None = None
+    manual: ManualInput | None = None  # the last sticks received
+    home_ned: Vec3 = ZERO3  # [m] home in the local frame
+    fence_enabled: bool = False
+    fence_breach: str = ""  # the geofence reason in force ("" = none)
+    maybe_landed: bool = False  # low and slow: a landing is being confirmed
+    wants_air: bool = False  # the flight task wants to be (or get) in the air

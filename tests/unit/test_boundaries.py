@@ -23,6 +23,7 @@ FORBIDDEN_IMPORTS = {
 # the thin I/O shells: the only modules of the three packages allowed to touch sockets, clocks, files, processes
 IO_SHELLS = {
     "autopilot/__main__.py", "autopilot/app.py", "autopilot/flightlog.py", "autopilot/paramfile.py",
+    "autopilot/planfile.py",
     "autopilot/mavlink/gcs.py",
     "simulator/__main__.py", "simulator/app.py", "simulator/link.py", "simulator/truthlog.py",
     "mavwire/transport.py",
