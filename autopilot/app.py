@@ -14,6 +14,7 @@ import argparse
 import gc
 import json
 import logging
+import math
 import os
 import select
 import signal
@@ -21,30 +22,43 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from pymavlink.dialects.v20 import common as mavlink2
+from pymavlink.dialects.v20 import development as mavlink2
 
 import mavwire
 from autopilot.commander.script import FlightScript
 from autopilot.control.model import ModelError, by_name
 from autopilot.core.params import ParamError, ParamStore
-from autopilot.core.topics import Event, StepResult, VehicleInputs
+from autopilot.core.geo import FlatEarth
+from autopilot.core.rotation import yaw_from_quat
+from autopilot.core.topics import Event, Plan, StepResult, VehicleInputs
 from autopilot.flightlog import FlightLog
 from autopilot.mavlink import telemetry
 from autopilot.mavlink.commands import CommandHandler, from_command_int, from_command_long
 from autopilot.mavlink.gcs import GcsLink
 from autopilot.mavlink.hil_codec import RECEIVED, HilDecoder, encode_actuators
-from autopilot.mavlink.offboard import decode_local_ned
+from autopilot.mavlink.manual import ManualArbiter, decode_manual_control
+from autopilot.mavlink.mission_protocol import MissionProtocol
+from autopilot.mavlink.offboard import FrameContext
+from autopilot.mavlink.offboard import decode as decode_offboard
 from autopilot.mavlink.param_protocol import ParamProtocol
 from autopilot.mavlink.peer import PeerLock
 from autopilot.mavlink.signing import SignatureVerifier
 from autopilot.mavlink.statustext import StatusTextEncoder
+from autopilot.mavlink.streams_nav import MissionReporter
 from autopilot.paramfile import ParamFile
+from autopilot.planfile import PlanFile
 from autopilot.parameters import all_params
 from autopilot.vehicle import Vehicle
 from mavwire import FrameParser, open_transport
 
 log = logging.getLogger("autopilot")
 M = mavlink2
+OFFBOARD_IDS = frozenset({M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED, M.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT,
+                          M.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET})
+MISSION_IDS = frozenset({M.MAVLINK_MSG_ID_MISSION_COUNT, M.MAVLINK_MSG_ID_MISSION_ITEM_INT, M.MAVLINK_MSG_ID_MISSION_ITEM,
+                         M.MAVLINK_MSG_ID_MISSION_REQUEST_INT, M.MAVLINK_MSG_ID_MISSION_REQUEST,
+                         M.MAVLINK_MSG_ID_MISSION_REQUEST_LIST, M.MAVLINK_MSG_ID_MISSION_ACK,
+                         M.MAVLINK_MSG_ID_MISSION_CLEAR_ALL, M.MAVLINK_MSG_ID_MISSION_SET_CURRENT})
 DEFAULT_DT_S = 0.004  # [s] the first cycle's step (one 250 Hz period)
 
 
@@ -56,6 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "udpout:127.0.0.1:14540 like PX4 SITL; 'none' for no GCS link")
     p.add_argument("--airframe", default="table1", help="vehicle model the controller assumes")
     p.add_argument("--params-file", default="", help="persist parameters here (JSON); empty = not persisted")
+    p.add_argument("--plans-dir", default="", help="persist the mission, fence and rally plans in this folder; "
+                   "empty = next to --params-file, or not persisted")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="set a parameter at start")
     p.add_argument("--auto-takeoff", type=float, default=0.0, help="arm and take off to this altitude [m] once healthy")
     p.add_argument("--auto-land-after", type=float, default=0.0, help="land this many seconds after the takeoff")
@@ -118,7 +134,17 @@ class Autopilot:
         self.gcs = [GcsLink(u, sysid, compid, self.verifier, key, link_id=i)
                     for i, u in enumerate(u for u in gcs_urls if u != "none")]
         self.scheduler = telemetry.StreamScheduler()
-        self.commands = CommandHandler(self.vehicle, self.scheduler)
+        self.commands = CommandHandler(self.vehicle, self.scheduler, px4_identity=self.ident.px4)
+        self.mission = MissionProtocol(sysid, compid, self.vehicle.plan, self._commit_plan,
+                                       lambda seq: self.vehicle.set_mission_current(seq).reason)
+        self.reporter = MissionReporter()
+        self.arbiter = ManualArbiter()
+        plans_dir = args.plans_dir or (str(Path(args.params_file).parent) if args.params_file else "")
+        self.plan_file = PlanFile(Path(plans_dir)) if plans_dir else None
+        for plan in self._load_plans():
+            why = self.vehicle.commit_plan(plan)
+            if why:
+                log.warning("stored %s plan not applied: %s", ("mission", "fence", "rally")[plan.mission_type], why)
         self.param_proto = ParamProtocol(self.params, self.vehicle.check_param)
         self.texts = StatusTextEncoder()
         self.decoder = HilDecoder()
@@ -136,6 +162,26 @@ class Autopilot:
         self._n = 0
         self._last_sensor_wall: float | None = None  # [s] wall time of the last accepted HIL_SENSOR
         self._offboard_refusals: set[str] = set()
+        self._tick_s = 0.0  # [s] wall time of the last 1 s tick (mission item reached repeats)
+
+    # ------------------------------------------------------------------ plans
+    def _load_plans(self) -> list[Plan]:
+        if self.plan_file is None:
+            return []
+        plans, problems = self.plan_file.load()
+        for pr in problems:
+            log.warning("%s", pr)
+        return [p for p in plans.values() if p.items]
+
+    def _commit_plan(self, plan: Plan) -> str:
+        """A complete upload: the vehicle takes it (or says why not), then it is persisted."""
+        why = self.vehicle.commit_plan(plan)
+        if not why and self.plan_file is not None:
+            try:
+                self.plan_file.save(plan)
+            except OSError as e:
+                self.publish((Event(max(self.vehicle.time_us, 0), 4, f"plan not saved: {e}"),))
+        return why
 
     # ------------------------------------------------------------------ the loop
     def poll(self, timeout_s: float) -> None:
@@ -145,13 +191,21 @@ class Autopilot:
         for link in self.gcs:
             if link.fileno() in ready:
                 for msg in link.receive():
-                    self.handle_gcs(link, msg)
+                    try:
+                        self.handle_gcs(link, msg)
+                    except Exception:  # a bug in a ground-station handler must not take the vehicle down
+                        self._handler_error(f"handling {msg.get_type()}")
         if self._last_sensor_wall is not None:
             r = self.vehicle.sensors_silent(time.monotonic() - self._last_sensor_wall)
             if r is not None:
                 self.sim.send(encode_actuators(r.actuators, True, self.model, self.sim_writer))
                 self.publish(r.events, r.heartbeat_due)
         self.service_gcs()
+
+    def _handler_error(self, what: str) -> None:
+        self.counts["handler_errors"] += 1
+        if self.counts["handler_errors"] <= 5:
+            log.exception("internal error while %s (the vehicle keeps flying; counted)", what)
 
     def run(self) -> None:
         while not self.stop:
@@ -271,10 +325,36 @@ class Autopilot:
         elif mid == M.MAVLINK_MSG_ID_PARAM_SET:
             msgs, why = self.param_proto.set(msg)
             self._param_answer(link, msgs, why, broadcast=True)
-        elif mid == M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED:
+        elif mid in OFFBOARD_IDS:
             self._offboard(link, msg)
+        elif mid in MISSION_IDS:
+            for out in self.mission.handle(msg, self.gcs.index(link), time.monotonic()):
+                self.gcs[out.link].send(out.msg)
+            self._mission_events()
+        elif mid == M.MAVLINK_MSG_ID_MANUAL_CONTROL:
+            self._manual(link, msg)
+        elif mid == M.MAVLINK_MSG_ID_FOLLOW_TARGET:
+            v = tuple(msg.vel) if msg.est_capabilities & 2 else (0.0, 0.0, 0.0)
+            self.vehicle.follow_target(msg.lat * 1e-7, msg.lon * 1e-7, msg.alt, v)
         else:
             link.counts[f"ignored_{msg.get_type()}"] += 1
+
+    def _mission_events(self) -> None:
+        if self.mission.events:
+            t = max(self.vehicle.time_us, 0)
+            self.publish(tuple(Event(t, 4, text) for text in self.mission.events))
+            self.mission.events.clear()
+
+    def _manual(self, link: GcsLink, msg) -> None:
+        d = decode_manual_control(msg, max(self.vehicle.time_us, 0), self.sysid)
+        if d.input is None:
+            link.counts["manual_refused"] += 1
+            self._say_once(d.reason)
+            return
+        for note in d.notes:
+            self._say_once(note)
+        self.publish(self.arbiter.update(d.input))
+        self.vehicle.manual_input(d.input)
 
     def _command(self, link: GcsLink, msg) -> None:
         cmd = from_command_long(msg) if msg.get_msgId() == M.MAVLINK_MSG_ID_COMMAND_LONG else from_command_int(msg)
@@ -290,6 +370,8 @@ class Autopilot:
             m = telemetry.build(want, self.vehicle.snapshot(), self.ident)
             if m is not None:
                 link.send(m)
+        for m in out.messages:
+            link.send(m)
         if not out.duplicate:
             self.publish(out.events, out.heartbeat_due)
 
@@ -301,14 +383,27 @@ class Autopilot:
             self.publish((Event(max(self.vehicle.time_us, 0), 4, why),))
 
     def _offboard(self, link: GcsLink, msg) -> None:
-        d = decode_local_ned(msg)
+        s = self.vehicle.snapshot()
+        e = s.estimate
+        if e is None:
+            link.counts["offboard_refused"] += 1
+            return
+        ctx = FrameContext(max(s.time_us, 0), e.pos_ned, yaw_from_quat(e.q_ned_frd),
+                           FlatEarth(e.origin_lat_deg, e.origin_lon_deg) if math.isfinite(e.origin_lat_deg) else None,
+                           e.origin_alt_m, s.home[2] if s.home is not None else math.nan)
+        d = decode_offboard(msg, ctx)
         if d.setpoint is None:
             link.counts["offboard_refused"] += 1
-            if d.reason not in self._offboard_refusals:  # a stream at 20 Hz: say it once per kind
-                self._offboard_refusals.add(d.reason)
-                self.publish((Event(max(self.vehicle.time_us, 0), 4, d.reason),))
+            self._say_once(d.reason)
             return
-        self.vehicle.offboard_setpoint(d.setpoint, d.velocity_only)
+        sp = d.setpoint
+        self.vehicle.offboard_setpoint(sp, needs_position=sp.q_ned_frd is None and sp.body_rates_frd is None)
+
+    def _say_once(self, reason: str) -> None:
+        """A refusal of a streamed message (20 Hz): said once per kind."""
+        if reason not in self._offboard_refusals:
+            self._offboard_refusals.add(reason)
+            self.publish((Event(max(self.vehicle.time_us, 0), 4, reason),))
 
     # ------------------------------------------------------------------ output to people
     def publish(self, events: tuple[Event, ...], heartbeat_due: bool = False) -> None:
@@ -321,20 +416,30 @@ class Autopilot:
                 self.log.event(ev.time_us, ev.text)
             log.info("statustext: %s", ev.text)
         if heartbeat_due:
-            hb = telemetry.heartbeat(self.vehicle.snapshot(), self.ident)
-            for link in self.gcs:
-                link.send(hb)
+            snap = self.vehicle.snapshot()
+            for msg in (telemetry.heartbeat(snap, self.ident), telemetry.build(M.MAVLINK_MSG_ID_CURRENT_MODE, snap,
+                                                                               self.ident)):
+                for link in self.gcs:
+                    link.send(msg)
 
     def service_gcs(self) -> None:
         """Telemetry due now and queued parameter values."""
         for msg in self.param_proto.pending(20):
             for link in self.gcs:
                 link.send(msg)
-        due = self.scheduler.due(time.monotonic())
-        if not due:
-            return
+        now = time.monotonic()
+        for out in self.mission.tick(now):
+            self.gcs[out.link].send(out.msg)
+        self._mission_events()
         snap = self.vehicle.snapshot()
-        for mid in due:
+        extra = self.reporter.changes(snap)
+        if now - self._tick_s >= 1.0:
+            self._tick_s = now
+            extra += self.reporter.tick()
+        for msg in extra:
+            for link in self.gcs:
+                link.send(msg)
+        for mid in self.scheduler.due(now):
             msg = telemetry.build(mid, snap, self.ident)
             if msg is not None:
                 for link in self.gcs:

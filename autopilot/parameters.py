@@ -9,10 +9,13 @@ from autopilot.control import params as control_params
 from autopilot.control import registry
 from autopilot.core.params import ParamDef
 from autopilot.mavlink.identity import PARAMS as LINK_PARAMS
+from autopilot.navigation import params as nav_params
 
 GROUPS = (("Attitude controller selection", "autopilot/control/registry.py", registry.PARAMS),
           ("Flight-control gains", "autopilot/control/params.py", control_params.PARAMS),
-          ("Commander: takeoff, landing, arming", "autopilot/commander/params.py", commander_params.PARAMS),
+          ("Commander: arming, landing, offboard loss", "autopilot/commander/params.py", commander_params.PARAMS),
+          ("Navigation: auto modes, manual modes, RTL, orbit, follow-me", "autopilot/navigation/params.py",
+           nav_params.PARAMS),
           ("Failsafes", "autopilot/commander/failsafe.py", FAILSAFE_PARAMS),
           ("MAVLink identity", "autopilot/mavlink/identity.py", LINK_PARAMS))
 

@@ -1,16 +1,19 @@
-"""The vehicle (pure composition): parameters, estimator, commander, failsafe monitor, flight controller, home.
+"""The vehicle (pure composition): estimator, commander, failsafe monitor, navigator, land detector, flight
+controller, plans and home. No I/O and no clock.
 
-No I/O and no clock. The I/O shell (``autopilot.app``) drives it through three kinds of entry points, and reads it
-only through ``snapshot()``:
+The I/O shell (``autopilot.app``) drives it through three kinds of entry points, and reads it only through
+``snapshot()``:
 
-* the control cycle: ``step(VehicleInputs) -> StepResult`` once per HIL_SENSOR (actuator command, events for
-  people, whether a HEARTBEAT is due); ``sensors_silent(age_s)`` when HIL_SENSOR stops;
-* samples that arrive between cycles: ``on_gps``, ``on_battery``, ``on_simulator_reset``, ``offboard_setpoint``;
-* requests, each answered at once with a ``CommandResult`` (MAV_RESULT and the reason): ``arm``, ``disarm``,
-  ``takeoff``, ``set_mode``, ``set_home``, ``set_param``.
+* the control cycle: ``step(VehicleInputs) -> StepResult`` once per HIL_SENSOR; ``sensors_silent(age_s)`` when
+  HIL_SENSOR stops;
+* inputs that arrive between cycles: ``on_gps``, ``on_battery``, ``on_simulator_reset``, ``offboard_setpoint``,
+  ``manual_input``, ``follow_target``;
+* requests, each answered at once with a ``CommandResult`` (MAV_RESULT and the reason): see ``requests.py``'s
+  mixin (arm, takeoff, modes, goto, orbit, plans, home, …).
 
-Per cycle (docs/architecture.md): estimator → failsafe monitor (every 5th cycle, 50 Hz) → scripted flight →
-commander (once, with the failsafe decision) → flight controller → actuator command.
+Per cycle (docs/architecture.md §3.1): estimator → failsafe monitor (every 5th cycle, 50 Hz) → commander (once:
+failsafe decision, the mode a task asked for, auto-disarm) → navigator (the mode's flight task) → land detector →
+flight controller → actuator command.
 """
 from __future__ import annotations
 
@@ -20,27 +23,35 @@ from autopilot.commander import params as cparams
 from autopilot.commander.checks import prearm_failures
 from autopilot.commander.commander import Commander
 from autopilot.commander.failsafe import FailsafeMonitor
-from autopilot.commander.modes import AIRBORNE
-from autopilot.commander.script import FlightScript, ScriptRequest
+from autopilot.commander.land_detector import LandDetector, LandDetectorParams
+from autopilot.commander.modes import MANUAL_MODES, ModeInputs
+from autopilot.commander.script import FlightScript
 from autopilot.control import params as ctlparams
 from autopilot.control import registry
 from autopilot.control.model import VehicleModel
+from autopilot.core.geo import FlatEarth
 from autopilot.core.params import ParamError, ParamStore
-from autopilot.core.rotation import euler_from_quat, yaw_from_quat
-from autopilot.core.topics import (ActuatorCommand, BatteryState, CommandResult, Event, FailsafeInputs, FlightOutput,
-                                   FlightSetpoint, GpsSample, Mode, Result, Severity, StepResult, VehicleEstimate,
-                                   VehicleInputs, VehicleSnapshot)
+from autopilot.core.rotation import euler_from_quat
+from autopilot.core.topics import (ActuatorCommand, BatteryState, Event, FailsafeInputs, FlightOutput, FlightSetpoint,
+                                   GpsSample, ManualInput, Mode, OffboardSetpoint, Plan, Severity, StepResult, Vec3,
+                                   VehicleEstimate, VehicleInputs, VehicleSnapshot)
 from autopilot.estimation import EstimatorParams
 from autopilot.estimation.geomag import declination_deg
-from autopilot.core.geo import FlatEarth
 from autopilot.estimation.registry import make_estimator
+from autopilot.navigation.geofence import Geofence
+from autopilot.navigation.navigator import Navigator
+from autopilot.navigation.params import nav_params
+from autopilot.navigation.tasks.base import TaskContext
+from autopilot.navigation.trajectory import stopping_distance
+from autopilot.vehicle_requests import Requests
 
 FAILSAFE_DECIMATION = 5  # failsafe monitor every 5th 250 Hz control step (50 Hz): +20 ms worst-case latency
 ESTIMATOR = "complementary"  # the estimator flown (autopilot.estimation.registry)
+FENCE_MARGIN_M = 1.0  # [m] the geofence acts when stopping from here would come closer than this to it
 ZERO3 = (0.0, 0.0, 0.0)
 
 
-class Vehicle:
+class Vehicle(Requests):
     def __init__(self, model: VehicleModel, params: ParamStore, script: FlightScript | None = None) -> None:
         self.model = model
         self._params = params
@@ -49,16 +60,29 @@ class Vehicle:
         self._battery: BatteryState | None = None
         self._gps: GpsSample | None = None
         self._home: tuple[float, float, float] | None = None  # (lat [deg], lon [deg], alt AMSL [m])
-        self._commander = Commander(cparams.commander_params(params.values))
+        self._origin: FlatEarth | None = None
+        self._commander = Commander()
+        self._landed = LandDetector()
         self._controller = registry.entry(int(params["ATT_CTRL"])).name
         self._fc = registry.make_flight_controller(self._controller, model, params.values)
+        self._navigator = Navigator(self._fc.trim_roll, self._fc.allocator.t_max0, params["MPC_XY_VEL_MAX"])
+        self._plans: dict[int, Plan] = {0: Plan(0), 1: Plan(1), 2: Plan(2)}
+        self._fence: Geofence | None = None
+        self._fence_reason = ""
         self._setpoint: FlightSetpoint | None = None
         self._flight: FlightOutput | None = None
+        self._offboard: OffboardSetpoint | None = None
+        self._offboard_needs_position = False
+        self._manual: ManualInput | None = None
         self._time_us = -1
         self._failsafe = FailsafeMonitor(params.values)
         self._script = script
         self._n_steps = 0
-        self._state = (False, Mode.IDLE)  # (armed, mode) last reported
+        self._events: list[Event] = []
+        self._task_request: tuple[Mode, str] | None = None
+        self._wants_air = False
+        self._state = (False, self._commander.mode)  # (armed, mode) last reported
+        self._apply_params()
         params.on_change(self._param_changed)
 
     # ------------------------------------------------------------------ views
@@ -73,16 +97,31 @@ class Vehicle:
 
     def prearm_failures(self) -> list[str]:
         v = self._params.values
-        return prearm_failures(self._est, self._battery, self._time_us, bat_min=v["COM_ARM_BAT_MIN"],
-                               require_gps=not v["COM_ARM_WO_GPS"], crashed=self._commander.terminated)
+        out = prearm_failures(self._est, self._battery, self._time_us, bat_min=v["COM_ARM_BAT_MIN"],
+                              require_gps=not v["COM_ARM_WO_GPS"], crashed=self._commander.terminated)
+        if self._fence is not None and self._fence.enabled and self._est is not None:
+            ok, why = self._fence.home_inside()
+            if not ok:
+                out.append(f"home is outside the geofence ({why})")
+        return out
+
+    def home_ned(self) -> Vec3:
+        """[m] home in the local frame (the origin until home is known)."""
+        if self._home is None or self._origin is None or self._est is None:
+            return ZERO3
+        n, e = self._origin.to_ne(self._home[0], self._home[1])
+        return (n, e, -(self._home[2] - self._est.origin_alt_m))
 
     def snapshot(self) -> VehicleSnapshot:
         c = self._commander
         return VehicleSnapshot(
-            time_us=self._time_us, estimate=self._est, armed=c.armed, mode=c.mode, landed=c.landed,
+            time_us=self._time_us, estimate=self._est, armed=c.armed, mode=c.mode, landed=self._landed.landed,
             crashed=c.terminated, home=self._home, battery=self._battery, gps=self._gps, setpoint=self._setpoint,
             flight=self._flight if c.armed else None, controller=self._controller, controller_faults=self._fc.faults,
-            prearm_failures=tuple(self.prearm_failures()), failsafe=c.failsafe)
+            prearm_failures=tuple(self.prearm_failures()), failsafe=c.failsafe,
+            mission=self._navigator.mission_status(c.mode), manual=self._manual, home_ned=self.home_ned(),
+            fence_enabled=self._fence is not None and self._fence.enabled, fence_breach=self._fence_reason,
+            maybe_landed=self._landed.maybe_landed, wants_air=self._wants_air)
 
     # ------------------------------------------------------------------ parameters
     def check_param(self, name: str, value: float) -> float:
@@ -100,16 +139,25 @@ class Vehicle:
         """Validate and store one parameter (ParamError with the reason when refused); returns the stored value."""
         return self._params.set(name, self.check_param(name, value))
 
+    def _apply_params(self) -> None:
+        v = self._params.values
+        self._commander.p = cparams.commander_params(v)
+        self._landed.p = LandDetectorParams(z_vel_max=v["LNDMC_Z_VEL_MAX"], trig_time_s=v["LNDMC_TRIG_TIME"])
+        self._failsafe.p = dict(v)
+        self._nav = nav_params(v)
+        self._navigator.v_xy_max = v["MPC_XY_VEL_MAX"]
+
     def _param_changed(self, name: str, value: float) -> None:
-        self._commander.p = cparams.commander_params(self._params.values)
-        self._failsafe.p = dict(self._params.values)
+        self._apply_params()
         if name == "ATT_CTRL":  # another law (only while disarmed): a new controller
             self._controller = registry.entry(int(value)).name
             self._fc = registry.make_flight_controller(self._controller, self.model, self._params.values)
         elif name in ctlparams.NAMES:
             registry.retune(self._fc, self._controller, self._params.values)  # in flight: state carries over
+        if name.startswith("GF_"):
+            self._rebuild_fence()
 
-    # ------------------------------------------------------------------ samples between cycles
+    # ------------------------------------------------------------------ inputs between cycles
     def on_gps(self, s: GpsSample) -> tuple[Event, ...]:
         self._gps = s
         out: tuple[Event, ...] = ()
@@ -130,22 +178,26 @@ class Vehicle:
         estimator healthy again."""
         if self._estimator is not None:
             self._estimator.reset()
-        self._est = None
-        self._home = None
+        self._est, self._home, self._origin, self._fence = None, None, None, None
         c = self._commander
-        if c.armed:
-            c.disarm(force=True)
-        c.landed = True
-        c.mode = Mode.IDLE
+        c.armed = False
+        c.mode = Mode.HOLD
         c.events.clear()
+        self._landed.reset()
         return (Event(max(self._time_us, 0), Severity.WARNING, "simulator reset: estimator restarted, disarmed"),)
 
-    def offboard_setpoint(self, sp: FlightSetpoint, velocity_only: bool) -> None:
-        """One setpoint of an offboard stream, stamped with vehicle time (its arrivals are the proof of life).
-        A NaN yaw means "keep the heading": the current estimated heading is used."""
-        if math.isnan(sp.yaw):
-            sp = sp._replace(yaw=yaw_from_quat(self._est.q_ned_frd) if self._est is not None else 0.0)
-        self._commander.offboard_setpoint(sp, max(self._time_us, 0), velocity_only=velocity_only)
+    def offboard_setpoint(self, sp: OffboardSetpoint, needs_position: bool) -> None:
+        """One setpoint of an offboard stream, resolved to local NED, stamped with vehicle time (its arrivals are the
+        proof of life); ``needs_position``: a trajectory setpoint (it needs a position estimate)."""
+        self._offboard = sp
+        self._offboard_needs_position = needs_position
+
+    def manual_input(self, inp: ManualInput) -> None:
+        """The pilot's sticks (already arbitrated between senders)."""
+        self._manual = inp
+
+    def _fresh(self, t_us: int | None, timeout_s: float) -> bool:
+        return t_us is not None and self._time_us - t_us <= timeout_s * 1e6
 
     # ------------------------------------------------------------------ the control cycle
     def step(self, inp: VehicleInputs) -> StepResult:
@@ -161,56 +213,121 @@ class Vehicle:
         if inp.baro is not None:
             e.push_baro(inp.baro)
         est = self._est = e.estimate(t_us)
+        if self._origin is None and math.isfinite(est.origin_lat_deg):
+            self._origin = FlatEarth(est.origin_lat_deg, est.origin_lon_deg)  # fixed from the first good fix
         if self._home is None and est.health.position_ok and math.isfinite(est.origin_lat_deg):
             self._home = (est.origin_lat_deg, est.origin_lon_deg, est.origin_alt_m)
+            self._on_home_changed()
         self._run_script(t_us)
         cmdr = self._commander
         self._n_steps += 1
         decision = None
         if self._n_steps % FAILSAFE_DECIMATION == 0:  # the monitor runs at 50 Hz, like PX4's commander
             decision = self._failsafe.update(self._failsafe_inputs(t_us, est, inp.gcs_age_s))
-        out = cmdr.update(t_us, est, decision, rtl_possible=self._home is not None)
-        self._setpoint = out.setpoint
-        act = self._control(t_us, est, out, inp.dt_s)
+        request = self._task_request or self._offboard_fallback()
+        self._task_request = None
+        cmdr.update(t_us, self.mode_inputs(), decision, request, self._landed.touchdown_us)
+        home = self.home_ned()
+        ctx = TaskContext(t_us, max(inp.dt_s, 1e-4), est, self._landed.landed, home, self._nav,
+                          self._manual if self._fresh(self._manual and self._manual.time_us,
+                                                      self._params["COM_RC_LOSS_T"]) else None,
+                          self._offboard if self._offboard_fresh() else None)
+        nav = self._navigator.update(ctx, cmdr.mode, cmdr.armed)
+        self._task_request = nav.next_mode
+        for text in nav.events:
+            cmdr.events.append((Severity.INFO, text))
+        self._wants_air = nav.wants_air
+        verdict = self._landed.update(t_us, est, home[2] - est.pos_ned[2], nav.wants_air and cmdr.armed)
+        if verdict:
+            cmdr.events.append((Severity.INFO, verdict))
+        self._setpoint = nav.setpoint
+        act = self._control(t_us, est, nav.setpoint, nav.wants_air, inp.dt_s)
         return StepResult(act, self._take_events(), self._state_changed())
 
-    def _control(self, t_us: int, est: VehicleEstimate, out, dt_s: float) -> ActuatorCommand:
-        if not out.armed:
+    def _control(self, t_us: int, est: VehicleEstimate, sp: FlightSetpoint, wants_air: bool,
+                 dt_s: float) -> ActuatorCommand:
+        c = self._commander
+        if not c.armed:
             self._fc.reset()
             self._flight = None
             return ActuatorCommand(t_us, ZERO3, 0.0, False)
-        if out.idle:
+        landed = self._landed.landed
+        if landed and not wants_air:  # armed on the ground: spin at idle, no control
             self._fc.reset()
             self._flight = None
-            w = self.model.omega_max * self._commander.p.idle_fraction
+            w = self.model.omega_max * c.p.idle_fraction
             return ActuatorCommand(t_us, (w, w, w), 0.0, True)
-        if out.on_ground:
-            self._fc.hold_on_ground()
-        fo = self._flight = self._fc.update(est, out.setpoint, max(dt_s, 1e-4))
+        if landed or self._landed.maybe_landed:
+            self._fc.hold_on_ground()  # lifting off or touching down: nothing winds up against the ground
+        fo = self._flight = self._fc.update(est, sp, max(dt_s, 1e-4))
         return ActuatorCommand(t_us, fo.rotor_speed_cmd, fo.tilt_cmd, True)
+
+    def mode_inputs(self) -> ModeInputs:
+        e = self._est
+        h = e.health if e is not None else None
+        return ModeInputs(
+            armed=self._commander.armed, landed=self._landed.landed, attitude_ok=bool(h and h.attitude_ok),
+            height_ok=bool(h and h.height_ok), position_ok=bool(h and h.position_ok), home=self._home is not None,
+            mission=bool(self._plans[0].items), offboard=self._offboard_fresh(),
+            offboard_position=self._offboard_needs_position, manual=self._fresh(
+                self._manual and self._manual.time_us, self._params["COM_RC_LOSS_T"]),
+            terminated=self._commander.terminated)
+
+    def _offboard_fresh(self) -> bool:
+        o = self._offboard
+        return o is not None and self._fresh(o.time_us, self._params["COM_OF_LOSS_T"])
+
+    def _offboard_fallback(self) -> tuple[Mode, str] | None:
+        """OFFBOARD with the stream silent for COM_OF_LOSS_T → COM_OBL_RC_ACT (manual fallbacks need sticks,
+        else Hold, as PX4 degrades them)."""
+        if self._commander.mode is not Mode.OFFBOARD or self._offboard_fresh():
+            return None
+        act = int(self._params["COM_OBL_RC_ACT"])
+        mode = {0: Mode.POSCTL, 1: Mode.ALTCTL, 2: Mode.STABILIZED, 3: Mode.RTL, 4: Mode.LAND, 5: Mode.HOLD}.get(act)
+        if act == 6:
+            self._commander.terminate("offboard lost")
+            return None
+        if mode in MANUAL_MODES and not self.mode_inputs().manual:
+            mode = Mode.HOLD
+        return (mode or Mode.HOLD), "offboard setpoints lost"
 
     def _failsafe_inputs(self, t_us: int, est: VehicleEstimate, gcs_age_s: float | None) -> FailsafeInputs:
         cmdr = self._commander
         roll, pitch, _ = euler_from_quat(est.q_ned_frd)
-        n, e = est.pos_ned[0] - cmdr.home_ne[0], est.pos_ned[1] - cmdr.home_ne[1]
         b = self._battery
+        airborne = cmdr.armed and not self._landed.landed
+        self._fence_reason = self._fence_check(est) if airborne else ""
+        manual_lost = cmdr.mode in MANUAL_MODES and not self.mode_inputs().manual
         return FailsafeInputs(
-            t_s=t_us * 1e-6, armed=cmdr.armed, airborne=cmdr.armed and not cmdr.landed,
+            t_s=t_us * 1e-6, armed=cmdr.armed, airborne=airborne,
             position_ok=est.health.position_ok, estimator_ok=est.health.attitude_ok and est.health.height_ok,
             gcs_age_s=gcs_age_s, battery_remaining=b.remaining if b is not None else None,
             tilt_rad=max(abs(roll), abs(pitch)), rate_rad_s=math.sqrt(sum(w * w for w in est.omega_frd)),
-            dist_home_m=math.hypot(n, e), height_m=-est.pos_ned[2])
+            fence=self._fence_reason, manual_lost=manual_lost)
+
+    def _fence_check(self, est: VehicleEstimate) -> str:
+        """The geofence reason when stopping from here (with the auto limits) would cross it; "" otherwise."""
+        f = self._fence
+        if f is None or not f.enabled:
+            return ""
+        home = self.home_ned()
+        p, v = est.pos_ned, est.vel_ned
+        h = home[2] - p[2]
+        speed = math.hypot(v[0], v[1])
+        stop = stopping_distance(speed, 0.0, self._nav.acc_xy, self._nav.jerk)
+        return f.predict_breach((p[0], p[1], h), (v[0], v[1], -v[2]), stop, FENCE_MARGIN_M)
 
     def _run_script(self, t_us: int) -> None:
         s = self._script
         if s is None or self._est is None:
             return
+        from autopilot.commander.script import ScriptRequest
         req = s.next_request(t_us, not self.prearm_failures(), self._commander.mode)
         if req is ScriptRequest.ARM_AND_TAKEOFF:
-            ok = self.arm(False).result == Result.ACCEPTED and self.takeoff(s.takeoff_alt_m).result == Result.ACCEPTED
+            ok = self.arm(False).result == 0 and self.takeoff(s.takeoff_alt_m).result == 0
             s.done(req, t_us, ok)
         elif req is ScriptRequest.LAND:
-            s.done(req, t_us, self.set_mode(Mode.LAND).result == Result.ACCEPTED)
+            s.done(req, t_us, self.set_mode(Mode.LAND).result == 0)
 
     def sensors_silent(self, age_s: float) -> StepResult | None:
         """HIL_SENSOR (the loop's clock) has been silent for age_s [s] of wall time: after COM_SENS_LOSS_T while
@@ -218,69 +335,22 @@ class Vehicle:
         c = self._commander
         if not c.armed or age_s < self._params["COM_SENS_LOSS_T"]:
             return None
-        c.disarm(force=True)
-        c.events.clear()
+        c.armed = False
         t = max(self._time_us, 0)
-        ev = (Event(t, Severity.CRITICAL, "failsafe: sensor stream lost, motors cut"),)
-        return StepResult(ActuatorCommand(t, ZERO3, 0.0, False), ev, self._state_changed())
+        self._events.append(Event(t, Severity.CRITICAL, "failsafe: sensor stream lost, motors cut"))
+        return StepResult(ActuatorCommand(t, ZERO3, 0.0, False), self._take_events(), self._state_changed())
 
     def _take_events(self) -> tuple[Event, ...]:
-        """The commander's events since the last call, stamped with vehicle time."""
+        """The events since the last call (the commander's stamped with vehicle time)."""
         c = self._commander
-        if not c.events:
-            return ()
         t = max(self._time_us, 0)
-        out = tuple(Event(t, sev, text) for sev, text in c.events)
-        c.events.clear()
+        if c.events:
+            self._events.extend(Event(t, sev, text) for sev, text in c.events)
+            c.events.clear()
+        out, self._events = tuple(self._events), []
         return out
 
     def _state_changed(self) -> bool:
         now = (self._commander.armed, self._commander.mode)
         changed, self._state = now != self._state, now
         return changed
-
-    # ------------------------------------------------------------------ requests → CommandResult
-    def _result(self, why: str, refused: int = Result.TEMPORARILY_REJECTED) -> CommandResult:
-        return CommandResult(refused if why else Result.ACCEPTED, why, self._take_events(), self._state_changed())
-
-    def arm(self, force: bool) -> CommandResult:
-        if self._commander.armed:
-            return self._result("")
-        if self._est is None:
-            return self._result("arming refused: no sensor data yet")
-        return self._result(self._commander.arm(self._time_us, [] if force else self.prearm_failures(), force=force))
-
-    def disarm(self, force: bool) -> CommandResult:
-        return self._result(self._commander.disarm(force=force))
-
-    def takeoff(self, altitude: float | None) -> CommandResult:
-        alt = self._params["MIS_TAKEOFF_ALT"] if altitude is None else altitude
-        limit = self._params["GF_MAX_VER_DIST"]
-        c = self._commander
-        if not math.isfinite(alt) or alt <= 0.0 or alt > limit:
-            return self._result(f"takeoff refused: altitude {alt:g} m outside (0, {limit:g}] m", Result.DENIED)
-        if not c.armed:
-            return self._result("takeoff refused: vehicle is disarmed")
-        if c.mode in AIRBORNE - {Mode.TAKEOFF} and not c.landed:
-            return self._result(f"takeoff refused: already flying in {c.mode.value}")
-        return self.set_mode(Mode.TAKEOFF, altitude=alt)
-
-    def set_mode(self, mode: Mode, altitude: float | None = None) -> CommandResult:
-        if self._est is None:
-            return self._result(f"{mode.value} refused: no estimate yet")
-        if mode is Mode.RTL and self._home is None:
-            return self._result("rtl refused: no home position")
-        return self._result(self._commander.request_mode(mode, self._est, altitude=altitude))
-
-    def set_home(self, lat_deg: float, lon_deg: float, alt_m: float) -> CommandResult:
-        """DO_SET_HOME with a location (validated by the caller's protocol layer)."""
-        self._home = (lat_deg, lon_deg, alt_m)
-        return self._result("")
-
-    def set_home_here(self) -> CommandResult:
-        """DO_SET_HOME param1 = 1: home where the vehicle is now."""
-        e = self._est
-        if e is None or not math.isfinite(e.origin_lat_deg):
-            return self._result("set home: no position yet")
-        lat, lon = FlatEarth(e.origin_lat_deg, e.origin_lon_deg).to_geodetic(e.pos_ned[0], e.pos_ned[1])
-        return self.set_home(lat, lon, e.origin_alt_m - e.pos_ned[2])

@@ -9,6 +9,7 @@ sees truth; ``core.truth()`` is there for tests and metrics.
 """
 from __future__ import annotations
 
+import dataclasses
 from typing import Mapping
 
 from pymavlink.dialects.v20 import common as mavlink2
@@ -28,6 +29,7 @@ from simulator.environment import Environment
 from simulator.hil import RECEIVED as SIM_RECEIVED
 from simulator.hil import SensorEncoder, decode_actuators, encode_battery, encode_gps
 
+DRAG = 0.3  # [N s/m] the simulator process's default --drag
 STEP_US = 4000  # [µs] one HIL_SENSOR period (250 Hz)
 BATTERY_EVERY = 125  # steps between BATTERY_STATUS (2 Hz), as the simulator process sends it
 
@@ -37,8 +39,10 @@ class InProcessSitl:
 
     def __init__(self, seed: int = 0, airframe: str = "table1", env: Environment | None = None,
                  sensors: SensorConfig | None = None, params: Mapping[str, float] | None = None,
-                 script: FlightScript | None = None, battery_soc: float = 1.0) -> None:
-        self.core = SimCore(airframe_by_name(airframe), env, seed=seed, sensors=sensors)
+                 script: FlightScript | None = None, battery_soc: float = 1.0, drag: float = DRAG) -> None:
+        """drag [N s/m]: the linear drag that couples the wind in (the simulator process's --drag default)."""
+        af = dataclasses.replace(airframe_by_name(airframe), drag_coeff=drag)
+        self.core = SimCore(af, env, seed=seed, sensors=sensors)
         self.core.set_battery_soc(battery_soc)
         self.model = model_by_name(airframe)
         store = ParamStore(all_params())

@@ -49,7 +49,7 @@ def hover_metrics(log_dir: Path, settle_s: float = 2.0, window_s: float = 10.0, 
     """
     truth, _ = read_csv(Path(log_dir) / "truth.csv")
     est, events = read_csv(Path(log_dir) / "flight.csv")
-    done = [t for t, text in events if text.startswith("takeoff complete")]
+    done = [t for t, text in events if "takeoff complete" in text]
     if not done:
         raise ValueError(f"no takeoff completed in {log_dir}; events: {events}")
     t0 = done[0] + round(settle_s * 1e6)

@@ -15,22 +15,31 @@ from autopilot.core.topics import FailsafeAction as Action
 from autopilot.core.topics import FailsafeDecision, FailsafeInputs
 
 
-# NAV_DLL_ACT-style selector → action
-GCS_ACTIONS = {0: Action.NONE, 1: Action.HOLD, 2: Action.RTL, 3: Action.LAND}
+# PX4's enums → action: NAV_DLL_ACT / NAV_RCL_ACT (1 hold, 2 return, 3 land, 5 terminate) and GF_ACTION
+# (0 none, 1 warning, 2 hold, 3 return, 4 terminate, 5 land)
+GCS_ACTIONS = {0: Action.NONE, 1: Action.HOLD, 2: Action.RTL, 3: Action.LAND, 5: Action.TERMINATE}
+RC_ACTIONS = {1: Action.HOLD, 2: Action.RTL, 3: Action.LAND, 5: Action.TERMINATE}
+FENCE_ACTIONS = {0: Action.NONE, 1: Action.WARN, 2: Action.HOLD, 3: Action.RTL, 4: Action.TERMINATE, 5: Action.LAND}
 
 FAILSAFE_PARAMS = [
     ParamDef("COM_SENS_LOSS_T", 0.5, 0.1, 5.0, "s", "HIL_SENSOR silence (wall time) that cuts the motors"),
     ParamDef("SYS_FAILURE_EN", 0, 0, 1, "", "Accept MAV_CMD_INJECT_FAILURE (forwarded to the simulator)", INT32),
-    ParamDef("COM_DL_LOSS_T", 5.0, 1.0, 120.0, "s", "GCS heartbeat loss time before the GCS failsafe"),
-    ParamDef("NAV_DLL_ACT", 0, 0, 3, "", "GCS loss action: 0 none, 1 hold, 2 RTL, 3 land", INT32),
+    ParamDef("COM_DL_LOSS_T", 10.0, 5.0, 300.0, "s", "GCS heartbeat loss time before the GCS failsafe"),
+    ParamDef("NAV_DLL_ACT", 0, 0, 5, "", "GCS loss action: 0 none, 1 hold, 2 return, 3 land, 5 terminate (4 is "
+             "unused, as in PX4)", INT32),
+    ParamDef("COM_RC_LOSS_T", 0.5, 0.1, 35.0, "s", "Manual control (MANUAL_CONTROL) loss time in a manual mode"),
+    ParamDef("NAV_RCL_ACT", 2, 1, 5, "", "Manual control loss action: 1 hold, 2 return, 3 land, 5 terminate",
+             INT32),
     ParamDef("BAT_LOW_THR", 0.25, 0.05, 0.6, "", "Battery remaining: warn below this"),
     ParamDef("BAT_CRIT_THR", 0.15, 0.03, 0.5, "", "Battery remaining: land (COM_LOW_BAT_ACT) below this"),
     ParamDef("BAT_EMERGEN_THR", 0.07, 0.01, 0.3, "", "Battery remaining: land now below this"),
     ParamDef("FD_FAIL_ANGLE", 60.0, 20.0, 180.0, "deg", "Loss of control: roll or pitch beyond this ..."),
     ParamDef("FD_FAIL_RATE", 8.0, 2.0, 40.0, "rad/s", "Loss of control: body rate beyond this (a rotor-out spin) ..."),
     ParamDef("FD_FAIL_TIME", 0.3, 0.02, 5.0, "s", "... or the angle limit, for this long terminates the flight"),
-    ParamDef("GF_MAX_HOR_DIST", 0.0, 0.0, 10000.0, "m", "Geofence radius from home (0 = off)"),
-    ParamDef("GF_ACTION", 3, 1, 5, "", "Geofence breach action: 1 warn, 2 hold, 3 RTL, 4 land, 5 terminate", INT32),
+    ParamDef("GF_MAX_HOR_DIST", 0.0, 0.0, 10000.0, "m", "Geofence: horizontal distance from home (0 = off)"),
+    ParamDef("GF_MAX_VER_DIST", 0.0, 0.0, 10000.0, "m", "Geofence: height above home (0 = off)"),
+    ParamDef("GF_ACTION", 2, 0, 5, "", "Geofence action, taken before the breach: 0 none, 1 warning, 2 hold, "
+             "3 return, 4 terminate, 5 land", INT32),
     ParamDef("COM_POS_FS_ACT", 4, 2, 5, "", "Position (GPS) loss action in position modes: 4 land, 5 terminate",
              INT32),
 ]
@@ -62,12 +71,14 @@ class FailsafeMonitor:
             if not i.position_ok:
                 cands.append((Action(int(p["COM_POS_FS_ACT"])), "position lost (no GPS)"))
             if i.gcs_age_s is not None and i.gcs_age_s >= p["COM_DL_LOSS_T"]:
-                act = GCS_ACTIONS[int(p["NAV_DLL_ACT"])]
+                act = GCS_ACTIONS.get(int(p["NAV_DLL_ACT"]), Action.NONE)
                 cands.append((act if act is not Action.NONE else Action.WARN, "GCS link lost"))
-            if p["GF_MAX_HOR_DIST"] > 0 and i.dist_home_m > p["GF_MAX_HOR_DIST"]:
-                cands.append((Action(int(p["GF_ACTION"]) if int(p["GF_ACTION"]) > 1 else 1), "geofence radius"))
-            if i.height_m > p["GF_MAX_VER_DIST"]:
-                cands.append((Action(int(p["GF_ACTION"]) if int(p["GF_ACTION"]) > 1 else 1), "geofence height"))
+            if i.manual_lost:
+                cands.append((RC_ACTIONS.get(int(p["NAV_RCL_ACT"]), Action.RTL), "manual control lost"))
+            if i.fence:
+                act = FENCE_ACTIONS.get(int(p["GF_ACTION"]), Action.HOLD)
+                if act is not Action.NONE:
+                    cands.append((act, f"geofence: {i.fence}"))
         if i.battery_remaining is not None:
             level = (Action.LAND if i.battery_remaining < p["BAT_CRIT_THR"] else
                      Action.WARN if i.battery_remaining < p["BAT_LOW_THR"] else Action.NONE)

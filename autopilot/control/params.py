@@ -32,7 +32,8 @@ PARAMS = [  # ATT_CTRL, which selects the law, is declared with the controller t
     ParamDef("MPC_TILTMAX_AIR", 45.0, 20.0, 89.0, "deg", "Roll/pitch reference limit about trim in the position "
              "and velocity modes (the paper's scenario uses 20)"),
     ParamDef("MPC_XY_VEL_MAX", 12.0, 0.5, 20.0, "m/s", "Limit on the whole horizontal velocity demand"),
-    ParamDef("MPC_XY_VEL_I_ACC", 0.4, 0.0, 5.0, "1/s^2", "Velocity-error integral gain (holds against wind; "
+    ParamDef("MPC_XY_VEL_I_ACC", 2.0, 0.0, 5.0, "1/s^2", "Velocity-error integral gain, holds against wind (PX4's "
+             "default is 0.4; this airframe's drag in a 5 m/s crosswind needs 2.0 to keep a 200 m leg within 1 m; "
              "the paper's law has none)"),
 ]
 

@@ -9,14 +9,15 @@ from __future__ import annotations
 
 import math
 
-from pymavlink.dialects.v20 import common as m
+from pymavlink.dialects.v20 import development as m
 
 from typing import NamedTuple
 
 from autopilot.core.rotation import euler_from_quat
 from autopilot.core.topics import Mode, VehicleSnapshot
 from autopilot.core.geo import FlatEarth
-from autopilot.mavlink.identity import custom_mode
+from autopilot.mavlink import modes
+from autopilot.mavlink import streams_nav
 
 
 class LinkIdentity(NamedTuple):
@@ -47,6 +48,7 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     m.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
     m.MAVLINK_MSG_ID_DEBUG_VECT: 10.0,  # "NDO_DHAT": the NDO's disturbance estimate [rad/s²] (x, y, z = φ, θ, ψ)
     m.MAVLINK_MSG_ID_AUTOPILOT_VERSION: 0.0,
+    **streams_nav.RATES_HZ,
 }
 
 
@@ -82,19 +84,18 @@ class StreamScheduler:
 
 
 def heartbeat(v: VehicleSnapshot, ident: LinkIdentity):
-    base = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | m.MAV_MODE_FLAG_HIL_ENABLED | m.MAV_MODE_FLAG_STABILIZE_ENABLED
-    if v.armed:
-        base |= m.MAV_MODE_FLAG_SAFETY_ARMED
-    if v.mode in (Mode.TAKEOFF, Mode.HOLD, Mode.LAND, Mode.RTL, Mode.IDLE):
-        base |= m.MAV_MODE_FLAG_AUTO_ENABLED | m.MAV_MODE_FLAG_GUIDED_ENABLED
+    """PX4's HEARTBEAT: custom mode main << 16 | sub << 24, the mode's base_mode flags, HIL, armed."""
+    base = modes.base_mode(v.mode, v.armed) | m.MAV_MODE_FLAG_HIL_ENABLED
     if v.crashed:
-        status = m.MAV_STATE_EMERGENCY
+        status = m.MAV_STATE_FLIGHT_TERMINATION
+    elif v.failsafe >= 2:  # a failsafe action (hold, return, land) is in force
+        status = m.MAV_STATE_CRITICAL
     elif v.armed:
         status = m.MAV_STATE_ACTIVE
     else:
         status = m.MAV_STATE_STANDBY if v.estimate is not None else m.MAV_STATE_BOOT
     ap = m.MAV_AUTOPILOT_PX4 if ident.px4 else m.MAV_AUTOPILOT_GENERIC
-    return m.MAVLink_heartbeat_message(m.MAV_TYPE_TRICOPTER, ap, base, custom_mode(v.mode), status, 3)
+    return m.MAVLink_heartbeat_message(m.MAV_TYPE_TRICOPTER, ap, base, modes.custom_mode(v.mode), status, 3)
 
 
 def sys_status(v: VehicleSnapshot, ident: LinkIdentity):
@@ -116,7 +117,11 @@ def sys_status(v: VehicleSnapshot, ident: LinkIdentity):
             health |= (S.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | S.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
                        | S.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL | S.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
                        | S.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
-    health |= S.MAV_SYS_STATUS_GEOFENCE  # no fence is configured, so it is never breached (MAVProxy reads this)
+    present = SENSORS
+    if v.fence_enabled:  # the geofence bits say whether a fence is configured and, if so, whether it holds
+        present |= S.MAV_SYS_STATUS_GEOFENCE
+        if not v.fence_breach:
+            health |= S.MAV_SYS_STATUS_GEOFENCE
     b = v.battery
     if b is not None and b.remaining >= ident.battery_min:
         health |= S.MAV_SYS_STATUS_SENSOR_BATTERY
@@ -125,7 +130,7 @@ def sys_status(v: VehicleSnapshot, ident: LinkIdentity):
     volt = round(b.voltage_v * 1000) if b is not None else 65535
     cur = round(b.current_a * 100) if b is not None else -1
     rem = round(b.remaining * 100) if b is not None else -1
-    return m.MAVLink_sys_status_message(SENSORS, SENSORS, health, 0, volt, cur, rem, 0, 0, 0, 0, 0, 0)
+    return m.MAVLink_sys_status_message(present, present, health, 0, volt, cur, rem, 0, 0, 0, 0, 0, 0)
 
 
 def _boot_ms(v: VehicleSnapshot) -> int:
@@ -177,11 +182,11 @@ def gps_raw_int(v):
 
 
 def extended_sys_state(v):
-    if not v.armed or v.mode is Mode.IDLE or v.landed and v.mode is not Mode.TAKEOFF:
+    if not v.armed or (v.landed and not v.wants_air):
         state = m.MAV_LANDED_STATE_ON_GROUND
-    elif v.mode is Mode.TAKEOFF:
+    elif v.landed or v.mode is Mode.TAKEOFF:
         state = m.MAV_LANDED_STATE_TAKEOFF
-    elif v.mode is Mode.LAND:
+    elif v.mode is Mode.LAND or v.maybe_landed:
         state = m.MAV_LANDED_STATE_LANDING
     else:
         state = m.MAV_LANDED_STATE_IN_AIR
@@ -218,8 +223,11 @@ def debug_vect(v):
 
 def autopilot_version(v):
     caps = (m.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | m.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+            | m.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | m.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+            | m.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | m.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
             | m.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | m.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-            | m.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST)
+            | m.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT | m.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
+            | m.MAV_PROTOCOL_CAPABILITY_FLIGHT_TERMINATION | m.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST)
     return m.MAVLink_autopilot_version_message(caps, (0 << 24) | (1 << 16) | (0 << 8) | 255, 0, 0, 0,
                                                [0] * 8, [0] * 8, [0] * 8, 0, 0, 0x7472697230310001)
 
@@ -235,6 +243,7 @@ BUILDERS = {
     m.MAVLINK_MSG_ID_BATTERY_STATUS: battery_status,
     m.MAVLINK_MSG_ID_DEBUG_VECT: debug_vect,
     m.MAVLINK_MSG_ID_AUTOPILOT_VERSION: autopilot_version,
+    **streams_nav.BUILDERS,
 }
 NEEDS_ESTIMATE = {m.MAVLINK_MSG_ID_ATTITUDE, m.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
                   m.MAVLINK_MSG_ID_LOCAL_POSITION_NED}

@@ -51,7 +51,7 @@ def test_hover_with_10_percent_hil_datagram_loss_in_real_time(tmp_path):
     assert subprocess.run(cmd, timeout=120).returncode == 0
     truth, _ = read_csv(tmp_path / "truth.csv")
     _, events = read_csv(tmp_path / "flight.csv")
-    done = next(t for t, text in events if text.startswith("takeoff complete"))
+    done = next(t for t, text in events if "takeoff complete" in text)
     w = (truth["time_us"] > done + 2e6) & (truth["time_us"] < done + 12e6)
     # THEN it still hovers within 0.1 m of 1 m
     assert w.sum() > 400

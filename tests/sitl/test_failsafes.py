@@ -13,8 +13,8 @@ LAND_MODE = 4 << 16 | 6 << 24
 
 
 def test_gcs_loss_lands_at_the_threshold(sitl_factory):
-    # GIVEN a hovering vehicle, a GCS sending heartbeats at 1 Hz, and NAV_DLL_ACT = land after 3 s
-    sitl = sitl_factory("--auto-takeoff", "1.0", "--param", "NAV_DLL_ACT=3", "--param", "COM_DL_LOSS_T=3")
+    # GIVEN a hovering vehicle, a GCS sending heartbeats at 1 Hz, and NAV_DLL_ACT = land after 5 s (PX4's minimum)
+    sitl = sitl_factory("--auto-takeoff", "1.0", "--param", "NAV_DLL_ACT=3", "--param", "COM_DL_LOSS_T=5")
     gcs = PymavlinkGcs(sitl.gcs_port)
     try:
         assert gcs.wait(lambda x: x.get_type() == "HEARTBEAT", 5.0) is not None
@@ -30,11 +30,11 @@ def test_gcs_loss_lands_at_the_threshold(sitl_factory):
         # WHEN the heartbeats stop
         gcs.heartbeat()
         t_last = time.monotonic()
-        land = gcs.wait(lambda x: x.get_type() == "HEARTBEAT" and x.custom_mode == LAND_MODE, 8.0)
+        land = gcs.wait(lambda x: x.get_type() == "HEARTBEAT" and x.custom_mode == LAND_MODE, 10.0)
         t_act = time.monotonic()
-        # THEN the vehicle switches to LAND 3 s later (± 0.2 s), says why, and lands and disarms
+        # THEN the vehicle switches to LAND 5 s later (± 0.2 s), says why, and lands and disarms
         assert land is not None
-        assert 2.8 <= t_act - t_last <= 3.2 + 0.05, t_act - t_last  # + one 20 Hz receive period
+        assert 4.8 <= t_act - t_last <= 5.2 + 0.05, t_act - t_last  # + one 20 Hz receive period
         assert gcs.wait_text("GCS link lost") is not None
         disarmed = gcs.wait(lambda x: x.get_type() == "HEARTBEAT" and not x.base_mode & 128, 15.0)
         assert disarmed is not None
@@ -89,9 +89,10 @@ def test_gps_loss_at_hover_lands(tmp_path):
 
 
 def test_battery_critical_lands_and_a_later_gcs_loss_does_not_override(sitl_factory):
-    # GIVEN a GCS with NAV_DLL_ACT = hold (1) and a degraded pack (20x drain) from 22 %: critical (15 %) in flight
-    sitl = sitl_factory("--auto-takeoff", "1.0", "--battery-soc", "0.22", "--fault", "battery:wrong@6",
-                        "--param", "NAV_DLL_ACT=1", "--param", "COM_DL_LOSS_T=2")
+    # GIVEN a GCS with NAV_DLL_ACT = hold (1) and a degraded pack (20x drain) from 22 %: critical (15 %) in flight,
+    # at 5 m (the landing from there at MPC_LAND_SPEED takes longer than the 5 s GCS-loss time)
+    sitl = sitl_factory("--auto-takeoff", "5.0", "--battery-soc", "0.22", "--fault", "battery:wrong@6",
+                        "--param", "NAV_DLL_ACT=1", "--param", "COM_DL_LOSS_T=5")
     gcs = PymavlinkGcs(sitl.gcs_port)
     try:
         assert gcs.wait(lambda x: x.get_type() == "HEARTBEAT", 5.0) is not None

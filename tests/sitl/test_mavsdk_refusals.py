@@ -77,6 +77,6 @@ def test_refusals_through_mavsdk(sitl_factory):
     assert r["takeoff_disarmed"] == denied, r
     assert r["arm_low_battery"] == denied and any("battery low" in t for t in r["arm_low_battery_text"]), r
     assert r["unknown_cmd"] == [3] and r["other_system"] == [], r  # UNSUPPORTED; no ACK for system 77
-    assert r["param_out_of_range"] == pytest.approx(1.0) and "outside" in r["param_text"], r
+    assert r["param_out_of_range"] == pytest.approx(2.5) and "outside" in r["param_text"], r  # PX4 default kept
     # AND MAVSDK kept running and connected
     assert r["connected"] and r["position_ok"]

@@ -1,41 +1,48 @@
-"""Commander (pure): the mode table, arming, takeoff/land tasks, land detector and auto-disarm with injected time."""
+"""Commander (pure): the mode requirements table, arming, failsafe actions, auto-disarm; the land detector; all
+with injected time (GIVEN / WHEN / THEN)."""
 from __future__ import annotations
 
 import pytest
 
 from autopilot.commander.commander import Commander, CommanderParams
-from autopilot.commander.modes import Mode, transition
-from autopilot.core.topics import EstimatorHealth, FlightSetpoint, VehicleEstimate
+from autopilot.commander.land_detector import LandDetector
+from autopilot.commander.modes import ModeInputs, refusal
+from autopilot.core.topics import EstimatorHealth, FailsafeAction, FailsafeDecision, Mode, VehicleEstimate
 
 OK = EstimatorHealth(True, True, True, True, True, True, True)
+READY = ModeInputs(armed=True, landed=False, attitude_ok=True, height_ok=True, position_ok=True, home=True,
+                   mission=True, offboard=True, offboard_position=True, manual=True, terminated=False)
 
 
 def est(t_us: int, h: float = 0.0, climb: float = 0.0) -> VehicleEstimate:
     return VehicleEstimate(t_us, (0.0, 0.0, -h), (0.0, 0.0, -climb), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
-                         (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 47.0, 8.0, 488.0, OK)
-
-
-@pytest.mark.parametrize("current,requested,armed,landed,expected,refused", [
-    (Mode.IDLE, Mode.HOLD, False, True, Mode.IDLE, False),  # MAVSDK's HOLD before arming is accepted
-    (Mode.IDLE, Mode.TAKEOFF, False, True, Mode.IDLE, True),  # takeoff while disarmed
-    (Mode.IDLE, Mode.TAKEOFF, True, True, Mode.TAKEOFF, False),
-    (Mode.IDLE, Mode.OFFBOARD, False, True, Mode.IDLE, True),
-    (Mode.IDLE, Mode.POSCTL, True, True, Mode.IDLE, True),  # on the ground: take off first
-    (Mode.IDLE, Mode.LAND, True, True, Mode.IDLE, False),  # land on the ground: nothing to do, accepted
-    (Mode.HOLD, Mode.LAND, True, False, Mode.LAND, False),
-    (Mode.HOLD, Mode.RTL, True, False, Mode.RTL, False),
-    (Mode.TAKEOFF, Mode.HOLD, True, False, Mode.HOLD, False),
-    (Mode.RTL, Mode.OFFBOARD, True, False, Mode.RTL, True),  # not in the table
-    (Mode.LAND, Mode.TAKEOFF, True, False, Mode.TAKEOFF, False),  # abort a landing by taking off again
-])
-def test_mode_transition_table(current, requested, armed, landed, expected, refused):
-    new, why = transition(current, requested, armed, landed)
-    assert new is expected and bool(why) is refused
+                           (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 47.0, 8.0, 488.0, OK)
 
 
 def texts(c: Commander) -> list[str]:
     """The commander's events for people, without their severities."""
     return [t for _, t in c.events]
+
+
+@pytest.mark.parametrize("requested,change,refused", [
+    (Mode.HOLD, {}, ""),
+    (Mode.HOLD, {"position_ok": False}, "no position estimate"),
+    (Mode.TAKEOFF, {"armed": False}, "vehicle is disarmed"),
+    (Mode.MISSION, {"mission": False}, "no mission uploaded"),
+    (Mode.RTL, {"home": False}, "no home position"),
+    (Mode.OFFBOARD, {"offboard": False}, "no offboard setpoint stream"),
+    (Mode.OFFBOARD, {"position_ok": False, "offboard_position": False}, ""),  # attitude offboard needs no position
+    (Mode.OFFBOARD, {"position_ok": False}, "no position estimate"),
+    (Mode.POSCTL, {"manual": False}, "no manual control input"),
+    (Mode.STABILIZED, {"position_ok": False, "height_ok": False}, ""),
+    (Mode.LAND, {"position_ok": False, "height_ok": False, "attitude_ok": False}, ""),  # always allowed
+    (Mode.TERMINATION, {}, "DO_FLIGHTTERMINATION"),
+    (Mode.HOLD, {"terminated": True}, "flight terminated"),
+])
+def test_mode_requirements_table(requested, change, refused):
+    # GIVEN the inputs WHEN a mode is requested THEN it is refused with the named reason, or accepted
+    why = refusal(Mode.HOLD, requested, READY._replace(**change))
+    assert (refused in why and why) if refused else why == ""
 
 
 def test_arming_refused_with_reasons_then_accepted():
@@ -48,75 +55,89 @@ def test_auto_disarm_without_takeoff_after_the_configured_time():
     # GIVEN an armed vehicle on the ground, COM_DISARM_PRFLT = 10 s
     c = Commander(CommanderParams(disarm_no_takeoff_s=10.0))
     c.arm(0, [])
+    on_ground = READY._replace(landed=True)
     # WHEN no takeoff follows THEN it is still armed at 9.99 s and disarmed at 10 s
-    c.update(9_990_000, est(9_990_000))
+    c.update(9_990_000, on_ground)
     assert c.armed
-    c.update(10_000_000, est(10_000_000))
+    c.update(10_000_000, on_ground)
     assert not c.armed and "auto-disarmed: no takeoff" in texts(c)
 
 
-def test_takeoff_ramps_to_the_target_then_holds():
-    c = Commander(CommanderParams(climb_rate=1.0))
+def test_auto_disarm_counts_from_the_touchdown_after_a_flight():
+    c = Commander(CommanderParams(disarm_after_land_s=2.0))
     c.arm(0, [])
-    assert c.request_mode(Mode.TAKEOFF, est(0), altitude=1.0) == ""
-    # the altitude setpoint ramps at the climb rate
-    out = c.update(0, est(0))
-    out = c.update(500_000, est(500_000, h=0.3, climb=0.8))
-    assert out.setpoint.pos_ned[2] == pytest.approx(-0.5) and out.mode is Mode.TAKEOFF
-    # once at the target within the band, the task ends in HOLD
-    c.update(1_000_000, est(1_000_000, h=0.9, climb=0.3))
-    out = c.update(1_200_000, est(1_200_000, h=0.98, climb=0.0))
-    assert out.mode is Mode.HOLD and out.setpoint.pos_ned[2] == pytest.approx(-1.0)
-
-
-def test_land_detection_and_disarm_count_from_touchdown():
-    # GIVEN a landing vehicle: trigger 1 s, disarm 1.5 s after touchdown
-    p = CommanderParams(land_time_s=1.0, disarm_after_land_s=1.5)
-    c = Commander(p)
-    c.arm(0, [])
-    c.request_mode(Mode.TAKEOFF, est(0), altitude=1.0)
-    c.update(0, est(0))
-    c.update(2_000_000, est(2_000_000, h=1.0))  # airborne
-    c.request_mode(Mode.HOLD, est(2_000_000, h=1.0))
-    c.request_mode(Mode.LAND, est(2_000_000, h=1.0))
-    t = 2_000_000
-    for h in (0.8, 0.5, 0.2):  # descending at 0.5 m/s: not landed
-        t += 500_000
-        c.update(t, est(t, h=h, climb=-0.5))
-    assert not c.landed
-    touchdown = t + 500_000
-    # WHEN it is low and slow from the touchdown on
-    for k in range(0, 1_600_001, 100_000):
-        c.update(touchdown + k, est(touchdown + k))
-        if k == 900_000:
-            assert not c.landed  # not yet 1 s
-        if k == 1_000_000:
-            assert c.landed and c.armed and c.mode is Mode.IDLE
-    # THEN it disarms 1.5 s after the touchdown (< 2 s)
+    c.update(1_000_000, READY)  # airborne
+    touchdown = 5_000_000
+    c.update(6_900_000, READY._replace(landed=True), touchdown_us=touchdown)
+    assert c.armed
+    c.update(7_000_000, READY._replace(landed=True), touchdown_us=touchdown)
     assert not c.armed and "auto-disarmed after landing" in texts(c)
 
 
 def test_disarm_in_the_air_needs_force():
     c = Commander()
     c.arm(0, [])
-    c.request_mode(Mode.TAKEOFF, est(0), altitude=1.0)
-    c.update(0, est(0))
-    c.update(1_000_000, est(1_000_000, h=0.5, climb=0.5))
-    assert "in the air" in c.disarm()
+    assert "in the air" in c.disarm(landed=False)
     assert c.armed
-    assert c.disarm(force=True) == "" and not c.armed
+    assert c.disarm(landed=False, force=True) == "" and not c.armed
 
 
-def test_offboard_needs_a_recent_setpoint_and_falls_back_to_hold():
+def test_a_task_request_changes_the_mode_with_its_reason_and_falls_back_to_hold():
     c = Commander()
     c.arm(0, [])
-    c.request_mode(Mode.TAKEOFF, est(0), altitude=1.0)
-    c.update(0, est(0))
-    c.update(2_000_000, est(2_000_000, h=1.0))
-    assert "setpoint stream" in c.request_mode(Mode.OFFBOARD, est(2_000_000, h=1.0))
-    c.offboard_setpoint(FlightSetpoint(pos_ned=(1.0, 0.0, -1.0)), 2_100_000)
-    assert c.request_mode(Mode.OFFBOARD, est(2_200_000, h=1.0)) == ""
-    out = c.update(2_300_000, est(2_300_000, h=1.0))
-    assert out.mode is Mode.OFFBOARD and out.setpoint.pos_ned == (1.0, 0.0, -1.0)
-    out = c.update(3_200_000, est(3_200_000, h=1.0))  # 1.1 s after the last setpoint
-    assert out.mode is Mode.HOLD
+    c.mode = Mode.TAKEOFF
+    c.update(1, READY, task_request=(Mode.HOLD, "takeoff complete"))
+    assert c.mode is Mode.HOLD and "mode takeoff -> hold (takeoff complete)" in texts(c)
+    c.mode = Mode.MISSION
+    c.update(2, READY._replace(home=False), task_request=(Mode.RTL, "mission: return to launch"))
+    assert c.mode is Mode.HOLD and any("no home position" in t for t in texts(c))
+
+
+def test_failsafe_actions_apply_once_and_fall_back_to_land():
+    c = Commander()
+    c.arm(0, [])
+    c.update(1, READY, FailsafeDecision(FailsafeAction.RTL, ("GCS link lost",), ("failsafe: GCS link lost",)))
+    assert c.mode is Mode.RTL
+    # the same action again changes nothing (the pilot may take over)
+    c.mode = Mode.POSCTL
+    c.update(2, READY, FailsafeDecision(FailsafeAction.RTL, ("GCS link lost",)))
+    assert c.mode is Mode.POSCTL
+    # a more severe one that cannot be entered (no home for RTL here: a LAND) applies
+    c2 = Commander()
+    c2.arm(0, [])
+    c2.update(1, READY._replace(home=False), FailsafeDecision(FailsafeAction.RTL, ("battery critical",)))
+    assert c2.mode is Mode.LAND
+
+
+def test_termination_is_final():
+    c = Commander()
+    c.arm(0, [])
+    c.update(1, READY, FailsafeDecision(FailsafeAction.TERMINATE, ("loss of control",)))
+    assert not c.armed and c.mode is Mode.TERMINATION and c.terminated
+    assert "terminated" in c.arm(2, [])
+    assert "flight terminated" in c.request_mode(Mode.HOLD, READY._replace(terminated=True))
+
+
+def test_land_detector_needs_low_and_slow_for_the_trigger_time_and_no_takeoff_wish():
+    d = LandDetector()
+    d.landed = False
+    t = 0
+    # descending: not landed
+    assert d.update(t, est(t, h=0.5, climb=-0.5), 0.5, wants_air=False) == ""
+    # low and slow from 1.0 s: landed at 2.0 s, counted from the touchdown
+    assert d.update(1_000_000, est(1_000_000, h=0.02), 0.02, wants_air=False) == ""
+    assert d.update(1_990_000, est(1_990_000, h=0.02), 0.02, wants_air=False) == ""
+    assert d.update(2_000_000, est(2_000_000, h=0.02), 0.02, wants_air=False) == "landed"
+    assert d.landed and d.touchdown_us == 1_000_000
+    # a takeoff: airborne once clear of the ground
+    assert d.update(3_000_000, est(3_000_000, h=0.1, climb=0.5), 0.1, wants_air=True) == ""
+    assert d.update(3_100_000, est(3_100_000, h=0.25, climb=0.5), 0.25, wants_air=True) == "airborne"
+
+
+def test_a_hover_close_to_the_ground_that_wants_air_is_not_a_landing():
+    d = LandDetector()
+    d.landed = False
+    for k in range(40):
+        t = k * 100_000
+        assert d.update(t, est(t, h=0.05), 0.05, wants_air=True) == ""
+    assert not d.landed

@@ -46,10 +46,32 @@ def texts(out) -> list[str]:
     (cmd(31999), m.MAV_RESULT_UNSUPPORTED, "not supported"),
     (cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 2.0), m.MAV_RESULT_DENIED, "param1"),
     (cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, NAN), m.MAV_RESULT_DENIED, "param1"),
-    (cmd(m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 1.0), m.MAV_RESULT_TEMPORARILY_REJECTED, "disarmed"),
-    (cmd(m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 0.0), m.MAV_RESULT_DENIED, "outside"),
-    (cmd(m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 11.0), m.MAV_RESULT_DENIED, "outside"),
-    (cmd(m.MAV_CMD_DO_SET_MODE, 1, 2, 0), m.MAV_RESULT_DENIED, "no mode"),
+    (cmd(m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 490.0), m.MAV_RESULT_TEMPORARILY_REJECTED, "disarmed"),
+    (cmd(m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 0.0), m.MAV_RESULT_DENIED, "AMSL"),  # PX4: param7 is AMSL
+    (cmd(m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 480.0), m.MAV_RESULT_DENIED, "not above home"),
+    (cmd(m.MAV_CMD_DO_SET_MODE, 1, 5, 0), m.MAV_RESULT_DENIED, "no mode"),  # ACRO: this vehicle has none
+    (cmd(m.MAV_CMD_DO_SET_MODE, 1, 4, 7), m.MAV_RESULT_DENIED, "no mode"),  # AUTO.RTGS
+    (cmd(m.MAV_CMD_DO_SET_MODE, 1, 2, 0), m.MAV_RESULT_TEMPORARILY_REJECTED, "manual control"),  # ALTCTL: no sticks
+    (cmd(m.MAV_CMD_DO_SET_MODE, 1, 4, 4), m.MAV_RESULT_TEMPORARILY_REJECTED, "no mission"),
+    (cmd(m.MAV_CMD_DO_REPOSITION, -2, 1, 0, NAN, 47.4, 8.5, 500), m.MAV_RESULT_DENIED, "negative"),
+    (cmd(m.MAV_CMD_DO_REPOSITION, -1, 1, 0, NAN, 95.0, 8.5, 500), m.MAV_RESULT_DENIED, "not valid"),
+    (cmd(m.MAV_CMD_DO_REPOSITION, -1, 1, 0, NAN, 48.0, 8.5, 500), m.MAV_RESULT_DENIED, "beyond"),
+    (cmd(m.MAV_CMD_DO_REPOSITION, -1, 1, 0, NAN, 47.3978, 8.5456, 500), m.MAV_RESULT_TEMPORARILY_REJECTED,
+     "not flying"),
+    (cmd(m.MAV_CMD_DO_ORBIT, 10.0, -2.0), m.MAV_RESULT_DENIED, "negative"),
+    (cmd(m.MAV_CMD_DO_ORBIT, 0.0, 2.0), m.MAV_RESULT_DENIED, "not valid"),
+    (cmd(m.MAV_CMD_DO_ORBIT, 10.0, 2.0, 9), m.MAV_RESULT_DENIED, "yaw behaviour"),
+    (cmd(m.MAV_CMD_DO_ORBIT, 10.0, 2.0), m.MAV_RESULT_TEMPORARILY_REJECTED, "not flying"),
+    (cmd(m.MAV_CMD_DO_CHANGE_SPEED, 1, NAN), m.MAV_RESULT_DENIED, "not a number"),
+    (cmd(m.MAV_CMD_DO_FLIGHTTERMINATION, 1), m.MAV_RESULT_DENIED, "disarmed"),
+    (cmd(m.MAV_CMD_DO_FLIGHTTERMINATION, 0), m.MAV_RESULT_DENIED, "0.5"),
+    (cmd(m.MAV_CMD_MISSION_START, 0), m.MAV_RESULT_DENIED, "no mission"),
+    (cmd(m.MAV_CMD_MISSION_START, 0.5), m.MAV_RESULT_DENIED, "item number"),
+    (cmd(m.MAV_CMD_DO_SET_MISSION_CURRENT, 3), m.MAV_RESULT_FAILED, "no mission"),
+    (cmd(m.MAV_CMD_DO_PAUSE_CONTINUE, 2), m.MAV_RESULT_DENIED, "must be 0"),
+    (cmd(m.MAV_CMD_DO_SET_STANDARD_MODE, 99), m.MAV_RESULT_FAILED, ""),
+    (cmd(m.MAV_CMD_CONDITION_YAW, 400), m.MAV_RESULT_DENIED, "0..360"),
+    (cmd(m.MAV_CMD_REQUEST_MESSAGE, 435, 99), m.MAV_RESULT_DENIED, "no mode with index"),
     (cmd(m.MAV_CMD_DO_SET_MODE, 0, 4, 3), m.MAV_RESULT_DENIED, "CUSTOM_MODE"),
     (cmd(m.MAV_CMD_DO_SET_MODE, 1, NAN, 3), m.MAV_RESULT_DENIED, "not a number"),
     (cmd(m.MAV_CMD_DO_SET_MODE, 1, 4, 3), m.MAV_RESULT_ACCEPTED, ""),  # MAVSDK's HOLD before arming
@@ -65,7 +87,7 @@ def test_command_results_and_reasons(healthy, command, result, needle):
     if result != m.MAV_RESULT_ACCEPTED:  # every refusal becomes a STATUSTEXT, nothing changes state
         assert any(needle in t for t in texts(out))
         s = v.snapshot()
-        assert not s.armed and s.mode is Mode.IDLE
+        assert not s.armed and s.mode is Mode.HOLD
 
 
 def test_arming_refusals_name_the_failed_checks(healthy):
@@ -84,7 +106,7 @@ def test_a_repeated_command_is_answered_again_but_executed_once(healthy):
     # GIVEN an armed vehicle
     v, h = _vehicle(healthy)
     assert h.handle(cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 1.0), 0.0).result == m.MAV_RESULT_ACCEPTED
-    take = cmd(m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 1.0)
+    take = cmd(m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 489.0)  # AMSL: 1 m above home (488 m)
     # WHEN the same takeoff arrives twice within the window (an ACK was lost) and once more much later
     a = h.handle(take, 10.0)
     b = h.handle(take, 10.4)
@@ -113,4 +135,4 @@ def test_commands_with_nan_where_optional_use_defaults(healthy):
     v.set_param("MIS_TAKEOFF_ALT", 1.7)
     out = h.handle(cmd(m.MAV_CMD_NAV_TAKEOFF), 0.0)
     assert out.result == m.MAV_RESULT_ACCEPTED
-    assert v.snapshot().mode is Mode.TAKEOFF and any("takeoff to 1.7 m" in t for t in texts(out))
+    assert v.snapshot().mode is Mode.TAKEOFF and v._navigator.takeoff_alt == pytest.approx(1.7)

@@ -16,7 +16,7 @@ def replace(i: FailsafeInputs, **change) -> FailsafeInputs:
 
 DEFAULTS = {d.name: d.default for d in FAILSAFE_PARAMS + COMMANDER_PARAMS}
 FLYING = FailsafeInputs(t_s=0.0, armed=True, airborne=True, position_ok=True, estimator_ok=True, gcs_age_s=0.5,
-                        battery_remaining=0.8, tilt_rad=0.1, rate_rad_s=0.2, dist_home_m=1.0, height_m=1.0)
+                        battery_remaining=0.8, tilt_rad=0.1, rate_rad_s=0.2)
 
 
 def monitor(**over) -> FailsafeMonitor:
@@ -82,20 +82,30 @@ def test_a_short_excursion_does_not_terminate():
     assert m.update(replace(FLYING, t_s=1.35, tilt_rad=math.radians(70))).action is Action.NONE
 
 
-@pytest.mark.parametrize("change,expected,reason", [
-    ({"position_ok": False}, Action.LAND, "position lost (no GPS)"),
-    ({"estimator_ok": False}, Action.LAND, "estimator unhealthy"),
-    ({"dist_home_m": 30.0}, Action.RTL, "geofence radius"),
-    ({"height_m": 11.0}, Action.RTL, "geofence height"),
+@pytest.mark.parametrize("change,over,expected,reason", [
+    ({"position_ok": False}, {}, Action.LAND, "position lost (no GPS)"),
+    ({"estimator_ok": False}, {}, Action.LAND, "estimator unhealthy"),
+    ({"fence": "approaching inclusion polygon 0"}, {}, Action.HOLD, "geofence: approaching inclusion polygon 0"),
+    ({"fence": "above GF_MAX_VER_DIST 10 m"}, {"GF_ACTION": 3}, Action.RTL, "geofence: above GF_MAX_VER_DIST 10 m"),
+    ({"fence": "beyond GF_MAX_HOR_DIST 20 m"}, {"GF_ACTION": 4}, Action.TERMINATE,
+     "geofence: beyond GF_MAX_HOR_DIST 20 m"),
+    ({"fence": "beyond GF_MAX_HOR_DIST 20 m"}, {"GF_ACTION": 5}, Action.LAND, "geofence: beyond GF_MAX_HOR_DIST 20 m"),
+    ({"manual_lost": True}, {}, Action.RTL, "manual control lost"),
+    ({"manual_lost": True}, {"NAV_RCL_ACT": 3}, Action.LAND, "manual control lost"),
 ])
-def test_other_conditions(change, expected, reason):
-    d = monitor(GF_MAX_HOR_DIST=20.0).update(replace(FLYING, **change))
+def test_other_conditions(change, over, expected, reason):
+    # GIVEN PX4's enums (GF_ACTION 2 hold, 3 return, 4 terminate, 5 land; NAV_RCL_ACT 2 return, 3 land)
+    d = monitor(**over).update(replace(FLYING, **change))
     assert d.action is expected and d.reasons[0] == reason
 
 
+def test_gf_action_none_ignores_the_fence():
+    assert monitor(GF_ACTION=0).update(replace(FLYING, fence="outside inclusion polygon 0")).action is Action.NONE
+
+
 def test_most_severe_wins():
-    d = monitor(NAV_DLL_ACT=1, GF_MAX_HOR_DIST=20.0).update(
-        replace(FLYING, gcs_age_s=9.0, dist_home_m=30.0, position_ok=False))
+    d = monitor(NAV_DLL_ACT=1, COM_DL_LOSS_T=5.0).update(
+        replace(FLYING, gcs_age_s=9.0, fence="beyond GF_MAX_HOR_DIST 20 m", position_ok=False))
     assert d.action is Action.LAND and d.reasons[0] == "position lost (no GPS)"
 
 

@@ -3,7 +3,7 @@ THEN)."""
 from __future__ import annotations
 
 import pytest
-from pymavlink.dialects.v20 import common as m
+from pymavlink.dialects.v20 import development as m
 
 from autopilot.mavlink import telemetry
 from trirotor_sitl.inprocess import InProcessSitl

@@ -1,0 +1,48 @@
+"""Land detector (pure; PX4's land_detector module): the vehicle is landed while it is low and slow for
+LNDMC_TRIG_TIME and the flight task does not want to be in the air; it is airborne again once it has climbed
+clear of the ground while the task wants to fly."""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from autopilot.core.topics import VehicleEstimate
+
+
+class LandDetectorParams(NamedTuple):
+    low_m: float = 0.10  # [m] above the ground (home height): below this the vehicle may be on the ground
+    z_vel_max: float = 0.15  # [m/s] LNDMC_Z_VEL_MAX
+    trig_time_s: float = 1.0  # [s] LNDMC_TRIG_TIME
+
+
+class LandDetector:
+    def __init__(self, p: LandDetectorParams = LandDetectorParams()) -> None:
+        self.p = p
+        self.landed = True
+        self.touchdown_us: int | None = None  # when the vehicle became low and slow before the landing
+        self._low_since_us: int | None = None
+
+    @property
+    def maybe_landed(self) -> bool:
+        """Low and slow now (the landing is being confirmed)."""
+        return self._low_since_us is not None
+
+    def update(self, now_us: int, est: VehicleEstimate, height_m: float, wants_air: bool) -> str:
+        """Advance one cycle; "landed" / "airborne" when the verdict changes, else ""."""
+        p = self.p
+        low = height_m < p.low_m and abs(est.vel_ned[2]) < p.z_vel_max
+        if low and not wants_air:
+            if self._low_since_us is None:
+                self._low_since_us = now_us
+            if not self.landed and now_us - self._low_since_us >= p.trig_time_s * 1e6:
+                self.landed, self.touchdown_us = True, self._low_since_us  # disarm counts from the touchdown
+                return "landed"
+        else:
+            self._low_since_us = None
+        if self.landed and wants_air and height_m > 2 * p.low_m:
+            self.landed, self.touchdown_us = False, None
+            return "airborne"
+        return ""
+
+    def reset(self) -> None:
+        """On the ground again (a simulator reset)."""
+        self.landed, self.touchdown_us, self._low_since_us = True, None, None

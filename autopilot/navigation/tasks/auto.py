@@ -1,0 +1,136 @@
+"""The basic auto tasks: fly a straight leg, take off, hold (with goto / reposition), land (PX4's AutoLineSmoothVel,
+takeoff, loiter and land flight tasks). Heights are above home; positions local NED."""
+from __future__ import annotations
+
+import math
+
+from autopilot.core.topics import FlightSetpoint, Vec3
+from autopilot.navigation.tasks.base import (NAN, TaskContext, TaskOutput, YawSlew, auto_limits, heading_to,
+                                             hold_setpoint, point_setpoint)
+from autopilot.navigation.trajectory import BrakeTrajectory, LineTrajectory
+
+LAND_ALT1, LAND_ALT2 = 10.0, 5.0  # [m] PX4's MPC_LAND_ALT1/2: above ALT1 descend at the auto speed, below ALT2 slow
+
+
+class Leg:
+    """One straight leg to ``end`` with the auto limits, heading per MPC_YAW_MODE (or a fixed yaw)."""
+
+    def __init__(self, ctx: TaskContext, start: Vec3, end: Vec3, cruise: float | None = None, yaw: float = NAN,
+                 exit_speed: float = 0.0, yaw_slew: YawSlew | None = None) -> None:
+        self.start, self.end = start, end
+        e = ctx.est  # the leg starts from the vehicle's motion projected on it (braking and reversing if needed)
+        self.traj = LineTrajectory.from_motion(start, end, auto_limits(ctx.nav, cruise), e.vel_ned, e.accel_ned,
+                                               exit_speed=exit_speed)
+        self.yaw_target = yaw if math.isfinite(yaw) else self._mode_yaw(ctx, start, end)
+        self.slew = yaw_slew or YawSlew(ctx.yaw, ctx.nav.yaw_rate_max)
+        self.done = False
+
+    @staticmethod
+    def _mode_yaw(ctx: TaskContext, start: Vec3, end: Vec3) -> float:
+        m = ctx.nav.yaw_mode
+        home = ctx.home_ned
+        if m in (0, 3, 4):  # towards the waypoint / along the trajectory
+            return heading_to(start, end)
+        if m == 1:
+            return heading_to(ctx.est.pos_ned, home)
+        if m == 2:
+            h = heading_to(ctx.est.pos_ned, home)
+            return h + math.pi if math.isfinite(h) else NAN
+        return NAN  # 5: fixed heading
+
+    def update(self, ctx: TaskContext) -> FlightSetpoint:
+        p = self.traj.step(ctx.dt_s)
+        self.done = p.done
+        yaw, rate = self.slew.update(self.yaw_target, ctx.dt_s)
+        return point_setpoint(p, yaw, rate)
+
+
+class HoldTask:
+    """Hold position (PX4 AUTO.LOITER): brake smoothly and hold where the vehicle stops, or hold a given point;
+    ``reposition`` flies a leg to a new point first (DO_REPOSITION, MAVSDK goto_location)."""
+
+    def __init__(self, ctx: TaskContext, point: Vec3 | None = None, yaw: float = NAN) -> None:
+        self.slew = YawSlew(ctx.yaw, ctx.nav.yaw_rate_max)
+        self.yaw = yaw if math.isfinite(yaw) else ctx.yaw
+        self.leg: Leg | None = None
+        self.brake: BrakeTrajectory | None = None
+        if point is not None:
+            self.point = point
+        else:
+            e = ctx.est
+            self.brake = BrakeTrajectory(e.pos_ned, e.vel_ned, e.accel_ned, auto_limits(ctx.nav))
+            self.point = self.brake.stop_point_ned
+
+    def reposition(self, ctx: TaskContext, target: Vec3, cruise: float | None = None, yaw: float = NAN) -> None:
+        start = self._current(ctx)
+        self.leg = Leg(ctx, start, target, cruise, yaw, yaw_slew=self.slew)
+        self.point = target
+        self.brake = None
+        self.yaw = yaw if math.isfinite(yaw) else (self.leg.yaw_target if math.isfinite(self.leg.yaw_target)
+                                                   else self.slew.yaw)
+
+    def _current(self, ctx: TaskContext) -> Vec3:
+        return ctx.est.pos_ned if self.brake is None and self.leg is None else self.point
+
+    def update(self, ctx: TaskContext) -> TaskOutput:
+        if self.leg is not None:
+            sp = self.leg.update(ctx)
+            if self.leg.done:
+                self.leg = None
+            return TaskOutput(sp, wants_air=False)
+        if self.brake is not None:
+            p = self.brake.step(ctx.dt_s)
+            yaw, rate = self.slew.update(self.yaw, ctx.dt_s)
+            if p.done:
+                self.brake = None
+            return TaskOutput(point_setpoint(p, yaw, rate), wants_air=False)
+        yaw, rate = self.slew.update(self.yaw, ctx.dt_s)
+        return TaskOutput(FlightSetpoint(pos_ned=self.point, yaw=yaw, yaw_rate=rate), wants_air=False)
+
+
+class TakeoffTask:
+    """Climb vertically to ``altitude`` [m above home] at MPC_TKO_SPEED, then report done (the navigator holds the
+    takeoff point there)."""
+
+    def __init__(self, ctx: TaskContext, altitude: float) -> None:
+        e = ctx.est.pos_ned
+        self.target: Vec3 = (e[0], e[1], ctx.home_ned[2] - altitude)
+        lim = auto_limits(ctx.nav)._replace(v_up=ctx.nav.takeoff_speed)
+        self.traj = LineTrajectory((e[0], e[1], e[2]), self.target, lim)
+        self.yaw = ctx.yaw
+        self.altitude = altitude
+
+    def update(self, ctx: TaskContext) -> TaskOutput:
+        p = self.traj.step(ctx.dt_s)
+        done = p.done and abs(ctx.est.pos_ned[2] - self.target[2]) < ctx.nav.alt_rad
+        return TaskOutput(point_setpoint(p, self.yaw), wants_air=True, done=done)
+
+
+class LandTask:
+    """Hold the horizontal position where the landing began and descend (PX4 AUTO.LAND): at the auto descent
+    speed above MPC_LAND_ALT1 (10 m), blending to MPC_LAND_SPEED below MPC_LAND_ALT2 (5 m); done once landed."""
+
+    def __init__(self, ctx: TaskContext, ne: tuple[float, float] | None = None) -> None:
+        self.hold = HoldTask(ctx) if ne is None else None
+        self.ne = ne if ne is not None else (self.hold.point[0], self.hold.point[1])
+        self.yaw = ctx.yaw
+
+    def descent_speed(self, ctx: TaskContext) -> float:
+        nav, h = ctx.nav, ctx.height
+        if h >= LAND_ALT1:
+            return max(nav.v_down, nav.land_speed)
+        if h <= LAND_ALT2:
+            return nav.land_speed
+        k = (h - LAND_ALT2) / (LAND_ALT1 - LAND_ALT2)
+        return nav.land_speed + k * (max(nav.v_down, nav.land_speed) - nav.land_speed)
+
+    def update(self, ctx: TaskContext) -> TaskOutput:
+        if ctx.landed:
+            return TaskOutput(hold_setpoint(ctx.est.pos_ned, self.yaw), wants_air=False, done=True)
+        v = self.descent_speed(ctx)
+        if self.hold is not None and self.hold.brake is not None:  # still braking: descend while it stops
+            sp = self.hold.update(ctx).setpoint
+            return TaskOutput(sp._replace(pos_ned=(sp.pos_ned[0], sp.pos_ned[1], NAN),
+                                          vel_ned=(sp.vel_ned[0], sp.vel_ned[1], v)), wants_air=False)
+        return TaskOutput(FlightSetpoint(pos_ned=(self.ne[0], self.ne[1], NAN), yaw=self.yaw, vel_ned=(0.0, 0.0, v)),
+                          wants_air=False)

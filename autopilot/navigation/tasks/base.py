@@ -1,0 +1,86 @@
+"""What every flight task reads and returns, and the helpers they share (heading slew, auto-mode limits)."""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from autopilot.core.rotation import wrap_pi, yaw_from_quat
+from autopilot.core.topics import FlightSetpoint, ManualInput, OffboardSetpoint, TrajectoryPoint, Vec3, VehicleEstimate
+from autopilot.navigation.params import NavParams
+from autopilot.navigation.trajectory import Limits
+
+NAN = math.nan
+
+
+class TaskContext(NamedTuple):
+    """One control cycle's view of the vehicle for a task (local NED; heights are above home)."""
+
+    now_us: int  # [µs]
+    dt_s: float  # [s] since the last cycle
+    est: VehicleEstimate
+    landed: bool  # the land detector's verdict
+    home_ned: Vec3  # [m] home in the local frame (its z is −(home height above the local origin))
+    nav: NavParams
+    manual: ManualInput | None = None  # fresh sticks (None: none, or stale)
+    offboard: OffboardSetpoint | None = None  # the latest fresh offboard setpoint
+
+    @property
+    def yaw(self) -> float:
+        """[rad] current heading."""
+        return yaw_from_quat(self.est.q_ned_frd)
+
+    @property
+    def height(self) -> float:
+        """[m] above home."""
+        return self.home_ned[2] - self.est.pos_ned[2]
+
+
+class TaskOutput(NamedTuple):
+    setpoint: FlightSetpoint
+    wants_air: bool  # on the ground: lift off now (False: stay at idle on the ground)
+    done: bool = False  # the task finished (takeoff reached, landed, mission complete, …)
+    events: tuple[str, ...] = ()  # for people
+
+
+def auto_limits(nav: NavParams, cruise: float | None = None) -> Limits:
+    """The trajectory limits of the auto modes (cruise speed overridable: DO_CHANGE_SPEED, a goto's speed)."""
+    return Limits(v_xy=nav.cruise if cruise is None or not cruise > 0.0 else cruise, v_up=nav.v_up,
+                  v_down=nav.v_down, a_xy=nav.acc_xy, a_z=min(nav.acc_up, nav.acc_down), j=nav.jerk)
+
+
+def point_setpoint(p: TrajectoryPoint, yaw: float, yaw_rate: float = 0.0) -> FlightSetpoint:
+    return FlightSetpoint(pos_ned=p.pos_ned, yaw=yaw, vel_ned=p.vel_ned, accel_ned=p.accel_ned, yaw_rate=yaw_rate)
+
+
+def hold_setpoint(pos_ned: Vec3, yaw: float) -> FlightSetpoint:
+    return FlightSetpoint(pos_ned=pos_ned, yaw=yaw)
+
+
+class YawSlew:
+    """The heading setpoint moving toward a target at most ``rate_max`` [rad/s] (MPC_YAWRAUTO_MAX), with the rate
+    as feed-forward; ``update`` returns (ψ_sp, ψ̇_sp)."""
+
+    def __init__(self, yaw: float, rate_max: float) -> None:
+        self.yaw = yaw
+        self.rate_max = rate_max
+
+    def update(self, target: float, dt_s: float) -> tuple[float, float]:
+        if not math.isfinite(target):
+            return self.yaw, 0.0
+        err = wrap_pi(target - self.yaw)
+        step = self.rate_max * dt_s
+        if abs(err) <= step:
+            rate = err / dt_s if dt_s > 0.0 else 0.0
+            self.yaw = wrap_pi(target)
+            return self.yaw, 0.0 if abs(err) < 1e-9 else rate
+        d = step if err > 0.0 else -step
+        self.yaw = wrap_pi(self.yaw + d)
+        return self.yaw, d / dt_s
+
+
+def heading_to(from_ned: Vec3, to_ned: Vec3, min_dist_m: float = 2.0) -> float:
+    """Heading [rad] from one point to another, NaN when they are closer than min_dist_m horizontally."""
+    dn, de = to_ned[0] - from_ned[0], to_ned[1] - from_ned[1]
+    if math.hypot(dn, de) < min_dist_m:
+        return NAN
+    return math.atan2(de, dn)

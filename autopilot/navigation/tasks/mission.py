@@ -1,0 +1,252 @@
+"""AUTO.MISSION (pure): fly the uploaded plan item by item, as PX4's navigator does.
+
+Positional items (NAV_WAYPOINT, NAV_TAKEOFF, NAV_LAND, NAV_LOITER_*) are flown as straight legs from where the
+vehicle is; a waypoint is reached inside its acceptance radius (param2, 0 = NAV_ACC_RAD) horizontally and
+NAV_MC_ALT_RAD vertically, then held for param1 seconds. A waypoint with no hold time and a successor waypoint is
+flown through: its leg ends at cruise speed and the next leg starts inside the acceptance radius. DO_* and
+CONDITION_* items act at once. Camera, gimbal and video items are accepted (they round-trip on download) and have
+no effect: this vehicle carries neither. ``rtl_requested`` / ``land`` / ``done`` tell the navigator what comes next.
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+from autopilot.core.rotation import wrap_pi
+from autopilot.core.topics import FlightSetpoint, MissionItem, MissionStatus, Vec3
+from autopilot.navigation.tasks.auto import LandTask, Leg
+from autopilot.navigation.tasks.base import NAN, TaskContext, TaskOutput, YawSlew, heading_to
+
+WAYPOINT, LOITER_UNLIM, LOITER_TIME, RTL, LAND, TAKEOFF, DELAY = 16, 17, 19, 20, 21, 22, 93
+CONDITION_DELAY, CONDITION_YAW, DO_JUMP, DO_CHANGE_SPEED, DO_SET_HOME = 112, 115, 177, 178, 179
+ROI_LOCATION, ROI_NONE = 195, 197
+POSITIONAL = {WAYPOINT, LOITER_UNLIM, LOITER_TIME, LAND, TAKEOFF}
+STATE_NONE, STATE_NOT_STARTED, STATE_ACTIVE, STATE_PAUSED, STATE_COMPLETE = 1, 2, 3, 4, 5
+FLY_THROUGH_EXIT = 0.6  # fraction of the cruise speed kept through a fly-through waypoint
+
+
+class MissionTask:
+    """The mission executor: its position in the plan survives a pause (HOLD) and a resume."""
+
+    def __init__(self, items: tuple[MissionItem, ...], to_ned: Callable[[MissionItem], Vec3],
+                 set_home: Callable[[MissionItem], str]) -> None:
+        """``to_ned``: an item's position in the local frame (NaN components: keep the current one);
+        ``set_home``: act on a DO_SET_HOME item (returns an event text)."""
+        self.items = items
+        self.to_ned = to_ned
+        self.set_home = set_home
+        self.seq = next((i.seq for i in items if i.current), 0) if items else 0
+        self.reached_seq = -1
+        self.reached_count = 0
+        self.started = False
+        self.finished = False
+        self.rtl_requested = False
+        self.cruise: float | None = None  # DO_CHANGE_SPEED
+        self.roi: Vec3 | None = None
+        self._jumps: dict[int, int] = {}  # DO_JUMP seq → jumps done
+        self._item_started = False
+        self._leg: Leg | None = None
+        self._land: LandTask | None = None
+        self._hold_until_us: int | None = None
+        self._reached = False
+        self._slew: YawSlew | None = None
+        self._hold_point: Vec3 | None = None
+        self._climb_first: Vec3 | None = None  # the item's own target while an implicit takeoff climbs
+        self._events: list[str] = []
+
+    # ------------------------------------------------------------------ progress
+    def status(self, active: bool) -> MissionStatus:
+        if not self.items:
+            state = STATE_NONE
+        elif self.finished:
+            state = STATE_COMPLETE
+        elif not self.started:
+            state = STATE_NOT_STARTED
+        else:
+            state = STATE_ACTIVE if active else STATE_PAUSED
+        return MissionStatus(self.seq, len(self.items), state, self.reached_seq, self.reached_count)
+
+    def set_current(self, seq: int) -> str:
+        """Continue from item ``seq`` (MISSION_SET_CURRENT, DO_SET_MISSION_CURRENT); "" or why not."""
+        if not 0 <= seq < len(self.items):
+            return f"mission item {seq} does not exist (0..{len(self.items) - 1})"
+        self.seq, self.finished, self._item_started = seq, False, False
+        return ""
+
+    def reset_jumps(self) -> None:
+        self._jumps.clear()
+
+    def resume(self) -> None:
+        """Fly the current item again from where the vehicle is (after a pause)."""
+        self._item_started = False
+
+    # ------------------------------------------------------------------ flying
+    def update(self, ctx: TaskContext) -> TaskOutput:
+        self.started = True
+        if self._slew is None:
+            self._slew = YawSlew(ctx.yaw, ctx.nav.yaw_rate_max)
+        for _ in range(len(self.items) + 1):  # non-positional items act at once; a DO_JUMP loop is bounded
+            if self.finished or self.rtl_requested:
+                return self._hold(ctx)
+            if not self._item_started and not self._start_item(ctx):
+                continue  # the item completed at once: go on with the next
+            return self._fly(ctx)
+        self._events.append("mission: DO_JUMP loop without a positional item, holding")
+        self.finished = True
+        return self._hold(ctx)
+
+    def _advance(self, ctx: TaskContext) -> None:
+        self._item_started = False
+        if self.seq + 1 >= len(self.items):
+            self.finished = True
+            self._hold_point = ctx.est.pos_ned
+            self._events.append("mission complete")
+        else:
+            self.seq += 1
+
+    def _mark_reached(self) -> None:
+        self.reached_seq = self.seq
+        self.reached_count += 1
+
+    def _start_item(self, ctx: TaskContext) -> bool:
+        """Begin the current item; False when it completed at once (the caller goes on)."""
+        it = self.items[self.seq]
+        c = it.command
+        self._item_started = True
+        self._reached = False
+        self._hold_until_us = None
+        self._land = None
+        self._leg = None
+        if c in POSITIONAL:
+            target = self._target(ctx, it)
+            if c == TAKEOFF:
+                target = (ctx.est.pos_ned[0], ctx.est.pos_ned[1], target[2])
+            yaw = math.radians(it.param4) if c in (WAYPOINT,) and math.isfinite(it.param4) else NAN
+            if self.roi is not None:
+                yaw = heading_to(target, self.roi, 0.5)
+            exit_speed = 0.0
+            if c == WAYPOINT and not it.param1 > 0.0 and self._next_is_waypoint():
+                exit_speed = FLY_THROUGH_EXIT * (self.cruise or ctx.nav.cruise)
+            start = ctx.est.pos_ned
+            if c == LAND:
+                target = (target[0], target[1], start[2])  # fly there at the current altitude, then land
+            self._climb_first = None
+            if ctx.landed and c != TAKEOFF:  # on the ground: take off vertically first (PX4 inserts a takeoff)
+                z = min(target[2], ctx.home_ned[2] - ctx.nav.takeoff_alt)
+                self._climb_first = target
+                target = (start[0], start[1], z)
+                exit_speed, yaw = 0.0, ctx.yaw
+            self._leg = Leg(ctx, start, target, self.cruise, yaw, exit_speed, yaw_slew=self._slew)
+            return True
+        if c == RTL:
+            self._mark_reached()
+            self.rtl_requested = True
+            return False  # the navigator switches to RTL; meanwhile hold
+        if c in (DELAY, CONDITION_DELAY):
+            self._hold_point = ctx.est.pos_ned if self._hold_point is None else self._hold_point
+            self._hold_until_us = ctx.now_us + round(max(it.param1, 0.0) * 1e6)
+            return True
+        if c == CONDITION_YAW:
+            self._yaw_target = self._condition_yaw(ctx, it)
+            self._hold_point = ctx.est.pos_ned if self._hold_point is None else self._hold_point
+            return True
+        if c == DO_JUMP:
+            done = self._jumps.get(it.seq, 0)
+            target, repeat = int(it.param1), int(it.param2)
+            self._mark_reached()
+            if repeat < 0 or done < repeat:
+                self._jumps[it.seq] = done + 1
+                self._item_started = False
+                self.seq = target
+                return False
+            self._advance(ctx)
+            return False
+        if c == DO_CHANGE_SPEED:
+            self.cruise = it.param2 if it.param2 > 0.0 else None
+        elif c == DO_SET_HOME:
+            self._events.append(self.set_home(it))
+        elif c == ROI_LOCATION:
+            self.roi = self.to_ned(it)
+        elif c == ROI_NONE:
+            self.roi = None
+        self._mark_reached()
+        self._advance(ctx)
+        return False
+
+    def _next_is_waypoint(self) -> bool:
+        return self.seq + 1 < len(self.items) and self.items[self.seq + 1].command == WAYPOINT
+
+    def _target(self, ctx: TaskContext, it: MissionItem) -> Vec3:
+        t = self.to_ned(it)
+        p = ctx.est.pos_ned
+        return (t[0] if math.isfinite(t[0]) else p[0], t[1] if math.isfinite(t[1]) else p[1],
+                t[2] if math.isfinite(t[2]) else p[2])
+
+    @staticmethod
+    def _condition_yaw(ctx: TaskContext, it: MissionItem) -> float:
+        a = math.radians(it.param1)
+        if it.param4:  # relative: param3 −1 counter-clockwise, 1 (or 0) clockwise
+            return wrap_pi(ctx.yaw + (-a if it.param3 < 0 else a))
+        return wrap_pi(a)
+
+    def _fly(self, ctx: TaskContext) -> TaskOutput:
+        it = self.items[self.seq]
+        c = it.command
+        if self._hold_until_us is not None and c in (DELAY, CONDITION_DELAY):
+            if ctx.now_us >= self._hold_until_us:
+                self._mark_reached()
+                self._advance(ctx)
+            return self._hold(ctx)
+        if c == CONDITION_YAW:
+            yaw, rate = self._slew.update(self._yaw_target, ctx.dt_s)
+            if abs(wrap_pi(ctx.yaw - self._yaw_target)) < math.radians(3.0):
+                self._mark_reached()
+                self._advance(ctx)
+            return TaskOutput(FlightSetpoint(pos_ned=self._hold_point, yaw=yaw, yaw_rate=rate), wants_air=True,
+                              events=self._take())
+        if self._land is not None:
+            out = self._land.update(ctx)
+            if out.done:
+                self._mark_reached()
+                self.finished = True
+                self._events.append("mission complete: landed")
+            return out._replace(events=self._take(), done=self.finished)
+        sp = self._leg.update(ctx)
+        self._hold_point = self._leg.end
+        if self._climb_first is not None:  # the implicit takeoff's climb is done: now the item's own leg
+            if self._leg.done:
+                target, self._climb_first = self._climb_first, None
+                self._leg = Leg(ctx, ctx.est.pos_ned, target, self.cruise, yaw_slew=self._slew)
+            return TaskOutput(sp, wants_air=True, events=self._take())
+        if not self._reached and self._within_acceptance(ctx, it):
+            self._reached = True
+            self._mark_reached()
+            hold_s = it.param1 if c in (WAYPOINT, LOITER_TIME) and it.param1 > 0.0 else 0.0
+            self._hold_until_us = ctx.now_us + round(hold_s * 1e6)
+        if self._reached:
+            through = c == WAYPOINT and not it.param1 > 0.0 and self._next_is_waypoint()
+            if c == LOITER_UNLIM or (self._climb_first is not None):
+                pass
+            elif c == LAND and self._leg.done:
+                self._land = LandTask(ctx, (self._leg.end[0], self._leg.end[1]))
+            elif c != LAND and (through or self._leg.done and ctx.now_us >= self._hold_until_us):
+                self._advance(ctx)
+        return TaskOutput(sp, wants_air=True, events=self._take())
+
+    def _within_acceptance(self, ctx: TaskContext, it: MissionItem) -> bool:
+        end, p = self._leg.end, ctx.est.pos_ned
+        rad = it.param2 if it.command == WAYPOINT and it.param2 > 0.0 else ctx.nav.acc_rad
+        if it.command == TAKEOFF:
+            return abs(p[2] - end[2]) < ctx.nav.alt_rad
+        return math.hypot(p[0] - end[0], p[1] - end[1]) < rad and abs(p[2] - end[2]) < ctx.nav.alt_rad
+
+    def _hold(self, ctx: TaskContext) -> TaskOutput:
+        if self._hold_point is None:
+            self._hold_point = ctx.est.pos_ned
+        yaw, rate = self._slew.update(self._slew.yaw, ctx.dt_s)
+        return TaskOutput(FlightSetpoint(pos_ned=self._hold_point, yaw=yaw, yaw_rate=rate), wants_air=False,
+                          done=self.finished, events=self._take())
+
+    def _take(self) -> tuple[str, ...]:
+        out, self._events = tuple(self._events), []
+        return out
