@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import asyncio
+import math
 from typing import AsyncIterator, Awaitable, Callable, TypeVar
 
 from mavsdk import LogLevel, log_subscribe
@@ -52,3 +53,14 @@ async def with_timeout(aw: Awaitable[T], timeout_s: float, what: str) -> T:
         return await asyncio.wait_for(aw, timeout_s)
     except asyncio.TimeoutError:
         raise GroundTimeout(f"timed out after {timeout_s:.0f} s: {what}") from None
+
+
+def offset_to_lat_lon(lat0_deg: float, lon0_deg: float, north_m: float, east_m: float) -> tuple[float, float]:
+    """WGS84 (lat, lon) [deg] of a north/east offset [m] from (lat0, lon0): a flat-earth map on the WGS84 radii
+    of curvature (within a few km the error is well under a centimetre)."""
+    a, e2 = 6378137.0, 6.69437999014e-3
+    s = math.sin(math.radians(lat0_deg))
+    den = math.sqrt(1.0 - e2 * s * s)
+    r_north = a * (1.0 - e2) / den ** 3
+    r_east = a / den * math.cos(math.radians(lat0_deg))
+    return lat0_deg + math.degrees(north_m / r_north), lon0_deg + math.degrees(east_m / r_east)

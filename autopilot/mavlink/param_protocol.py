@@ -2,11 +2,17 @@
 
 PARAM_REQUEST_LIST streams every parameter (paced by the caller through :meth:`pending`); PARAM_REQUEST_READ by
 name or index; PARAM_SET is always answered with PARAM_VALUE (the new value, or the old one with a STATUSTEXT
-reason when refused: unknown name, wrong type, NaN, out of range, unstable gains, not while armed). Values travel
-as REAL32, or INT32 C-cast (the integer as a float; AUTOPILOT_VERSION says PARAM_ENCODE_C_CAST).
+reason when refused: unknown name, wrong type, NaN, out of range, unstable gains, not while armed).
+
+Encoding (docs/mavlink.md §7): REAL32 values as floats; INT32 values **bytewise**, as PX4 sends them and MAVSDK and
+QGroundControl expect of a PX4 vehicle (the integer's four bytes in the float field; AUTOPILOT_VERSION says
+PARAM_ENCODE_BYTEWISE). A PARAM_SET of an INT32 in the older C-cast form (the integer as a float, as some ground
+stations send it) is understood too: this vehicle's integer parameters are small, so of the two readings at most
+one is a valid value, and the answer is encoded the way the request was.
 """
 from __future__ import annotations
 
+import struct
 from collections import deque
 from typing import Callable
 
@@ -15,6 +21,19 @@ from pymavlink.dialects.v20 import common as m
 from autopilot.core.params import INT32, ParamError, ParamStore
 
 TYPE_OF = {"REAL32": m.MAV_PARAM_TYPE_REAL32, "INT32": m.MAV_PARAM_TYPE_INT32}
+
+
+_F, _I = struct.Struct("<f"), struct.Struct("<i")
+
+
+def int_to_wire(v: int) -> float:
+    """An INT32 parameter in the float field, bytewise (PX4)."""
+    return _F.unpack(_I.pack(int(v)))[0]
+
+
+def wire_to_int(f: float) -> int:
+    """The INT32 a bytewise-encoded float field carries."""
+    return _I.unpack(_F.pack(f))[0]
 
 
 def _name(raw) -> str:
@@ -29,10 +48,25 @@ class ParamProtocol:
         self.check = check  # validates one value against ranges and cross-parameter rules (raises ParamError)
         self._queue: deque[int] = deque()
 
-    def value_msg(self, name: str):
+    def value_msg(self, name: str, c_cast: bool = False):
         d = self.store.defs[name]
-        return m.MAVLink_param_value_message(name.encode(), float(self.store[name]), TYPE_OF[d.type],
-                                             len(self.store), self.store.index(name))
+        v = float(self.store[name])
+        if d.type == INT32 and not c_cast:
+            v = int_to_wire(int(v))
+        return m.MAVLink_param_value_message(name.encode(), v, TYPE_OF[d.type], len(self.store), self.store.index(name))
+
+    def _int_value(self, name: str, f: float) -> tuple[float, bool]:
+        """(the integer a PARAM_SET of an INT32 means, whether it came C-cast): the bytewise reading if it is a
+        value the parameter can take, else the C-cast one."""
+        d = self.store.defs[name]
+        b = wire_to_int(f)
+        integral = f == f and abs(f) < 2 ** 24 and f == int(f)
+        if d.min <= b <= d.max:
+            return float(b), False
+        if integral and d.min <= f <= d.max:
+            return f, True
+        # neither is a valid value: judge (and report) the reading that looks like what was meant
+        return (f, True) if integral and f != 0.0 else (float(b), False)
 
     def request_list(self) -> None:
         self._queue.extend(i for i in range(len(self.store)) if i not in self._queue)
@@ -61,11 +95,12 @@ class ParamProtocol:
         d = self.store.defs[name]
         if msg.param_type != TYPE_OF[d.type]:
             return [self.value_msg(name)], f"param refused: {name} is {d.type}, got type {msg.param_type}"
+        value, c_cast = (self._int_value(name, msg.param_value) if d.type == INT32 else (msg.param_value, False))
         try:
-            value = self.check(name, msg.param_value)
+            value = self.check(name, value)
             if d.type == INT32:
                 value = float(int(value))
             self.store.set(name, value, armed=False)  # armed-ness was checked by self.check
         except ParamError as e:
-            return [self.value_msg(name)], f"param refused: {e}"
-        return [self.value_msg(name)], ""
+            return [self.value_msg(name, c_cast)], f"param refused: {e}"
+        return [self.value_msg(name, c_cast)], ""

@@ -96,5 +96,41 @@ class PymavlinkGcs:
         self.send(m.MAVLink_param_set_message(1, 1, name.encode(), value, ptype))
         return self.wait(lambda x: x.get_type() == "PARAM_VALUE" and x.param_id == name, 2.0)
 
+    def upload_plan(self, items: list, mission_type: int = 0, stop_after: int | None = None,
+                    timeout_s: float = 8.0):
+        """Upload MISSION_ITEM_INT messages (their seq and mission_type set here) as a ground station does: COUNT,
+        then answer each MISSION_REQUEST_INT. ``stop_after``: go silent after that many items (a cut-off upload).
+        Returns the final MISSION_ACK, or None when none came."""
+        for k, it in enumerate(items):
+            it.seq, it.mission_type, it.target_system, it.target_component = k, mission_type, 1, 1
+        self.send(m.MAVLink_mission_count_message(1, 1, len(items), mission_type))
+        sent, end = 0, time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            for x in self.recv(0.05):
+                if x.get_type() == "MISSION_ACK" and x.mission_type == mission_type:
+                    return x
+                if x.get_type() in ("MISSION_REQUEST_INT", "MISSION_REQUEST") and x.mission_type == mission_type:
+                    if stop_after is not None and sent >= stop_after:
+                        continue
+                    self.send(items[x.seq])
+                    sent = max(sent, x.seq + 1)
+        return None
+
+    def download_plan(self, mission_type: int = 0, timeout_s: float = 5.0) -> list | None:
+        """MISSION_REQUEST_LIST, then each item by MISSION_REQUEST_INT; the items, or None on a timeout."""
+        self.send(m.MAVLink_mission_request_list_message(1, 1, mission_type))
+        count = self.wait(lambda x: x.get_type() == "MISSION_COUNT" and x.mission_type == mission_type, timeout_s)
+        if count is None:
+            return None
+        items = []
+        for seq in range(count.count):
+            self.send(m.MAVLink_mission_request_int_message(1, 1, seq, mission_type))
+            it = self.wait(lambda x: x.get_type() == "MISSION_ITEM_INT" and x.seq == seq, timeout_s)
+            if it is None:
+                return None
+            items.append(it)
+        self.send(m.MAVLink_mission_ack_message(1, 1, m.MAV_MISSION_ACCEPTED, mission_type))
+        return items
+
     def close(self) -> None:
         self.sock.close()

@@ -127,3 +127,21 @@ def test_unknown_name_and_index_reads(proto):
     p.request_list()
     first, rest = p.pending(10), p.pending(1000)
     assert len(first) == 10 and len(first) + len(rest) == len(v.params)
+
+
+def test_integer_parameters_travel_bytewise_as_px4_sends_them(proto):
+    # GIVEN MAVSDK's set_param_int (the integer's bytes in the float field) and an older C-cast ground station
+    from autopilot.mavlink.param_protocol import int_to_wire, wire_to_int
+    v, p = proto
+    # WHEN GF_ACTION = 3 arrives bytewise THEN it is stored and echoed bytewise
+    msgs, why = p.set(_set("GF_ACTION", int_to_wire(3), m.MAV_PARAM_TYPE_INT32))
+    assert why == "" and v.params["GF_ACTION"] == 3 and wire_to_int(msgs[0].param_value) == 3
+    # WHEN it arrives C-cast (3.0 → 1, i.e. 1.0) THEN it is understood and echoed the same way
+    msgs, why = p.set(_set("GF_ACTION", 1.0, m.MAV_PARAM_TYPE_INT32))
+    assert why == "" and v.params["GF_ACTION"] == 1 and msgs[0].param_value == 1.0
+    # WHEN a value out of range arrives either way THEN it is refused with the value the sender meant
+    assert "9" in p.set(_set("GF_ACTION", int_to_wire(9), m.MAV_PARAM_TYPE_INT32))[1]
+    assert "outside" in p.set(_set("GF_ACTION", 9.0, m.MAV_PARAM_TYPE_INT32))[1] and v.params["GF_ACTION"] == 1
+    # AND a read or a list sends integers bytewise
+    read, _ = p.request_read(m.MAVLink_param_request_read_message(1, 1, b"GF_ACTION", -1))
+    assert wire_to_int(read[0].param_value) == 1
