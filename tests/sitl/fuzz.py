@@ -16,7 +16,14 @@ COMMANDING = {"COMMAND_LONG", "COMMAND_INT", "SET_MODE", "PARAM_SET", "PARAM_REQ
               "COMMAND_ACK", "FILE_TRANSFER_PROTOCOL", "SERIAL_CONTROL", "V2_EXTENSION", "HEARTBEAT",
               "BATTERY_STATUS", "PARAM_EXT_SET", "COMMAND_CANCEL", "LOG_ERASE", "LOG_REQUEST_DATA", "GPS_INJECT_DATA",
               "GPS_RTCM_DATA", "SET_ACTUATOR_CONTROL_TARGET"}
-CLASSES = ("random", "bitflip", "truncated", "bad_length", "incompat_flags", "lone_start", "mavlink1", "random_payload")
+CLASSES = ("random", "bitflip", "truncated", "bad_length", "incompat_flags", "lone_start", "mavlink1", "random_payload",
+           "mission")
+# the mission protocol's messages, sent to the vehicle with random fields (the "mission" class): counts of 0 to
+# 65535, unknown plan types, items with NaN / out-of-range values and random sequence numbers, stray requests and
+# acknowledgements. A random exchange cannot complete an upload of more than one item, and the single-item plans it
+# might complete are validated like any other.
+MISSION = ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_INT", "MISSION_REQUEST",
+           "MISSION_REQUEST_LIST", "MISSION_ACK", "MISSION_SET_CURRENT")
 
 
 def _random_value(rng: random.Random, fmt: str):
@@ -37,9 +44,10 @@ class Fuzzer:
         self.msg_classes = [c for c in m.mavlink_map.values() if c.msgname not in COMMANDING]
         self.valid = [self._valid_frame() for _ in range(64)]
 
-    def _random_message(self):
-        """A message of a random non-commanding type with random field values (NaN, inf and extremes included)."""
-        cls = self.rng.choice(self.msg_classes)
+    def _random_message(self, cls=None):
+        """A message of a random non-commanding type (or of ``cls``) with random field values (NaN, inf and extremes
+        included)."""
+        cls = cls or self.rng.choice(self.msg_classes)
         lengths = dict(zip(cls.ordered_fieldnames, cls.array_lengths))
         values = []
         for name, t in zip(cls.fieldnames, cls.fieldtypes):
@@ -92,6 +100,18 @@ class Fuzzer:
                 return b"\xfe\x09\x00\x01\x01\x00" + bytes(11)
         if kind == "random_payload":
             return self._valid_frame()
+        if kind == "mission":
+            cls = getattr(m, f"MAVLink_{r.choice(MISSION).lower()}_message")
+            for _ in range(20):
+                msg = self._random_message(cls)
+                msg.target_system, msg.target_component = 1, r.choice([1, 0, 190])
+                if hasattr(msg, "mission_type") and r.random() < 0.8:
+                    msg.mission_type = r.choice([0, 1, 2, 255])
+                try:
+                    return msg.pack(self.mav)
+                except Exception:
+                    continue
+            return m.MAVLink_mission_request_list_message(1, 1, 0).pack(self.mav)
         raise ValueError(kind)
 
     def next(self) -> tuple[str, bytes]:

@@ -93,8 +93,8 @@ def test_fuzz_and_flood_while_hovering(sitl_factory):
     truth, _ = read_csv(sitl.log_dir / "truth.csv")
     # THEN nothing crashed, no parser raised, every class was sent
     assert alive and code == 0
-    assert stats["parser_exceptions"] == 0
-    assert sum(kinds.values()) >= 100_000 and len([k for k in kinds if not k.startswith("hil_")]) == 8
+    assert stats["parser_exceptions"] == 0 and stats["counts"].get("handler_errors", 0) == 0
+    assert sum(kinds.values()) >= 100_000 and len([k for k in kinds if not k.startswith("hil_")]) == 9
     # AND valid commands interleaved with the garbage were still acknowledged (>= 99 %)
     assert acks >= 0.99 * sent_cmds, (acks, sent_cmds)
     # AND the loop kept its rate within 5 % during fuzz and flood (sim time per wall time, lockstep at speed 1)
