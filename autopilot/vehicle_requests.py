@@ -196,7 +196,7 @@ class Requests:
         p = self._to_ned(lat_deg, lon_deg, alt_amsl_m)
         if all(math.isfinite(x) for x in p):
             v = tuple(x if math.isfinite(x) else 0.0 for x in vel_ned)
-            self._navigator.follow_target = (p, v)
+            self._navigator.follow_target = (p, v, max(self._time_us, 0))
 
     # ------------------------------------------------------------------ plans
     def plan(self, mission_type: int) -> Plan:

@@ -20,6 +20,7 @@ from autopilot.navigation.tasks.orbit import FollowTask, OrbitTask
 from autopilot.navigation.tasks.rtl import RtlTask
 
 NAV_RALLY_POINT = 5100
+FOLLOW_TIMEOUT_S = 5.0  # [s] a follow-me target silent this long is lost: hold
 
 
 class NavOutput(NamedTuple):
@@ -43,7 +44,8 @@ class Navigator:
         offboard speed limit (MPC_XY_VEL_MAX)."""
         self.trim_roll, self.max_thrust_n, self.v_xy_max = trim_roll, max_thrust_n, v_xy_max
         self.orbit: OrbitRequest | None = None
-        self.follow_target: tuple[Vec3, Vec3] | None = None  # (position NED, velocity NED) of the target
+        # (position NED [m], velocity NED [m/s], vehicle time [µs] of the report) of the follow-me target
+        self.follow_target: tuple[Vec3, Vec3, int] | None = None
         self.mission: MissionTask | None = None
         self.mission_plan = Plan(0)
         self.rally: tuple[Vec3, ...] = ()  # rally points, local NED
@@ -100,11 +102,20 @@ class Navigator:
             self._armed = True
             self._start(ctx, mode)
         if mode is Mode.FOLLOW:
-            t = self.follow_target
-            out: TaskOutput = self._task.update(ctx, t[0] if t else None, t[1] if t else (0.0, 0.0, 0.0))
+            out: TaskOutput = self._task.update(ctx, *self._predicted_target(ctx.now_us))
         else:
             out = self._task.update(ctx)
         return NavOutput(out.setpoint, out.wants_air, self._next_mode(ctx, mode, out), out.events)
+
+    def _predicted_target(self, now_us: int) -> tuple[Vec3 | None, Vec3]:
+        """The follow-me target where its last report and velocity put it now (it reports at 1 Hz); None once it
+        has been silent for FOLLOW_TIMEOUT_S (the vehicle then holds)."""
+        t = self.follow_target
+        if t is None or now_us - t[2] > FOLLOW_TIMEOUT_S * 1e6:
+            return None, (0.0, 0.0, 0.0)
+        p, v, t_us = t
+        dt = (now_us - t_us) * 1e-6
+        return (p[0] + v[0] * dt, p[1] + v[1] * dt, p[2] + v[2] * dt), v
 
     def _start(self, ctx: TaskContext, mode: Mode) -> None:
         self._task_mode = mode

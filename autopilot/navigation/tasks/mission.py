@@ -207,7 +207,6 @@ class MissionTask:
         if self._land is not None:
             out = self._land.update(ctx)
             if out.done:
-                self._mark_reached()
                 self.finished = True
                 self._events.append("mission complete: landed")
             return out._replace(events=self._take(), done=self.finished)
@@ -218,13 +217,16 @@ class MissionTask:
                 target, self._climb_first = self._climb_first, None
                 self._leg = Leg(ctx, ctx.est.pos_ned, target, self.cruise, yaw_slew=self._slew)
             return TaskOutput(sp, wants_air=True, events=self._take())
-        if not self._reached and self._within_acceptance(ctx, it):
+        through = c == WAYPOINT and not it.param1 > 0.0 and self._next_is_waypoint()
+        # a stop item is reached inside its acceptance radius once the leg has brought the vehicle to rest there
+        # (PX4's NAV_ACC_RAD default of 10 m would otherwise start a loiter's time 10 m early); a fly-through
+        # waypoint inside its radius
+        if not self._reached and self._within_acceptance(ctx, it) and (through or self._leg.done):
             self._reached = True
             self._mark_reached()
             hold_s = it.param1 if c in (WAYPOINT, LOITER_TIME) and it.param1 > 0.0 else 0.0
             self._hold_until_us = ctx.now_us + round(hold_s * 1e6)
         if self._reached:
-            through = c == WAYPOINT and not it.param1 > 0.0 and self._next_is_waypoint()
             if c == LOITER_UNLIM or (self._climb_first is not None):
                 pass
             elif c == LAND and self._leg.done:

@@ -7,8 +7,8 @@ initial heading, 2 uncontrolled (kept), 3 front tangent to the circle, 4 as 0 (n
 
 Follow-me: hold FLW_TGT_DST from the target at FLW_TGT_FA from its course (0 in front, clockwise) and FLW_TGT_HT
 above home (FLW_TGT_ALT_M 0) or above the target (2), the target position low-passed with a time constant
-of 10·FLW_TGT_RS seconds (0.1 → 1 s: lower is more responsive), its velocity as feed-forward; the heading
-points at the target.
+of 10·FLW_TGT_RS seconds (0.1 → 1 s: lower is more responsive) and moved with its velocity (so a steady walk
+leaves no lag), the velocity as feed-forward; the heading points at the target.
 """
 from __future__ import annotations
 
@@ -73,8 +73,8 @@ class FollowTask:
         tau = max(10.0 * nav.follow_resp, 1e-3)
         k = ctx.dt_s / (tau + ctx.dt_s)
         f = self.filtered
-        for i in range(3):
-            f[i] += k * (target_ned[i] - f[i])
+        for i in range(3):  # moves with the target's velocity, converges on its reports (no lag on a steady walk)
+            f[i] += target_vel_ned[i] * ctx.dt_s + k * (target_ned[i] - f[i])
         if math.hypot(target_vel_ned[0], target_vel_ned[1]) > 0.5:
             self.course = math.atan2(target_vel_ned[1], target_vel_ned[0])
         sp = self._setpoint_point(ctx)
