@@ -141,15 +141,20 @@ class CommandHandler:
             return CommandOutcome(UNSUPPORTED, f"takeoff: frame {c.frame} not supported")
         if not math.isfinite(alt):
             return self._deny(f"takeoff: altitude {alt} is not a number")
+        note: tuple[Event, ...] = ()
         if not relative:
             home = self.v.snapshot().home
             if home is None:
                 return CommandOutcome(Result.TEMPORARILY_REJECTED, "takeoff refused: no home position yet")
-            if alt <= home[2]:
-                return self._deny(f"takeoff refused: {alt:g} m AMSL is not above home ({home[2]:.1f} m AMSL): "
-                                  "NAV_TAKEOFF param7 is an altitude above mean sea level")
             alt -= home[2]
-        return _outcome(self.v.takeoff(alt))
+            low = self.v.params["MIS_TAKEOFF_ALT"]
+            if alt < low:  # PX4: a requested altitude below home + MIS_TAKEOFF_ALT is raised to it, with a word
+                note = (Event(max(self.v.time_us, 0), Severity.WARNING, f"takeoff: {c.params[6]:g} m AMSL is below "
+                              f"home + MIS_TAKEOFF_ALT, using the minimum takeoff altitude {low:g} m"),)
+                alt = low
+        out = _outcome(self.v.takeoff(alt))
+        out.events = (*note, *out.events)
+        return out
 
     def _set_mode(self, c: Command) -> CommandOutcome:
         p = c.params

@@ -118,10 +118,10 @@ def sys_status(v: VehicleSnapshot, ident: LinkIdentity):
                        | S.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL | S.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
                        | S.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
     present = SENSORS
-    if v.fence_enabled:  # the geofence bits say whether a fence is configured and, if so, whether it holds
-        present |= S.MAV_SYS_STATUS_GEOFENCE
-        if not v.fence_breach:
-            health |= S.MAV_SYS_STATUS_GEOFENCE
+    if v.fence_enabled:  # present/enabled: a fence is configured; health: it is not breached (MAVProxy says
+        present |= S.MAV_SYS_STATUS_GEOFENCE  # "fence breach" when health drops, so it is set without a fence too)
+    if not v.fence_breach:
+        health |= S.MAV_SYS_STATUS_GEOFENCE
     b = v.battery
     if b is not None and b.remaining >= ident.battery_min:
         health |= S.MAV_SYS_STATUS_SENSOR_BATTERY

@@ -47,8 +47,7 @@ def texts(out) -> list[str]:
     (cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 2.0), m.MAV_RESULT_DENIED, "param1"),
     (cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, NAN), m.MAV_RESULT_DENIED, "param1"),
     (cmd(m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 490.0), m.MAV_RESULT_TEMPORARILY_REJECTED, "disarmed"),
-    (cmd(m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 0.0), m.MAV_RESULT_DENIED, "AMSL"),  # PX4: param7 is AMSL
-    (cmd(m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 480.0), m.MAV_RESULT_DENIED, "not above home"),
+    (cmd(m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, math.inf), m.MAV_RESULT_DENIED, "not a number"),
     (cmd(m.MAV_CMD_DO_SET_MODE, 1, 5, 0), m.MAV_RESULT_DENIED, "no mode"),  # ACRO: this vehicle has none
     (cmd(m.MAV_CMD_DO_SET_MODE, 1, 4, 7), m.MAV_RESULT_DENIED, "no mode"),  # AUTO.RTGS
     (cmd(m.MAV_CMD_DO_SET_MODE, 1, 2, 0), m.MAV_RESULT_TEMPORARILY_REJECTED, "manual control"),  # ALTCTL: no sticks
@@ -115,6 +114,16 @@ def test_a_repeated_command_is_answered_again_but_executed_once(healthy):
     assert any("-> takeoff" in t for t in texts(a)) and b.events == () and h.counts["duplicates"] == 1
     c = h.handle(take, 12.0)
     assert not c.duplicate
+
+
+def test_a_takeoff_altitude_below_the_minimum_is_raised_to_it_as_px4_does(healthy):
+    # GIVEN an armed vehicle and NAV_TAKEOFF param7 = 5 m (AMSL for a PX4 vehicle: far below home at 488 m)
+    v, h = _vehicle(healthy)
+    h.handle(cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 1.0), 0.0)
+    out = h.handle(cmd(m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 5.0), 0.0)
+    # THEN it takes off to MIS_TAKEOFF_ALT and says so
+    assert out.result == m.MAV_RESULT_ACCEPTED and v._navigator.takeoff_alt == pytest.approx(2.5)
+    assert any("minimum takeoff altitude 2.5 m" in t for t in texts(out))
 
 
 def test_a_resend_with_nan_parameters_is_a_duplicate(healthy):
