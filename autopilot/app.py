@@ -33,7 +33,8 @@ from autopilot.core.rotation import yaw_from_quat
 from autopilot.core.topics import Event, Plan, StepResult, VehicleInputs
 from autopilot.flightlog import FlightLog
 from autopilot.mavlink import telemetry
-from autopilot.mavlink.commands import CommandHandler, from_command_int, from_command_long
+from autopilot.mavlink.commands import (Command, CommandHandler, from_command_int, from_command_long, from_set_mode,
+                                       guided_waypoint)
 from autopilot.mavlink.gcs import GcsLink
 from autopilot.mavlink.hil_codec import RECEIVED, HilDecoder, encode_actuators
 from autopilot.mavlink.manual import ManualArbiter, decode_manual_control
@@ -317,6 +318,8 @@ class Autopilot:
             return
         if mid in (M.MAVLINK_MSG_ID_COMMAND_LONG, M.MAVLINK_MSG_ID_COMMAND_INT):
             self._command(link, msg)
+        elif mid == M.MAVLINK_MSG_ID_SET_MODE:
+            self._command(link, msg, from_set_mode(msg, self.ident.px4))
         elif mid == M.MAVLINK_MSG_ID_PARAM_REQUEST_LIST:
             self.param_proto.request_list()
         elif mid == M.MAVLINK_MSG_ID_PARAM_REQUEST_READ:
@@ -327,6 +330,9 @@ class Autopilot:
             self._param_answer(link, msgs, why, broadcast=True)
         elif mid in OFFBOARD_IDS:
             self._offboard(link, msg)
+        elif mid in (M.MAVLINK_MSG_ID_MISSION_ITEM_INT, M.MAVLINK_MSG_ID_MISSION_ITEM) and msg.current == 2 \
+                and getattr(msg, "mission_type", 0) == 0:
+            self._guided_waypoint(link, msg)
         elif mid in MISSION_IDS:
             for out in self.mission.handle(msg, self.gcs.index(link), time.monotonic()):
                 self.gcs[out.link].send(out.msg)
@@ -338,6 +344,16 @@ class Autopilot:
             self.vehicle.follow_target(msg.lat * 1e-7, msg.lon * 1e-7, msg.alt, v)
         else:
             link.counts[f"ignored_{msg.get_type()}"] += 1
+
+    def _guided_waypoint(self, link: GcsLink, msg) -> None:
+        """ArduPilot's guided waypoint (current = 2): a DO_REPOSITION, answered with MISSION_ACK as ArduPilot does."""
+        cmd = guided_waypoint(msg)
+        out = self.commands.handle(cmd, time.monotonic())
+        ok = out.result == M.MAV_RESULT_ACCEPTED
+        link.send(M.MAVLink_mission_ack_message(cmd.source[0], cmd.source[1], M.MAV_MISSION_ACCEPTED if ok
+                                                else M.MAV_MISSION_ERROR, 0))
+        if not out.duplicate:
+            self.publish(out.events, out.heartbeat_due)
 
     def _mission_events(self) -> None:
         if self.mission.events:
@@ -356,8 +372,9 @@ class Autopilot:
         self.publish(self.arbiter.update(d.input))
         self.vehicle.manual_input(d.input)
 
-    def _command(self, link: GcsLink, msg) -> None:
-        cmd = from_command_long(msg) if msg.get_msgId() == M.MAVLINK_MSG_ID_COMMAND_LONG else from_command_int(msg)
+    def _command(self, link: GcsLink, msg, cmd: Command | None = None) -> None:
+        if cmd is None:
+            cmd = from_command_long(msg) if msg.get_msgId() == M.MAVLINK_MSG_ID_COMMAND_LONG else from_command_int(msg)
         out = self.commands.handle(cmd, time.monotonic())
         if cmd.command == M.MAV_CMD_INJECT_FAILURE and out.result == 0 and not out.duplicate:
             key = self.peer.key or (0, 0)  # forwarded to the simulator, which owns the failures (PX4: SimulatorMavlink)

@@ -2,7 +2,7 @@
 """The SITL demo: start both processes, fly a MAVSDK takeoff to 1 m, hover, land; print a summary (telemetry and
 truth) and write a plot.
 
-    python -m ground.demo [--out out/demo] [--hover 10] [--speed-factor 1] [--identity GENERIC|PX4]
+    python -m ground.demo [--out out/demo] [--hover 10] [--speed-factor 1] [--identity PX4|GENERIC]
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="out/demo")
     ap.add_argument("--hover", type=float, default=10.0)
     ap.add_argument("--speed-factor", type=float, default=1.0)
-    ap.add_argument("--identity", choices=["GENERIC", "PX4"], default="GENERIC")
+    ap.add_argument("--identity", choices=["GENERIC", "PX4"], default="PX4")
     ap.add_argument("--seed", type=int, default=1)
     a = ap.parse_args(argv)
     out = Path(a.out)

@@ -59,8 +59,10 @@ async def _act(summary: FlightSummary, name: str, call, done=None, tries: int = 
                 return
 
 
-async def _flight_mode_is(tel: TelemetryAsync, mode) -> bool:
-    return (await tel.flight_mode()) == mode
+async def _landing(tel: TelemetryAsync) -> bool:
+    """The land command took: PX4's LAND mode, or (any identity) EXTENDED_SYS_STATE says landing or landed."""
+    return (await tel.flight_mode()) == FlightMode.LAND or \
+        (await tel.landed_state()) in (LandedState.LANDING, LandedState.ON_GROUND)
 
 
 async def fly(url: str = "udpin://127.0.0.1:14540", alt: float = 1.0, hover_s: float = 10.0,
@@ -104,7 +106,7 @@ async def fly(url: str = "udpin://127.0.0.1:14540", alt: float = 1.0, hover_s: f
             s.hover_max_err_m = max(abs(e) for e in hover)
         t_land = time.monotonic()
         await _act(s, "land", action.land,
-                   done=lambda: _flight_mode_is(tel, FlightMode.LAND))
+                   done=lambda: _landing(tel))
         await wait_for(tel.subscribe_landed_state(), lambda ls: ls == LandedState.ON_GROUND, timeout_s, "landed")
         await wait_for(tel.subscribe_armed(), lambda a: not a, timeout_s, "disarmed")
         s.landed_disarmed_s = time.monotonic() - t_land

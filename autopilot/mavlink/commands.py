@@ -29,6 +29,7 @@ INJECTABLE_UNITS = {0, 1, 2, 3, 4, 100, 101, 102, 105}  # see simulator/faults.p
 FORCE_MAGIC = 21196  # ARM_DISARM param2 for force (PX4, ArduPilot)
 DUPLICATE_WINDOW_S = 1.0
 INT32_MAX, INT32_MIN = 2 ** 31 - 1, -2 ** 31
+CIRCLE_RADIUS_M = 10.0  # [m] ArduCopter CIRCLE_RADIUS default (GENERIC identity's CIRCLE, mavlink/modes.py)
 MAX_GOTO_M = 50_000.0  # [m] a goto / orbit farther than this from home is refused as absurd (no GF_MAX_HOR_DIST)
 
 
@@ -59,6 +60,24 @@ def _outcome(r: CommandResult) -> CommandOutcome:
 def from_command_long(msg) -> Command:
     return Command(msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7),
                    (msg.get_srcSystem(), msg.get_srcComponent()))
+
+
+def from_set_mode(msg, px4: bool) -> Command:
+    """The legacy SET_MODE message as the DO_SET_MODE it stands for (PX4 answers it with that command's ACK): the
+    custom_mode word split into main/sub for PX4, the ArduCopter number whole for GENERIC (mavlink/modes.py)."""
+    main, sub = modes.split_custom_mode(msg.custom_mode) if px4 else (msg.custom_mode, 0)
+    return Command(m.MAV_CMD_DO_SET_MODE, (float(msg.base_mode), float(main), float(sub), 0.0, 0.0, 0.0, 0.0),
+                   (msg.get_srcSystem(), msg.get_srcComponent()))
+
+
+def guided_waypoint(msg) -> Command:
+    """A MISSION_ITEM(_INT) with current = 2 (ArduPilot's "guided mode" waypoint, MAVProxy's ``guided LAT LON
+    ALT``) as the DO_REPOSITION it means: fly there and hold, switching to HOLD."""
+    is_int = msg.get_type() == "MISSION_ITEM_INT"
+    lat, lon = (_deg(msg.x), _deg(msg.y)) if is_int else (msg.x, msg.y)
+    return Command(m.MAV_CMD_DO_REPOSITION, (-1.0, float(m.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE), 0.0, math.nan,
+                                             lat, lon, msg.z), (msg.get_srcSystem(), msg.get_srcComponent()),
+                   is_int=True, frame=msg.frame)
 
 
 def _deg(v: int) -> float:
@@ -162,9 +181,20 @@ class CommandHandler:
             return self._deny(f"DO_SET_MODE: base mode {p[0]} lacks CUSTOM_MODE_ENABLED (only custom modes)")
         if not (math.isfinite(p[1]) and math.isfinite(p[2])):
             return self._deny("DO_SET_MODE: custom mode is not a number")
-        mode = modes.mode_from_custom(int(p[1]), int(p[2]))
+        mode = modes.mode_from_set_mode(p[1], p[2], self.px4)
         if mode is None:
-            return self._deny(f"DO_SET_MODE: this vehicle has no mode {int(p[1])}/{int(p[2])}")
+            what = f"{p[1]:g}/{p[2]:g}" if self.px4 else f"{p[1]:g} (ArduCopter numbering: GENERIC identity)"
+            return self._deny(f"DO_SET_MODE: this vehicle has no mode {what}")
+        return self.select_mode(mode)
+
+    def select_mode(self, mode: Mode) -> CommandOutcome:
+        """Enter a mode decoded from DO_SET_MODE or SET_MODE. GENERIC identity: ArduCopter's GUIDED is OFFBOARD
+        with a setpoint stream and HOLD without one, CIRCLE an orbit about the current position (mavlink/modes.py)."""
+        if not self.px4 and mode is Mode.OFFBOARD and not self.v.mode_inputs().offboard:
+            mode = Mode.HOLD
+        if not self.px4 and mode is Mode.ORBIT:
+            nan = math.nan
+            return _outcome(self.v.orbit(CIRCLE_RADIUS_M, nan, nan, nan, nan, nan))
         return _outcome(self.v.set_mode(mode))
 
     def _set_standard_mode(self, c: Command) -> CommandOutcome:
@@ -191,12 +221,12 @@ class CommandHandler:
         if int(mid) == m.MAVLINK_MSG_ID_AVAILABLE_MODES:
             index = c.params[1]
             idx = int(index) if math.isfinite(index) else 0
-            msgs = modes.available_modes(idx)
+            msgs = modes.available_modes(idx, self.px4)
             if not msgs:
                 return self._deny(f"AVAILABLE_MODES: no mode with index {index} (1..{len(modes.AVAILABLE)})")
             return CommandOutcome(ACCEPTED, messages=msgs)
         if int(mid) == m.MAVLINK_MSG_ID_CURRENT_MODE:
-            return CommandOutcome(ACCEPTED, messages=(modes.current_mode(self.v.snapshot().mode),))
+            return CommandOutcome(ACCEPTED, messages=(modes.current_mode(self.v.snapshot().mode, px4=self.px4),))
         if not self.scheduler.supported(int(mid)):
             return self._deny(f"REQUEST_MESSAGE: message {mid} not available")
         if int(mid) == m.MAVLINK_MSG_ID_HOME_POSITION and self.v.snapshot().home is None:
@@ -238,8 +268,17 @@ class CommandHandler:
         d = math.hypot(n, e)
         return f"target {d:.0f} m from home is beyond {limit:g} m" if d > limit else ""
 
+    def _amsl(self, c: Command, alt: float) -> float:
+        """A COMMAND_INT altitude in a home-relative frame (MAVProxy's "guided", QGC's relative goto) as AMSL."""
+        home = self.v.snapshot().home
+        if c.is_int and c.frame in (m.MAV_FRAME_GLOBAL_RELATIVE_ALT, m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT) \
+                and home is not None and math.isfinite(alt):
+            return alt + home[2]
+        return alt
+
     def _reposition(self, c: Command) -> CommandOutcome:
         speed, flags, _, yaw, lat, lon, alt = c.params
+        alt = self._amsl(c, alt)
         if not _lat_lon_ok(lat, lon) or math.isinf(alt) or math.isinf(yaw):
             return self._deny(f"DO_REPOSITION: position ({lat}, {lon}, {alt}) / yaw {yaw} not valid")
         if math.isfinite(speed) and speed < 0.0 and speed != -1.0:
@@ -255,6 +294,7 @@ class CommandHandler:
 
     def _orbit(self, c: Command) -> CommandOutcome:
         radius, speed, yaw_b, _, lat, lon, alt = c.params
+        alt = self._amsl(c, alt)
         if radius == 0.0 or math.isinf(radius) or math.isinf(speed) or not _lat_lon_ok(lat, lon) or math.isinf(alt):
             return self._deny(f"DO_ORBIT: radius {radius} / speed {speed} / centre ({lat}, {lon}, {alt}) not valid")
         if math.isfinite(speed) and speed < 0.0:

@@ -20,6 +20,14 @@ RTL → SAFE_RECOVERY 5, MISSION → 6, LAND → 7, TAKEOFF → 8, the others NO
 AVAILABLE_MODES lists the modes in PX4's nav_state order, one message per mode with a 1-based index;
 NOT_USER_SELECTABLE marks ORBIT and TERMINATION; AUTO_MODE (4, newer than this pymavlink's dialect) marks the modes
 that need no pilot (the AUTO modes and OFFBOARD).
+
+GENERIC identity (MAV_IDENTITY 0): a ground station that does not know PX4 decodes a GENERIC vehicle's custom_mode
+by its MAV_TYPE, with ArduPilot's numbers (pymavlink's ``mode_mapping_acm`` for a TRICOPTER, which MAVProxy and
+DroneKit use), so in that identity custom_mode is the ArduCopter number of the nearest mode (``ACM`` below) and
+DO_SET_MODE param2 / SET_MODE custom_mode are read the same way. ArduCopter GUIDED (4) is OFFBOARD while a setpoint
+stream exists and HOLD (where goto targets are flown, as in ArduPilot's GUIDED) otherwise; TAKEOFF shows as GUIDED
+(ArduCopter takes off in GUIDED); CIRCLE (7) starts an orbit about the current position; TERMINATION shows as 255,
+which no ArduCopter mode has.
 """
 from __future__ import annotations
 
@@ -96,16 +104,52 @@ MAVPROXY_NAMES: dict[str, Mode | None] = {
     "LAND": Mode.LAND, "RTGS": None, "FOLLOWME": Mode.FOLLOW, "OFFBOARD": Mode.OFFBOARD, "TAKEOFF": Mode.TAKEOFF,
 }
 
+# ArduCopter mode numbers (GENERIC identity, module doc)
+ACM_STABILIZE, ACM_ALT_HOLD, ACM_AUTO, ACM_GUIDED, ACM_LOITER, ACM_RTL, ACM_CIRCLE = 0, 2, 3, 4, 5, 6, 7
+ACM_LAND, ACM_POSHOLD, ACM_FOLLOW, ACM_NONE = 9, 16, 23, 255
+ACM: dict[Mode, int] = {Mode.STABILIZED: ACM_STABILIZE, Mode.ALTCTL: ACM_ALT_HOLD, Mode.MISSION: ACM_AUTO,
+                        Mode.OFFBOARD: ACM_GUIDED, Mode.TAKEOFF: ACM_GUIDED, Mode.HOLD: ACM_LOITER,
+                        Mode.RTL: ACM_RTL, Mode.ORBIT: ACM_CIRCLE, Mode.LAND: ACM_LAND, Mode.POSCTL: ACM_POSHOLD,
+                        Mode.FOLLOW: ACM_FOLLOW, Mode.TERMINATION: ACM_NONE}
+_BY_ACM: dict[int, Mode] = {ACM_STABILIZE: Mode.STABILIZED, ACM_ALT_HOLD: Mode.ALTCTL, ACM_AUTO: Mode.MISSION,
+                            ACM_GUIDED: Mode.OFFBOARD, ACM_LOITER: Mode.HOLD, ACM_RTL: Mode.RTL,
+                            ACM_CIRCLE: Mode.ORBIT, ACM_LAND: Mode.LAND, ACM_POSHOLD: Mode.POSCTL,
+                            ACM_FOLLOW: Mode.FOLLOW}
+
 _AUTO_SUBS: dict[int, Mode] = {0: Mode.MISSION, SUB_AUTO_TAKEOFF: Mode.TAKEOFF, SUB_AUTO_LOITER: Mode.HOLD,
                                SUB_AUTO_MISSION: Mode.MISSION, SUB_AUTO_RTL: Mode.RTL, SUB_AUTO_LAND: Mode.LAND,
                                SUB_AUTO_FOLLOW_TARGET: Mode.FOLLOW}
 _BY_STANDARD: dict[int, Mode] = {i.standard: mode for mode, i in MODES.items() if i.standard}
 
 
-def custom_mode(mode: Mode) -> int:
-    """HEARTBEAT / CURRENT_MODE custom_mode of a mode: main << 16 | sub << 24."""
+def custom_mode(mode: Mode, px4: bool = True) -> int:
+    """HEARTBEAT / CURRENT_MODE custom_mode of a mode: PX4's main << 16 | sub << 24, or the ArduCopter number in the
+    GENERIC identity (module doc)."""
+    if not px4:
+        return ACM[mode]
     i = MODES[mode]
     return (i.main << 16) | (i.sub << 24)
+
+
+def mode_from_acm(number: int) -> Mode | None:
+    """The mode an ArduCopter mode number selects in the GENERIC identity (GUIDED → OFFBOARD, which the caller
+    turns into HOLD without a setpoint stream; None: no such mode here)."""
+    return _BY_ACM.get(number)
+
+
+def mode_from_set_mode(param2: float, param3: float, px4: bool = True) -> Mode | None:
+    """The mode a DO_SET_MODE selects (param2 main / param3 sub for PX4, param2 the ArduCopter number for GENERIC);
+    None when this vehicle has none or the numbers are not integers."""
+    if not (math.isfinite(param2) and math.isfinite(param3)) or param2 != int(param2) or param3 != int(param3):
+        return None
+    return mode_from_custom(int(param2), int(param3)) if px4 else mode_from_acm(int(param2))
+
+
+def mode_from_custom_word(custom: int, px4: bool = True) -> Mode | None:
+    """The mode a SET_MODE message's custom_mode word selects (PX4 layout, or the ArduCopter number for GENERIC)."""
+    if px4:
+        return mode_from_custom(*split_custom_mode(custom))
+    return mode_from_acm(custom)
 
 
 def split_custom_mode(custom: int) -> tuple[int, int]:
@@ -181,25 +225,27 @@ def decode_set_standard_mode(param1: float) -> StandardModeRequest:
     return StandardModeRequest(mode, int(Result.ACCEPTED), "")
 
 
-def _available(index: int) -> m.MAVLink_available_modes_message:
+def _available(index: int, px4: bool) -> m.MAVLink_available_modes_message:
     mode = AVAILABLE[index - 1]
     i = MODES[mode]
     name = b"" if i.standard else i.name.encode()
-    return m.MAVLink_available_modes_message(len(AVAILABLE), index, i.standard, custom_mode(mode), i.properties, name)
+    props = i.properties | (PROPERTY_NOT_USER_SELECTABLE if not px4 and mode is Mode.TAKEOFF else 0)
+    return m.MAVLink_available_modes_message(len(AVAILABLE), index, i.standard, custom_mode(mode, px4), props, name)
 
 
-def available_modes(index: int = 0) -> tuple[m.MAVLink_available_modes_message, ...]:
+def available_modes(index: int = 0, px4: bool = True) -> tuple[m.MAVLink_available_modes_message, ...]:
     """AVAILABLE_MODES for MAV_CMD_REQUEST_MESSAGE 435: ``index`` (param2) 0 = every mode, one message each, else
-    the 1-based mode; empty when the index is out of range (answer DENIED)."""
+    the 1-based mode; empty when the index is out of range (answer DENIED). In the GENERIC identity TAKEOFF shares
+    GUIDED's number, so it is listed as not selectable (MAV_CMD_NAV_TAKEOFF enters it)."""
     if index == 0:
-        return tuple(_available(k) for k in range(1, len(AVAILABLE) + 1))
+        return tuple(_available(k, px4) for k in range(1, len(AVAILABLE) + 1))
     if 1 <= index <= len(AVAILABLE):
-        return (_available(index),)
+        return (_available(index, px4),)
     return ()
 
 
-def current_mode(mode: Mode, intended: Mode | None = None) -> m.MAVLink_current_mode_message:
+def current_mode(mode: Mode, intended: Mode | None = None, px4: bool = True) -> m.MAVLink_current_mode_message:
     """CURRENT_MODE (436): the mode flown and the one the user asked for (``intended``; None = the same, e.g. no
     failsafe overriding the user's choice)."""
-    return m.MAVLink_current_mode_message(standard_mode(mode), custom_mode(mode),
-                                          custom_mode(intended if intended is not None else mode))
+    return m.MAVLink_current_mode_message(standard_mode(mode), custom_mode(mode, px4),
+                                          custom_mode(intended if intended is not None else mode, px4))

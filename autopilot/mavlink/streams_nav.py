@@ -25,6 +25,7 @@ def mission_current(v: VehicleSnapshot):
 
 
 def current_mode(v: VehicleSnapshot):
+    """CURRENT_MODE in the PX4 encoding (``telemetry.build`` passes the link's identity)."""
     return modes.current_mode(v.mode)
 
 

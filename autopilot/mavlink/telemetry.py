@@ -23,7 +23,7 @@ from autopilot.mavlink import streams_nav
 class LinkIdentity(NamedTuple):
     """How the vehicle presents itself (fixed for a run)."""
 
-    px4: bool  # HEARTBEAT autopilot PX4 (else GENERIC with PX4 mode encoding)
+    px4: bool  # HEARTBEAT autopilot PX4 (else GENERIC with ArduCopter mode numbers, mavlink/modes.py)
     battery_min: float  # [-] COM_ARM_BAT_MIN: the battery counts as healthy at or above it
 
 S = m  # MAV_SYS_STATUS_* flags
@@ -95,7 +95,7 @@ def heartbeat(v: VehicleSnapshot, ident: LinkIdentity):
     else:
         status = m.MAV_STATE_STANDBY if v.estimate is not None else m.MAV_STATE_BOOT
     ap = m.MAV_AUTOPILOT_PX4 if ident.px4 else m.MAV_AUTOPILOT_GENERIC
-    return m.MAVLink_heartbeat_message(m.MAV_TYPE_TRICOPTER, ap, base, modes.custom_mode(v.mode), status, 3)
+    return m.MAVLink_heartbeat_message(m.MAV_TYPE_TRICOPTER, ap, base, modes.custom_mode(v.mode, ident.px4), status, 3)
 
 
 def sys_status(v: VehicleSnapshot, ident: LinkIdentity):
@@ -255,6 +255,8 @@ def build(msg_id: int, v: VehicleSnapshot, ident: LinkIdentity):
         return heartbeat(v, ident)
     if msg_id == m.MAVLINK_MSG_ID_SYS_STATUS:
         return sys_status(v, ident)
+    if msg_id == m.MAVLINK_MSG_ID_CURRENT_MODE:
+        return modes.current_mode(v.mode, px4=ident.px4)
     if msg_id in NEEDS_ESTIMATE and v.estimate is None:
         return None
     fn = BUILDERS.get(msg_id)

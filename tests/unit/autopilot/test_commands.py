@@ -145,3 +145,45 @@ def test_commands_with_nan_where_optional_use_defaults(healthy):
     out = h.handle(cmd(m.MAV_CMD_NAV_TAKEOFF), 0.0)
     assert out.result == m.MAV_RESULT_ACCEPTED
     assert v.snapshot().mode is Mode.TAKEOFF and v._navigator.takeoff_alt == pytest.approx(1.7)
+
+
+# ---------------------------------------------------------------------------------------------- GENERIC identity
+def _generic(healthy) -> tuple[Vehicle, CommandHandler]:
+    v, _ = _vehicle(healthy)
+    return v, CommandHandler(v, StreamScheduler(), px4_identity=False)
+
+
+def test_generic_guided_without_a_setpoint_stream_is_hold_and_loiter_is_hold(healthy):
+    # GIVEN the GENERIC identity and an armed vehicle
+    v, h = _generic(healthy)
+    h.handle(cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 1.0), 0.0)
+    # WHEN MAVProxy's "mode GUIDED" arrives (ArduCopter 4) with no offboard stream
+    out = h.handle(cmd(m.MAV_CMD_DO_SET_MODE, 1, 4, 0), 0.0)
+    # THEN the vehicle holds, as ArduPilot's GUIDED does without a target
+    assert out.result == m.MAV_RESULT_ACCEPTED and v.snapshot().mode is Mode.HOLD, (out, texts(out))
+    # AND LOITER (5) is HOLD too
+    out = h.handle(cmd(m.MAV_CMD_DO_SET_MODE, 1, 5, 0), 0.0)
+    assert out.result == m.MAV_RESULT_ACCEPTED and v.snapshot().mode is Mode.HOLD
+
+
+def test_generic_refuses_an_ardupilot_number_this_vehicle_lacks(healthy):
+    v, h = _generic(healthy)
+    out = h.handle(cmd(m.MAV_CMD_DO_SET_MODE, 1, 14, 0), 0.0)  # FLIP
+    assert out.result == m.MAV_RESULT_DENIED and "ArduCopter numbering" in out.reason
+
+
+def test_legacy_set_mode_is_the_do_set_mode_it_stands_for():
+    from autopilot.mavlink.commands import from_set_mode
+    msg = m.MAVLink_set_mode_message(1, 1, 0x03040000)
+    msg._header = m.MAVLink_header(0, srcSystem=255, srcComponent=190)
+    assert from_set_mode(msg, True).params[:3] == (1.0, 4.0, 3.0)
+    assert from_set_mode(m.MAVLink_set_mode_message(1, 1, 5), False).params[:3] == (1.0, 5.0, 0.0)
+
+
+def test_a_guided_waypoint_is_a_reposition_in_its_frame():
+    from autopilot.mavlink.commands import guided_waypoint
+    msg = m.MAVLink_mission_item_int_message(1, 1, 0, m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, m.MAV_CMD_NAV_WAYPOINT,
+                                             2, 0, 0, 0, 0, 0, 473977420, 85455940, 10.0)
+    c = guided_waypoint(msg)
+    assert c.command == m.MAV_CMD_DO_REPOSITION and c.frame == m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+    assert c.params[4:] == pytest.approx((47.397742, 8.545594, 10.0))

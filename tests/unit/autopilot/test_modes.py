@@ -155,3 +155,45 @@ def test_current_mode_packs_with_the_intended_mode():
     # and without a failsafe the intention is the mode itself
     plain = modes.current_mode(Mode.OFFBOARD)
     assert (plain.standard_mode, plain.custom_mode, plain.intended_custom_mode) == (0, 0x60000, 0x60000)
+
+
+# ---------------------------------------------------------------------------------------------- GENERIC identity
+ACM_NAMES = {Mode.STABILIZED: "STABILIZE", Mode.ALTCTL: "ALT_HOLD", Mode.MISSION: "AUTO", Mode.OFFBOARD: "GUIDED",
+             Mode.TAKEOFF: "GUIDED", Mode.HOLD: "LOITER", Mode.RTL: "RTL", Mode.ORBIT: "CIRCLE", Mode.LAND: "LAND",
+             Mode.POSCTL: "POSHOLD", Mode.FOLLOW: "FOLLOW", Mode.TERMINATION: "Mode(255)"}
+
+
+@pytest.mark.parametrize("mode", list(Mode))
+def test_a_generic_heartbeat_is_named_by_ardupilots_tricopter_map(mode):
+    # GIVEN the GENERIC identity's HEARTBEAT for a mode
+    hb = m.MAVLink_heartbeat_message(m.MAV_TYPE_TRICOPTER, m.MAV_AUTOPILOT_GENERIC, modes.base_mode(mode, True),
+                                     custom_mode(mode, px4=False), m.MAV_STATE_ACTIVE, 3)
+    # THEN pymavlink (MAVProxy, DroneKit) names it with ArduCopter's name for the nearest mode
+    assert mavutil.mode_string_v10(wire(hb)) == ACM_NAMES[mode]
+
+
+@pytest.mark.parametrize("name,number", sorted(mavutil.mode_mapping_byname(m.MAV_TYPE_TRICOPTER).items()))
+def test_every_ardupilot_mode_name_selects_the_mode_of_that_name_or_nothing(name, number):
+    # GIVEN MAVProxy's "mode NAME" for a GENERIC tricopter: DO_SET_MODE(CUSTOM_MODE_ENABLED, number)
+    got = modes.mode_from_set_mode(float(number), 0.0, px4=False)
+    # THEN it is the mode shown under that name (GUIDED: OFFBOARD, which a caller without a stream makes HOLD)
+    want = {v: k for k, v in ACM_NAMES.items() if k not in (Mode.TAKEOFF, Mode.TERMINATION)}.get(name)
+    assert got is want
+
+
+def test_generic_decoding_refuses_non_integers_and_nan():
+    assert modes.mode_from_set_mode(math.nan, 0.0, px4=False) is None
+    assert modes.mode_from_set_mode(5.5, 0.0, px4=False) is None
+    assert modes.mode_from_set_mode(3.0, math.nan) is None
+
+
+def test_set_mode_words_decode_per_identity():
+    assert modes.mode_from_custom_word(custom_mode(Mode.RTL)) is Mode.RTL
+    assert modes.mode_from_custom_word(custom_mode(Mode.RTL, px4=False), px4=False) is Mode.RTL
+    assert modes.mode_from_custom_word(0x05040000, px4=False) is None  # a PX4 word means nothing to GENERIC
+
+
+def test_generic_available_modes_carry_the_ardupilot_numbers():
+    msgs = modes.available_modes(0, px4=False)
+    by_number = {x.custom_mode for x in msgs if not x.properties & modes.PROPERTY_NOT_USER_SELECTABLE}
+    assert by_number == {0, 2, 3, 4, 5, 6, 9, 16, 23}  # TAKEOFF shares GUIDED's 4 and is not selectable by it
