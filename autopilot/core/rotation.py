@@ -55,6 +55,12 @@ def quat_from_euler(roll: float, pitch: float, yaw: float) -> Quat:
             cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
 
 
+def rotate_ned_to_frd(q: Quat, v_ned: Vec3) -> Vec3:
+    """R(q)ᵀ v: a NED vector expressed in body FRD."""
+    w, x, y, z = q
+    return rotate_frd_to_ned((w, -x, -y, -z), v_ned)
+
+
 def rotate_frd_to_ned(q: Quat, v_frd: Vec3) -> Vec3:
     """R(q) v: a body FRD vector expressed in NED."""
     w, x, y, z = q

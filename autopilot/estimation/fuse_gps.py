@@ -1,5 +1,5 @@
-"""GPS fusion: the local origin, delayed position and velocity fusion, gating, resets, and the GPS-derived
-acceleration.
+"""GPS fusion: the local origin, delayed position and velocity fusion, gating, resets, and the GPS-aided tilt
+error.
 
 Only fixes with fix_type ≥ gps_min_fix_type, satellites ≥ gps_min_satellites and eph ≤ gps_max_eph_m are used.
 A fix arriving at t_a measures the vehicle at t_m = t_a − gps_delay_s; its innovations are taken against the
@@ -12,10 +12,13 @@ previous usable fix, bounded by max_fusion_dt_s. GPS altitude is not fused: its 
 height reference.
 
 A channel (position, velocity) rejected for reject_reset_s, or any fix after more than gps_timeout_us without a
-usable one, jumps to the measurement (a reset, counted). Consecutive accepted GPS velocities also give a low-passed
-kinematic acceleration (time constant accel_comp_tau_s, clamped to ±2 g) that the IMU model uses to predict the
-specific force: it is independent of the attitude estimate, unlike R f, which would make the accelerometer
-correction vanish. Pure: no I/O, no clock, no globals.
+usable one, jumps to the measurement (a reset, counted). Consecutive accepted GPS velocities also give the
+specific force the vehicle had over that interval of measurement time (Δv/Δt − g e3, clamped to ±2 g, independent
+of the attitude estimate); the IMU's R̂ f averaged over the same delayed interval is what the attitude estimate
+says it was. Both are low-passed alike (accel_comp_tau_s) and the rotation between their directions is the tilt
+error the IMU model corrects while GPS velocity is fresh. Comparing at the measurement time matters: against the
+latest (late) GPS acceleration, a 30° bank held for a second tilted the estimate by 6°. Pure: no I/O, no clock,
+no globals.
 """
 from __future__ import annotations
 
@@ -23,7 +26,7 @@ import math
 
 from autopilot.core.rotation import Vec3, clamp_abs
 from autopilot.core.topics import GpsSample
-from autopilot.estimation.core import ZERO3, EstimatorCore
+from autopilot.estimation.core import EstimatorCore
 from autopilot.estimation.health import fresh
 from autopilot.core.geo import FlatEarth
 
@@ -36,7 +39,7 @@ class GpsFusion:
     """
 
     __slots__ = ("core", "_delay_us", "_reject_reset_us", "gps_us", "good_us", "pos_us", "innov_ok",
-                 "_pos_reject_since", "_vel_reject_since", "origin", "origin_alt_m", "_vel_prev")
+                 "_pos_reject_since", "_vel_reject_since", "origin", "origin_alt_m", "_vel_prev", "_sf_lp")
 
     def __init__(self, core: EstimatorCore) -> None:
         self.core = core
@@ -55,6 +58,7 @@ class GpsFusion:
         self.origin: FlatEarth | None = None
         self.origin_alt_m = math.nan
         self._vel_prev: tuple[int, float, float, float] | None = None  # (time, vn, ve, vd) of the last velocity
+        self._sf_lp: tuple[list[float], list[float]] | None = None  # low-passed (IMU, GPS) specific force, NED
 
     def ok(self, now_us: int) -> bool:
         """gps_ok: the last usable fix passed every gate and usable fixes are fresh."""
@@ -172,8 +176,10 @@ class GpsFusion:
         self._pos_reject_since = None
 
     def _accept_vel(self, t: int, vel: Vec3) -> None:
-        """An accepted velocity vel [m/s, NED] at t [µs]: low-pass its difference with the previous one into the
-        core's GPS-derived acceleration (reset to zero across gaps longer than 0.5 s)."""
+        """An accepted velocity vel [m/s, NED] arriving at t [µs]: compare the GPS velocity change since the
+        previous one with the IMU's specific force integrated over the same interval of measurement time (both
+        gps_delay_s earlier), both low-passed alike (accel_comp_tau_s), and hand the tilt error between the two
+        specific-force directions to the core. Across gaps longer than 0.5 s the comparison restarts."""
         core = self.core
         p = core.params
         core.gps_vel_us = t
@@ -183,16 +189,29 @@ class GpsFusion:
         if prev is None:
             return
         dt = (t - prev[0]) * 1e-6
-        if not 0.0 < dt <= 0.5:
-            core.gps_accel_ned = ZERO3
+        if not 0.0 < dt <= 0.5 or not p.accel_comp:
+            self._sf_lp = None
+            core.gps_tilt_err_ned = None
             return
-        if not p.accel_comp:
+        imu = core.mean_specific_force_ned(prev[0] - self._delay_us, t - self._delay_us)
+        if imu is None:
             return
-        k = dt / (p.accel_comp_tau_s + dt)
-        lim = 2.0 * p.gravity
-        a = core.gps_accel_ned
-        out = []
-        for i in range(3):
-            raw = clamp_abs((vel[i] - prev[i + 1]) / dt, lim)
-            out.append(a[i] + k * (raw - a[i]))
-        core.gps_accel_ned = (out[0], out[1], out[2])
+        lim, g = 2.0 * p.gravity, p.gravity
+        gps = [clamp_abs((vel[i] - prev[i + 1]) / dt, lim) for i in range(3)]
+        gps[2] -= g  # specific force = kinematic acceleration − gravity
+        if self._sf_lp is None:
+            self._sf_lp = (list(imu), gps)
+        else:
+            k = dt / (p.accel_comp_tau_s + dt)
+            fi, fg = self._sf_lp
+            for i in range(3):
+                fi[i] += k * (imu[i] - fi[i])
+                fg[i] += k * (gps[i] - fg[i])
+        fi, fg = self._sf_lp
+        ni, ng = math.sqrt(fi[0] ** 2 + fi[1] ** 2 + fi[2] ** 2), math.sqrt(fg[0] ** 2 + fg[1] ** 2 + fg[2] ** 2)
+        if not (ni > 1e-3 and ng > 1e-3):
+            core.gps_tilt_err_ned = None
+            return
+        s = 1.0 / (ni * ng)
+        core.gps_tilt_err_ned = ((fi[1] * fg[2] - fi[2] * fg[1]) * s, (fi[2] * fg[0] - fi[0] * fg[2]) * s,
+                                 (fi[0] * fg[1] - fi[1] * fg[0]) * s)

@@ -8,10 +8,12 @@ At every IMU sample, with q the attitude and b the gyro bias of the core::
     q    ← q ⊗ exp(½ ω dt)  (exact quaternion exponential, then renormalised)
     b    ← sat(b − k_i,acc e_acc dt, ±b_max)
 
-then the kinematic acceleration a = R f + g e3 [m/s², NED] drives the position filters. ``a_ned`` is the
-kinematic acceleration the GPS velocity gives (0 when it is not fresh; see :mod:`~autopilot.estimation.fuse_gps`),
-so the filter compares the measured specific-force direction with the one the attitude and the known acceleration
-predict. The accelerometer term is skipped when | |f| − g | > accel_gate·g (large manoeuvres, impacts, free fall).
+then the kinematic acceleration a = R f + g e3 [m/s², NED] drives the position filters, and R̂ f is integrated
+into the core's history. While GPS velocity is fresh, e_acc is instead the GPS-aided tilt error Rᵀ e_ned that
+:mod:`~autopilot.estimation.fuse_gps` computes at the GPS measurement time (the IMU's mean R̂ f against the GPS
+velocity change over the same interval), so sustained accelerations do not tilt the estimate. Without GPS,
+a_ned = 0 (gravity alone), and the accelerometer term is skipped when | |f| − g | > accel_gate·g (large
+manoeuvres, impacts, free fall).
 The gains are the alignment gains while the core is aligning (see :mod:`~autopilot.estimation.attitude`), and the
 alignment ends as soon as the vehicle moves: |ω − b| > align_max_rate, |v_z| > align_max_vz or
 | |f| − g | > align_max_accel.
@@ -24,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-from autopilot.core.rotation import Quat, Vec3, rotate_frd_to_ned
+from autopilot.core.rotation import Quat, Vec3, rotate_frd_to_ned, rotate_ned_to_frd
 from autopilot.core.topics import ImuSample
 from autopilot.estimation.core import EstimatorCore, norm3
 from autopilot.estimation.health import fresh
@@ -116,8 +118,10 @@ class ImuFusion:
         wx, wy, wz = w[0] - bx, w[1] - by, w[2] - bz
         fn = norm3(a)
         self.acc_used = False
-        if abs(fn - g) <= p.accel_gate * g:
-            e = accel_error_frd(att.q, a, core.accel_aid_ned(t), g)
+        aided = None if att.aligning else core.gps_tilt_error_ned(t)
+        if aided is not None or abs(fn - g) <= p.accel_gate * g:
+            e = rotate_ned_to_frd(att.q, aided) if aided is not None else \
+                accel_error_frd(att.q, a, (0.0, 0.0, 0.0), g)
             if e is not None:
                 ex, ey, ez = e
                 lx, ly, lz = self.acc_err_lp
@@ -136,6 +140,7 @@ class ImuFusion:
         # position prediction with a = R f + g e3
         rf = rotate_frd_to_ned(att.q, a)
         core.pos.propagate(t, rf[0], rf[1], rf[2] + g, dt)
+        core.add_specific_force(t, rf, dt)
         b = att.bias
         ox, oy, oz = w[0] - b[0], w[1] - b[1], w[2] - b[2]
         self.omega_frd = (ox, oy, oz)

@@ -9,7 +9,7 @@ import pytest
 from autopilot.core.topics import GpsSample
 from autopilot.estimation.fuse_gps import GpsFusion
 from autopilot.core.geo import FlatEarth
-from tests.unit.autopilot.estimation.support import IMU_DT_US, make_core
+from tests.unit.autopilot.estimation.support import G, IMU_DT_US, make_core
 
 ORIGIN = FlatEarth(47.0, 8.0)
 GPS_DT_US = 200_000  # 5 Hz
@@ -116,21 +116,56 @@ def test_after_an_outage_position_and_velocity_jump_to_the_fix():
     assert core.resets["gps_pos"] == 1 and core.resets["gps_vel"] == 1 and gps.ok(2_500_000)
 
 
-def test_gps_acceleration_is_the_low_passed_velocity_difference():
-    # GIVEN fixes at 5 Hz of a vehicle accelerating 1 m/s² north (each reporting the filter's own position)
+def _imu_history(core, t_end_us: int, sf_ned) -> None:
+    """IMU steps (4 ms) after the last one in the history, up to t_end_us, whose R̂ f is sf_ned(t_s)."""
+    t0 = core.sf_hist[-1][0] if core.sf_hist else 0
+    for t_us in range(t0 + 4000, t_end_us + 1, 4000):
+        core.add_specific_force(t_us, sf_ned(t_us * 1e-6), 0.004)
+
+
+def test_an_attitude_that_agrees_with_the_gps_has_no_tilt_error():
+    # GIVEN a vehicle accelerating 1 m/s² north whose IMU history (R̂ f = a − g e3) agrees with the GPS
     core = make_core(accel_comp_tau_s=0.25)
     gps = GpsFusion(core)
-    n = 10
-    for j in range(n):
-        gps.fuse(fix(1_000_000 + j * GPS_DT_US, core.pos.p[0], vel=(0.2 * j, 0.0, 0.0)))
-    # WHEN the n fixes are in / THEN a = 1 − (1 − k)^(n − 1), k = dt/(τ + dt), the first-order low-pass of the
-    # n − 1 velocity differences of 1 m/s² each
-    k = 0.2 / (0.25 + 0.2)
-    assert core.gps_accel_ned[0] == pytest.approx(1.0 - (1.0 - k) ** (n - 1), abs=1e-12)
-    assert core.gps_accel_ned[1:] == (0.0, 0.0) and core.gps_vel_us == 1_000_000 + (n - 1) * GPS_DT_US
-    # AND after a gap longer than 0.5 s between accepted velocities it restarts from zero
-    gps.fuse(fix(1_000_000 + (n - 1) * GPS_DT_US + 600_000, core.pos.p[0], vel=(0.2 * n, 0.0, 0.0)))
-    assert core.gps_accel_ned == (0.0, 0.0, 0.0)
+    for j in range(10):
+        t = 1_000_000 + j * GPS_DT_US
+        _imu_history(core, t, lambda t: (1.0, 0.0, -G))
+        gps.fuse(fix(t, core.pos.p[0], vel=(1.0 * (t - core.params.gps_delay_s * 1e6) * 1e-6, 0.0, 0.0)))
+    # THEN the tilt error is zero to rounding
+    e = core.gps_tilt_err_ned
+    assert e is not None and max(abs(x) for x in e) < 1e-9, e
+
+
+def test_a_tilted_estimate_under_acceleration_gives_the_tilt_as_error():
+    # GIVEN the GPS says 2 m/s² north while the IMU history, from an estimate tilted 0.05 rad about east, says
+    # R̂ f is a − g e3 rotated by that angle
+    core = make_core(accel_comp_tau_s=0.25)
+    gps = GpsFusion(core)
+    th = 0.05
+    f_true = (2.0, 0.0, -G)
+    c, s_ = math.cos(th), math.sin(th)
+    f_est = (c * f_true[0] + s_ * f_true[2], 0.0, -s_ * f_true[0] + c * f_true[2])  # rotation about +E by th
+    for j in range(10):
+        t = 1_000_000 + j * GPS_DT_US
+        _imu_history(core, t, lambda t: f_est)
+        gps.fuse(fix(t, core.pos.p[0], vel=(2.0 * (t - core.params.gps_delay_s * 1e6) * 1e-6, 0.0, 0.0)))
+    # THEN the error is f̂_imu × f̂_gps: sin(th) about east (the direction that rotates the estimate back)
+    e = core.gps_tilt_err_ned
+    assert e[1] == pytest.approx(-math.sin(th), abs=1e-9) and abs(e[0]) < 1e-12 and abs(e[2]) < 1e-12
+
+
+def test_the_tilt_aid_restarts_after_a_gap_and_needs_imu_history():
+    core = make_core()
+    gps = GpsFusion(core)
+    gps.fuse(fix(1_000_000))
+    gps.fuse(fix(1_000_000 + GPS_DT_US))
+    assert core.gps_tilt_err_ned is None  # no IMU history covers the interval
+    _imu_history(core, 1_600_000, lambda t: (0.0, 0.0, -G))
+    gps.fuse(fix(1_000_000 + 2 * GPS_DT_US))
+    gps.fuse(fix(1_000_000 + 3 * GPS_DT_US))
+    assert core.gps_tilt_err_ned is not None
+    gps.fuse(fix(1_000_000 + 3 * GPS_DT_US + 600_000))  # a gap > 0.5 s between velocities
+    assert core.gps_tilt_err_ned is None
 
 
 def test_bad_samples_are_ignored_and_counted():

@@ -83,9 +83,9 @@ def test_yaw_rate_integrates_exactly_and_leaves_the_tilt_alone():
 
 
 def test_position_prediction_integrates_the_kinematic_acceleration():
-    # GIVEN a level vehicle accelerating 1 m/s² north, which the GPS model reports as the kinematic acceleration
-    core = initialised_core()
-    core.gps_vel_us, core.gps_accel_ned = 0, (1.0, 0.0, 0.0)
+    # GIVEN a level vehicle in flight accelerating 1 m/s² north, whose attitude the GPS model finds right
+    core = initialised_core(aligning=False)
+    core.gps_vel_us, core.gps_tilt_err_ned = 0, (0.0, 0.0, 0.0)
     imu = ImuFusion(core)
     # WHEN the accelerometer reads Rᵀ (a − g e3) = (1, 0, −g) for 1 s
     run(imu, 1.0, accel=(1.0, 0.0, -G))
@@ -94,6 +94,21 @@ def test_position_prediction_integrates_the_kinematic_acceleration():
     assert core.pos.v[0] == pytest.approx(1.0, abs=1e-12) and core.pos.p[0] == pytest.approx(0.5, abs=1e-12)
     assert core.pos.v[2] == pytest.approx(0.0, abs=1e-12) and core.pos.accel_ned == pytest.approx((1.0, 0.0, 0.0))
     assert core.att.q == (1.0, 0.0, 0.0, 0.0)
+
+
+def test_in_flight_the_gps_tilt_error_is_the_correction_in_body_axes():
+    # GIVEN a vehicle in flight yawed 90° (body x = east) with fresh GPS velocity and a tilt error about north
+    h = math.sqrt(0.5)
+    core = initialised_core(q=(h, 0.0, 0.0, h), aligning=False)
+    core.gps_vel_us, core.gps_tilt_err_ned = 0, (0.01, 0.0, 0.0)
+    imu = ImuFusion(core)
+    # WHEN an IMU step with a zero rate and any accelerometer reading (0.5 g: outside the gravity gate) runs
+    run(imu, 0.008, accel=(0.0, 0.0, -0.5 * G))
+    # THEN the correction was applied (the gate is for gravity-only comparisons) about body −y (north), and the
+    # bias learnt the opposite
+    assert imu.acc_used
+    b = core.att.bias
+    assert b[1] > 0.0 and abs(b[0]) < 1e-12 and abs(b[2]) < 1e-12, b
 
 
 def test_a_gap_is_integrated_over_the_timeout_only_and_counted():

@@ -106,13 +106,14 @@ def ground_climb(digest: Any = None) -> Iterator[tuple[SimCore, Estimator, int]]
     """Seed 3: 8 s on the ground, motors off; then 1.02 × hover-trim rotor speeds (a climb that drifts sideways:
     the trim roll is not flown). Faults: GPS 30 m glitch 9–15.5 s (gate, then reset), GPS off 16–17.5 s (outage
     reset), baro off 18–18.8 s (outage reset), mag off 19–19.8 s (timeout), IMU NaN 20–20.1 s (then a gap),
-    field ×2 at 20.5–20.8 s (norm), accel ×1.5 at 21–21.2 s (gate), GPS v_n + 5 m/s at 22–22.6 s (velocity gate),
-    baro −240 Pa (≈ +20 m) 23–29.5 s (gate, then reset)."""
+    field ×2 at 20.5–20.8 s (norm), accel ×1.5 at 17.1–17.3 s (gate: the GPS velocity is stale, so the
+    accelerometer is compared with gravity alone, and only then gated), GPS v_n + 5 m/s at 22–22.6 s (velocity
+    gate), baro −240 Pa (≈ +20 m) 23–29.5 s (gate, then reset)."""
     core = SimCore(seed=3)
     est = Estimator(params_for(core))
     trim = core.trim
     climb = (*(w * 1.02 for w in trim.rotor_speed), trim.tilt)
-    dist = Disturbance(accel_scale=(21.0, 21.2, 1.5), mag_scale=(20.5, 20.8, 2.0),
+    dist = Disturbance(accel_scale=(17.1, 17.3, 1.5), mag_scale=(20.5, 20.8, 2.0),
                        baro_offset_pa=(23.0, 29.5, -240.0), gps_vel_offset=(22.0, 22.6, 5.0))
     f = core.faults
     for k in range(30 * 250):
