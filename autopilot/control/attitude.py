@@ -45,6 +45,7 @@ class AttitudeController:
         self.last_moment: Vec3 = ZERO  # [N m] last safe output, FRD
         self.faults = 0  # steps refused for non-finite input
         self._yaw_rate_ref = 0.0  # [rad/s] ψ̇_r of the current step
+        self._direct_tilt = False  # roll/pitch references of the current step are a pilot's or offboard's
 
     def reset(self) -> None:
         if self.ndo is not None:
@@ -56,15 +57,18 @@ class AttitudeController:
     def _reset_law(self) -> None:
         pass
 
-    def update(self, eta_ref: Vec3, q: Quat, eta: Vec3, omega_frd: Vec3, dt_s: float, yaw_rate_ref: float = 0.0) -> Vec3:
+    def update(self, eta_ref: Vec3, q: Quat, eta: Vec3, omega_frd: Vec3, dt_s: float, yaw_rate_ref: float = 0.0,
+               direct_tilt: bool = False) -> Vec3:
         """Body moment demand [N m, FRD] for reference eta_ref [rad] (and a heading-rate feed-forward ψ̇_r [rad/s],
-        0 in the paper) from attitude q / eta and rate omega_frd."""
+        0 in the paper) from attitude q / eta and rate omega_frd. ``direct_tilt``: roll and pitch come straight
+        from a pilot or an offboard attitude setpoint (steps), not from the position loop (NdoPid shapes them)."""
         if not (_all_finite((*eta_ref, *q, *eta, *omega_frd, dt_s, yaw_rate_ref)) and dt_s > 0.0):
             self.faults += 1
             self._valid = False
             return self.last_moment
         self._valid = True
         self._yaw_rate_ref = yaw_rate_ref
+        self._direct_tilt = direct_tilt
         em = self.euler
         em.evaluate(eta, omega_frd)
         if self.ndo is not None:
@@ -105,7 +109,10 @@ class AttitudeController:
 
 
 class NdoPid(AttitudeController):
-    """v = K_P e + K_I ∫e − K_D η̇ (e = η_r − η, ψ wrapped), M = g⁻¹(v − f − d̂)."""
+    """v = K_P e + K_I ∫e − K_D η̇ (e = η_r − η, ψ wrapped), M = g⁻¹(v − f − d̂); with ``ref_filter`` e is taken
+    from the shaped reference b η_r + (1 − b) η_f, η̇_f = ψ̇_r ẑ + (η_r − η_f)/τ (PidGains: no overshoot) for the
+    heading always and for roll and pitch when they are direct (a pilot's or an offboard attitude): the position
+    loop was designed around the unshaped attitude loop, whose faster initial response it relies on."""
 
     name = "ndo_pid"
 
@@ -115,21 +122,41 @@ class NdoPid(AttitudeController):
         super().__init__(model, ndo)
         self._int = [0.0, 0.0, 0.0]
         self._err: Vec3 = ZERO
+        self._ref_f: list[float] | None = None  # [rad] low-pass part of the shaped reference
         self.set_gains(pid)
 
     def set_gains(self, pid: PidGains) -> None:
         """New PID gains, in flight too: the integral state carries over (limited to the new clamp)."""
         self.gains = pid
         self._kp, self._ki, self._kd = pid.kp, pid.ki, pid.kd
+        self._b, self._tau = pid.ref_weight, pid.ref_tau_s
         self._i_lim = pid.i_limit / pid.ki if pid.ki > 0.0 else 0.0  # limit on ∫e itself
         self._int = [clamp_abs(v, self._i_lim) for v in self._int]
 
     def _reset_law(self) -> None:
         self._int = [0.0, 0.0, 0.0]
         self._err = ZERO
+        self._ref_f = None
+
+    def _error(self, eta_ref: Vec3, eta: Vec3, dt_s: float) -> Vec3:
+        """η_r − η (ψ wrapped), or from the shaped reference when the gains ask for it."""
+        e = (eta_ref[0] - eta[0], eta_ref[1] - eta[1], wrap_pi(eta_ref[2] - eta[2]))
+        b = self._b
+        if b >= 1.0:
+            return e
+        f = self._ref_f
+        if f is None:
+            f = self._ref_f = list(eta_ref)
+        a = min(dt_s / self._tau, 1.0)
+        f[0] += (eta_ref[0] - f[0]) * a
+        f[1] += (eta_ref[1] - f[1]) * a
+        f[2] = wrap_pi(f[2] + self._yaw_rate_ref * dt_s + wrap_pi(eta_ref[2] - f[2]) * a)
+        ef = (f[0] - eta[0], f[1] - eta[1], wrap_pi(f[2] - eta[2]))
+        bt = b if self._direct_tilt else 1.0
+        return (bt * e[0] + (1.0 - bt) * ef[0], bt * e[1] + (1.0 - bt) * ef[1], b * e[2] + (1.0 - b) * ef[2])
 
     def _law(self, eta_ref: Vec3, q: Quat, eta: Vec3, omega_frd: Vec3, dt_s: float) -> Vec3:
-        e = (eta_ref[0] - eta[0], eta_ref[1] - eta[1], wrap_pi(eta_ref[2] - eta[2]))
+        e = self._error(eta_ref, eta, dt_s)
         self._err = e
         kp, ki, kd = self._kp, self._ki, self._kd
         i, ed = self._int, self.euler.eta_dot

@@ -67,7 +67,8 @@ class FlightController:
         else:
             thrust = self.altitude.update(-sp.pos_ned[2], -est.pos_ned[2], -est.vel_ned[2], eta[0], eta[1],
                                           -sp.vel_ned[2], -sp.accel_ned[2])
-        moment = self.attitude.update(eta_ref, est.q_ned_frd, eta, est.omega_frd, dt_s, sp.yaw_rate)
+        moment = self.attitude.update(eta_ref, est.q_ned_frd, eta, est.omega_frd, dt_s, sp.yaw_rate,
+                                      direct_tilt=sp.tilt is not None)
         alloc = self.allocator.allocate(thrust, moment)
         self.attitude.feedback(alloc.moment_frd, alloc.saturated, dt_s)
         out = FlightOutput(rotor_speed_cmd=alloc.rotor_speed_cmd, tilt_cmd=alloc.tilt_cmd, thrust_demand=thrust,

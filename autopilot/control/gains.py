@@ -27,12 +27,20 @@ class PidGains:
 
     v = K_P e + K_I ∫e − K_D η̇ has characteristic polynomial s³ + K_D s² + K_P s + K_I, matched to
     (s² + 2ζω_n s + ω_n²)(s + p_I): K_D = 2ζω_n + p_I, K_P = ω_n² + 2ζω_n p_I, K_I = ω_n² p_I.
+
+    From the reference the loop is (K_P s + K_I) / (that polynomial): a zero at −K_I/K_P, slower than every
+    pole (−1.2 rad/s for the defaults), which makes a 30° step overshoot by about 40 %. ``ref_filter`` (the
+    vehicle's default, ATT_REF_2DOF) shapes the reference by F(s) = (b K_P s + K_I)/(K_P s + K_I) with
+    b = ω_n²/K_P, which places that zero on the integral pole and leaves exactly ω_n²/(s² + 2ζω_n s + ω_n²) from
+    reference to attitude; the disturbance response and the stability margins are the PID's own
+    (docs/model.md §6.5). The paper's law is ``ref_filter = False``.
     """
 
     omega_n: float = 6.0  # [rad/s] natural frequency of the dominant pair (≈ motor bandwidth / 5)
     zeta: float = 1.0  # [-] damping ratio
     p_i: float = 2.0  # [rad/s] integral pole
     i_limit: float = 40.0  # [rad/s²] |K_I ∫e| clamp (anti-windup)
+    ref_filter: bool = False  # two-degree-of-freedom reference shaping (above); False is the paper's PID on e
 
     def __post_init__(self) -> None:
         for name in ("omega_n", "zeta", "p_i", "i_limit"):
@@ -56,6 +64,16 @@ class PidGains:
     def kd(self) -> float:
         """K_D [1/s]."""
         return 2.0 * self.zeta * self.omega_n + self.p_i
+
+    @property
+    def ref_weight(self) -> float:
+        """b = ω_n² / K_P of the reference filter (1 without it or without an integral)."""
+        return self.omega_n ** 2 / self.kp if self.ref_filter and self.ki > 0.0 else 1.0
+
+    @property
+    def ref_tau_s(self) -> float:
+        """[s] time constant K_P / K_I of the reference filter's low-pass part."""
+        return self.kp / self.ki if self.ki > 0.0 else 0.0
 
 
 @dataclass(frozen=True, slots=True)

@@ -6,12 +6,15 @@ from typing import Mapping
 
 from autopilot.control.gains import (AltitudeGains, BksGains, CascadeGains, GainError, NdoGains, PidGains,
                                      PositionGains)
-from autopilot.core.params import ParamDef
+from autopilot.core.params import INT32, ParamDef
 
 PARAMS = [  # ATT_CTRL, which selects the law, is declared with the controller table (registry.py)
     ParamDef("ATT_OMEGA_N", 6.0, 0.5, 30.0, "rad/s", "Attitude PID natural frequency (pole placement, docs/model.md §6.5)"),
     ParamDef("ATT_ZETA", 1.0, 0.2, 3.0, "", "Attitude PID damping ratio"),
     ParamDef("ATT_P_I", 2.0, 0.0, 20.0, "rad/s", "Attitude PID integral pole"),
+    ParamDef("ATT_REF_2DOF", 1, 0, 1, "", "Attitude PID reference shaping: 1 = references follow the designed "
+             "ATT_OMEGA_N/ATT_ZETA response (no overshoot from the integral zero), 0 = the paper's PID on the error "
+             "(docs/model.md §6.5)", INT32),
     ParamDef("ATT_I_LIM", 40.0, 0.0, 200.0, "rad/s^2", "Attitude integral clamp |K_I int e|"),
     ParamDef("NDO_L_ROLL", 25.0, 1.0, 200.0, "rad/s", "NDO gain, roll (>= 3 ATT_OMEGA_N, <= 1/tau_m)"),
     ParamDef("NDO_L_PITCH", 25.0, 1.0, 200.0, "rad/s", "NDO gain, pitch"),
@@ -41,7 +44,8 @@ NAMES = frozenset(d.name for d in PARAMS)
 
 
 def pid_gains(v: Mapping[str, float]) -> PidGains:
-    return PidGains(omega_n=v["ATT_OMEGA_N"], zeta=v["ATT_ZETA"], p_i=v["ATT_P_I"], i_limit=v["ATT_I_LIM"])
+    return PidGains(omega_n=v["ATT_OMEGA_N"], zeta=v["ATT_ZETA"], p_i=v["ATT_P_I"], i_limit=v["ATT_I_LIM"],
+                    ref_filter=bool(v["ATT_REF_2DOF"]))
 
 
 def ndo_gains(v: Mapping[str, float]) -> NdoGains:

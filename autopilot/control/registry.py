@@ -21,7 +21,7 @@ from autopilot.control.model import VehicleModel
 from autopilot.core.params import INT32, ParamDef
 
 Values = Mapping[str, float]
-_PID = ("ATT_OMEGA_N", "ATT_ZETA", "ATT_P_I", "ATT_I_LIM")
+_PID = ("ATT_OMEGA_N", "ATT_ZETA", "ATT_P_I", "ATT_I_LIM", "ATT_REF_2DOF")
 _NDO = ("NDO_L_ROLL", "NDO_L_PITCH", "NDO_L_YAW")
 BKS_OMEGA_N_EQUIV = 6.0  # [rad/s] the backstepping loop's equivalent bandwidth, (s + 6)² (docs/model.md)
 
