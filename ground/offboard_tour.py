@@ -93,11 +93,11 @@ async def tour(url: str = "udpin://127.0.0.1:14540", timeout_s: float = 30.0) ->
         thrust = HOVER_THRUST / math.cos(math.radians(ROLL_DEG))  # keeps the height while banked
         for name, roll in (("roll_right", ROLL_DEG), ("roll_left", -ROLL_DEG)):
             await off.set_attitude(Attitude(roll, 0.0, yaw, thrust))
-            await hold(name, 1.2, {"roll_deg": roll, "yaw_deg": yaw, "thrust": thrust})
+            await hold(name, 2.0, {"roll_deg": roll, "yaw_deg": yaw, "thrust": thrust})
 
         lat, lon = offset_to_lat_lon(rep.home[0], rep.home[1], 10.0, 0.0)
         await off.set_position_global(PositionGlobalYaw(lat, lon, 6.0, 0.0, PositionGlobalYaw.AltitudeType.REL_HOME))
-        await hold("global", 12.0, {"lat_deg": lat, "lon_deg": lon, "alt_rel_m": 6.0})
+        await hold("global", 16.0, {"lat_deg": lat, "lon_deg": lon, "alt_rel_m": 6.0, "ned": (10.0, 0.0, -6.0)})
 
         await off.stop()  # back to HOLD
         await action.land()

@@ -72,10 +72,10 @@ def truth_estimate(x: list[float], t_s: float) -> VehicleEstimate:
                            origin_alt_m=NAN, health=HEALTH_ALL_OK)
 
 
-# The paper's design (docs/model.md §6.2, §6.5): no position integral, a 20° tilt limit, the PID on the error.
-# The SITL's defaults add a velocity integral, PX4's 45° and attitude reference shaping; the paper's scenario flies
+# The paper's design (docs/model.md §6.2, §6.3, §6.5): no velocity integrals, a 20° tilt limit, the PID on the error.
+# The SITL's defaults add PX4's velocity integrals and 45°, and attitude reference shaping; the paper's scenario flies
 # the paper's values.
-PAPER_VALUES = {"MPC_TILTMAX_AIR": 20.0, "MPC_XY_VEL_I_ACC": 0.0, "ATT_REF_2DOF": 0}
+PAPER_VALUES = {"MPC_TILTMAX_AIR": 20.0, "MPC_XY_VEL_I_ACC": 0.0, "MPC_Z_VEL_I_ACC": 0.0, "ATT_REF_2DOF": 0}
 
 
 def run(sc: Scenario) -> Trace:

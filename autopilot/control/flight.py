@@ -36,6 +36,7 @@ class FlightController:
     def reset(self) -> None:
         self.attitude.reset()
         self.position.reset()
+        self.altitude.reset()
         self._last = None
 
     def hold_on_ground(self) -> None:
@@ -43,6 +44,7 @@ class FlightController:
         while landed), so nothing winds up against the ground."""
         self.attitude.reset()
         self.position.reset()
+        self.altitude.reset()
 
     def update(self, est: VehicleEstimate, sp: FlightSetpoint, dt_s: float) -> FlightOutput:
         """One control step of dt_s [s] from the estimate toward the setpoint (local NED)."""
@@ -66,7 +68,7 @@ class FlightController:
             thrust = sp.thrust
         else:
             thrust = self.altitude.update(-sp.pos_ned[2], -est.pos_ned[2], -est.vel_ned[2], eta[0], eta[1],
-                                          -sp.vel_ned[2], -sp.accel_ned[2])
+                                          -sp.vel_ned[2], -sp.accel_ned[2], dt_s)
         moment = self.attitude.update(eta_ref, est.q_ned_frd, eta, est.omega_frd, dt_s, sp.yaw_rate,
                                       direct_tilt=sp.tilt is not None)
         alloc = self.allocator.allocate(thrust, moment)

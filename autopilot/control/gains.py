@@ -146,17 +146,25 @@ class CascadeGains:
 
 @dataclass(frozen=True, slots=True)
 class AltitudeGains:
-    """Altitude PD (docs/model.md §6.3): a_up = K_pz (h_r − h) − K_dz ḣ; the defaults give poles
-    (s + 2)²."""
+    """Altitude loop (docs/model.md §6.3): a_up = K_dz (ḣ_sp − ḣ) + K_iz ∫(ḣ_sp − ḣ) dt + ḧ_r with the climb-rate
+    setpoint ḣ_sp = (K_pz/K_dz)(h_r − h) + ḣ_r. With K_iz = 0 this is the paper's PD a_up = K_pz (h_r − h) − K_dz ḣ,
+    poles (s + 2)² for the defaults; K_pz/K_dz = 1 /s, K_dz = 4 /s and K_iz = 2 /s² are PX4's MPC_Z_P,
+    MPC_Z_VEL_P_ACC and MPC_Z_VEL_I_ACC, so the vehicle's vertical loop is PX4's."""
 
     kp: float = 4.0  # [1/s²]
     kd: float = 4.0  # [1/s]
     accel_limit_g: float = 0.5  # |a_up| <= accel_limit_g * g
+    ki: float = 0.0  # [1/s²] climb-rate error integral (MPC_Z_VEL_I_ACC; 0 = the paper's PD)
 
     def __post_init__(self) -> None:
-        for name in ("kp", "kd", "accel_limit_g"):
+        for name in ("kp", "kd", "accel_limit_g", "ki"):
             _finite(name, getattr(self, name))
+        for name in ("kp", "kd", "accel_limit_g"):
             _require(getattr(self, name) > 0.0, f"{name} = {getattr(self, name)} must be > 0 (s² + kd s + kp Hurwitz)")
+        _require(self.ki >= 0.0, f"ki = {self.ki} must be >= 0")
+        # s³ + K_dz s² + (K_pz + K_iz) s + K_iz K_pz / K_dz is Hurwitz iff K_dz (K_pz + K_iz) > K_iz K_pz / K_dz
+        _require(self.kd * (self.kp + self.ki) > self.ki * self.kp / self.kd,
+                 f"ki = {self.ki} with kp = {self.kp}, kd = {self.kd} makes the altitude loop unstable")
 
 
 @dataclass(frozen=True, slots=True)

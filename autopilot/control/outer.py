@@ -11,29 +11,41 @@ from autopilot.core.rotation import clamp_abs as _sat
 
 class AltitudePd:
     """T = m (g + a_up) cos β / max(cos θ cos(φ + β), 0.5), with
-    a_up = sat(K_pz (h_r − h) + K_dz (ḣ_r − ḣ) + ḧ_r, ±a_max).
+    a_up = sat(K_dz e_v + K_iz ∫e_v dt + ḧ_r, ±a_max),  e_v = (K_pz/K_dz)(h_r − h) + ḣ_r − ḣ.
 
     β = atan(Y/T) is the side-force angle of the allocation at zero moment (φ* = −β), so the upward force
-    (T / cos β) cos θ cos(φ + β) is exactly m (g + a_up) when Y/T = tan β. The paper's PD has ḣ_r = ḧ_r = 0; a
-    trajectory supplies both as feed-forward, and a NaN h_r drops the position term (climb-rate control).
+    (T / cos β) cos θ cos(φ + β) is exactly m (g + a_up) when Y/T = tan β. With K_iz = 0 and ḣ_r = ḧ_r = 0 this is
+    the paper's PD; a trajectory supplies ḣ_r, ḧ_r as feed-forward, and a NaN h_r drops the position term
+    (climb-rate control). The integral (PX4's vertical velocity integral) is held while a_up is saturated, clamped
+    to ±a_max, and cleared by :meth:`reset` (on the ground).
     """
 
     def __init__(self, mass: float, gravity: float, beta: float, gains: AltitudeGains = AltitudeGains()) -> None:
         self._mass, self._g, self._beta, self._cb = mass, gravity, beta, math.cos(beta)
+        self._int = 0.0  # [m/s²] K_iz ∫e_v dt
         self.set_gains(gains)
 
     def set_gains(self, gains: AltitudeGains) -> None:
-        """New gains (the law is static: nothing to carry over)."""
+        """New gains, in flight too: the integral carries over (limited)."""
         self.gains = gains
         self._a_lim = gains.accel_limit_g * self._g
+        self._int = _sat(self._int, self._a_lim) if gains.ki > 0.0 else 0.0
+
+    def reset(self) -> None:
+        self._int = 0.0
 
     def update(self, h_ref: float, h: float, h_dot: float, roll: float, pitch: float, h_dot_ref: float = 0.0,
-               h_ddot_ref: float = 0.0) -> float:
+               h_ddot_ref: float = 0.0, dt_s: float = 0.0) -> float:
         """Collective thrust T [N] for altitude reference h_ref [m] (NaN: none), altitude h = −z [m], climb rate ḣ
-        [m/s], climb-rate and climb-acceleration feed-forward ḣ_r [m/s], ḧ_r [m/s²]."""
+        [m/s], climb-rate and climb-acceleration feed-forward ḣ_r [m/s], ḧ_r [m/s²], over a step of dt_s [s]."""
         g = self.gains
-        p_term = g.kp * (h_ref - h) if h_ref == h_ref else 0.0  # NaN: climb-rate control
-        a_up = _sat(p_term + g.kd * (h_dot_ref - h_dot) + h_ddot_ref, self._a_lim)
+        e_v = h_dot_ref - h_dot
+        if h_ref == h_ref:  # NaN: climb-rate control
+            e_v += (g.kp / g.kd) * (h_ref - h)
+        raw = g.kd * e_v + self._int + h_ddot_ref
+        a_up = _sat(raw, self._a_lim)
+        if g.ki > 0.0 and dt_s > 0.0 and (raw == a_up or (raw > a_up) != (e_v > 0.0)):
+            self._int = _sat(self._int + g.ki * e_v * dt_s, self._a_lim)  # held while saturated (unless unwinding)
         tilt = max(math.cos(pitch) * math.cos(roll + self._beta), 0.5)
         return self._mass * (self._g + a_up) * self._cb / tilt
 

@@ -35,6 +35,8 @@ PARAMS = [  # ATT_CTRL, which selects the law, is declared with the controller t
     ParamDef("MPC_TILTMAX_AIR", 45.0, 20.0, 89.0, "deg", "Roll/pitch reference limit about trim in the position "
              "and velocity modes (the paper's scenario uses 20)"),
     ParamDef("MPC_XY_VEL_MAX", 12.0, 0.5, 20.0, "m/s", "Limit on the whole horizontal velocity demand"),
+    ParamDef("MPC_Z_VEL_I_ACC", 2.0, 0.0, 3.0, "1/s^2", "Climb-rate error integral gain (PX4's name and default: "
+             "removes the steady climb-rate error that drag and thrust-model errors leave; the paper's PD has none)"),
     ParamDef("MPC_XY_VEL_I_ACC", 2.0, 0.0, 5.0, "1/s^2", "Velocity-error integral gain, holds against wind (PX4's "
              "default is 0.4; this airframe's drag in a 5 m/s crosswind needs 2.0 to keep a 200 m leg within 1 m; "
              "the paper's law has none)"),
@@ -61,7 +63,7 @@ def cascade_gains(v: Mapping[str, float]) -> CascadeGains:
 
 
 def altitude_gains(v: Mapping[str, float]) -> AltitudeGains:
-    return AltitudeGains(kp=v["ALT_KP"], kd=v["ALT_KD"], accel_limit_g=v["ALT_ACC_LIM"])
+    return AltitudeGains(kp=v["ALT_KP"], kd=v["ALT_KD"], accel_limit_g=v["ALT_ACC_LIM"], ki=v["MPC_Z_VEL_I_ACC"])
 
 
 def position_gains(v: Mapping[str, float]) -> PositionGains:

@@ -21,8 +21,9 @@ def test_mavsdk_offboard_position_control(sitl_factory):
     assert r["ok"] and r["there"] < 0.15 and r["back"] < 0.15
 
 
-def test_offboard_needs_a_stream_and_falls_back_when_it_stops(sitl_factory):
-    sitl = sitl_factory("--auto-takeoff", "1.0", "--speed-factor", "1")
+@pytest.mark.parametrize("loss_t", [1.0, 0.5])
+def test_offboard_needs_a_stream_and_falls_back_when_it_stops(sitl_factory, loss_t):
+    sitl = sitl_factory("--auto-takeoff", "1.0", "--speed-factor", "1", "--param", f"COM_OF_LOSS_T={loss_t}")
     gcs = PymavlinkGcs(sitl.gcs_port)
     try:
         assert gcs.wait(lambda x: x.get_type() == "EXTENDED_SYS_STATE" and x.landed_state == m.MAV_LANDED_STATE_IN_AIR,
@@ -45,10 +46,11 @@ def test_offboard_needs_a_stream_and_falls_back_when_it_stops(sitl_factory):
         assert [a.result for a in acks] == [m.MAV_RESULT_ACCEPTED]
         # (the vehicle sends a HEARTBEAT at once after a mode change)
         assert any(x.get_type() == "HEARTBEAT" and (x.custom_mode >> 16) & 0xFF == 6 for x in gcs.seen[n_seen:])
-        # WHEN the stream stops THEN after COM_OF_LOSS_T (1 s) the vehicle falls back to HOLD (AUTO/LOITER)
+        # WHEN the stream stops THEN after COM_OF_LOSS_T ± 0.1 s the vehicle falls back to HOLD (AUTO/LOITER): the
+        # mode change sends a HEARTBEAT at once, and lockstep at speed 1 keeps sim time on wall time
         hold = gcs.wait(lambda x: x.get_type() == "HEARTBEAT" and x.custom_mode == (4 << 16 | 3 << 24), 5.0)
         assert hold is not None
-        assert 0.9 <= time.monotonic() - t_stop <= 1.6, time.monotonic() - t_stop
+        assert abs(time.monotonic() - t_stop - loss_t) <= 0.1, time.monotonic() - t_stop
         assert gcs.wait_text("offboard setpoints lost") is not None
     finally:
         gcs.close()
