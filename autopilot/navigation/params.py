@@ -15,6 +15,7 @@ PARAMS = [
     ParamDef("MPC_XY_CRUISE", 5.0, 0.5, 20.0, "m/s", "Horizontal speed in the auto modes (mission, RTL, goto)"),
     ParamDef("MPC_ACC_HOR", 3.0, 0.5, 10.0, "m/s^2", "Horizontal acceleration in the auto modes"),
     ParamDef("MPC_JERK_AUTO", 4.0, 0.5, 40.0, "m/s^3", "Jerk limit of the auto trajectories"),
+    ParamDef("MPC_JERK_MAX", 8.0, 0.5, 500.0, "m/s^3", "Jerk limit of the stick trajectories in position mode"),
     ParamDef("MPC_Z_V_AUTO_UP", 3.0, 0.5, 8.0, "m/s", "Climb speed in the auto modes"),
     ParamDef("MPC_Z_V_AUTO_DN", 1.5, 0.3, 4.0, "m/s", "Descent speed in the auto modes"),
     ParamDef("MPC_ACC_UP_MAX", 4.0, 1.0, 10.0, "m/s^2", "Vertical acceleration limit, climbing"),
@@ -64,7 +65,8 @@ class NavParams:
 
     cruise: float = 5.0  # [m/s]
     acc_xy: float = 3.0  # [m/s²]
-    jerk: float = 4.0  # [m/s³]
+    jerk: float = 4.0  # [m/s³] auto trajectories
+    jerk_manual: float = 8.0  # [m/s³] position-mode sticks
     v_up: float = 3.0  # [m/s] auto climb
     v_down: float = 1.5  # [m/s] auto descent
     acc_up: float = 4.0  # [m/s²]
@@ -101,7 +103,7 @@ class NavParams:
 
 def nav_params(v: Mapping[str, float]) -> NavParams:
     return NavParams(
-        cruise=v["MPC_XY_CRUISE"], acc_xy=v["MPC_ACC_HOR"], jerk=v["MPC_JERK_AUTO"], v_up=v["MPC_Z_V_AUTO_UP"],
+        cruise=v["MPC_XY_CRUISE"], acc_xy=v["MPC_ACC_HOR"], jerk=v["MPC_JERK_AUTO"], jerk_manual=v["MPC_JERK_MAX"], v_up=v["MPC_Z_V_AUTO_UP"],
         v_down=v["MPC_Z_V_AUTO_DN"], acc_up=v["MPC_ACC_UP_MAX"], acc_down=v["MPC_ACC_DOWN_MAX"],
         v_up_max=v["MPC_Z_VEL_MAX_UP"], v_down_max=v["MPC_Z_VEL_MAX_DN"], takeoff_speed=v["MPC_TKO_SPEED"],
         land_speed=v["MPC_LAND_SPEED"], yaw_mode=int(v["MPC_YAW_MODE"]),

@@ -1,7 +1,8 @@
 """The manual modes (PX4's ManualPosition / ManualAltitude / Stabilized flight tasks), from the pilot's sticks.
 
 * POSCTL: sticks → horizontal velocity in the heading frame (up to MPC_VEL_MANUAL) and climb rate, smoothed with
-  the auto jerk and acceleration limits; centred sticks brake and hold the position; yaw stick → heading rate.
+  MPC_ACC_HOR and PX4's stick jerk MPC_JERK_MAX; centred sticks brake and hold the position; yaw stick → heading
+  rate.
 * ALTCTL: sticks → tilt (up to MPC_MAN_TILT_MAX) about the hover trim, throttle → climb rate (altitude held
   with a centred throttle); no position hold, so the vehicle drifts with the wind.
 * STABILIZED: sticks → tilt, throttle → collective thrust (MPC_THR_HOVER at centre, of the zero-moment maximum).
@@ -45,7 +46,7 @@ class PosctlTask:
     def __init__(self, ctx: TaskContext, trim_roll: float) -> None:
         n = ctx.nav
         self.limits = Limits(v_xy=n.vel_manual, v_up=n.v_up_max, v_down=n.v_down_max, a_xy=n.acc_xy,
-                             a_z=min(n.acc_up, n.acc_down), j=n.jerk)
+                             a_z=min(n.acc_up, n.acc_down), j=n.jerk_manual)
         e = ctx.est
         self.vel = VelocityTrajectory(self.limits, e.pos_ned, e.vel_ned, e.accel_ned)
         self.heading = _Heading(ctx.yaw)
