@@ -18,6 +18,7 @@ import math
 import os
 import select
 import signal
+import sys
 import time
 from collections import Counter
 from pathlib import Path
@@ -30,9 +31,9 @@ from autopilot.control.model import ModelError, by_name
 from autopilot.core.params import ParamError, ParamStore
 from autopilot.core.geo import FlatEarth
 from autopilot.core.rotation import yaw_from_quat
-from autopilot.core.topics import Event, Plan, StepResult, VehicleInputs
+from autopilot.core.topics import Event, Plan, Severity, StepResult, VehicleInputs
 from autopilot.flightlog import FlightLog
-from autopilot.mavlink import telemetry
+from autopilot.mavlink import streams_sensors, telemetry
 from autopilot.mavlink.commands import (Command, CommandHandler, from_command_int, from_command_long, from_set_mode,
                                        guided_waypoint)
 from autopilot.mavlink.gcs import GcsLink
@@ -61,14 +62,18 @@ MISSION_IDS = frozenset({M.MAVLINK_MSG_ID_MISSION_COUNT, M.MAVLINK_MSG_ID_MISSIO
                          M.MAVLINK_MSG_ID_MISSION_REQUEST_LIST, M.MAVLINK_MSG_ID_MISSION_ACK,
                          M.MAVLINK_MSG_ID_MISSION_CLEAR_ALL, M.MAVLINK_MSG_ID_MISSION_SET_CURRENT})
 DEFAULT_DT_S = 0.004  # [s] the first cycle's step (one 250 Hz period)
+FORWARD_TIMEOUT_S = 1.0  # [s] wall time the simulator has to answer a forwarded INJECT_FAILURE
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="trirotor-autopilot", description="Trirotor NDO-PID autopilot (HIL MAVLink)")
     p.add_argument("--sim", default="udpin:127.0.0.1:14560", help="link to the simulator (connection string)")
     p.add_argument("--gcs", action="append", default=None,
-                   help="ground-station / API link (repeatable); default udpout:127.0.0.1:14550 and "
-                        "udpout:127.0.0.1:14540 like PX4 SITL; 'none' for no GCS link")
+                   help="ground-station link with PX4's 'normal' stream rates (repeatable); default "
+                        "udpout:127.0.0.1:14550 like PX4 SITL; 'none' for no ground-station link")
+    p.add_argument("--onboard", action="append", default=None,
+                   help="API / companion link with PX4's 'onboard' stream rates (repeatable); default "
+                        "udpout:127.0.0.1:14540 like PX4 SITL unless --gcs is given; 'none' for no such link")
     p.add_argument("--airframe", default="table1", help="vehicle model the controller assumes")
     p.add_argument("--params-file", default="", help="persist parameters here (JSON); empty = not persisted")
     p.add_argument("--plans-dir", default="", help="persist the mission, fence and rally plans in this folder; "
@@ -85,7 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _load_params(args: argparse.Namespace) -> ParamStore:
+def _load_params(args: argparse.Namespace) -> tuple[ParamStore, ParamFile | None]:
     """Declared defaults, then the parameter file (persisted), then --param overrides (this run only)."""
     params = ParamStore(all_params())
     pfile = ParamFile(params, Path(args.params_file)) if args.params_file else None
@@ -103,7 +108,7 @@ def _load_params(args: argparse.Namespace) -> ParamStore:
         log.info("parameters: %s set for this run only (not persisted)", ", ".join(args.param))
     if pfile is not None:
         params.on_change(pfile.persist)  # from now on every accepted PARAM_SET is persisted
-    return params
+    return params, pfile
 
 
 class Autopilot:
@@ -113,7 +118,9 @@ class Autopilot:
             self.model = by_name(args.airframe)
         except ModelError as e:
             raise SystemExit(str(e)) from None
-        self.params = _load_params(args)
+        self.params, self.param_file = _load_params(args)
+        self._forwarded = None  # (link, command, wall time) of the INJECT_FAILURE the simulator has not answered
+        self.exit_action = ""  # "reboot" / "shutdown" asked by PREFLIGHT_REBOOT_SHUTDOWN
         script = FlightScript(args.auto_takeoff, args.auto_land_after) if args.auto_takeoff > 0.0 else None
         self.vehicle = Vehicle(self.model, self.params, script)
         sysid, compid = int(self.params["MAV_SYS_ID"]), int(self.params["MAV_COMP_ID"])
@@ -123,7 +130,9 @@ class Autopilot:
         self.sim = open_transport(args.sim)
         self.sim_mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.sim_writer = mavwire.Writer(sysid, compid)  # one sequence for everything sent to the simulator
-        gcs_urls = args.gcs if args.gcs is not None else ["udpout:127.0.0.1:14550", "udpout:127.0.0.1:14540"]
+        gcs_urls = [(u, "normal") for u in (args.gcs if args.gcs is not None else ["udpout:127.0.0.1:14550"])]
+        if args.onboard is not None or args.gcs is None:  # --gcs alone replaces both defaults
+            gcs_urls += [(u, "onboard") for u in (args.onboard or ["udpout:127.0.0.1:14540"])]
         key = None
         self.verifier = None
         if args.signing_key_file:
@@ -132,10 +141,9 @@ class Autopilot:
                 self.verifier = SignatureVerifier(key)
             except ValueError as e:
                 raise SystemExit(f"--signing-key-file: {e} (expected 64 hex digits)") from None
-        self.gcs = [GcsLink(u, sysid, compid, self.verifier, key, link_id=i)
-                    for i, u in enumerate(u for u in gcs_urls if u != "none")]
-        self.scheduler = telemetry.StreamScheduler()
-        self.commands = CommandHandler(self.vehicle, self.scheduler, px4_identity=self.ident.px4)
+        self.gcs = [GcsLink(u, sysid, compid, self.verifier, key, link_id=i, profile=prof)
+                    for i, (u, prof) in enumerate((u, prof) for u, prof in gcs_urls if u != "none")]
+        self.commands = CommandHandler(self.vehicle, telemetry.StreamScheduler(), px4_identity=self.ident.px4)
         self.mission = MissionProtocol(sysid, compid, self.vehicle.plan, self._commit_plan,
                                        lambda seq: self.vehicle.set_mission_current(seq).reason)
         self.reporter = MissionReporter()
@@ -196,6 +204,8 @@ class Autopilot:
                         self.handle_gcs(link, msg)
                     except Exception:  # a bug in a ground-station handler must not take the vehicle down
                         self._handler_error(f"handling {msg.get_type()}")
+        if self._forwarded is not None and time.monotonic() - self._forwarded[2] > FORWARD_TIMEOUT_S:
+            self._forward_answered(None)
         if self._last_sensor_wall is not None:
             r = self.vehicle.sensors_silent(time.monotonic() - self._last_sensor_wall)
             if r is not None:
@@ -260,9 +270,26 @@ class Autopilot:
                 v.on_battery(b)
         elif mid == M.MAVLINK_MSG_ID_HIL_STATE_QUATERNION:
             self.counts["truth_msgs"] += 1  # truth: for logs only, never the estimator
+        elif mid == M.MAVLINK_MSG_ID_COMMAND_ACK and m.command == M.MAV_CMD_INJECT_FAILURE:
+            self._forward_answered(m.result == M.MAV_RESULT_ACCEPTED)
         else:
             self.counts[f"sim_{m.get_type()}"] += 1
         self._log_first_drops()
+
+    def _forward_answered(self, ok: bool | None) -> None:
+        """The simulator's answer to a forwarded INJECT_FAILURE (None: none within FORWARD_TIMEOUT_S): the final
+        COMMAND_ACK to the ground station that asked, and a STATUSTEXT saying what happened."""
+        if self._forwarded is None:
+            return
+        link, cmd, _ = self._forwarded
+        self._forwarded = None
+        result = M.MAV_RESULT_FAILED if ok is None else (M.MAV_RESULT_ACCEPTED if ok else M.MAV_RESULT_DENIED)
+        link.send(M.MAVLink_command_ack_message(cmd.command, result, 0, 0, cmd.source[0], cmd.source[1]))
+        p = cmd.params
+        what = f"unit {p[0]:g} type {p[1]:g} instance {p[2]:g}"
+        text = (f"failure injected: {what}" if ok else "failure injection refused by the simulator: " + what
+                if ok is not None else "failure injection failed: the simulator did not answer")
+        self.publish((Event(max(self.vehicle.time_us, 0), Severity.INFO if ok else Severity.WARNING, text),))
 
     def _log_first_drops(self) -> None:
         for reason in self.decoder.first_drops:
@@ -318,6 +345,9 @@ class Autopilot:
             return
         if mid in (M.MAVLINK_MSG_ID_COMMAND_LONG, M.MAVLINK_MSG_ID_COMMAND_INT):
             self._command(link, msg)
+        elif mid == M.MAVLINK_MSG_ID_TIMESYNC:
+            if msg.tc1 == 0:  # a request: answer with our time (a reply to our own request needs nothing)
+                link.send(streams_sensors.timesync_reply(self.vehicle.snapshot(), msg.ts1))
         elif mid == M.MAVLINK_MSG_ID_SET_MODE:
             self._command(link, msg, from_set_mode(msg, self.ident.px4))
         elif mid == M.MAVLINK_MSG_ID_PARAM_REQUEST_LIST:
@@ -375,16 +405,20 @@ class Autopilot:
     def _command(self, link: GcsLink, msg, cmd: Command | None = None) -> None:
         if cmd is None:
             cmd = from_command_long(msg) if msg.get_msgId() == M.MAVLINK_MSG_ID_COMMAND_LONG else from_command_int(msg)
+        self.commands.scheduler = link.scheduler  # SET_MESSAGE_INTERVAL and REQUEST_MESSAGE act on this link (PX4)
         out = self.commands.handle(cmd, time.monotonic())
-        if cmd.command == M.MAV_CMD_INJECT_FAILURE and out.result == 0 and not out.duplicate:
+        if out.action == "forward" and not out.duplicate:
             key = self.peer.key or (0, 0)  # forwarded to the simulator, which owns the failures (PX4: SimulatorMavlink)
             self.sim.send(self.sim_writer.pack_message(M.MAVLink_command_long_message(
                 key[0], key[1], cmd.command, 0, *cmd.params), self.sim_mav))
+            self._forwarded = (link, cmd, time.monotonic())
         link.send(M.MAVLink_command_ack_message(cmd.command, out.result, 0, 0, cmd.source[0], cmd.source[1]))
+        if out.action in ("reboot", "shutdown") and not out.duplicate:
+            self.exit_action, self.stop = out.action, True
         if out.reason and not out.duplicate:
             log.info("command %d from %s: result %d: %s", cmd.command, cmd.source, out.result, out.reason)
         for want in out.send_messages:
-            m = telemetry.build(want, self.vehicle.snapshot(), self.ident)
+            m = telemetry.build(want, self.vehicle.snapshot(), self.ident, int(time.time() * 1e6))
             if m is not None:
                 link.send(m)
         for m in out.messages:
@@ -456,13 +490,19 @@ class Autopilot:
         for msg in extra:
             for link in self.gcs:
                 link.send(msg)
-        for mid in self.scheduler.due(now):
-            msg = telemetry.build(mid, snap, self.ident)
-            if msg is not None:
-                for link in self.gcs:
+        unix_us = int(time.time() * 1e6)
+        built: dict[int, object] = {}  # one message per id per pass, shared by the links it is due on
+        for link in self.gcs:
+            for mid in link.scheduler.due(now):
+                if mid not in built:
+                    built[mid] = telemetry.build(mid, snap, self.ident, unix_us)
+                msg = built[mid]
+                if msg is not None:
                     link.send(msg)
 
     def close(self) -> None:
+        if self.param_file is not None:
+            self.param_file.close()
         if self.log is not None:
             self.log.close()
         if self.args.stats_file:
@@ -480,6 +520,7 @@ class Autopilot:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s autopilot %(levelname)s %(message)s")
     if args.cpu >= 0:
@@ -503,4 +544,8 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         ap.close()
     log.info("autopilot stopped: %s drops %s", dict(ap.counts), dict(ap.decoder.drops))
+    if ap.exit_action == "reboot":  # PREFLIGHT_REBOOT_SHUTDOWN: start again, same process (the launcher keeps it)
+        log.info("rebooting: parameters and plans are on disk, the simulator keeps running")
+        logging.shutdown()
+        os.execv(sys.executable, [sys.executable, "-m", "autopilot", *argv])
     return 0

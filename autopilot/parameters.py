@@ -5,9 +5,11 @@ from __future__ import annotations
 
 from autopilot.commander import params as commander_params
 from autopilot.commander.failsafe import FAILSAFE_PARAMS
+from autopilot.commander.service import PARAMS as SERVICE_PARAMS
 from autopilot.control import params as control_params
 from autopilot.control import registry
 from autopilot.core.params import ParamDef
+from autopilot.estimation.battery import PARAMS as BATTERY_PARAMS
 from autopilot.mavlink.identity import PARAMS as LINK_PARAMS
 from autopilot.navigation import params as nav_params
 
@@ -17,6 +19,8 @@ GROUPS = (("Attitude controller selection", "autopilot/control/registry.py", reg
           ("Navigation: auto modes, manual modes, RTL, orbit, follow-me", "autopilot/navigation/params.py",
            nav_params.PARAMS),
           ("Failsafes", "autopilot/commander/failsafe.py", FAILSAFE_PARAMS),
+          ("Battery estimator", "autopilot/estimation/battery.py", BATTERY_PARAMS),
+          ("Sensor board mounting (level calibration)", "autopilot/commander/service.py", SERVICE_PARAMS),
           ("MAVLink identity", "autopilot/mavlink/identity.py", LINK_PARAMS))
 
 
@@ -32,7 +36,7 @@ def markdown() -> str:
     """docs/parameters.md: one table per declaring module."""
     lines = ["# Parameters", "",
              "Generated from the parameter declarations by `python scripts/gen_param_docs.py`; do not edit by hand.",
-             "Served over the MAVLink parameter protocol (REAL32, or INT32 sent C-cast as a float), persisted in",
+             "Served over the MAVLink parameter protocol (REAL32, or INT32 sent bytewise as PX4 does), persisted in",
              "the parameters file, validated on every set (range, integer, stability rules). \"in flight: no\" means",
              "the value can only be changed while disarmed.", ""]
     for title, where, defs in GROUPS:

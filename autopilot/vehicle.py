@@ -31,12 +31,16 @@ from autopilot.control import registry
 from autopilot.control.model import VehicleModel
 from autopilot.core.geo import FlatEarth
 from autopilot.core.params import ParamError, ParamStore
-from autopilot.core.rotation import euler_from_quat
-from autopilot.core.topics import (ActuatorCommand, BatteryState, Event, FailsafeInputs, FlightOutput, FlightSetpoint,
-                                   GpsSample, ManualInput, Mode, OffboardSetpoint, Plan, Severity, StepResult, Vec3,
-                                   VehicleEstimate, VehicleInputs, VehicleSnapshot)
+from autopilot.core.rotation import euler_from_quat, quat_from_euler, rotate_frd_to_ned
+from autopilot.core.topics import (ActuatorCommand, ActuatorLimits, BaroSample, BatteryState, Event, FailsafeInputs,
+                                   FlightOutput, FlightSetpoint, GpsSample, ImuSample, MagSample, ManualInput, Mode,
+                                   OffboardSetpoint, Plan, Severity, StepResult, Vec3, VehicleEstimate, VehicleInputs,
+                                   VehicleSnapshot)
 from autopilot.estimation import EstimatorParams
 from autopilot.estimation.geomag import declination_deg
+from autopilot.estimation.vibration import VibrationMonitor
+from autopilot.commander.service import GroundService
+from autopilot.estimation.battery import NO_ESTIMATE, BatteryEstimator, battery_params, check_values
 from autopilot.estimation.registry import make_estimator
 from autopilot.navigation.geofence import Geofence
 from autopilot.navigation.navigator import Navigator
@@ -74,6 +78,14 @@ class Vehicle(Requests):
         self._offboard: OffboardSetpoint | None = None
         self._offboard_needs_position = False
         self._manual: ManualInput | None = None
+        self._imu: ImuSample | None = None
+        self._mag: MagSample | None = None
+        self._baro: BaroSample | None = None
+        self._vibration = VibrationMonitor()
+        self._service = GroundService()
+        self._battery_est = BatteryEstimator(battery_params(params.values))
+        self.battery_estimate = NO_ESTIMATE
+        self._limits = ActuatorLimits(model.omega_max, model.tilt_max, self._fc.allocator.t_max0)
         self._time_us = -1
         self._failsafe = FailsafeMonitor(params.values)
         self._script = script
@@ -121,7 +133,20 @@ class Vehicle(Requests):
             prearm_failures=tuple(self.prearm_failures()), failsafe=c.failsafe,
             mission=self._navigator.mission_status(c.mode), manual=self._manual, home_ned=self.home_ned(),
             fence_enabled=self._fence is not None and self._fence.enabled, fence_breach=self._fence_reason,
-            maybe_landed=self._landed.maybe_landed, wants_air=self._wants_air)
+            maybe_landed=self._landed.maybe_landed, wants_air=self._wants_air, imu=self._imu, mag=self._mag,
+            baro=self._baro, vibration=self._vibration.levels, clipping=tuple(self._vibration.clipping),
+            wind_ned=self._wind_ned(), limits=self._limits, battery_est=self.battery_estimate,
+            battery_cells=int(self._params["BAT1_N_CELLS"]))
+
+    def _wind_ned(self) -> Vec3 | None:
+        """[m/s] wind from the velocity loop's integral: in steady flight the integral a_i [m/s², NED] holds the
+        drag −k (v − w) off, so w = v − a_i / k with k = EKF2_MCOEF (the airframe's linear drag per unit mass).
+        None while landed, disarmed or without a velocity estimate (the integral then means nothing)."""
+        e, k = self._est, self._params["EKF2_MCOEF"]
+        if e is None or self._landed.landed or not self._commander.armed or not e.health.position_ok or k <= 0.0:
+            return None
+        a = self._fc.position.integral_ned
+        return (e.vel_ned[0] - a[0] / k, e.vel_ned[1] - a[1] / k, 0.0)
 
     # ------------------------------------------------------------------ parameters
     def check_param(self, name: str, value: float) -> float:
@@ -131,6 +156,7 @@ class Vehicle(Requests):
         trial[name] = v
         try:
             ctlparams.check(trial, self.model.tau_motor)
+            check_values(trial["BAT1_N_CELLS"], trial["BAT1_V_EMPTY"], trial["BAT1_V_CHARGED"])
         except ValueError as e:
             raise ParamError(f"{name}={value:g}: {e}") from None
         return v
@@ -141,6 +167,7 @@ class Vehicle(Requests):
 
     def _apply_params(self) -> None:
         v = self._params.values
+        self._battery_est.configure(battery_params(v))
         self._commander.p = cparams.commander_params(v)
         self._landed.p = LandDetectorParams(z_vel_max=v["LNDMC_Z_VEL_MAX"], trig_time_s=v["LNDMC_TRIG_TIME"])
         self._failsafe.p = dict(v)
@@ -171,7 +198,12 @@ class Vehicle(Requests):
         return out
 
     def on_battery(self, b: BatteryState) -> None:
-        self._battery = b
+        """A power-monitor reading: the onboard estimator turns voltage and current into the state of charge (the
+        reading's own ``remaining``, the simulator's truth, is never used)."""
+        e = self._battery_est.update(b.voltage_v, b.current_a, b.time_us, armed=self._commander.armed)
+        self.battery_estimate = e
+        if e.remaining == e.remaining:
+            self._battery = BatteryState(e.voltage_v, e.current_a, e.remaining, e.time_us)
 
     def on_simulator_reset(self) -> tuple[Event, ...]:
         """The simulator reset its world (HIL_SENSOR bit 31): restart the estimator and disarm; arming needs the
@@ -184,6 +216,7 @@ class Vehicle(Requests):
         c.mode = Mode.HOLD
         c.events.clear()
         self._landed.reset()
+        self._battery_est.reset()
         return (Event(max(self._time_us, 0), Severity.WARNING, "simulator reset: estimator restarted, disarmed"),)
 
     def offboard_setpoint(self, sp: OffboardSetpoint, needs_position: bool) -> None:
@@ -207,11 +240,18 @@ class Vehicle(Requests):
         e = self._estimator
         if e is None:
             return StepResult(ActuatorCommand(t_us, ZERO3, 0.0, False), self._take_events(), self._state_changed())
-        e.push_imu(inp.imu)
-        if inp.mag is not None:
-            e.push_mag(inp.mag)
+        self._service.on_imu(inp.imu)  # calibrations average the raw sensor
+        self._take_service_result()
+        imu, mag = self._on_board(inp.imu, inp.mag)
+        e.push_imu(imu)
+        self._imu = imu
+        self._vibration.update(imu.accel_frd, inp.dt_s)
+        if mag is not None:
+            e.push_mag(mag)
+            self._mag = mag
         if inp.baro is not None:
             e.push_baro(inp.baro)
+            self._baro = inp.baro
         est = self._est = e.estimate(t_us)
         if self._origin is None and math.isfinite(est.origin_lat_deg):
             self._origin = FlatEarth(est.origin_lat_deg, est.origin_lon_deg)  # fixed from the first good fix
@@ -244,13 +284,50 @@ class Vehicle(Requests):
         act = self._control(t_us, est, nav.setpoint, nav.wants_air, inp.dt_s)
         return StepResult(act, self._take_events(), self._state_changed())
 
+    def _on_board(self, imu: ImuSample, mag: MagSample | None) -> tuple[ImuSample, MagSample | None]:
+        """Take the board's mounting (SENS_BOARD_X_OFF / _Y_OFF) out of the IMU and magnetometer samples."""
+        v = self._params.values
+        r, p = v["SENS_BOARD_X_OFF"], v["SENS_BOARD_Y_OFF"]
+        if r == 0.0 and p == 0.0:
+            return imu, mag
+        q = quat_from_euler(math.radians(r), math.radians(p), 0.0)  # body → board
+        imu = ImuSample(imu.time_us, rotate_frd_to_ned(q, imu.accel_frd), rotate_frd_to_ned(q, imu.gyro_frd))
+        if mag is not None:
+            mag = MagSample(mag.time_us, rotate_frd_to_ned(q, mag.field_frd_gauss))
+        return imu, mag
+
+    def _take_service_result(self) -> None:
+        s = self._service
+        for sev, text in s.events:
+            self._commander.events.append((Severity(sev), text))
+        s.events.clear()
+        r, s.result = s.result, None
+        if r is None:
+            return
+        if r.kind == "gyro" and self._estimator is not None:
+            self._estimator.set_gyro_bias(r.gyro_bias_frd)
+            self._commander.events.append((Severity.INFO, "[cal] gyro bias {:+.4f} {:+.4f} {:+.4f} rad/s".format(
+                *r.gyro_bias_frd)))
+        elif r.kind == "level":
+            roll, pitch = (math.degrees(a) for a in r.board_roll_pitch)
+            self._params.set("SENS_BOARD_X_OFF", max(-45.0, min(45.0, roll)))
+            self._params.set("SENS_BOARD_Y_OFF", max(-45.0, min(45.0, pitch)))
+            self._commander.events.append((Severity.INFO, f"[cal] level: board offsets roll {roll:+.2f} deg, "
+                                                          f"pitch {pitch:+.2f} deg"))
+
     def _control(self, t_us: int, est: VehicleEstimate, sp: FlightSetpoint, wants_air: bool,
                  dt_s: float) -> ActuatorCommand:
         c = self._commander
         if not c.armed:
             self._fc.reset()
             self._flight = None
+            out = self._service.output(t_us)
+            self._take_service_result()
+            if out is not None:  # a motor or servo test: outputs live, the vehicle stays disarmed
+                w = tuple(0.0 if math.isnan(f) else f * self.model.omega_max for f in out.rotor_fraction)
+                return ActuatorCommand(t_us, w, out.servo * self.model.tilt_max, True)
             return ActuatorCommand(t_us, ZERO3, 0.0, False)
+        self._service.cancel()
         landed = self._landed.landed
         if landed and not wants_air:  # armed on the ground: spin at idle, no control
             self._fc.reset()

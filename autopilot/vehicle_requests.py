@@ -47,6 +47,8 @@ class Requests:
             return self._result("")
         if self._est is None:
             return self._result("arming refused: no sensor data yet")
+        if self._service.busy:
+            return self._result(f"arming refused: {self._service.busy} in progress")
         return self._result(self._commander.arm(self._time_us, [] if force else self.prearm_failures(), force=force))
 
     def disarm(self, force: bool) -> CommandResult:
@@ -278,3 +280,43 @@ class Requests:
                 if all(math.isfinite(x) for x in p):
                     pts.append(p)
         self._navigator.set_rally(tuple(pts))
+
+    # ------------------------------------------------------------------ ground service (disarmed only)
+    def _service_refusal(self, what: str) -> str:
+        if self._commander.armed:
+            return f"{what} refused: the vehicle is armed"
+        if not self._landed.landed:
+            return f"{what} refused: not on the ground"
+        return ""
+
+    def motor_test(self, motor: int, fraction: float, timeout_s: float) -> CommandResult:
+        """DO_MOTOR_TEST: one rotor (1-based) at a fraction of its range for timeout_s (≤ 3 s), disarmed only."""
+        why = self._service_refusal("motor test")
+        if why:
+            return self._result(why)
+        why = self._service.motor_test(motor, fraction, timeout_s, max(self._time_us, 0))
+        self._take_service_result()
+        return self._result(why, Result.DENIED)
+
+    def set_actuator(self, value: float) -> CommandResult:
+        """DO_SET_ACTUATOR set 1: the tail servo at value −1..1 of its travel (NaN releases it), disarmed only."""
+        why = self._service_refusal("actuator test")
+        if why:
+            return self._result(why)
+        return self._result(self._service.set_servo(value), Result.DENIED)
+
+    def calibrate(self, kind: str) -> CommandResult:
+        """PREFLIGHT_CALIBRATION of the gyro or the level horizon: on the ground, disarmed, kept still for 1 s."""
+        why = self._service_refusal(f"{kind} calibration") or (
+            "calibration refused: no IMU data yet" if self._est is None else "")
+        if why:
+            return self._result(why)
+        why = self._service.start_calibration(kind, max(self._time_us, 0))
+        self._take_service_result()
+        return self._result(why, Result.DENIED)
+
+    def reboot_refusal(self, force: bool) -> str:
+        """Why a reboot or shutdown must not happen now ('' = it may): never while armed unless forced."""
+        if self._commander.armed and not force:
+            return "reboot refused: the vehicle is armed (disarm first, or force)"
+        return ""

@@ -13,7 +13,7 @@ by MAV_CMD_INJECT_FAILURE, which the autopilot forwards over the HIL link (gated
 | gps (4) | off | no HIL_GPS |
 | gps | wrong | the fix jumps ``GPS_GLITCH_M`` north |
 | battery (100) | wrong / off | the pack degrades: +0.5 Ω internal resistance and 20× drain |
-| motor (101), instance 1..3 | off | that rotor produces no thrust |
+| motor (101), instance 1..3 (0 all) | off | that rotor produces no thrust (another instance is refused) |
 | servo (102) | stuck | the tail tilt stays where it is |
 | mavlink_signal (105) | intermittent | 10 % of HIL datagrams are dropped (both ways) |
 | any | ok | clears the unit's faults |
@@ -63,7 +63,9 @@ class FaultState:
         elif unit == UNIT_BATTERY and ftype in (TYPE_OK, TYPE_OFF, TYPE_WRONG):
             self.battery_degraded = not ok
         elif unit == UNIT_MOTOR and ftype in (TYPE_OK, TYPE_OFF):
-            which = {instance - 1} if 1 <= instance <= 3 else {0, 1, 2}
+            if not 0 <= instance <= 3:
+                raise ValueError(f"motor {instance} does not exist (1 tail, 2 front left, 3 front right, 0 all)")
+            which = {instance - 1} if instance else {0, 1, 2}
             self.motors_off = (self.motors_off - which) if ok else (self.motors_off | which)
         elif unit == UNIT_SERVO and ftype in (TYPE_OK, TYPE_STUCK, TYPE_OFF):
             self.servo_stuck = not ok

@@ -49,7 +49,7 @@ def child_commands(a: argparse.Namespace) -> tuple[list[str], list[str]]:
     log_dir = str(Path(a.log_dir))
     ap = [sys.executable, "-m", "autopilot", "--sim", f"udpin:127.0.0.1:{a.port}", "--airframe", a.airframe,
           "--log-dir", log_dir, "--stats-file", str(Path(log_dir) / "autopilot_stats.json")]
-    ap += ["--gcs", f"udpout:127.0.0.1:{a.gcs_port}", "--gcs", f"udpout:127.0.0.1:{a.api_port}",
+    ap += ["--gcs", f"udpout:127.0.0.1:{a.gcs_port}", "--onboard", f"udpout:127.0.0.1:{a.api_port}",
            "--params-file", a.params_file or str(Path(log_dir).parent / "params.json")]
     for item in a.param:
         ap += ["--param", item]

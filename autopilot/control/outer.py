@@ -78,6 +78,11 @@ class PositionLoop:
         lim = gains.i_limit
         self._int = [_sat(self._int[0], lim), _sat(self._int[1], lim)]
 
+    @property
+    def integral_ned(self) -> tuple[float, float]:
+        """[m/s², NED] the velocity-error integral K_Iv ∫(v_d − v) dt: what holds a steady force (wind drag) off."""
+        return (self._int[0], self._int[1])
+
     def reset(self) -> None:
         self._prev_v: tuple[float, float] | None = None
         self._acc = [0.0, 0.0]

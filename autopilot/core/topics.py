@@ -271,6 +271,14 @@ class FlightOutput(NamedTuple):
     d_hat: Vec3  # [rad/s²] NDO estimate (zeros for controllers without one)
 
 
+class ActuatorLimits(NamedTuple):
+    """The ranges that normalise actuator telemetry (SERVO_OUTPUT_RAW, ATTITUDE_TARGET thrust, logs)."""
+
+    omega_max: float  # [rad/s] rotor speed at full command
+    tilt_max: float  # [rad] tail servo travel each way
+    thrust_max_n: float  # [N] collective thrust at full command with zero moment
+
+
 class ActuatorCommand(NamedTuple):
     """What goes to the simulator (or the ESCs and the servo): HIL_ACTUATOR_CONTROLS for one cycle."""
 
@@ -365,3 +373,12 @@ class VehicleSnapshot(NamedTuple):
     fence_breach: str = ""  # the geofence reason in force ("" = none)
     maybe_landed: bool = False  # low and slow: a landing is being confirmed
     wants_air: bool = False  # the flight task wants to be (or get) in the air
+    imu: ImuSample | None = None  # the last raw samples (HIGHRES_IMU, SCALED_PRESSURE, logs)
+    mag: MagSample | None = None
+    baro: BaroSample | None = None
+    vibration: Vec3 = ZERO3  # [m/s²] accelerometer vibration per body axis (estimation/vibration.py)
+    clipping: tuple[int, int, int] = (0, 0, 0)  # accelerometer samples at the range limit, per axis
+    wind_ned: Vec3 | None = None  # [m/s] wind estimate (from the velocity loop's integral; None when unknown)
+    limits: "ActuatorLimits | None" = None  # the airframe's actuator ranges (for normalised telemetry)
+    battery_est: object = None  # the onboard battery estimate (estimation.battery.BatteryEstimate) or None
+    battery_cells: int = 3  # BAT1_N_CELLS

@@ -92,6 +92,12 @@ class Estimator:
         """One GPS fix (arrival time s.time_us; it measures the vehicle gps_delay_s earlier)."""
         self._gps.fuse(s)
 
+    def set_gyro_bias(self, bias_frd: tuple[float, float, float]) -> None:
+        """A gyro calibration's result [rad/s, FRD]: the bias estimate starts from it (if the attitude exists)."""
+        att = self._core.att
+        if att.initialised:
+            att.set_bias(*bias_frd)
+
     def estimate(self, now_us: int) -> VehicleEstimate:
         """The state after the last IMU sample (time_us is that sample's time) and the health at now_us [µs]."""
         core, imu, gps = self._core, self._imu, self._gps

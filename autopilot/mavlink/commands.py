@@ -21,6 +21,7 @@ from pymavlink.dialects.v20 import development as m
 
 from autopilot.core.geo import FlatEarth
 from autopilot.core.topics import CommandResult, Event, Mode, Result, Severity
+from autopilot.mavlink import commands_maint as maint
 from autopilot.mavlink import modes
 from autopilot.vehicle import Vehicle
 
@@ -51,6 +52,7 @@ class CommandOutcome:
     events: tuple[Event, ...] = ()  # for people: the vehicle's events and, for a refusal, its reason
     heartbeat_due: bool = False  # arming or the mode changed
     messages: tuple = ()  # ready-built messages to send right away (AVAILABLE_MODES)
+    action: str = ""  # what the I/O shell does after the ACK: "reboot", "shutdown", "forward" (to the simulator)
 
 
 def _outcome(r: CommandResult) -> CommandOutcome:
@@ -115,6 +117,10 @@ class CommandHandler:
             m.MAV_CMD_DO_FLIGHTTERMINATION: self._terminate, m.MAV_CMD_MISSION_START: self._mission_start,
             m.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_current, m.MAV_CMD_DO_PAUSE_CONTINUE: self._pause_continue,
             m.MAV_CMD_CONDITION_YAW: self._condition_yaw,
+            m.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: lambda c: self._maint(maint.reboot, c),
+            m.MAV_CMD_PREFLIGHT_CALIBRATION: lambda c: self._maint(maint.calibration, c),
+            m.MAV_CMD_DO_MOTOR_TEST: lambda c: self._maint(maint.motor_test, c),
+            m.MAV_CMD_DO_SET_ACTUATOR: lambda c: self._maint(maint.set_actuator, c),
         }
 
     def handle(self, cmd: Command, now_s: float) -> CommandOutcome:
@@ -136,6 +142,13 @@ class CommandHandler:
             self._recent = {k: t for k, t in self._recent.items() if now_s - t[0] <= DUPLICATE_WINDOW_S}
         self._recent[key] = (now_s, out)
         return out
+
+    def _maint(self, fn, c: Command) -> CommandOutcome:
+        r, reason, action = fn(self.v, c.params)
+        if isinstance(r, CommandResult):
+            return _outcome(r)
+        return CommandOutcome(int(r), reason, action=action, events=(
+            (Event(max(self.v.time_us, 0), Severity.WARNING, reason),) if action and reason else ()))
 
     @staticmethod
     def _deny(reason: str) -> CommandOutcome:
@@ -255,7 +268,8 @@ class CommandHandler:
             return self._deny("failure injection disabled (set SYS_FAILURE_EN=1)")
         if not all(math.isfinite(x) for x in p[:3]) or int(p[0]) not in INJECTABLE_UNITS or not 0 <= int(p[1]) <= 7:
             return self._deny(f"INJECT_FAILURE: unit {p[0]} / type {p[1]} not supported")
-        return CommandOutcome(ACCEPTED, f"failure injected: unit {int(p[0])} type {int(p[1])}")
+        # the simulator owns the failures: IN_PROGRESS now, the final result once it has answered (the I/O shell)
+        return CommandOutcome(m.MAV_RESULT_IN_PROGRESS, "", action="forward")
 
     # ------------------------------------------------------------------ navigation
     def _too_far(self, lat: float, lon: float) -> str:

@@ -15,14 +15,17 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from mavwire import FrameParser, open_transport
 from autopilot.mavlink.signing import setup_outgoing, signing_time
+from autopilot.mavlink.telemetry import StreamScheduler
 
 log = logging.getLogger(__name__)
 
 
 class GcsLink:
     def __init__(self, url: str, sysid: int, compid: int, verifier=None, signing_key: bytes | None = None,
-                 link_id: int = 0) -> None:
+                 link_id: int = 0, profile: str = "normal") -> None:
         self.url = url
+        self.profile = profile
+        self.scheduler = StreamScheduler(profile)  # this link's stream rates (PX4: per MAVLink instance)
         self.transport = open_transport(url)
         self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.counts: Counter[str] = Counter()

@@ -123,13 +123,15 @@ class HilDecoder:
 
 
     def battery(self, m, now_us: int) -> BatteryState | None:
-        """A BatteryState from BATTERY_STATUS (cells [mV] summed, current [cA], remaining [%]) stamped now_us, or
-        None when the reading is not plausible (no cells, voltage outside (0, 100) V, remaining unknown)."""
+        """A BatteryState from BATTERY_STATUS (cells [mV] summed, current [cA]) stamped now_us, or None when the
+        reading is not plausible (no cells, voltage outside (0, 100) V). The power monitor's voltage and current are
+        what a real vehicle measures; its ``remaining`` is carried for logs only (the vehicle estimates its own)."""
         cells = [c for c in m.voltages if c != 65535]
         volt = sum(cells) / 1000.0
-        rem = m.battery_remaining / 100.0 if m.battery_remaining >= 0 else math.nan
-        if cells and 0.0 < volt < 100.0 and 0.0 <= rem <= 1.0:
-            return BatteryState(volt, m.current_battery / 100.0, rem, now_us)
+        rem = m.battery_remaining / 100.0 if 0 <= m.battery_remaining <= 100 else math.nan
+        cur = m.current_battery / 100.0 if m.current_battery >= 0 else 0.0  # −1: not measured
+        if cells and 0.0 < volt < 100.0:
+            return BatteryState(volt, cur, rem, now_us)
         self._drop("battery_invalid")
         return None
 

@@ -47,11 +47,6 @@ BUILDERS = {
     m.MAVLINK_MSG_ID_CURRENT_MODE: current_mode,
     m.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: position_target_local_ned,
 }
-RATES_HZ = {
-    m.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,  # and at once when the current item changes (MissionReporter)
-    m.MAVLINK_MSG_ID_CURRENT_MODE: 0.5,  # and at once on a change (with the HEARTBEAT)
-    m.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 10.0,
-}
 
 
 class MissionReporter:

@@ -17,7 +17,7 @@ from autopilot.core.rotation import euler_from_quat
 from autopilot.core.topics import Mode, VehicleSnapshot
 from autopilot.core.geo import FlatEarth
 from autopilot.mavlink import modes
-from autopilot.mavlink import streams_nav
+from autopilot.mavlink import streams_nav, streams_sensors
 
 
 class LinkIdentity(NamedTuple):
@@ -35,28 +35,50 @@ SENSORS = (S.MAV_SYS_STATUS_SENSOR_3D_GYRO | S.MAV_SYS_STATUS_SENSOR_3D_ACCEL | 
            | S.MAV_SYS_STATUS_PREARM_CHECK)
 
 # Default stream rates [Hz, wall clock]; 0 = only on request.
-DEFAULT_RATES_HZ: dict[int, float] = {
-    m.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
-    m.MAVLINK_MSG_ID_SYS_STATUS: 2.0,
-    m.MAVLINK_MSG_ID_ATTITUDE: 20.0,
-    m.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 20.0,
-    m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0,
-    m.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0,
-    m.MAVLINK_MSG_ID_GPS_RAW_INT: 2.0,
-    m.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
-    m.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
-    m.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
-    m.MAVLINK_MSG_ID_DEBUG_VECT: 10.0,  # "NDO_DHAT": the NDO's disturbance estimate [rad/s²] (x, y, z = φ, θ, ψ)
-    m.MAVLINK_MSG_ID_AUTOPILOT_VERSION: 0.0,
-    **streams_nav.RATES_HZ,
+M = m
+# Stream rates [Hz] per link profile, PX4's (mavlink_main.cpp, configure_streams_to_default): "normal" for ground
+# stations (14550), "onboard" for companion computers and the API port (14540). 0 = only on request.
+PROFILES: dict[str, dict[int, float]] = {
+    "normal": {
+        M.MAVLINK_MSG_ID_HEARTBEAT: 1.0, M.MAVLINK_MSG_ID_SYS_STATUS: 1.0, M.MAVLINK_MSG_ID_ATTITUDE: 15.0,
+        M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 0.0, M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 5.0,
+        M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 1.0, M.MAVLINK_MSG_ID_GPS_RAW_INT: 1.0,
+        M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0, M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
+        M.MAVLINK_MSG_ID_BATTERY_STATUS: 0.5, M.MAVLINK_MSG_ID_DEBUG_VECT: 1.0, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: 0.0,
+        M.MAVLINK_MSG_ID_ALTITUDE: 1.0, M.MAVLINK_MSG_ID_ATTITUDE_TARGET: 2.0, M.MAVLINK_MSG_ID_ESTIMATOR_STATUS: 0.5,
+        M.MAVLINK_MSG_ID_RC_CHANNELS: 5.0, M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: 1.0, M.MAVLINK_MSG_ID_VFR_HUD: 4.0,
+        M.MAVLINK_MSG_ID_VIBRATION: 0.1, M.MAVLINK_MSG_ID_WIND_COV: 0.5, M.MAVLINK_MSG_ID_SCALED_PRESSURE: 1.0,
+        M.MAVLINK_MSG_ID_HIGHRES_IMU: 0.0, M.MAVLINK_MSG_ID_ODOMETRY: 0.0, M.MAVLINK_MSG_ID_SYSTEM_TIME: 0.0,
+        M.MAVLINK_MSG_ID_TIMESYNC: 0.0, M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: 0.0,
+        M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 1.5, M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
+        M.MAVLINK_MSG_ID_CURRENT_MODE: 0.5,
+    },
+    "onboard": {
+        M.MAVLINK_MSG_ID_HEARTBEAT: 1.0, M.MAVLINK_MSG_ID_SYS_STATUS: 5.0, M.MAVLINK_MSG_ID_ATTITUDE: 100.0,
+        M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 50.0, M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 50.0,
+        M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 30.0, M.MAVLINK_MSG_ID_GPS_RAW_INT: 5.0,
+        M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 5.0, M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
+        M.MAVLINK_MSG_ID_BATTERY_STATUS: 0.5, M.MAVLINK_MSG_ID_DEBUG_VECT: 10.0, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: 0.0,
+        M.MAVLINK_MSG_ID_ALTITUDE: 10.0, M.MAVLINK_MSG_ID_ATTITUDE_TARGET: 10.0, M.MAVLINK_MSG_ID_ESTIMATOR_STATUS: 1.0,
+        M.MAVLINK_MSG_ID_RC_CHANNELS: 20.0, M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: 10.0, M.MAVLINK_MSG_ID_VFR_HUD: 10.0,
+        M.MAVLINK_MSG_ID_VIBRATION: 0.5, M.MAVLINK_MSG_ID_WIND_COV: 10.0, M.MAVLINK_MSG_ID_SCALED_PRESSURE: 0.0,
+        M.MAVLINK_MSG_ID_HIGHRES_IMU: 50.0, M.MAVLINK_MSG_ID_ODOMETRY: 30.0, M.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
+        M.MAVLINK_MSG_ID_TIMESYNC: 10.0, M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: 0.0,
+        M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 10.0, M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
+        M.MAVLINK_MSG_ID_CURRENT_MODE: 0.5,
+    },
 }
+DEFAULT_RATES_HZ = PROFILES["normal"]
 
 
 class StreamScheduler:
-    """Which messages are due at a wall time; intervals changeable per message id."""
+    """Which messages are due at a wall time on one link; intervals changeable per message id (PX4: per link)."""
 
-    def __init__(self) -> None:
-        self.interval_s = {mid: (1.0 / hz if hz > 0 else 0.0) for mid, hz in DEFAULT_RATES_HZ.items()}
+    def __init__(self, profile: str = "normal") -> None:
+        if profile not in PROFILES:
+            raise ValueError(f"stream profile {profile!r}: expected one of {', '.join(PROFILES)}")
+        self.defaults = PROFILES[profile]
+        self.interval_s = {mid: (1.0 / hz if hz > 0 else 0.0) for mid, hz in self.defaults.items()}
         self._next = {mid: 0.0 for mid in self.interval_s}
 
     def supported(self, msg_id: int) -> bool:
@@ -65,7 +87,7 @@ class StreamScheduler:
     def set_interval_us(self, msg_id: int, interval_us: float) -> None:
         """MAV_CMD_SET_MESSAGE_INTERVAL semantics: −1 disables, 0 restores the default, > 0 sets [µs]."""
         if interval_us == 0:
-            hz = DEFAULT_RATES_HZ[msg_id]
+            hz = self.defaults[msg_id]
             self.interval_s[msg_id] = 1.0 / hz if hz > 0 else 0.0
         elif interval_us < 0:
             self.interval_s[msg_id] = 0.0
@@ -207,12 +229,20 @@ def home_position(v):
 
 
 def battery_status(v):
+    """BATTERY_STATUS from the onboard estimate: the pack voltage spread over BAT1_N_CELLS cells [mV], current
+    [cA], discharged [mAh], remaining [%], time remaining [s] and the charge state (warning level + 1), as PX4."""
     b = v.battery
     if b is None:
         return None
-    cells = [min(round(b.voltage_v * 1000 / 3), 65534)] * 3 + [65535] * 7
+    n = max(1, min(v.battery_cells, 10))
+    cells = [min(round(b.voltage_v * 1000 / n), 65534)] * n + [65535] * (10 - n)
+    e = v.battery_est
+    used = round(e.discharged_mah) if e is not None and math.isfinite(e.discharged_mah) else -1
+    left = round(e.time_remaining_s) if e is not None and math.isfinite(e.time_remaining_s) else 0
+    state = int(e.warning) + 1 if e is not None else m.MAV_BATTERY_CHARGE_STATE_UNDEFINED
     return m.MAVLink_battery_status_message(0, m.MAV_BATTERY_FUNCTION_ALL, m.MAV_BATTERY_TYPE_LIPO, 32767, cells,
-                                            round(b.current_a * 100), -1, -1, round(b.remaining * 100))
+                                            round(b.current_a * 100), used, -1, round(b.remaining * 100), left,
+                                            state)
 
 
 def debug_vect(v):
@@ -244,13 +274,17 @@ BUILDERS = {
     m.MAVLINK_MSG_ID_DEBUG_VECT: debug_vect,
     m.MAVLINK_MSG_ID_AUTOPILOT_VERSION: autopilot_version,
     **streams_nav.BUILDERS,
+    **streams_sensors.BUILDERS,
 }
 NEEDS_ESTIMATE = {m.MAVLINK_MSG_ID_ATTITUDE, m.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
                   m.MAVLINK_MSG_ID_LOCAL_POSITION_NED}
 
 
-def build(msg_id: int, v: VehicleSnapshot, ident: LinkIdentity):
-    """The message for msg_id now, or None when there is nothing to say yet."""
+def build(msg_id: int, v: VehicleSnapshot, ident: LinkIdentity, unix_us: int = 0):
+    """The message for msg_id now, or None when there is nothing to say yet (unix_us: the wall clock the I/O shell
+    read, for SYSTEM_TIME)."""
+    if msg_id == m.MAVLINK_MSG_ID_SYSTEM_TIME:
+        return streams_sensors.system_time(v, unix_us)
     if msg_id == m.MAVLINK_MSG_ID_HEARTBEAT:
         return heartbeat(v, ident)
     if msg_id == m.MAVLINK_MSG_ID_SYS_STATUS:

@@ -89,8 +89,9 @@ def test_gps_loss_at_hover_lands(tmp_path):
 
 
 def test_battery_critical_lands_and_a_later_gcs_loss_does_not_override(sitl_factory):
-    # GIVEN a GCS with NAV_DLL_ACT = hold (1) and a degraded pack (20x drain) from 22 %: critical (15 %) in flight,
-    # at 5 m (the landing from there at MPC_LAND_SPEED takes longer than the 5 s GCS-loss time)
+    # GIVEN a GCS with NAV_DLL_ACT = hold (1) and a pack at 22 % that degrades (+0.5 Ω, 20x drain) in flight: its
+    # voltage collapses, the onboard estimate goes critical (PX4: 7 %), the vehicle lands from 5 m
+    # (a landing that at MPC_LAND_SPEED takes longer than the 5 s GCS-loss time)
     sitl = sitl_factory("--auto-takeoff", "5.0", "--battery-soc", "0.22", "--fault", "battery:wrong@6",
                         "--param", "NAV_DLL_ACT=1", "--param", "COM_DL_LOSS_T=5")
     gcs = PymavlinkGcs(sitl.gcs_port)
@@ -125,9 +126,15 @@ def test_inject_failure_is_gated_and_forwarded_to_the_simulator(sitl_factory):
         # WHEN it is enabled and GPS is switched off THEN the simulator stops GPS and the vehicle lands on it
         assert gcs.set_param("SYS_FAILURE_EN", 1.0, m.MAV_PARAM_TYPE_INT32).param_value == 1.0
         acks, _ = gcs.command(m.MAV_CMD_INJECT_FAILURE, m.FAILURE_UNIT_SENSOR_GPS, m.FAILURE_TYPE_OFF, 0)
-        assert [a.result for a in acks] == [m.MAV_RESULT_ACCEPTED]
+        # THEN IN_PROGRESS at once, ACCEPTED once the simulator has applied it (not before)
+        assert [a.result for a in acks] == [m.MAV_RESULT_IN_PROGRESS, m.MAV_RESULT_ACCEPTED], acks
+        assert gcs.wait_text("failure injected: unit 4 type 1", 2.0) is not None
         assert gcs.wait_text("failsafe: position lost", 5.0) is not None
         assert gcs.wait_text("failsafe action: land", 3.0) is not None
+        # AND a fault the simulator refuses (an instance that does not exist) comes back DENIED, not applied
+        acks, _ = gcs.command(m.MAV_CMD_INJECT_FAILURE, m.FAILURE_UNIT_SYSTEM_MOTOR, m.FAILURE_TYPE_OFF, 9)
+        assert [a.result for a in acks] == [m.MAV_RESULT_IN_PROGRESS, m.MAV_RESULT_DENIED], acks
+        assert gcs.wait_text("refused by the simulator", 2.0) is not None
     finally:
         gcs.close()
 

@@ -29,7 +29,10 @@ def healthy() -> Vehicle:
 
 def _vehicle(healthy_vehicle: Vehicle | None, battery: float = 0.9) -> tuple[Vehicle, CommandHandler]:
     v = copy.deepcopy(healthy_vehicle) if healthy_vehicle is not None else Vehicle(table1(), ParamStore(all_params()))
-    v.on_battery(BatteryState(12.0, 1.0, battery, max(v.time_us, 0)))
+    # the onboard estimate reads the state of charge off the voltage (linear between 3.6 and 4.05 V per cell, 3 cells;
+    # 1 A through 0.015 Ω per cell is compensated)
+    v._battery_est.reset()  # a fresh pack at that charge (the copied vehicle's estimator has seen a full one)
+    v.on_battery(BatteryState(3 * (3.6 + 0.45 * battery - 0.015), 1.0, float("nan"), max(v.time_us, 0)))
     return v, CommandHandler(v, StreamScheduler())
 
 

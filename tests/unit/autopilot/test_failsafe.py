@@ -43,19 +43,20 @@ def test_a_gcs_that_never_connected_triggers_nothing():
 
 
 def test_battery_levels_latch_without_flapping():
+    # GIVEN PX4's thresholds: low 0.15, critical 0.07
     m = monitor()
-    assert m.update(replace(FLYING, battery_remaining=0.24)).action is Action.WARN
+    assert m.update(replace(FLYING, battery_remaining=0.14)).action is Action.WARN
     # noise back above the threshold does not clear it
-    assert m.update(replace(FLYING, battery_remaining=0.26)).action is Action.WARN
-    d = m.update(replace(FLYING, battery_remaining=0.14))
+    assert m.update(replace(FLYING, battery_remaining=0.16)).action is Action.WARN
+    d = m.update(replace(FLYING, battery_remaining=0.065))
     assert d.action is Action.LAND and "battery critical" in d.reasons
-    assert m.update(replace(FLYING, battery_remaining=0.16)).action is Action.LAND
+    assert m.update(replace(FLYING, battery_remaining=0.075)).action is Action.LAND
 
 
 def test_critical_battery_land_is_not_overridden_by_a_later_gcs_loss_with_hold():
     m = monitor(NAV_DLL_ACT=1)
-    m.update(replace(FLYING, battery_remaining=0.1))
-    d = m.update(replace(FLYING, battery_remaining=0.1, gcs_age_s=30.0))
+    m.update(replace(FLYING, battery_remaining=0.06))
+    d = m.update(replace(FLYING, battery_remaining=0.06, gcs_age_s=30.0))
     assert d.action is Action.LAND and d.reasons[0] == "battery critical" and "GCS link lost" in d.reasons
 
 
@@ -110,6 +111,6 @@ def test_most_severe_wins():
 
 
 def test_on_the_ground_only_the_battery_warns():
-    ground = replace(FLYING, airborne=False, gcs_age_s=60.0, position_ok=False, battery_remaining=0.1)
+    ground = replace(FLYING, airborne=False, gcs_age_s=60.0, position_ok=False, battery_remaining=0.06)
     d = monitor(NAV_DLL_ACT=3).update(ground)
     assert d.action is Action.WARN and d.reasons == ("battery critical",)

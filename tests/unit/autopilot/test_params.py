@@ -45,7 +45,7 @@ KP = ParamDef("ALT_KP", 4.0, 0.1, 50.0, "1/s^2", "kp")
 
 
 def test_set_validates_and_persists_atomically(tmp_path):
-    store, _, _ = _filed(tmp_path / "p.json", KP, ParamDef("N", 1, 0, 3, "", "n", INT32))
+    store, pf, _ = _filed(tmp_path / "p.json", KP, ParamDef("N", 1, 0, 3, "", "n", INT32))
     for bad in (math.nan, math.inf, 100.0, -1.0):
         with pytest.raises(ParamError):
             store.set("ALT_KP", bad)
@@ -53,11 +53,13 @@ def test_set_validates_and_persists_atomically(tmp_path):
         store.set("N", 1.5)
     assert store["ALT_KP"] == 4.0
     store.set("ALT_KP", 5.0)
+    assert pf.flush()  # the writer thread saves it (never the control loop)
     assert json.loads((tmp_path / "p.json").read_text()) == {"ALT_KP": 5.0}
-    again, _, problems = _filed(tmp_path / "p.json", KP)
+    again, pf2, problems = _filed(tmp_path / "p.json", KP)
     assert problems == [] and again["ALT_KP"] == 5.0
     # back to the default: the file no longer holds it
     again.set("ALT_KP", 4.0)
+    assert pf2.flush()
     assert json.loads((tmp_path / "p.json").read_text()) == {}
 
 
@@ -71,8 +73,31 @@ def test_a_run_only_override_is_never_persisted(tmp_path):
     store.on_change(pf.persist)
     # WHEN another parameter is set over MAVLink
     store.set("ALT_KP", 7.0)
+    assert pf.flush()
     # THEN the file holds the MAVLink value, not the override
     assert json.loads((tmp_path / "p.json").read_text()) == {"ALT_KP": 7.0} and store["ALT_KD"] == 6.0
+
+
+def test_saves_happen_off_the_caller_and_a_burst_is_coalesced(tmp_path, monkeypatch):
+    # GIVEN a parameter file whose writes are slow (a 50 ms fsync)
+    import time as _time
+    store, pf, _ = _filed(tmp_path / "p.json", KP)
+    real_save = pf.save
+
+    def slow_save(data=None):
+        _time.sleep(0.05)
+        real_save(data)
+    monkeypatch.setattr(pf, "save", slow_save)
+    # WHEN 20 values are set in a row
+    t0 = _time.perf_counter()
+    for k in range(20):
+        store.set("ALT_KP", 5.0 + 0.1 * k)
+    dt = _time.perf_counter() - t0
+    # THEN the caller never waited for the disk, the file ends with the last value, in fewer writes than sets
+    assert dt < 0.05, dt
+    assert pf.flush()
+    assert json.loads((tmp_path / "p.json").read_text()) == {"ALT_KP": pytest.approx(6.9)}
+    assert 1 <= pf.writes < 20
 
 
 def test_a_corrupt_or_out_of_range_file_never_stops_the_vehicle(tmp_path):

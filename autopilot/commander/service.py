@@ -1,0 +1,152 @@
+"""Ground service while disarmed (pure): motor test, actuator test and the gyro / level calibrations, as PX4 does
+them from MAV_CMD_DO_MOTOR_TEST, MAV_CMD_DO_SET_ACTUATOR and MAV_CMD_PREFLIGHT_CALIBRATION.
+
+* **Motor test**: one rotor spins at a fraction of its range for a timeout (PX4 clamps it to 3 s) while the vehicle
+  stays disarmed; arming or a new test ends it. A fraction above MAX_TEST_FRACTION is refused: one rotor of this
+  airframe at full speed makes 95 % of the vehicle's weight and would tip it over.
+* **Actuator test**: the tail servo (actuator set 1) held at a value −1..1 of its travel until disarmed service ends
+  (arming, or a NaN value).
+* **Gyro calibration**: the mean gyro over CAL_SAMPLES IMU samples with the vehicle still (every sample's rate
+  below CAL_STILL_RAD_S once the mean is taken out) becomes the gyro bias; motion restarts the average, and after
+  CAL_TIMEOUT_S of motion the calibration fails.
+* **Level calibration**: the mean accelerometer over the same window gives the board's roll and pitch offsets
+  [rad] (the attitude the mounting adds); the vehicle stores them as SENS_BOARD_X_OFF / SENS_BOARD_Y_OFF.
+
+Events use PX4's "[cal] …" wording, which QGroundControl parses. No I/O, no clock: times come from the samples.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+from autopilot.core.params import ParamDef
+from autopilot.core.rotation import Vec3
+from autopilot.core.topics import ImuSample
+
+PARAMS = [
+    ParamDef("SENS_BOARD_X_OFF", 0.0, -45.0, 45.0, "deg", "Board roll offset: the roll the sensors are mounted at, "
+             "taken out of every IMU and magnetometer sample (set by the level calibration)"),
+    ParamDef("SENS_BOARD_Y_OFF", 0.0, -45.0, 45.0, "deg", "Board pitch offset (set by the level calibration)"),
+]
+
+MAX_TEST_S = 3.0  # [s] PX4's motor-test timeout limit
+MAX_TEST_FRACTION = 0.5  # [-] of the rotor's speed range
+CAL_SAMPLES = 250  # 1 s at 250 Hz
+CAL_STILL_RAD_S = 0.05  # [rad/s] per-sample deviation from the mean that counts as motion
+CAL_TIMEOUT_S = 10.0  # [s]
+
+
+class ServiceOutput(NamedTuple):
+    """Actuator values to send while disarmed: rotor fractions 0..1 (NaN = off) and the servo −1..1."""
+
+    rotor_fraction: Vec3
+    servo: float
+
+
+class CalibrationResult(NamedTuple):
+    kind: str  # "gyro" or "level"
+    gyro_bias_frd: Vec3  # [rad/s] (gyro)
+    board_roll_pitch: tuple[float, float]  # [rad] (level)
+
+
+@dataclass
+class _Calibration:
+    kind: str
+    started_us: int
+    n: int = 0
+    gyro: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    accel: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    samples: list[Vec3] = field(default_factory=list)
+
+
+class GroundService:
+    """The disarmed-only tests and calibrations (module doc). ``events`` collects (severity, text) to report."""
+
+    def __init__(self) -> None:
+        self._motor: tuple[int, float, int] | None = None  # (rotor index 0..2, fraction, end time µs)
+        self._servo = math.nan
+        self._cal: _Calibration | None = None
+        self.result: CalibrationResult | None = None  # the last finished calibration, taken by the vehicle
+        self.events: list[tuple[int, str]] = []
+
+    @property
+    def busy(self) -> str:
+        """What is running ("" = nothing): arming is refused meanwhile, as PX4 refuses it during a calibration."""
+        if self._cal is not None:
+            return f"{self._cal.kind} calibration"
+        return "motor test" if self._motor is not None else ""
+
+    def motor_test(self, rotor: int, fraction: float, timeout_s: float, now_us: int) -> str:
+        """Spin rotor (1-based, 1 = tail) at fraction of its range for timeout_s; '' or why refused."""
+        if rotor not in (1, 2, 3):
+            return f"motor test: motor {rotor} does not exist (1 tail, 2 front left, 3 front right)"
+        if not (math.isfinite(fraction) and 0.0 <= fraction <= MAX_TEST_FRACTION):
+            return f"motor test: throttle {fraction * 100:g} % outside 0..{MAX_TEST_FRACTION * 100:g} %"
+        if not (math.isfinite(timeout_s) and timeout_s > 0.0):
+            return f"motor test: timeout {timeout_s:g} s must be > 0"
+        t = min(timeout_s, MAX_TEST_S)
+        self._motor = (rotor - 1, fraction, now_us + round(t * 1e6))
+        self.events.append((6, f"motor test: motor {rotor} at {fraction * 100:.0f} % for {t:g} s"))
+        return ""
+
+    def set_servo(self, value: float) -> str:
+        """Hold the tail servo at value (−1..1 of its travel; NaN releases it); '' or why refused."""
+        if math.isnan(value):
+            self._servo = math.nan
+            return ""
+        if not (math.isfinite(value) and -1.0 <= value <= 1.0):
+            return f"actuator set: value {value:g} outside -1..1"
+        self._servo = value
+        return ""
+
+    def start_calibration(self, kind: str, now_us: int) -> str:
+        if kind not in ("gyro", "level"):
+            return f"calibration {kind!r} not supported"
+        self._cal = _Calibration(kind, now_us)
+        self.events.append((6, f"[cal] calibration started: 2 {kind}"))
+        return ""
+
+    def cancel(self) -> None:
+        """Arming (or a reset) ends every test; a calibration in progress fails."""
+        if self._cal is not None:
+            self.events.append((3, f"[cal] calibration failed: {self._cal.kind} (cancelled)"))
+        self._cal, self._motor, self._servo = None, None, math.nan
+
+    def on_imu(self, s: ImuSample) -> None:
+        c = self._cal
+        if c is None:
+            return
+        if s.time_us - c.started_us > CAL_TIMEOUT_S * 1e6:
+            self.events.append((3, f"[cal] calibration failed: {c.kind} (the vehicle kept moving)"))
+            self._cal = None
+            return
+        c.samples.append(s.gyro_frd)
+        for k in range(3):
+            c.gyro[k] += s.gyro_frd[k]
+            c.accel[k] += s.accel_frd[k]
+        c.n += 1
+        if c.n < CAL_SAMPLES:
+            return
+        mean = [g / c.n for g in c.gyro]
+        if any(max(abs(w[k] - mean[k]) for k in range(3)) > CAL_STILL_RAD_S for w in c.samples):
+            self._cal = _Calibration(c.kind, c.started_us)  # it moved: average again
+            return
+        a = [x / c.n for x in c.accel]
+        roll, pitch = math.atan2(-a[1], -a[2]), math.atan2(a[0], math.hypot(a[1], a[2]))
+        self.result = CalibrationResult(c.kind, (mean[0], mean[1], mean[2]), (roll, pitch))
+        self.events.append((6, f"[cal] calibration done: {c.kind}"))
+        self._cal = None
+
+    def output(self, now_us: int) -> ServiceOutput | None:
+        """The actuator values to send now, or None when nothing is being tested."""
+        m = self._motor
+        if m is not None and now_us >= m[2]:
+            self.events.append((6, f"motor test: motor {m[0] + 1} stopped"))
+            self._motor = m = None
+        if m is None and math.isnan(self._servo):
+            return None
+        rot = [math.nan, math.nan, math.nan]
+        if m is not None:
+            rot[m[0]] = m[1]
+        return ServiceOutput((rot[0], rot[1], rot[2]), 0.0 if math.isnan(self._servo) else self._servo)

@@ -1,0 +1,71 @@
+"""Maintenance commands (pure): reboot and shutdown, calibrations, motor and actuator tests, as PX4 answers them
+(docs/mavlink.md §6). Each returns (MAV_RESULT, reason, action): ``action`` is what the I/O shell must do once the
+ACK is out ("reboot", "shutdown" or "")."""
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import development as m
+
+from autopilot.core.topics import CommandResult, Result
+
+FORCE_MAGIC = 21196  # the force value MAVLink uses for ARM_DISARM; here also param6 of a forced reboot
+
+
+def reboot(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]:
+    """MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: param1 0 nothing, 1 reboot the autopilot (the simulator keeps running),
+    2 shut it down, 3 bootloader (none in SITL); refused while armed unless param6 = 21196."""
+    what = p[0]
+    if what == 0.0 or (math.isnan(what)):
+        return Result.ACCEPTED, "", ""
+    if what not in (1.0, 2.0, 3.0):
+        return Result.DENIED, f"reboot: param1 = {what:g} must be 0, 1 (reboot), 2 (shutdown) or 3", ""
+    if what == 3.0:
+        return Result.UNSUPPORTED, "reboot to bootloader: there is no bootloader in SITL", ""
+    why = v.reboot_refusal(p[5] == FORCE_MAGIC)
+    if why:
+        return Result.DENIED, why, ""
+    return Result.ACCEPTED, "rebooting" if what == 1.0 else "shutting down", "reboot" if what == 1.0 else "shutdown"
+
+
+def calibration(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]:
+    """MAV_CMD_PREFLIGHT_CALIBRATION: param1 1 = gyro, param5 2 = level horizon; the other calibrations this
+    simulated vehicle does not need (its magnetometer, barometer and accelerometer are calibrated by construction,
+    it has no RC, ESCs or airspeed sensor) and are UNSUPPORTED with that reason. All zero: nothing (ACCEPTED)."""
+    vals = [0.0 if math.isnan(x) else x for x in p]
+    if vals[0] == 1.0 and not any(vals[1:]):
+        return v.calibrate("gyro"), "", ""
+    if vals[4] == 2.0 and not any(vals[:4]) and not any(vals[5:]):
+        return v.calibrate("level"), "", ""
+    if not any(vals):
+        return Result.ACCEPTED, "", ""
+    names = ("gyro", "magnetometer", "ground pressure", "RC", "accelerometer", "compass-motor / airspeed",
+             "ESC / barometer")
+    asked = [f"{names[i]} ({vals[i]:g})" for i in range(7) if vals[i]]
+    return Result.UNSUPPORTED, ("calibration not supported: " + ", ".join(asked) +
+                                " (gyro: param1 = 1, level horizon: param5 = 2)"), ""
+
+
+def motor_test(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]:
+    """MAV_CMD_DO_MOTOR_TEST: param1 motor (1-based), param2 throttle type (0 percent, 1 PWM), param3 value,
+    param4 timeout [s]; param5 motor count > 1 (a sequence) is not supported."""
+    motor, kind, value, timeout, count = p[0], p[1], p[2], p[3], p[4]
+    if not all(math.isfinite(x) for x in (motor, kind, value, timeout)):
+        return Result.DENIED, "motor test: motor, throttle type, value and timeout must be numbers", ""
+    if math.isfinite(count) and count > 1:
+        return Result.UNSUPPORTED, "motor test: sequences (param5 > 1) not supported: test one motor at a time", ""
+    if kind == m.MOTOR_TEST_THROTTLE_PERCENT:
+        frac = value / 100.0
+    elif kind == m.MOTOR_TEST_THROTTLE_PWM:
+        frac = (value - 1000.0) / 1000.0
+    else:
+        return Result.UNSUPPORTED, f"motor test: throttle type {kind:g} not supported (0 percent, 1 PWM)", ""
+    return v.motor_test(int(motor), frac, timeout), "", ""
+
+
+def set_actuator(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]:
+    """MAV_CMD_DO_SET_ACTUATOR: param1 = actuator set 1 = the tail servo (−1..1, NaN no change); the other sets
+    drive nothing on this vehicle and must be NaN or 0."""
+    if any(math.isfinite(x) and x != 0.0 for x in p[1:6]):
+        return Result.UNSUPPORTED, "actuator set: only set 1 (the tail servo) exists on this vehicle", ""
+    return v.set_actuator(p[0]), "", ""

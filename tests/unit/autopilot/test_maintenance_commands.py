@@ -1,0 +1,119 @@
+"""Reboot, calibrations, motor and actuator tests through the command protocol, on the in-process vehicle (GIVEN /
+WHEN / THEN)."""
+from __future__ import annotations
+
+import math
+
+import pytest
+from pymavlink.dialects.v20 import common as m
+
+from autopilot.mavlink.commands import Command, CommandHandler
+from autopilot.mavlink.telemetry import StreamScheduler
+from trirotor_sitl.inprocess import InProcessSitl
+
+NAN = math.nan
+
+
+def cmd(c: int, *p: float) -> Command:
+    return Command(c, tuple(p) + (NAN,) * (7 - len(p)), (245, 190))
+
+
+@pytest.fixture
+def ground():
+    s = InProcessSitl(seed=4)
+    assert s.run_until(lambda s: s.vehicle.time_us > 0 and not s.vehicle.prearm_failures(), 30.0)
+    return s, CommandHandler(s.vehicle, StreamScheduler())
+
+
+def texts(out) -> list[str]:
+    return [e.text for e in out.events]
+
+
+def test_reboot_is_refused_while_armed_unless_forced(ground):
+    s, h = ground
+    out = h.handle(cmd(m.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1), 0.0)
+    assert out.result == m.MAV_RESULT_ACCEPTED and out.action == "reboot"  # disarmed: fine
+    assert h.handle(cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 1.0), 5.0).result == m.MAV_RESULT_ACCEPTED
+    out = h.handle(cmd(m.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1, 0, 0, 0, 0, 0), 10.0)
+    assert out.result == m.MAV_RESULT_DENIED and out.action == "" and "armed" in out.reason
+    out = h.handle(cmd(m.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1, 0, 0, 0, 0, 21196), 20.0)
+    assert out.result == m.MAV_RESULT_ACCEPTED and out.action == "reboot"
+    assert h.handle(cmd(m.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 3), 30.0).result == m.MAV_RESULT_UNSUPPORTED
+    assert h.handle(cmd(m.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 7), 40.0).result == m.MAV_RESULT_DENIED
+
+
+def test_gyro_calibration_sets_the_bias_from_a_still_second(ground):
+    # GIVEN a vehicle still on the ground
+    s, h = ground
+    v = s.vehicle
+    # WHEN a gyro calibration is asked
+    out = h.handle(cmd(m.MAV_CMD_PREFLIGHT_CALIBRATION, 1, 0, 0, 0, 0, 0, 0), 0.0)
+    assert out.result == m.MAV_RESULT_ACCEPTED and any("[cal] calibration started: 2 gyro" in t for t in texts(out))
+    # THEN arming waits for it, and after a second of samples it is done and the bias is the true gyro bias
+    assert "calibration in progress" in v.arm(False).reason
+    s.run(1.5)
+    assert any("[cal] calibration done: gyro" in e.text for e in s.events)
+    # (250 samples of 0.014 rad/s white noise average to 0.001 rad/s; the simulated turn-on bias is ~0.009 rad/s)
+    est_b = v.snapshot().estimate.gyro_bias_frd
+    true_b = s.core.imu.gyro_bias_frd
+    assert max(abs(a - b) for a, b in zip(est_b, true_b)) < 0.003, (est_b, true_b)
+    assert any("[cal] gyro bias" in e.text for e in s.events)
+
+
+def test_level_calibration_stores_board_offsets_near_zero_on_a_level_vehicle(ground):
+    s, h = ground
+    out = h.handle(cmd(m.MAV_CMD_PREFLIGHT_CALIBRATION, 0, 0, 0, 0, 2, 0, 0), 0.0)
+    assert out.result == m.MAV_RESULT_ACCEPTED
+    s.run(1.5)
+    assert any("[cal] calibration done: level" in e.text for e in s.events)
+    p = s.vehicle.params
+    assert abs(p["SENS_BOARD_X_OFF"]) < 0.5 and abs(p["SENS_BOARD_Y_OFF"]) < 0.5  # [deg] sitting level
+
+
+def test_the_other_calibrations_are_unsupported_with_a_reason(ground):
+    _, h = ground
+    out = h.handle(cmd(m.MAV_CMD_PREFLIGHT_CALIBRATION, 0, 1, 0, 0, 0, 0, 0), 0.0)
+    assert out.result == m.MAV_RESULT_UNSUPPORTED and "magnetometer" in out.reason and "param1 = 1" in out.reason
+
+
+def test_motor_test_spins_one_rotor_for_its_timeout_then_stops(ground):
+    # GIVEN a disarmed vehicle WHEN motor 2 is tested at 20 % for 0.5 s
+    s, h = ground
+    out = h.handle(cmd(m.MAV_CMD_DO_MOTOR_TEST, 2, 0, 20, 0.5, 0, 0), 0.0)
+    assert out.result == m.MAV_RESULT_ACCEPTED
+    s.run(0.25)
+    r = s.step()
+    # THEN only rotor 2 is commanded (0.2 of its range) while the vehicle stays disarmed, and it stops after 0.5 s
+    assert r.actuators.rotor_speed_cmd[1] == pytest.approx(0.2 * s.vehicle.model.omega_max)
+    assert r.actuators.rotor_speed_cmd[0] == 0.0 and r.actuators.rotor_speed_cmd[2] == 0.0
+    assert not s.vehicle.snapshot().armed
+    s.run(0.5)
+    assert s.step().actuators.rotor_speed_cmd == (0.0, 0.0, 0.0)
+    assert any("motor test: motor 2 stopped" in e.text for e in s.events)
+
+
+@pytest.mark.parametrize("params,result,needle", [
+    ((4, 0, 20, 1), m.MAV_RESULT_DENIED, "does not exist"),
+    ((1, 0, 80, 1), m.MAV_RESULT_DENIED, "outside"),
+    ((1, 0, 20, 1, 3), m.MAV_RESULT_UNSUPPORTED, "one motor at a time"),
+    ((1, 2, 20, 1), m.MAV_RESULT_UNSUPPORTED, "throttle type"),
+    ((1, 0, NAN, 1), m.MAV_RESULT_DENIED, "numbers"),
+])
+def test_bad_motor_tests_are_refused(ground, params, result, needle):
+    _, h = ground
+    out = h.handle(cmd(m.MAV_CMD_DO_MOTOR_TEST, *params), 0.0)
+    assert out.result == result and needle in out.reason, out
+
+
+def test_servo_test_holds_the_tail_servo_and_is_refused_when_armed(ground):
+    s, h = ground
+    assert h.handle(cmd(m.MAV_CMD_DO_SET_ACTUATOR, 0.5, NAN, NAN, NAN, NAN, NAN, 0), 0.0).result == 0
+    r = s.step()
+    assert r.actuators.tilt_cmd == pytest.approx(0.5 * s.vehicle.model.tilt_max)
+    assert h.handle(cmd(m.MAV_CMD_DO_SET_ACTUATOR, 1.5), 1.0).result == m.MAV_RESULT_DENIED
+    assert h.handle(cmd(m.MAV_CMD_DO_SET_ACTUATOR, NAN, 0.3), 2.0).result == m.MAV_RESULT_UNSUPPORTED
+    h.handle(cmd(m.MAV_CMD_DO_SET_ACTUATOR, NAN), 3.0)  # released
+    assert s.step().actuators.armed is False
+    assert s.vehicle.arm(False).result == 0
+    out = h.handle(cmd(m.MAV_CMD_DO_SET_ACTUATOR, 0.2), 4.0)
+    assert out.result == m.MAV_RESULT_TEMPORARILY_REJECTED and "armed" in out.reason
