@@ -176,6 +176,15 @@ def wind_cov(v: VehicleSnapshot):
     return m.MAVLink_wind_cov_message(_usec(v), w[0], w[1], w[2], NAN, NAN, _alt_amsl(v), NAN, NAN)
 
 
+def gps_global_origin(v: VehicleSnapshot):
+    """GPS_GLOBAL_ORIGIN: where the local NED frame's origin is (degE7, mm AMSL), once the estimator has one."""
+    e = v.estimate
+    if e is None or not math.isfinite(e.origin_lat_deg + e.origin_lon_deg + e.origin_alt_m):
+        return None
+    return m.MAVLink_gps_global_origin_message(round(e.origin_lat_deg * 1e7), round(e.origin_lon_deg * 1e7),
+                                               round(e.origin_alt_m * 1000), _usec(v))
+
+
 def rc_channels(v: VehicleSnapshot):
     return rc_channels_of(v.manual, _boot_ms(v)) if v.manual is not None else None
 
@@ -209,4 +218,5 @@ BUILDERS = {
     m.MAVLINK_MSG_ID_WIND_COV: wind_cov,
     m.MAVLINK_MSG_ID_RC_CHANNELS: rc_channels,
     m.MAVLINK_MSG_ID_TIMESYNC: timesync_request,
+    m.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: gps_global_origin,
 }
