@@ -48,6 +48,10 @@ from autopilot.mavlink.signing import SignatureVerifier
 from autopilot.mavlink.statustext import StatusTextEncoder
 from autopilot.mavlink.streams_nav import MissionReporter
 from autopilot.paramfile import ParamFile
+from autopilot.ftpfs import RootedFileStore
+from autopilot.logstore import DirectoryLogStore
+from autopilot.mavlink.ftp import FtpServer
+from autopilot.mavlink.log_transfer import LogTransfer
 from autopilot.planfile import PlanFile
 from autopilot.parameters import all_params
 from autopilot.vehicle import Vehicle
@@ -61,6 +65,8 @@ MISSION_IDS = frozenset({M.MAVLINK_MSG_ID_MISSION_COUNT, M.MAVLINK_MSG_ID_MISSIO
                          M.MAVLINK_MSG_ID_MISSION_REQUEST_INT, M.MAVLINK_MSG_ID_MISSION_REQUEST,
                          M.MAVLINK_MSG_ID_MISSION_REQUEST_LIST, M.MAVLINK_MSG_ID_MISSION_ACK,
                          M.MAVLINK_MSG_ID_MISSION_CLEAR_ALL, M.MAVLINK_MSG_ID_MISSION_SET_CURRENT})
+LOG_IDS = frozenset({M.MAVLINK_MSG_ID_LOG_REQUEST_LIST, M.MAVLINK_MSG_ID_LOG_REQUEST_DATA, M.MAVLINK_MSG_ID_LOG_ERASE,
+                     M.MAVLINK_MSG_ID_LOG_REQUEST_END})
 DEFAULT_DT_S = 0.004  # [s] the first cycle's step (one 250 Hz period)
 FORWARD_TIMEOUT_S = 1.0  # [s] wall time the simulator has to answer a forwarded INJECT_FAILURE
 
@@ -82,6 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--auto-takeoff", type=float, default=0.0, help="arm and take off to this altitude [m] once healthy")
     p.add_argument("--auto-land-after", type=float, default=0.0, help="land this many seconds after the takeoff")
     p.add_argument("--log-dir", default="", help="write flight.csv here")
+    p.add_argument("--data-dir", default="", help="the vehicle's data folder: flight logs (log/, PX4's layout, served "
+                   "by LOG_REQUEST_*), and the root MAVLink FTP serves; default: the --params-file folder")
     p.add_argument("--stats-file", default="", help="write loop statistics as JSON here at exit")
     p.add_argument("--signing-key-file", default="",
                    help="file with a 32-byte MAVLink 2 signing key as 64 hex digits: GCS links then require signed "
@@ -155,6 +163,15 @@ class Autopilot:
             if why:
                 log.warning("stored %s plan not applied: %s", ("mission", "fence", "rally")[plan.mission_type], why)
         self.param_proto = ParamProtocol(self.params, self.vehicle.check_param)
+        data_dir = args.data_dir or (str(Path(args.params_file).parent) if args.params_file else "")
+        self.data_dir = Path(data_dir) if data_dir else None
+        if self.data_dir is not None:
+            (self.data_dir / "log").mkdir(parents=True, exist_ok=True)
+            files = RootedFileStore(self.data_dir, writable=None, logs="log")
+            logs = DirectoryLogStore(self.data_dir / "log")
+            for link in self.gcs:  # one FTP server and one log server per link, as PX4 has per MAVLink instance
+                link.ftp = FtpServer(files, target=(sysid, compid))
+                link.logs = LogTransfer(logs, target=(sysid, compid))
         self.texts = StatusTextEncoder()
         self.decoder = HilDecoder()
         self.peer = PeerLock()
@@ -369,6 +386,12 @@ class Autopilot:
             self._mission_events()
         elif mid == M.MAVLINK_MSG_ID_MANUAL_CONTROL:
             self._manual(link, msg)
+        elif mid == M.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL and link.ftp is not None:
+            for out in link.ftp.handle(msg, time.monotonic()):
+                link.send(out)
+        elif mid in LOG_IDS and link.logs is not None:
+            for out in link.logs.handle(msg, time.monotonic()):
+                link.send(out)
         elif mid == M.MAVLINK_MSG_ID_FOLLOW_TARGET:
             v = tuple(msg.vel) if msg.est_capabilities & 2 else (0.0, 0.0, 0.0)
             self.vehicle.follow_target(msg.lat * 1e-7, msg.lon * 1e-7, msg.alt, v)
@@ -474,7 +497,13 @@ class Autopilot:
                     link.send(msg)
 
     def service_gcs(self) -> None:
-        """Telemetry due now and queued parameter values."""
+        """Telemetry due now, queued parameter values, and the FTP and log transfers' next packets."""
+        t = time.monotonic()
+        for link in self.gcs:
+            for server in (link.ftp, link.logs):
+                if server is not None:
+                    for out in server.tick(t):
+                        link.send(out)
         for msg in self.param_proto.pending(20):
             for link in self.gcs:
                 link.send(msg)

@@ -26,6 +26,8 @@ class GcsLink:
         self.url = url
         self.profile = profile
         self.scheduler = StreamScheduler(profile)  # this link's stream rates (PX4: per MAVLink instance)
+        self.ftp = None  # this link's MAVLink FTP server (mavlink/ftp.py), when the vehicle has a data folder
+        self.logs = None  # this link's log-download server (mavlink/log_transfer.py)
         self.transport = open_transport(url)
         self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.counts: Counter[str] = Counter()
