@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import math
 import time
 
 from mavsdk.asyncio.plugins.action import ActionAsync

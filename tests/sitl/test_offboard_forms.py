@@ -9,7 +9,6 @@ within 10 % (the issue's figure), the bank within 2° once settled (ω_n = 6 rad
 from __future__ import annotations
 
 import asyncio
-import math
 
 import numpy as np
 import pytest
