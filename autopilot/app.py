@@ -52,6 +52,7 @@ from autopilot.ftpfs import RootedFileStore
 from autopilot.logstore import DirectoryLogStore
 from autopilot.mavlink.ftp import FtpServer
 from autopilot.mavlink.log_transfer import LogTransfer
+from autopilot.ulog_recorder import FlightRecorder, params_for_log
 from autopilot.planfile import PlanFile
 from autopilot.parameters import all_params
 from autopilot.vehicle import Vehicle
@@ -172,6 +173,11 @@ class Autopilot:
             for link in self.gcs:  # one FTP server and one log server per link, as PX4 has per MAVLink instance
                 link.ftp = FtpServer(files, target=(sysid, compid))
                 link.logs = LogTransfer(logs, target=(sysid, compid))
+        self.recorder: FlightRecorder | None = None
+        if self.data_dir is not None and int(self.params["SDLOG_MODE"]) >= 0:
+            self.recorder = FlightRecorder(self.data_dir / "log", params_for_log(self.params),
+                                           mode=int(self.params["SDLOG_MODE"]), airframe=self.model.name)
+            self.params.on_change(lambda n, val: self.recorder.on_param(n, val, max(self.vehicle.time_us, 0)))
         self.texts = StatusTextEncoder()
         self.decoder = HilDecoder()
         self.peer = PeerLock()
@@ -338,6 +344,8 @@ class Autopilot:
         self._n += 1
         if self.log is not None and self._n % 5 == 0:
             self.log.write(v.snapshot(), r.actuators)
+        if self.recorder is not None:
+            self.recorder.on_step(v.snapshot, imu, changed=r.heartbeat_due)
         if r.events or r.heartbeat_due:
             self.publish(r.events, r.heartbeat_due)
 
@@ -488,6 +496,8 @@ class Autopilot:
                     link.send(st)
             if self.log is not None:
                 self.log.event(ev.time_us, ev.text)
+            if self.recorder is not None:
+                self.recorder.on_event(ev.time_us, ev.severity, ev.text)
             log.info("statustext: %s", ev.text)
         if heartbeat_due:
             snap = self.vehicle.snapshot()
@@ -516,6 +526,9 @@ class Autopilot:
         if now - self._tick_s >= 1.0:
             self._tick_s = now
             extra += self.reporter.tick()
+            why = self.recorder.pop_error() if self.recorder is not None else None
+            if why:  # a full disk: logging stops, the flight goes on, and people are told
+                self.publish((Event(max(self.vehicle.time_us, 0), Severity.CRITICAL, f"flight log stopped: {why}"),))
         for msg in extra:
             for link in self.gcs:
                 link.send(msg)
@@ -532,6 +545,8 @@ class Autopilot:
     def close(self) -> None:
         if self.param_file is not None:
             self.param_file.close()
+        if self.recorder is not None:
+            self.recorder.close()
         if self.log is not None:
             self.log.close()
         if self.args.stats_file:

@@ -11,6 +11,7 @@ from autopilot.control import registry
 from autopilot.core.params import ParamDef
 from autopilot.estimation.battery import PARAMS as BATTERY_PARAMS
 from autopilot.mavlink.identity import PARAMS as LINK_PARAMS
+from autopilot.ulog_topics import PARAMS as LOG_PARAMS
 from autopilot.navigation import params as nav_params
 
 GROUPS = (("Attitude controller selection", "autopilot/control/registry.py", registry.PARAMS),
@@ -21,7 +22,8 @@ GROUPS = (("Attitude controller selection", "autopilot/control/registry.py", reg
           ("Failsafes", "autopilot/commander/failsafe.py", FAILSAFE_PARAMS),
           ("Battery estimator", "autopilot/estimation/battery.py", BATTERY_PARAMS),
           ("Sensor board mounting (level calibration)", "autopilot/commander/service.py", SERVICE_PARAMS),
-          ("MAVLink identity", "autopilot/mavlink/identity.py", LINK_PARAMS))
+          ("MAVLink identity", "autopilot/mavlink/identity.py", LINK_PARAMS),
+          ("Flight log", "autopilot/ulog_topics.py", LOG_PARAMS))
 
 
 def all_params() -> list[ParamDef]:

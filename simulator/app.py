@@ -135,7 +135,9 @@ class Simulation:
         # real time: answers that came after their step was over (a deadline miss), with their latency [µs]
         self._recent_sent_ns: dict[int, int] = {}  # t_us -> send time [ns, CLOCK_REALTIME] of the last 8 samples
         self.late_answer_us: list[float] = []
-        self.truth_log = TruthLog(Path(args.log_dir) / "truth.csv") if args.log_dir else None
+        self.truth_log = TruthLog(Path(args.log_dir) / "truth.csv", Path(args.log_dir) / "truth.ulg",
+                                  self.core.home, {"airframe": args.airframe, "seed": str(args.seed)}) \
+            if args.log_dir else None
 
     def _lost(self) -> bool:
         p = max(self.args.hil_loss, self.core.link_loss)
@@ -265,7 +267,7 @@ class Simulation:
                 if not self._lost():
                     out.append(msg)
                 if self.truth_log is not None:
-                    self.truth_log.write(truth, self.armed)
+                    self.truth_log.write(truth, self.armed, core.disturbance_torque(), core.plant.wind_ned)
             if k % self.battery_every == 0:
                 msg = encode_battery(core.battery, self.writer)
                 if not self._lost():

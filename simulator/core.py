@@ -16,9 +16,9 @@ import numpy as np
 from simulator.airframe import Airframe, table1
 from simulator.battery import Battery, BatteryConfig
 from simulator.dynamics import PHYSICS_DT_US, Trirotor, TruthState
-from simulator.environment import Environment, WindField, magnetic_field_ned_gauss
+from simulator.environment import Environment, WindField, disturbance_torque_frd, magnetic_field_ned_gauss
 from simulator.faults import FaultState
-from simulator.rotation import Quat, Vec3, quat_from_euler
+from simulator.rotation import Quat, Vec3, quat_from_euler, rotation_vector_between
 from simulator.sensors import (BaroNoise, Barometer, BaroSample, Gps, GpsNoise, GpsSample, Imu, ImuNoise,
                                ImuSample, Magnetometer, MagNoise, MagSample)
 from simulator.trim import HoverTrim, hover_trim
@@ -86,6 +86,7 @@ class SimCore:
         self.command: Command = (0.0, 0.0, 0.0, 0.0)
         self._last_imu_us = 0
         self._mean_accel_ned: Vec3 | None = None  # [m/s²] over the last advance() interval
+        self._mean_omega_frd: Vec3 | None = None  # [rad/s] mean body rate over it (the delta angle / dt)
         self._last_imu: ImuSample | None = None
         self._mag_period_us = round(1e6 / sc.mag_rate_hz)
         self._baro_period_us = round(1e6 / sc.baro_rate_hz)
@@ -163,6 +164,7 @@ class SimCore:
         b.extra_resistance_ohm, b.drain_factor = (0.5, 20.0) if f.battery_degraded else (0.0, 1.0)
         self.command = cmd
         v0 = (plant.x[3], plant.x[4], plant.x[5])
+        q0 = (plant.x[6], plant.x[7], plant.x[8], plant.x[9])
         h_us = self.physics_dt_us
         remaining = dt_us
         # gusts (correlation time ~seconds) are updated once per call, not per RK4 step: same statistics, less cost
@@ -177,6 +179,8 @@ class SimCore:
         if dt_us > 0:  # mean kinematic acceleration over the interval (captures ground-contact impulses)
             inv = 1e6 / dt_us
             self._mean_accel_ned = ((x[3] - v0[0]) * inv, (x[4] - v0[1]) * inv, (x[5] - v0[2]) * inv)
+            th = rotation_vector_between(q0, (x[6], x[7], x[8], x[9]))
+            self._mean_omega_frd = (th[0] * inv, th[1] * inv, th[2] * inv)
         kt = self.airframe.k_thrust
         self.battery.update((kt * x[13] * abs(x[13]), kt * x[14] * abs(x[14]), kt * x[15] * abs(x[15])), dt_us * 1e-6)
 
@@ -192,7 +196,8 @@ class SimCore:
         pos, vel = (x[0], x[1], x[2]), (x[3], x[4], x[5])
         dt_imu = max(t_us - self._last_imu_us, 1) * 1e-6
         self._last_imu_us = t_us
-        imu = self.imu.measure(t_us, self._imu_specific_force(q), omega, dt_imu)
+        w_mean = self._mean_omega_frd if self._mean_omega_frd is not None else omega
+        imu = self.imu.measure(t_us, self._imu_specific_force(q), w_mean, dt_imu)
         mag = baro = None
         if t_us >= self._next_mag_us:
             mag = self.mag.measure(t_us, q, max(t_us - self._last_mag_us, 1) * 1e-6)
@@ -232,6 +237,11 @@ class SimCore:
         return ((1 - 2 * (qy * qy + qz * qz)) * an + 2 * (qx * qy + qw * qz) * ae + 2 * (qx * qz - qw * qy) * ad,
                 2 * (qx * qy - qw * qz) * an + (1 - 2 * (qx * qx + qz * qz)) * ae + 2 * (qy * qz + qw * qx) * ad,
                 2 * (qx * qz + qw * qy) * an + 2 * (qy * qz - qw * qx) * ae + (1 - 2 * (qx * qx + qy * qy)) * ad)
+
+    def disturbance_torque(self) -> Vec3:
+        """[N m, FRD] the paper's disturbance torque acting now (zero when off): for the truth log only."""
+        a = self.airframe
+        return disturbance_torque_frd(self.env.disturbance, self.time_us * 1e-6, (a.ixx, a.iyy, a.izz))
 
     def truth(self) -> TruthState:
         """The true state now. For logs, tests and HIL_STATE_QUATERNION only."""

@@ -97,3 +97,17 @@ def rotate_transposed(r: Mat3, v: Vec3) -> Vec3:
         r[0][1] * v[0] + r[1][1] * v[1] + r[2][1] * v[2],
         r[0][2] * v[0] + r[1][2] * v[1] + r[2][2] * v[2],
     )
+
+
+def rotation_vector_between(q0: Quat, q1: Quat) -> Vec3:
+    """The body-frame rotation vector [rad] taking attitude q0 to q1 (q1 = q0 ⊗ exp(θ/2)): what an ideal
+    gyro's delta angle integrates to between two samples."""
+    w0, x0, y0, z0 = q0
+    dw, dx, dy, dz = quat_multiply((w0, -x0, -y0, -z0), q1)
+    if dw < 0.0:  # the short way round
+        dw, dx, dy, dz = -dw, -dx, -dy, -dz
+    s = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if s < 1e-12:
+        return (2.0 * dx, 2.0 * dy, 2.0 * dz)
+    k = 2.0 * math.atan2(s, dw) / s
+    return (dx * k, dy * k, dz * k)

@@ -10,7 +10,8 @@ PARAMS = [
     ParamDef("COM_DISARM_LAND", 2.0, 0.0, 20.0, "s", "Auto-disarm delay after touchdown"),
     ParamDef("COM_DISARM_PRFLT", 10.0, 1.0, 60.0, "s", "Auto-disarm if armed and no takeoff within this"),
     ParamDef("LNDMC_TRIG_TIME", 1.0, 0.1, 5.0, "s", "Land detector: low and slow for this long"),
-    ParamDef("LNDMC_Z_VEL_MAX", 0.15, 0.05, 1.0, "m/s", "Land detector: vertical speed limit"),
+    ParamDef("LNDMC_Z_VEL_MAX", 0.25, 0.05, 1.0, "m/s", "Land detector: vertical speed limit (PX4 default; the "
+             "estimate after a touchdown keeps ~0.1-0.15 m/s for a second: the impact clips the accelerometer)"),
     ParamDef("COM_ARM_BAT_MIN", 0.2, 0.0, 0.9, "", "Battery remaining below which arming is refused"),
     ParamDef("COM_ARM_WO_GPS", 0, 0, 1, "", "Allow arming without a GPS fix (1) or not (0)", INT32),
     ParamDef("COM_OF_LOSS_T", 1.0, 0.2, 60.0, "s", "Offboard setpoint stream loss time"),

@@ -71,7 +71,7 @@ class EstimatorCore:
     """The shared state of the fusion models (see the module docstring); ``params`` validated by the caller."""
 
     __slots__ = ("params", "att", "pos", "rejected", "resets", "still", "gps_vel_us", "gps_tilt_err_ned",
-                 "height_ref_m", "sf_hist", "_sf_sum")
+                 "height_ref_m", "sf_hist", "_sf_sum", "clip_us")
 
     def __init__(self, params: EstimatorParams) -> None:
         p = params
@@ -95,6 +95,7 @@ class EstimatorCore:
         self.height_ref_m: float | None = None  # [m] AMSL (ISA) barometric height of local z = 0
         self.sf_hist: deque[tuple[int, float, float, float]] = deque()  # (t [µs], ∫R̂f dt [m/s, NED])
         self._sf_sum = [0.0, 0.0, 0.0]
+        self.clip_us: int | None = None  # [µs] the last accelerometer sample at its range (a touchdown, a crash)
 
     def add_specific_force(self, t_us: int, sf_ned: Vec3, dt_s: float) -> None:
         """Integrate the measured specific force R̂ f [m/s², NED] of the IMU step ending at t_us [µs]."""

@@ -31,6 +31,9 @@ from autopilot.estimation.health import fresh
 from autopilot.core.geo import FlatEarth
 
 
+CLIP_GUARD_US = 200_000  # [µs] how far before an interval a clipped sample still spoils it (the low-pass)
+
+
 class GpsFusion:
     """The GPS model: sets the origin, then corrects the core's horizontal position and velocity and its vertical
     velocity, and feeds the core's GPS-derived acceleration.
@@ -193,7 +196,13 @@ class GpsFusion:
             self._sf_lp = None
             core.gps_tilt_err_ned = None
             return
-        imu = core.mean_specific_force_ned(prev[0] - self._delay_us, t - self._delay_us)
+        t0, t1 = prev[0] - self._delay_us, t - self._delay_us
+        if core.clip_us is not None and core.clip_us >= t0 - CLIP_GUARD_US:  # a clipped accelerometer (an impact)
+            self._sf_lp = None  # in or near this interval: its integral is wrong; restart the comparison
+            core.gps_tilt_err_ned = None
+            core.rejected["accel_clip"] += 1
+            return
+        imu = core.mean_specific_force_ned(t0, t1)
         if imu is None:
             return
         lim, g = 2.0 * p.gravity, p.gravity
@@ -213,5 +222,8 @@ class GpsFusion:
             core.gps_tilt_err_ned = None
             return
         s = 1.0 / (ni * ng)
-        core.gps_tilt_err_ned = ((fi[1] * fg[2] - fi[2] * fg[1]) * s, (fi[2] * fg[0] - fi[0] * fg[2]) * s,
-                                 (fi[0] * fg[1] - fi[1] * fg[0]) * s)
+        e = ((fi[1] * fg[2] - fi[2] * fg[1]) * s, (fi[2] * fg[0] - fi[0] * fg[2]) * s,
+             (fi[0] * fg[1] - fi[1] * fg[0]) * s)
+        n = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+        k = min(1.0, p.tilt_err_max_rad / n) if n > 0.0 else 1.0
+        core.gps_tilt_err_ned = (e[0] * k, e[1] * k, e[2] * k)

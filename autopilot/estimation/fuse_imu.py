@@ -141,6 +141,9 @@ class ImuFusion:
         rf = rotate_frd_to_ned(att.q, a)
         core.pos.propagate(t, rf[0], rf[1], rf[2] + g, dt)
         core.add_specific_force(t, rf, dt)
+        lim = p.accel_clip_m_s2
+        if abs(a[0]) >= lim or abs(a[1]) >= lim or abs(a[2]) >= lim:  # the integral of this interval is wrong
+            core.clip_us = t
         b = att.bias
         ox, oy, oz = w[0] - b[0], w[1] - b[1], w[2] - b[2]
         self.omega_frd = (ox, oy, oz)

@@ -11,10 +11,10 @@ from dataclasses import dataclass
 
 # Keys of Estimator.rejected: "<sensor>_time" non-increasing time, "<sensor>_nan" non-finite values, "imu_gap" an
 # IMU gap longer than imu_timeout_us (integrated over the timeout only), "accel_gate" an accelerometer correction
-# skipped (|f| too far from g), "mag_norm" a field whose norm left the tolerance, "mag_heading" a field too close to
+# skipped (|f| too far from g), "accel_clip" a GPS-aided tilt comparison skipped (a clipped accelerometer), "mag_norm" a field whose norm left the tolerance, "mag_heading" a field too close to
 # vertical, "gps_fix" a fix of insufficient quality, "*_gate" an innovation outside its gate.
-REJECT_REASONS = ("imu_time", "imu_nan", "imu_gap", "accel_gate", "mag_time", "mag_nan", "mag_norm", "mag_heading",
-                  "baro_time", "baro_nan", "baro_gate", "gps_time", "gps_nan", "gps_fix", "gps_pos_gate",
+REJECT_REASONS = ("imu_time", "imu_nan", "imu_gap", "accel_gate", "accel_clip", "mag_time", "mag_nan", "mag_norm",
+                  "mag_heading", "baro_time", "baro_nan", "baro_gate", "gps_time", "gps_nan", "gps_fix", "gps_pos_gate",
                   "gps_vel_gate", "gps_vd_gate")
 RESET_REASONS = ("gps_origin", "gps_pos", "gps_vel", "baro_init", "baro")
 
@@ -32,6 +32,8 @@ class EstimatorParams:
     ki_mag: float = 0.05  # [rad/s² per rad] bias integral gain on the heading error
     gyro_bias_limit: float = 0.1  # [rad/s] clamp of each bias component
     accel_gate: float = 0.2  # [-] accelerometer correction only when | |f| − g | ≤ accel_gate · g
+    accel_clip_m_s2: float = 15.5 * 9.80665  # [m/s²] a sample with an axis beyond this is clipped (±16 g sensor)
+    tilt_err_max_rad: float = 0.1  # [rad] bound on one GPS-aided tilt error (a bad interval cannot kick far)
     align_s: float = 10.0  # [s] after initialisation both loops use the alignment gains below (vehicle still)
     #                        unless it ends earlier because the vehicle moves (any of the three limits below)
     align_max_rate: float = 0.2  # [rad/s] |ω − b| (gyro noise is ~0.014 rad/s per sample)
@@ -90,7 +92,7 @@ class EstimatorParams:
                 continue
             if not math.isfinite(v):
                 raise ValueError(f"estimator params: {f.name} = {v} must be finite")
-        positive = ("gravity", "kp_acc", "kp_mag", "gyro_bias_limit", "align_max_rate", "align_max_accel",
+        positive = ("gravity", "kp_acc", "accel_clip_m_s2", "tilt_err_max_rad", "kp_mag", "gyro_bias_limit", "align_max_rate", "align_max_accel",
                     "align_max_vz", "accel_gate", "align_kp", "att_init_samples", "accel_comp_tau_s", "tau_xy",
                     "tau_z", "history_s", "history_len", "max_fusion_dt_s",
                     "gps_min_sigma_m", "gps_vel_sigma_mps", "baro_sigma_m", "baro_init_samples",

@@ -19,14 +19,15 @@ FORBIDDEN_IMPORTS = {
     "autopilot": {"simulator", "trirotor_sitl", "ground"},
     "simulator": {"autopilot", "trirotor_sitl", "ground"},
     "mavwire": {"autopilot", "simulator", "trirotor_sitl", "ground"},
+    "ulogio": {"autopilot", "simulator", "trirotor_sitl", "ground"},
 }
 # the thin I/O shells: the only modules of the three packages allowed to touch sockets, clocks, files, processes
 IO_SHELLS = {
     "autopilot/__main__.py", "autopilot/app.py", "autopilot/flightlog.py", "autopilot/paramfile.py",
-    "autopilot/planfile.py",
-    "autopilot/mavlink/gcs.py",
+    "autopilot/planfile.py", "autopilot/ftpfs.py", "autopilot/logstore.py",
+    "autopilot/mavlink/gcs.py", "autopilot/ulog_recorder.py",
     "simulator/__main__.py", "simulator/app.py", "simulator/link.py", "simulator/truthlog.py",
-    "mavwire/transport.py",
+    "mavwire/transport.py", "ulogio/writer.py",
 }
 IMPURE_MODULES = {"socket", "select", "selectors", "time", "datetime", "os", "subprocess", "threading",
                   "multiprocessing", "termios", "tty", "signal", "asyncio", "shutil", "tempfile"}

@@ -55,9 +55,24 @@ def test_noise_free_sensors_read_the_truth_at_hover():
     # WHEN one step is taken
     frame = core.step(core.command, 4000)
     truth = core.truth()
-    # THEN the IMU reads the ideal specific force (interval mean = instantaneous value at an equilibrium) and rate
+    # THEN the IMU reads the ideal specific force and rate (interval means = instantaneous values at an equilibrium)
     assert frame.imu.accel_frd == pytest.approx(truth.specific_force_frd, abs=1e-9)
-    assert frame.imu.gyro_frd == truth.omega_frd
+    assert frame.imu.gyro_frd == pytest.approx(truth.omega_frd, abs=1e-12)
+
+
+def test_gyro_sees_the_levelling_at_a_touchdown():
+    # GIVEN ideal sensors and a vehicle descending at 0.5 m/s rolled 7° (as this airframe hovers), rotors off
+    import math
+    from simulator.rotation import quat_from_euler
+    core = SimCore(sensors=SensorConfig.noise_free(), seed=0)
+    core.reset_state((0, 0, -0.01), (0, 0, 0.5), quat_from_euler(math.radians(-7.0), 0.0, 0.0), (0, 0, 0), (0, 0, 0),
+                     0.0)
+    # WHEN it lands (the ground levels it on its legs)
+    frames = [core.step((0, 0, 0, 0), 4000) for _ in range(10)]
+    # THEN the gyro's integral over the samples is the +7° of roll the levelling turned (a delta angle, not a jump
+    # the gyro never saw)
+    rolled = sum(f.imu.gyro_frd[0] * 0.004 for f in frames)
+    assert core.truth().on_ground and rolled == pytest.approx(math.radians(7.0), abs=1e-3)
 
 
 def test_accelerometer_sees_the_touchdown_impulse():
