@@ -1,5 +1,8 @@
-"""The autopilot's flight log (I/O): estimate, setpoints, outputs and mode as CSV rows, line-buffered so a crash
-or a kill loses at most the row being written. Rows are built from the vehicle's snapshot only."""
+"""The autopilot's CSV flight log (I/O): estimate, setpoints, outputs and mode as CSV rows, line-buffered so a
+crash or a kill loses at most the row being written. Rows are built from the vehicle's snapshot only. An existing
+file is appended to (a reboot continues the run's log, it never truncates it). The ULog flight log
+(``autopilot/ulog_recorder.py``) is the one the drone ecosystem reads; this CSV serves this project's tests and
+scripts."""
 from __future__ import annotations
 
 import math
@@ -16,8 +19,10 @@ NAN3 = (math.nan,) * 3
 class FlightLog:
     def __init__(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
-        self._f = open(path, "w", buffering=1)
-        self._f.write(COLUMNS + "\n")
+        fresh = not path.exists() or path.stat().st_size == 0
+        self._f = open(path, "a", buffering=1)
+        if fresh:
+            self._f.write(COLUMNS + "\n")
 
     def write(self, s: VehicleSnapshot, act: ActuatorCommand) -> None:
         """One row for the cycle that produced ``act`` (nothing before the first estimate)."""

@@ -26,6 +26,7 @@ class GcsLink:
         self.url = url
         self.profile = profile
         self.scheduler = StreamScheduler(profile)  # this link's stream rates (PX4: per MAVLink instance)
+        self.tlog = None  # a TlogWriter (autopilot/tlog.py) that records every frame in and out, or None
         self.ftp = None  # this link's MAVLink FTP server (mavlink/ftp.py), when the vehicle has a data folder
         self.logs = None  # this link's log-download server (mavlink/log_transfer.py)
         self.transport = open_transport(url)
@@ -47,6 +48,8 @@ class GcsLink:
             data = msg.pack(self.mav)
             self.mav.seq = (self.mav.seq + 1) % 256
             self.transport.send(data)
+            if self.tlog is not None:
+                self.tlog.frame(data)
         except Exception as e:  # a message that cannot be packed is a bug: count it, keep flying
             self.counts["pack_errors"] += 1
             log.error("%s: cannot pack %s: %s", self.url, msg.get_type(), e)
@@ -70,6 +73,8 @@ class GcsLink:
                     continue
                 valid = True
                 out.append(msg)
+                if self.tlog is not None:
+                    self.tlog.frame(bytes(msg.get_msgbuf()))
             if valid:
                 self.transport.accept_peer(src)
         self.counts["received"] += len(out)

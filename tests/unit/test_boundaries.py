@@ -24,7 +24,7 @@ FORBIDDEN_IMPORTS = {
 # the thin I/O shells: the only modules of the three packages allowed to touch sockets, clocks, files, processes
 IO_SHELLS = {
     "autopilot/__main__.py", "autopilot/app.py", "autopilot/flightlog.py", "autopilot/paramfile.py",
-    "autopilot/planfile.py", "autopilot/ftpfs.py", "autopilot/logstore.py",
+    "autopilot/planfile.py", "autopilot/ftpfs.py", "autopilot/logstore.py", "autopilot/tlog.py",
     "autopilot/mavlink/gcs.py", "autopilot/ulog_recorder.py",
     "simulator/__main__.py", "simulator/app.py", "simulator/link.py", "simulator/truthlog.py",
     "mavwire/transport.py", "ulogio/writer.py",
