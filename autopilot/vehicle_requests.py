@@ -161,7 +161,7 @@ class Requests:
         yb = int(yaw_behaviour) if math.isfinite(yaw_behaviour) else (old.yaw_behaviour if old else
                                                                          self._nav.orbit_yaw_mode)
         if not 0.5 <= r <= self._nav.orbit_r_max:
-            return self._result(f"orbit refused: radius {r:g} m outside [1, MC_ORBIT_RAD_MAX "
+            return self._result(f"orbit refused: radius {r:g} m outside [0.5, MC_ORBIT_RAD_MAX "
                                 f"{self._nav.orbit_r_max:g}] m", Result.DENIED)
         c = self._to_ned(lat_deg, lon_deg, alt_amsl_m)
         base = old.centre_ned if old and self._commander.mode is Mode.ORBIT else e.pos_ned

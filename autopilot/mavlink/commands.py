@@ -283,9 +283,13 @@ class CommandHandler:
         return f"target {d:.0f} m from home is beyond {limit:g} m" if d > limit else ""
 
     def _amsl(self, c: Command, alt: float) -> float:
-        """A COMMAND_INT altitude in a home-relative frame (MAVProxy's "guided", QGC's relative goto) as AMSL."""
+        """A COMMAND_INT altitude in a home-relative frame as AMSL, for GENERIC clients (MAVProxy's "guided").
+
+        PX4 ignores the frame of DO_REPOSITION / DO_ORBIT and reads param7 as AMSL; MAVSDK relies on that (it
+        sends AMSL altitudes in its default frame, GLOBAL_RELATIVE_ALT), so the PX4 identity does the same.
+        """
         home = self.v.snapshot().home
-        if c.is_int and c.frame in (m.MAV_FRAME_GLOBAL_RELATIVE_ALT, m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT) \
+        if not self.px4 and c.is_int and c.frame in (m.MAV_FRAME_GLOBAL_RELATIVE_ALT, m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT) \
                 and home is not None and math.isfinite(alt):
             return alt + home[2]
         return alt

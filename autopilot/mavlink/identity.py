@@ -9,6 +9,7 @@ PARAMS = [
     ParamDef("MAV_COMP_ID", 1, 1, 254, "", "MAVLink component id of the autopilot", INT32, in_flight=False),
     ParamDef("MAV_TYPE", 15, 15, 15, "", "MAVLink vehicle type: 15 tricopter (PX4's name; read by Flight Review and "
              "pyulog to know the vehicle; fixed)", INT32, in_flight=False),
-    ParamDef("MAV_IDENTITY", 1, 0, 1, "", "HEARTBEAT autopilot: 1 PX4 (ground stations then know the modes by "
-             "name), 0 GENERIC (PX4 mode encoding all the same)", INT32, in_flight=False),
+    ParamDef("MAV_IDENTITY", 1, 0, 1, "", "HEARTBEAT autopilot: 1 PX4 (PX4's mode encoding; ground stations know "
+             "the modes by name), 0 GENERIC (ArduCopter's mode numbers, for MAVProxy and other ArduPilot-minded "
+             "clients)", INT32, in_flight=False),
 ]

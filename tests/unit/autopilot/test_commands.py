@@ -190,3 +190,15 @@ def test_a_guided_waypoint_is_a_reposition_in_its_frame():
     c = guided_waypoint(msg)
     assert c.command == m.MAV_CMD_DO_REPOSITION and c.frame == m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
     assert c.params[4:] == pytest.approx((47.397742, 8.545594, 10.0))
+
+
+@pytest.mark.parametrize("px4,expected_offset", [(True, 0.0), (False, 1.0)])
+def test_a_relative_frame_altitude_is_home_relative_only_for_generic_clients(healthy, px4, expected_offset):
+    # GIVEN a vehicle with a home, and a COMMAND_INT in MAV_FRAME_GLOBAL_RELATIVE_ALT_INT (MAVSDK's default frame,
+    # in which it sends AMSL altitudes because PX4 ignores the frame)
+    v, _ = _vehicle(healthy)
+    h = CommandHandler(v, StreamScheduler(), px4_identity=px4)
+    home_alt = v.snapshot().home[2]
+    c = Command(m.MAV_CMD_DO_REPOSITION, (NAN,) * 6 + (20.0,), (245, 190), True, m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+    # WHEN its altitude is read; THEN the PX4 identity takes it as AMSL, the GENERIC one adds home's altitude
+    assert h._amsl(c, 20.0) == pytest.approx(20.0 + expected_offset * home_alt)
