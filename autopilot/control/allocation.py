@@ -55,7 +55,7 @@ class Allocator:
     """Wrench → actuator allocation for one vehicle model, with its saturation priorities
     (docs/model.md §5)."""
 
-    __slots__ = ("model", "t_min0", "t_max0", "_kt", "_l", "_c", "_inv_kt", "_kx", "_a_s", "_b_s", "_a_y", "_b_y",
+    __slots__ = ("model", "t_min0", "t_max0", "t_auth", "_kt", "_l", "_c", "_inv_kt", "_kx", "_a_s", "_b_s", "_a_y", "_b_y",
                  "_yr", "_f_min", "_f_max", "_f_max2", "_tan", "_tilt_max", "_w_min", "_w_max")
 
     def __init__(self, model: VehicleModel) -> None:
@@ -82,6 +82,7 @@ class Allocator:
             t_max = min(m.f_max / math.hypot(x_r, y_r), 2.0 * m.f_max / s_r)
         self.t_max0 = t_max * (1.0 - _EDGE)  # [N] largest zero-moment thrust (15.89 N for table1, docs/model.md §3.4)
         self.t_min0 = max(2.0 * m.f_min / s_r, m.f_min / x_r) * (1.0 + _EDGE)  # [N] smallest (0 when ω_min = 0)
+        self.t_auth = 0.5 * (self.t_min0 + self.t_max0)  # [N] the thrust kept when roll/pitch cannot fit otherwise
 
     def hover_side_force_ratio(self) -> float:
         """Y/T at M = 0 (0.125 for table1, docs/model.md §5.1); the trim roll is φ* = −atan(Y/T)
@@ -137,10 +138,36 @@ class Allocator:
         if self._feasible(thrust, mx, my, 0.0):
             lam = self._bisect_yaw(thrust, mx, my, mz)
             return self._result(thrust, mx, my, lam * mz, True, lam, 1.0, False)
-        # Step 3: clamp the thrust, drop yaw, scale roll/pitch.
+        # Step 3: drop yaw, clamp the thrust, and keep roll/pitch before thrust (PX4's mixer priority: attitude
+        # authority first): above mid-range, the thrust nearest the demand at which the full roll/pitch moment
+        # fits; only when none does, roll/pitch scaled at the demanded or the mid-range thrust, whichever keeps
+        # more; below mid-range roll/pitch scaled at the demanded thrust, never raised (PX4 without airmode).
+        # Keeping the thrust and scaling roll/pitch instead leaves no moment at full thrust: a steep brake then
+        # pitches on past the tilt limit.
         t = min(max(thrust, self.t_min0), self.t_max0)
-        k = 1.0 if self._feasible(t, mx, my, 0.0) else self._bisect_rp(t, mx, my)
+        k = 1.0
+        if not self._feasible(t, mx, my, 0.0):
+            if t <= self.t_auth:  # low thrust is never raised for authority (PX4 without MC_AIRMODE)
+                k = self._bisect_rp(t, mx, my)
+            elif self._feasible(self.t_auth, mx, my, 0.0):
+                t = self._bisect_thrust(t, self.t_auth, mx, my)
+            else:  # the larger roll/pitch share of the demanded and the mid-range thrust (the demand on a tie)
+                k = self._bisect_rp(t, mx, my)
+                k_auth = self._bisect_rp(self.t_auth, mx, my)
+                if k_auth > k:
+                    t, k = self.t_auth, k_auth
         return self._result(t, k * mx, k * my, 0.0, True, 0.0 if mz != 0.0 else 1.0, k, t != thrust)
+
+    def _bisect_thrust(self, t_bad: float, t_ok: float, mx: float, my: float) -> float:
+        """The feasible thrust [N] nearest t_bad on the way to t_ok (the feasible thrusts of one moment form an
+        interval: every constraint is convex in (T, M))."""
+        for _ in range(BISECT_ITERS):
+            mid = 0.5 * (t_bad + t_ok)
+            if self._feasible(mid, mx, my, 0.0):
+                t_ok = mid
+            else:
+                t_bad = mid
+        return t_ok
 
     def _bisect_yaw(self, t: float, mx: float, my: float, mz: float) -> float:
         """Largest λ ∈ [0, 1] with (T, M_x, M_y, λ M_z) feasible; λ = 0 is feasible, λ = 1 is not."""

@@ -111,15 +111,38 @@ def test_large_roll_pitch_drops_yaw_and_scales_roll_pitch():
     t, mx, my, mz = _hover_thrust(alloc), 3.0, 2.0, 0.5
     # WHEN it is allocated
     r = alloc.allocate(t, (mx, my, mz))
-    # THEN yaw is dropped, roll/pitch are scaled together (direction kept), thrust is kept
-    assert r.saturated and not r.thrust_clamped
+    # THEN yaw is dropped, roll/pitch are scaled together (direction kept), at the demanded thrust or the
+    # mid-range one (T_auth), whichever fits more of it
+    assert r.saturated
     assert 0.0 < r.rp_scale < 1.0 and r.yaw_scale == 0.0
-    assert r.thrust == pytest.approx(t, abs=1e-9)
+    t_used = r.thrust
+    assert t_used == pytest.approx(t, abs=1e-9) or t_used == pytest.approx(alloc.t_auth, abs=1e-9)
     assert r.moment_frd == pytest.approx((r.rp_scale * mx, r.rp_scale * my, 0.0), abs=1e-9)
-    # AND k is on the boundary
+    # AND k is on the boundary, and no less than the share that fits at the demanded thrust
     k = r.rp_scale
-    assert alloc.is_feasible(t, (k * mx, k * my, 0.0))
-    assert not alloc.is_feasible(t, (k * (1 + 1e-6) * mx, k * (1 + 1e-6) * my, 0.0))
+    assert alloc.is_feasible(t_used, (k * mx, k * my, 0.0))
+    assert not alloc.is_feasible(t_used, (k * (1 + 1e-6) * mx, k * (1 + 1e-6) * my, 0.0))
+    assert not alloc.is_feasible(t, (k * (1 + 1e-6) * mx, k * (1 + 1e-6) * my, 0.0)) or t_used == t
+
+
+def test_at_full_thrust_roll_pitch_come_before_thrust():
+    # GIVEN table1 asked for far more than its thrust with a large pitch moment (a steep brake, climbing)
+    alloc = Allocator(table1())
+    for my in (0.3, -0.3, 1.0, -1.0):
+        r = alloc.allocate(30.0, (0.0, my, 0.0))
+        # THEN the moment is kept as far as any thrust allows it (PX4's mixer priority), the thrust giving way:
+        # the full moment when it fits at some thrust, else more of it than at full thrust
+        assert r.thrust_clamped and r.thrust <= alloc.t_max0
+        if alloc.is_feasible(alloc.t_max0, (0.0, my, 0.0)):
+            assert r.rp_scale == 1.0 and r.thrust == pytest.approx(alloc.t_max0)
+        elif alloc.is_feasible(alloc.t_auth, (0.0, my, 0.0)):
+            assert r.rp_scale == 1.0 and r.moment_frd[1] == pytest.approx(my, abs=1e-9)
+            # AND the thrust is the largest that fits it (within the bisection's resolution)
+            assert not alloc.is_feasible(r.thrust * (1 + 1e-4), (0.0, my, 0.0))
+        else:
+            k_full = 0.0 if not alloc.is_feasible(alloc.t_max0, (0.0, 0.0, 0.0)) else \
+                max((k / 100 for k in range(101) if alloc.is_feasible(alloc.t_max0, (0.0, k / 100 * my, 0.0))))
+            assert r.rp_scale > k_full
 
 
 def test_thrust_is_clamped_to_zero_moment_capacity():
@@ -132,9 +155,10 @@ def test_thrust_is_clamped_to_zero_moment_capacity():
     # WHEN 30 N is demanded (with and without a moment)
     for m in ((0.0, 0.0, 0.0), (0.1, -0.1, 0.3)):
         r = alloc.allocate(30.0, m)
-        # THEN T is clamped to T_max0, and the tail rotor is at (within rounding of) full speed
+        # THEN T is clamped to T_max0 (a little below it with a roll/pitch moment, which comes first), and the
+        # tail rotor is at (within rounding of) full speed
         assert r.saturated and r.thrust_clamped
-        assert r.thrust == pytest.approx(expected, rel=1e-3)
+        assert r.thrust == pytest.approx(expected, rel=1e-3 if m[0] == 0.0 else 2e-2)
         assert r.thrust <= alloc.t_max0 * (1 + 1e-12)
         assert _within_limits(model, r)
     assert alloc.allocate(30.0, (0.0, 0.0, 0.0)).rotor_speed_cmd[0] == pytest.approx(model.omega_max, rel=1e-9)
