@@ -11,6 +11,7 @@ simulator resending after a lost reply) is answered from the cache without runni
 from __future__ import annotations
 
 import argparse
+import collections
 import gc
 import json
 import logging
@@ -53,10 +54,11 @@ from autopilot.logstore import DirectoryLogStore
 from autopilot.mavlink.ftp import FtpServer
 from autopilot.mavlink.log_transfer import LogTransfer
 from autopilot.ulog_recorder import FlightRecorder, params_for_log
+from autopilot.tlog import TlogWriter
 from autopilot.planfile import PlanFile
 from autopilot.parameters import all_params
 from autopilot.vehicle import Vehicle
-from mavwire import FrameParser, open_transport
+from mavwire import FrameParser, LinkError, open_transport
 
 log = logging.getLogger("autopilot")
 M = mavlink2
@@ -96,6 +98,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="file with a 32-byte MAVLink 2 signing key as 64 hex digits: GCS links then require signed "
                         "packets (RADIO_STATUS excepted) and sign their own; never logged, never a parameter")
     p.add_argument("--cpu", type=int, default=-1)
+    p.add_argument("--ready-file", default="", help="write the opened links (the HIL port actually bound) as JSON "
+                   "here once ready")
     return p
 
 
@@ -128,7 +132,9 @@ class Autopilot:
         except ModelError as e:
             raise SystemExit(str(e)) from None
         self.params, self.param_file = _load_params(args)
-        self._forwarded = None  # (link, command, wall time) of the INJECT_FAILURE the simulator has not answered
+        # (link, command, wall time) of each INJECT_FAILURE the simulator has not answered yet, oldest first (it
+        # answers in order over one link)
+        self._forwarded: collections.deque = collections.deque()
         self.exit_action = ""  # "reboot" / "shutdown" asked by PREFLIGHT_REBOOT_SHUTDOWN
         script = FlightScript(args.auto_takeoff, args.auto_land_after) if args.auto_takeoff > 0.0 else None
         self.vehicle = Vehicle(self.model, self.params, script)
@@ -191,6 +197,9 @@ class Autopilot:
         self.counts: Counter[str] = Counter()
         self.loop_us: list[float] = []
         self.log = FlightLog(Path(args.log_dir) / "flight.csv") if args.log_dir else None
+        self.tlog = TlogWriter(Path(args.log_dir) / "mav.tlog") if args.log_dir and self.gcs else None
+        for link in self.gcs:
+            link.tlog = self.tlog
         self._n = 0
         self._last_sensor_wall: float | None = None  # [s] wall time of the last accepted HIL_SENSOR
         self._offboard_refusals: set[str] = set()
@@ -227,7 +236,7 @@ class Autopilot:
                         self.handle_gcs(link, msg)
                     except Exception:  # a bug in a ground-station handler must not take the vehicle down
                         self._handler_error(f"handling {msg.get_type()}")
-        if self._forwarded is not None and time.monotonic() - self._forwarded[2] > FORWARD_TIMEOUT_S:
+        while self._forwarded and time.monotonic() - self._forwarded[0][2] > FORWARD_TIMEOUT_S:
             self._forward_answered(None)
         if self._last_sensor_wall is not None:
             r = self.vehicle.sensors_silent(time.monotonic() - self._last_sensor_wall)
@@ -302,10 +311,9 @@ class Autopilot:
     def _forward_answered(self, ok: bool | None) -> None:
         """The simulator's answer to a forwarded INJECT_FAILURE (None: none within FORWARD_TIMEOUT_S): the final
         COMMAND_ACK to the ground station that asked, and a STATUSTEXT saying what happened."""
-        if self._forwarded is None:
+        if not self._forwarded:
             return
-        link, cmd, _ = self._forwarded
-        self._forwarded = None
+        link, cmd, _ = self._forwarded.popleft()
         result = M.MAV_RESULT_FAILED if ok is None else (M.MAV_RESULT_ACCEPTED if ok else M.MAV_RESULT_DENIED)
         link.send(M.MAVLink_command_ack_message(cmd.command, result, 0, 0, cmd.source[0], cmd.source[1]))
         p = cmd.params
@@ -442,7 +450,7 @@ class Autopilot:
             key = self.peer.key or (0, 0)  # forwarded to the simulator, which owns the failures (PX4: SimulatorMavlink)
             self.sim.send(self.sim_writer.pack_message(M.MAVLink_command_long_message(
                 key[0], key[1], cmd.command, 0, *cmd.params), self.sim_mav))
-            self._forwarded = (link, cmd, time.monotonic())
+            self._forwarded.append((link, cmd, time.monotonic()))
         link.send(M.MAVLink_command_ack_message(cmd.command, out.result, 0, 0, cmd.source[0], cmd.source[1]))
         if out.action in ("reboot", "shutdown") and not out.duplicate:
             self.exit_action, self.stop = out.action, True
@@ -547,6 +555,8 @@ class Autopilot:
             self.param_file.close()
         if self.recorder is not None:
             self.recorder.close()
+        if self.tlog is not None:
+            self.tlog.close()
         if self.log is not None:
             self.log.close()
         if self.args.stats_file:
@@ -556,11 +566,25 @@ class Autopilot:
                      "counts": dict(self.counts), "drops": dict(self.decoder.drops),
                      "gcs": {l.url: dict(l.counts) for l in self.gcs}, "commands": self.commands.counts,
                      "parser_exceptions": self._sim_parser.exceptions + sum(l.parser_exceptions for l in self.gcs),
-                     "signing_rejected": dict(self.verifier.rejected) if self.verifier else {}}
+                     "signing_rejected": dict(self.verifier.rejected) if self.verifier else {},
+                     "ulog_records": self.recorder.records_written if self.recorder else None,
+                     "ulog_dropped": self.recorder.records_dropped if self.recorder else None,
+                     "tlog_dropped": self.tlog.dropped if self.tlog else None}
             Path(self.args.stats_file).write_text(json.dumps(stats))
         self.sim.close()
         for link in self.gcs:
             link.close()
+
+
+def _write_ready(path: Path, ap: Autopilot) -> None:
+    """Once every link is open: the actual HIL endpoint (port 0 binds a free one) and the ground links, as JSON
+    written atomically, for a launcher that waits for it (``--ready-file``)."""
+    host, port = ap.sim.local_address if hasattr(ap.sim, "local_address") else ("", 0)
+    info = {"pid": os.getpid(), "sim": f"udpin:{host}:{port}" if port else ap.args.sim, "hil_port": port,
+            "gcs": [l.url for l in ap.gcs], "sysid": ap.sysid}
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(info))
+    os.replace(tmp, path)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -569,7 +593,13 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s autopilot %(levelname)s %(message)s")
     if args.cpu >= 0:
         os.sched_setaffinity(0, {args.cpu})
-    ap = Autopilot(args)
+    try:
+        ap = Autopilot(args)
+    except LinkError as e:  # a port in use, a serial device missing: say so, start nothing
+        log.error("autopilot not started: %s", e)
+        return 3
+    if args.ready_file:
+        _write_ready(Path(args.ready_file), ap)
 
     def _stop(signum, frame) -> None:  # noqa: ARG001
         ap.stop = True

@@ -136,6 +136,8 @@ class FlightRecorder:
         self._pending: deque[tuple[int, int, str]] = deque(maxlen=32)  # events while no file is open
         self._errors: list[str] = []
         self._reported = 0
+        self.records_written = 0  # over every closed file (the stats file's figures)
+        self.records_dropped = 0
         self._closing: list[threading.Thread] = []  # files being closed in the background
 
     # ------------------------------------------------------------------ state
@@ -343,6 +345,8 @@ class FlightRecorder:
 
     def _finish(self, w: ULogWriter) -> None:
         w.close()
+        self.records_written += w.written
+        self.records_dropped += w.dropped
         if w.error is not None and w.error not in self._errors:
             self._errors.append(w.error)
         log.info("flight recorder: %s closed (%d records, %d dropped)", w.path, w.written, w.dropped)

@@ -13,6 +13,7 @@ by the time of the read. Without it nothing is dated (no clock read per datagram
 """
 from __future__ import annotations
 
+import errno
 import logging
 import os
 import platform
@@ -99,11 +100,13 @@ class UdpTransport(Transport):
         try:
             self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF)
             if ep.kind == "udpin":
-                self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                # no SO_REUSEADDR: on Linux it lets a second UDP socket bind the same port and share its traffic
+                # (a second SITL on the same instance); UDP has no TIME_WAIT, so a restart does not need it
                 try:
                     self.sock.bind((ep.host, ep.port))
                 except OSError as e:
-                    raise LinkError(f"udpin:{ep.host}:{ep.port}: cannot bind: {e}") from e
+                    why = "in use (another vehicle or simulator on it?)" if e.errno == errno.EADDRINUSE else str(e)
+                    raise LinkError(f"udpin:{ep.host}:{ep.port}: cannot bind: {why}") from e
             else:
                 self.peer = (ep.host, ep.port)
                 self.sock.bind(("127.0.0.1" if ep.host.startswith("127.") else "0.0.0.0", 0))

@@ -1,7 +1,7 @@
 """Connection strings -> an :class:`Endpoint`: the one parser of both processes. Pure: no I/O.
 
 * ``udpin:HOST:PORT`` (or ``udp:HOST:PORT``, an alias): bind HOST:PORT (empty HOST: all interfaces) and
-  answer a peer that has spoken (PX4 ``-u``).
+  answer a peer that has spoken (PX4 ``-u``); PORT 0 binds a free port the kernel picks.
 * ``udpout:HOST:PORT``: send to HOST:PORT from an ephemeral port, receive the replies there.
 * ``serial:/dev/ttyX[:BAUD]`` or a bare ``/dev/ttyX[:BAUD]``: a raw serial line or a pseudo-terminal, BAUD in
   :data:`BAUDS` (default 921600 bit/s).
@@ -55,8 +55,9 @@ def parse_url(url: str) -> Endpoint:
     if url.startswith(("udpin:", "udpout:", "udp:")):
         kind, _, rest = url.partition(":")
         host, sep, port = rest.rpartition(":")
-        if not sep or not port.isdigit() or not 0 < int(port) < 65536:
-            raise LinkError(f"{url!r}: expected {kind}:HOST:PORT with a port in 1..65535")
+        low = 0 if kind in ("udpin", "udp") else 1  # udpin port 0: bind a port the kernel picks (--ready-file)
+        if not sep or not port.isdigit() or not low <= int(port) < 65536:
+            raise LinkError(f"{url!r}: expected {kind}:HOST:PORT with a port in {low}..65535")
         return Endpoint("udpin" if kind in ("udpin", "udp") else "udpout", host or "0.0.0.0", int(port))
     dev = url[len("serial:"):] if url.startswith("serial:") else url
     if dev.startswith("/"):

@@ -8,6 +8,8 @@ cost ~100 µs here).
 ``--realtime``: free-running at 250 Hz for 60 s: sensor-to-actuator latency p50/p99 and deadline misses.
 ``--json``: the last line is a JSON object with at least ``real_time_factor`` (the median over ``--repeats`` runs
 of the launcher's default placement, both processes on one core).
+``--logging``: logging on (ULog flight log, tlog, flight.csv) against off, interleaved on one core: the ratio of
+the real-time factors and the log records dropped.
 ``--against DIR``: also run the code checked out in DIR (e.g. ``git worktree add /tmp/old <commit>``), interleaved
 with this code on one core, and print both side by side with their ratio (the host's speed drifts between runs).
 
@@ -18,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import random
 import statistics
 import subprocess
 import sys
@@ -27,9 +28,19 @@ import time
 from pathlib import Path
 
 
-def run_pair(duration: float, realtime: bool, cpus: tuple[int, int] | None, tree: Path | None = None) -> dict:
-    """One two-process run; ``tree``: run the code checked out there instead of this one."""
-    port = random.randint(20000, 40000)
+def free_port() -> int:
+    """A UDP port of 127.0.0.1 free now (the kernel's choice)."""
+    import socket
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def run_pair(duration: float, realtime: bool, cpus: tuple[int, int] | None, tree: Path | None = None,
+             logging_on: bool = False) -> dict:
+    """One two-process run; ``tree``: run the code checked out there instead of this one; ``logging_on``: the
+    autopilot writes its ULog flight log, tlog and flight.csv (in a temporary folder) as a user's run does."""
+    port = free_port()
     env = dict(os.environ, PYTHONPATH=str(tree)) if tree is not None else None
     with tempfile.TemporaryDirectory() as d:
         ap_stats, sim_stats = Path(d) / "ap.json", Path(d) / "sim.json"
@@ -37,6 +48,8 @@ def run_pair(duration: float, realtime: bool, cpus: tuple[int, int] | None, tree
               "--stats-file", str(ap_stats)]
         sim = [sys.executable, "-m", "simulator", "--connect", f"udpout:127.0.0.1:{port}", "--duration",
                str(duration), "--stats-file", str(sim_stats), "--wind", "0.5,0.3,0", "--gust", "0.2"]
+        if logging_on:
+            ap += ["--data-dir", d, "--log-dir", d]
         if realtime:
             sim += ["--no-lockstep", "--speed-factor", "1"]
         else:
@@ -68,9 +81,13 @@ def main() -> int:
     p.add_argument("--duration", type=float, default=None)
     p.add_argument("--repeats", type=int, default=3, help="lockstep runs per placement")
     p.add_argument("--against", type=Path, default=None, help="another checkout to compare with (one core)")
+    p.add_argument("--logging", action="store_true",
+                   help="logging on (ULog, tlog, flight.csv) against off, interleaved, one core")
     args = p.parse_args()
     if args.against is not None:
         return compare(args)
+    if args.logging:
+        return compare_logging(args)
     if args.realtime:
         dur = args.duration or 60.0
         r = run_pair(dur, True, (0, 0))  # the launcher's default placement
@@ -138,6 +155,37 @@ def compare(args: argparse.Namespace) -> int:
     print(f"ratio this / other: {a / b:.2f}")
     if args.json:
         print(json.dumps({"mode": "compare", "real_time_factor": a, "other_real_time_factor": b, "ratio": a / b}))
+    return 0
+
+
+def compare_logging(args: argparse.Namespace) -> int:
+    """Logging on against off, interleaved, both processes on one core: the real-time factor, the autopilot's
+    loop time and the log records dropped (a full writer queue)."""
+    dur = args.duration or 30.0
+    rtf: dict[bool, list[float]] = {False: [], True: []}
+    loop: dict[bool, list[float]] = {False: [], True: []}
+    dropped, records, tlog_dropped = 0, 0, 0
+    for _ in range(args.repeats):
+        for on in (False, True):
+            r = run_pair(dur, False, (0, 0), logging_on=on)
+            rtf[on].append(r["sim"].get("real_time_factor") or 0.0)
+            loop[on].append(r["ap"]["loop_p50_us"] or 0.0)
+            if on:
+                dropped += r["ap"].get("ulog_dropped") or 0
+                records += r["ap"].get("ulog_records") or 0
+                tlog_dropped += r["ap"].get("tlog_dropped") or 0
+    print(f"lockstep, {dur:.0f} s simulated, one core, {args.repeats} interleaved runs each")
+    for on in (False, True):
+        print(f"logging {'on ' if on else 'off'}  RTF median {statistics.median(rtf[on]):6.1f}x "
+              f"(runs {', '.join(f'{v:.1f}' for v in rtf[on])})  autopilot loop p50 "
+              f"{statistics.median(loop[on]):6.1f} µs")
+    ratio = statistics.median(rtf[True]) / statistics.median(rtf[False])
+    print(f"ratio on / off: {ratio:.3f}; ULog records written {records}, dropped {dropped}; tlog frames dropped "
+          f"{tlog_dropped}")
+    if args.json:
+        print(json.dumps({"mode": "logging", "rtf_off": statistics.median(rtf[False]),
+                          "rtf_on": statistics.median(rtf[True]), "ratio": ratio, "ulog_records": records,
+                          "ulog_dropped": dropped, "tlog_dropped": tlog_dropped}))
     return 0
 
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import random
 import subprocess
 import sys
 import tempfile
@@ -33,7 +32,7 @@ def seeds_from(text: str) -> list[int]:
 def fly(seed: int, extra: list[str]) -> dict:
     with tempfile.TemporaryDirectory() as d:
         cmd = [sys.executable, "-m", "trirotor_sitl.launcher", "--speed-factor", "0", "--duration", "26",
-               "--auto-takeoff", "1.0", "--log-dir", d, "--port", str(random.randint(20000, 40000)), "--seed",
+               "--auto-takeoff", "1.0", "--log-dir", d, "--auto-ports", "--seed",
                str(seed), "--quiet", *extra]
         subprocess.run(cmd, check=True, timeout=300, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         return hover_metrics(Path(d))

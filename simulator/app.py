@@ -18,6 +18,7 @@ import dataclasses
 import gc
 import json
 import logging
+import mmap
 import os
 import select
 import signal
@@ -72,7 +73,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lockstep-timeout-ms", type=float, default=20.0)
     p.add_argument("--max-resends", type=int, default=5)
     p.add_argument("--cpu", type=int, default=-1, help="pin to this CPU (docs/architecture.md §7)")
+    p.add_argument("--clock-file", default="", help="keep the simulated time [µs, int64 little-endian] in this "
+                   "8-byte file, updated every step (memory-mapped: tests wait on simulated time)")
     return p
+
+
+def _open_clock(path: Path) -> memoryview:
+    """An 8-byte file mapped as one int64 (the simulated time [µs]); readers map or read it."""
+    with open(path, "wb") as f:
+        f.write(bytes(8))
+    fd = os.open(path, os.O_RDWR)
+    try:
+        mm = mmap.mmap(fd, 8)
+    finally:
+        os.close(fd)
+    return memoryview(mm).cast("q")
 
 
 class Simulation:
@@ -138,6 +153,7 @@ class Simulation:
         self.truth_log = TruthLog(Path(args.log_dir) / "truth.csv", Path(args.log_dir) / "truth.ulg",
                                   self.core.home, {"airframe": args.airframe, "seed": str(args.seed)}) \
             if args.log_dir else None
+        self._clock = _open_clock(Path(args.clock_file)) if args.clock_file else None
 
     def _lost(self) -> bool:
         p = max(self.args.hil_loss, self.core.link_loss)
@@ -246,6 +262,8 @@ class Simulation:
                 frame = core.sample_sensors()
                 log.warning("simulation reset at t=%.3f s: HIL_SENSOR carries the reset bit", core.time_us * 1e-6)
             t_us = core.time_us
+            if self._clock is not None:
+                self._clock[0] = t_us
             while self.fault_schedule and self.fault_schedule[0][0] * 1e6 <= t_us:
                 _, unit, ftype, inst = self.fault_schedule.pop(0)
                 self._inject(unit, ftype, inst, "--fault")

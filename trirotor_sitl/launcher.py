@@ -1,29 +1,64 @@
-"""``trirotor-sitl``: start the simulator and the autopilot as two processes with sensible defaults.
+"""``trirotor-sitl``: start the simulator and the autopilot as two processes (per vehicle) with sensible defaults.
 
-Real time, lockstep, default airframe, light wind, sensor noise on. Ctrl-C / SIGTERM stops both cleanly; if
-either child dies the other is stopped and the exit code says which (10 + the simulator's code, 20 + the
-autopilot's). Spawns ``python -m simulator`` and ``python -m autopilot``; it imports neither. Run it as
-``trirotor-sitl`` (the console script) or ``python -m trirotor_sitl.launcher``.
+Real time, lockstep, default airframe, light wind, sensor noise on. Ctrl-C / SIGTERM stops every child cleanly;
+the children also die with the launcher however it dies (a parent-death signal). If a child dies its partner is
+stopped and the exit code says which (10 + the simulator's code, 20 + the autopilot's); an autopilot that shuts
+down on command (exit 0) is a normal end. Spawns ``python -m simulator`` and ``python -m autopilot``; it imports
+neither. Run it as ``trirotor-sitl`` (the console script) or ``python -m trirotor_sitl.launcher``.
+
+Instances, as PX4 SITL numbers them (docs/architecture.md §8): instance N has the HIL port 14560+N, the API port
+14540+N (14549 from N = 9 on, as PX4), ground stations on 14550, MAV_SYS_ID N+1, and its own data folder and log
+folders, so no run ever writes into another's files. ``--count K`` starts instances N..N+K-1. ``--auto-ports``
+lets the autopilot bind a free HIL port and picks free API and GCS ports; the chosen URLs are printed and written,
+with the log folders and pids, to ``ports.json`` in the first run folder (and to ``--ports-file``).
+
+Folders, without ``--log-dir``: the data folder (parameters, ULog flight logs under ``log/``) is ``logs/`` for
+instance 0 and ``logs/i<N>/`` for the others (PX4's ``rootfs/<N>``); each run gets a dated run folder
+``logs/<YYYY-MM-DD>/<HH_MM_SS>_i<N>/`` (truth, flight.csv, tlog, statistics), and ``logs/latest`` (instance 0) or
+``logs/latest-i<N>`` links to the newest. With ``--log-dir D`` (one vehicle) D is the run folder and its parent
+the data folder; with several vehicles each gets ``D/i<N>/``.
 """
 from __future__ import annotations
 
 import argparse
+import ctypes
+import datetime as dt
+import errno
+import fcntl
+import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
+
+MAX_INSTANCE = 249  # MAV_SYS_ID = N + 1 <= 250
+HIL_BASE, API_BASE, GCS_PORT = 14560, 14540, 14550
+READY_TIMEOUT_S = 20.0  # [s] wall time an autopilot has to open its links
+PR_SET_PDEATHSIG = 1
+
+
+class LaunchError(Exception):
+    """Something that stops the launch before a vehicle flies; its text is for the user."""
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="trirotor-sitl", description=__doc__.splitlines()[0])
     p.add_argument("--speed-factor", type=float, default=1.0, help="sim seconds per wall second; 0 = max")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="noise seed (instance N of --count gets seed + N - first)")
     p.add_argument("--disturbance", default="off", choices=["off", "torque", "accel"])
     p.add_argument("--airframe", default="table1")
-    p.add_argument("--log-dir", default="logs/latest")
-    p.add_argument("--port", type=int, default=14560, help="UDP port of the HIL link on 127.0.0.1")
+    p.add_argument("-i", "--instance", type=int, default=0, help=f"first instance number (0..{MAX_INSTANCE}): ports "
+                   "and MAV_SYS_ID as PX4 SITL's")
+    p.add_argument("--count", type=int, default=1, help="vehicles to start (instances N..N+count-1)")
+    p.add_argument("--auto-ports", action="store_true", help="free ports chosen at start (printed, ports.json)")
+    p.add_argument("--ports-file", default="", help="also write the chosen ports and folders as JSON here")
+    p.add_argument("--logs-root", default="logs", help="root of the data and dated run folders")
+    p.add_argument("--log-dir", default="", help="the run folder (truth, flight.csv, tlog); default dated")
+    p.add_argument("--port", type=int, default=None, help="UDP port of the HIL link on 127.0.0.1 (default 14560+N)")
     p.add_argument("--wind", default="0.5,0.3,0", help="steady wind N,E,D [m/s] (light by default)")
     p.add_argument("--gust", type=float, default=0.2, help="gust standard deviation [m/s]")
     p.add_argument("--duration", type=float, default=0.0, help="simulated seconds; 0 = until stopped")
@@ -37,34 +72,150 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cpu-placement", choices=["same", "split", "none"], default="same",
                    help="pin both processes to one core (default: a lockstep hand-off across cores costs ~100 µs "
                         "here, docs/architecture.md §7), to two cores, or not at all")
-    p.add_argument("--gcs-port", type=int, default=14550, help="UDP port ground stations listen on (127.0.0.1)")
-    p.add_argument("--api-port", type=int, default=14540, help="UDP port MAVSDK / API clients listen on (127.0.0.1)")
+    p.add_argument("--gcs-port", type=int, default=None, help="UDP port ground stations listen on (default 14550)")
+    p.add_argument("--api-port", type=int, default=None, help="UDP port MAVSDK / API clients listen on "
+                   "(default 14540+N)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="autopilot parameter at start")
-    p.add_argument("--params-file", default="", help="autopilot parameter file (default: next to the log dir)")
+    p.add_argument("--params-file", default="", help="autopilot parameter file (default: in the data folder)")
     p.add_argument("--quiet", action="store_true")
     return p
 
 
-def child_commands(a: argparse.Namespace) -> tuple[list[str], list[str]]:
-    log_dir = str(Path(a.log_dir))
-    ap = [sys.executable, "-m", "autopilot", "--sim", f"udpin:127.0.0.1:{a.port}", "--airframe", a.airframe,
-          "--log-dir", log_dir, "--stats-file", str(Path(log_dir) / "autopilot_stats.json")]
-    ap += ["--gcs", f"udpout:127.0.0.1:{a.gcs_port}", "--onboard", f"udpout:127.0.0.1:{a.api_port}",
-           "--params-file", a.params_file or str(Path(log_dir).parent / "params.json")]
+@dataclass
+class Instance:
+    """One vehicle: its number, ports, folders and, once started, its processes."""
+
+    n: int
+    sysid: int
+    hil_port: int  # 0: the autopilot binds a free one (--auto-ports)
+    api_port: int
+    gcs_port: int
+    run_dir: Path
+    data_dir: Path
+    params_file: Path
+    seed: int
+    ap: subprocess.Popen | None = None
+    sim: subprocess.Popen | None = None
+    lock: object | None = None
+    done: bool = False
+    extra: dict = field(default_factory=dict)
+
+    def describe(self) -> dict:
+        return {"instance": self.n, "sysid": self.sysid, "hil_port": self.hil_port,
+                "api_url": f"udpin://127.0.0.1:{self.api_port}", "gcs_url": f"udpin://127.0.0.1:{self.gcs_port}",
+                "run_dir": str(self.run_dir), "data_dir": str(self.data_dir), "seed": self.seed,
+                "autopilot_pid": self.ap.pid if self.ap else None, "simulator_pid": self.sim.pid if self.sim else None}
+
+
+def _die_with_parent() -> None:  # runs in the child between fork and exec
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):  # not Linux: Ctrl-C still reaches the process group
+        pass
+
+
+def free_udp_port() -> int:
+    """A UDP port of 127.0.0.1 nobody has bound (the kernel's choice; free when this returns)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def udp_port_free(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError as e:
+            if e.errno == errno.EADDRINUSE:
+                return False
+            raise
+    return True
+
+
+def _run_dir(root: Path, n: int, now: dt.datetime) -> Path:
+    base = root / now.strftime("%Y-%m-%d") / f"{now.strftime('%H_%M_%S')}_i{n}"
+    d, k = base, 1
+    while d.exists():
+        k += 1
+        d = base.with_name(f"{base.name}-{k}")
+    return d
+
+
+def plan_instances(a: argparse.Namespace, now: dt.datetime | None = None) -> list[Instance]:
+    """The vehicles to start, their ports and folders; LaunchError for a request that cannot be met."""
+    if a.count < 1:
+        raise LaunchError(f"--count {a.count}: at least one vehicle")
+    last = a.instance + a.count - 1
+    if a.instance < 0 or last > MAX_INSTANCE:
+        raise LaunchError(f"instances {a.instance}..{last}: instance numbers are 0..{MAX_INSTANCE} "
+                          "(MAV_SYS_ID = instance + 1 <= 250)")
+    now = now or dt.datetime.now()
+    root = Path(a.logs_root)
+    out = []
+    for k in range(a.count):
+        n = a.instance + k
+        if a.log_dir:
+            run = Path(a.log_dir) if a.count == 1 else Path(a.log_dir) / f"i{n}"
+            data = run.parent if a.count == 1 else run
+        else:
+            data = root if n == 0 else root / f"i{n}"
+            run = _run_dir(root, n, now)
+        params = Path(a.params_file) if a.params_file and a.count == 1 else data / "params.json"
+        if a.auto_ports:
+            hil, api, gcs = 0, free_udp_port(), (a.gcs_port or free_udp_port())
+        else:
+            hil = (a.port + k) if a.port is not None else HIL_BASE + n
+            api = (a.api_port + k) if a.api_port is not None else API_BASE + min(n, 9)
+            gcs = a.gcs_port if a.gcs_port is not None else GCS_PORT
+        out.append(Instance(n, n + 1, hil, api, gcs, run, data, params, a.seed + k))
+    ports = [i.hil_port for i in out if i.hil_port]
+    if len(set(ports)) != len(ports):
+        raise LaunchError(f"HIL ports {ports} overlap")
+    return out
+
+
+def _lock(inst: Instance) -> None:
+    """Hold the data folder's lock for the launcher's life: a second launcher on it is refused."""
+    inst.data_dir.mkdir(parents=True, exist_ok=True)
+    f = open(inst.data_dir / ".trirotor-sitl.lock", "a+")  # noqa: SIM115 - held until exit
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        f.seek(0)
+        who = f.read().strip() or "?"
+        f.close()
+        raise LaunchError(f"instance {inst.n} is already running (launcher pid {who}, data folder {inst.data_dir}); "
+                          f"use another instance (-i) or --auto-ports") from None
+    f.seek(0)
+    f.truncate()
+    f.write(str(os.getpid()))
+    f.flush()
+    inst.lock = f
+
+
+def child_commands(a: argparse.Namespace, inst: Instance, ready: Path) -> tuple[list[str], list[str]]:
+    """(simulator, autopilot) command lines; the simulator's HIL port is filled in once the autopilot is ready."""
+    run = str(inst.run_dir)
+    ap = [sys.executable, "-m", "autopilot", "--sim", f"udpin:127.0.0.1:{inst.hil_port}", "--airframe", a.airframe,
+          "--log-dir", run, "--stats-file", str(inst.run_dir / "autopilot_stats.json"),
+          "--gcs", f"udpout:127.0.0.1:{inst.gcs_port}", "--onboard", f"udpout:127.0.0.1:{inst.api_port}",
+          "--params-file", str(inst.params_file), "--data-dir", str(inst.data_dir), "--ready-file", str(ready)]
+    if not any(p.split("=", 1)[0].strip() == "MAV_SYS_ID" for p in a.param):
+        ap += ["--param", f"MAV_SYS_ID={inst.sysid}"]
     for item in a.param:
         ap += ["--param", item]
     if a.auto_takeoff > 0:
         ap += ["--auto-takeoff", str(a.auto_takeoff)]
     if a.auto_land_after > 0:
         ap += ["--auto-land-after", str(a.auto_land_after)]
-    sim = [sys.executable, "-m", "simulator", "--connect", f"udpout:127.0.0.1:{a.port}", "--airframe", a.airframe,
-           "--seed", str(a.seed), "--speed-factor", str(a.speed_factor), "--disturbance", a.disturbance,
-           "--wind", a.wind, "--gust", str(a.gust), "--log-dir", log_dir,
-           "--stats-file", str(Path(log_dir) / "sim_stats.json"), "--duration", str(a.duration)]
+    sim = [sys.executable, "-m", "simulator", "--airframe", a.airframe,
+           "--seed", str(inst.seed), "--speed-factor", str(a.speed_factor), "--disturbance", a.disturbance,
+           "--wind", a.wind, "--gust", str(a.gust), "--log-dir", run, "--clock-file", str(inst.run_dir / "sim_clock"),
+           "--stats-file", str(inst.run_dir / "sim_stats.json"), "--duration", str(a.duration)]
     cpus = sorted(os.sched_getaffinity(0))
     if a.cpu_placement != "none":
-        c_ap = cpus[0]
-        c_sim = cpus[0] if a.cpu_placement == "same" or len(cpus) < 2 else cpus[1]
+        c_ap = cpus[inst.n % len(cpus)] if a.count > 1 else cpus[0]  # several vehicles: spread over the cores
+        c_sim = c_ap if a.cpu_placement == "same" or len(cpus) < 2 else cpus[(cpus.index(c_ap) + 1) % len(cpus)]
         ap += ["--cpu", str(c_ap)]
         sim += ["--cpu", str(c_sim)]
     if a.no_noise:
@@ -77,16 +228,94 @@ def child_commands(a: argparse.Namespace) -> tuple[list[str], list[str]]:
     return sim, ap
 
 
+def _wait_ready(inst: Instance, ready: Path) -> dict:
+    deadline = time.monotonic() + READY_TIMEOUT_S
+    while time.monotonic() < deadline:
+        if ready.exists():
+            return json.loads(ready.read_text())
+        rc = inst.ap.poll()
+        if rc is not None:
+            raise LaunchError(f"instance {inst.n}: the autopilot exited with {rc} before opening its links "
+                              f"(see its log above; HIL port {inst.hil_port or 'auto'})")
+        time.sleep(0.02)
+    raise LaunchError(f"instance {inst.n}: the autopilot did not open its links within {READY_TIMEOUT_S:g} s")
+
+
+def _link_latest(inst: Instance, root: Path) -> None:
+    link = root / ("latest" if inst.n == 0 else f"latest-i{inst.n}")
+    try:
+        if link.is_symlink() or not link.exists():
+            tmp = root / f".{link.name}.tmp{os.getpid()}"
+            tmp.unlink(missing_ok=True)
+            tmp.symlink_to(inst.run_dir.relative_to(root))
+            os.replace(tmp, link)
+        else:
+            print(f"trirotor-sitl: {link} is a folder (an older layout): not linking it to {inst.run_dir}",
+                  file=sys.stderr)
+    except OSError as e:
+        print(f"trirotor-sitl: cannot link {link}: {e}", file=sys.stderr)
+
+
+def _stop_all(insts: list[Instance]) -> None:
+    procs = [p for i in insts for p in (i.sim, i.ap) if p is not None]
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+    for p in procs:
+        try:
+            p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def start(a: argparse.Namespace, insts: list[Instance]) -> None:
+    """Every vehicle started (autopilot first, the simulator once its links are open), or none: LaunchError."""
+    out = subprocess.DEVNULL if a.quiet else None
+    try:
+        for inst in insts:
+            _lock(inst)
+            if inst.hil_port and not udp_port_free(inst.hil_port):
+                raise LaunchError(f"instance {inst.n}: HIL port {inst.hil_port} of 127.0.0.1 is in use (another "
+                                  "SITL?); use another instance (-i), --port or --auto-ports")
+        for inst in insts:
+            inst.run_dir.mkdir(parents=True, exist_ok=True)
+            ready = inst.run_dir / "autopilot_ready.json"
+            ready.unlink(missing_ok=True)
+            sim_cmd, ap_cmd = child_commands(a, inst, ready)
+            inst.extra["sim_cmd"] = sim_cmd
+            inst.ap = subprocess.Popen(ap_cmd, stdout=out, stderr=out, preexec_fn=_die_with_parent)
+        for inst in insts:
+            info = _wait_ready(inst, inst.run_dir / "autopilot_ready.json")
+            inst.hil_port = int(info["hil_port"]) or inst.hil_port
+            sim_cmd = [*inst.extra["sim_cmd"], "--connect", f"udpout:127.0.0.1:{inst.hil_port}"]
+            inst.sim = subprocess.Popen(sim_cmd, stdout=out, stderr=out, preexec_fn=_die_with_parent)
+    except BaseException:
+        _stop_all(insts)
+        raise
+
+
 def main(argv: list[str] | None = None) -> int:
     a = build_parser().parse_args(argv)
-    Path(a.log_dir).mkdir(parents=True, exist_ok=True)
-    sim_cmd, ap_cmd = child_commands(a)
-    out = subprocess.DEVNULL if a.quiet else None
-    ap = subprocess.Popen(ap_cmd, stdout=out, stderr=out)
-    time.sleep(0.3)  # the autopilot binds its port first (PX4's test runner starts the simulator first; either works)
-    sim = subprocess.Popen(sim_cmd, stdout=out, stderr=out)
-    print(f"trirotor-sitl: HIL link udp 127.0.0.1:{a.port}; logs in {a.log_dir}; "
-          f"autopilot pid {ap.pid}, simulator pid {sim.pid}", flush=True)
+    try:
+        insts = plan_instances(a)
+        start(a, insts)
+    except LaunchError as e:
+        print(f"trirotor-sitl: not started: {e}", file=sys.stderr)
+        return 2
+    root = Path(a.logs_root)
+    for inst in insts:
+        if not a.log_dir:
+            _link_latest(inst, root)
+        d = inst.describe()
+        print(f"trirotor-sitl: instance {inst.n} sysid {inst.sysid}: HIL link udp 127.0.0.1:{inst.hil_port}; "
+              f"MAVSDK {d['api_url']}; ground station {d['gcs_url']}; logs in {inst.run_dir}; "
+              f"autopilot pid {inst.ap.pid}, simulator pid {inst.sim.pid}", flush=True)
+    ports = json.dumps({"vehicles": [i.describe() for i in insts]}, indent=1)
+    for path in [insts[0].run_dir / "ports.json"] + ([Path(a.ports_file)] if a.ports_file else []):
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text(ports)
+        os.replace(tmp, path)
     stopping = False
 
     def _stop(signum, frame) -> None:  # noqa: ARG001
@@ -96,27 +325,26 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGINT, _stop)
     code = 0
-    while True:
-        if stopping:
-            break
-        rs, ra = sim.poll(), ap.poll()
-        if rs is not None or ra is not None:
+    while not stopping and not all(i.done for i in insts):
+        for inst in insts:
+            if inst.done:
+                continue
+            rs, ra = inst.sim.poll(), inst.ap.poll()
+            if rs is None and ra is None:
+                continue
+            inst.done = True
+            tag = f"trirotor-sitl: instance {inst.n}:"
             if rs is not None and not (rs == 0 and a.duration > 0):
-                code = 10 + (rs if rs > 0 else 9)
-                print(f"trirotor-sitl: simulator exited with {rs}; stopping the autopilot", file=sys.stderr)
+                code = code or 10 + (rs if rs > 0 else 9)
+                print(f"{tag} simulator exited with {rs}; stopping its autopilot", file=sys.stderr)
+            elif ra == 0:  # MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN "shutdown": a normal end
+                print(f"{tag} the autopilot shut down; stopping its simulator", file=sys.stderr)
             elif ra is not None:
-                code = 20 + (ra if ra > 0 else 9)
-                print(f"trirotor-sitl: autopilot exited with {ra}; stopping the simulator", file=sys.stderr)
-            break
+                code = code or 20 + (ra if ra > 0 else 9)
+                print(f"{tag} autopilot exited with {ra}; stopping its simulator", file=sys.stderr)
+            _stop_all([inst])
         time.sleep(0.1)
-    for p in (sim, ap):
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-    for p in (sim, ap):
-        try:
-            p.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            p.kill()
+    _stop_all(insts)
     return code
 
 

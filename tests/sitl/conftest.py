@@ -1,57 +1,24 @@
-"""Fixtures that start the real SITL (both processes through the launcher) on free ports of 127.0.0.1."""
+"""The project's SITL tests start the real processes through the plugin users get (trirotor_sitl/pytest_plugin.py):
+free ports, a folder per run, simulated time, logs attached to a failing test, no process left behind."""
 from __future__ import annotations
 
-import random
-import signal
-import subprocess
-import sys
-import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
+from trirotor_sitl.pytest_plugin import SitlRun, launch
 
-@dataclass
-class Sitl:
-    proc: subprocess.Popen
-    log_dir: Path
-    hil_port: int
-    gcs_port: int
-    api_port: int
-    started: float  # time.monotonic() at launch
-
-    @property
-    def api_url(self) -> str:
-        return f"udpin://127.0.0.1:{self.api_port}"
-
-    def stop(self) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-        return self.proc.wait(timeout=20)
+SEED = 2  # the seed these tests were written against (noise, gusts)
 
 
-def start_sitl(tmp_path: Path, *extra: str, speed: float = 1.0) -> Sitl:
-    base = random.randrange(20000, 60000, 10)
-    hil, gcs, api = base, base + 1, base + 2
-    log_dir = tmp_path / "log"
-    tmp_path.mkdir(parents=True, exist_ok=True)
-    cmd = [sys.executable, "-m", "trirotor_sitl.launcher",
-           "--speed-factor", str(speed), "--log-dir", str(log_dir),
-           "--port", str(hil), "--gcs-port", str(gcs), "--api-port", str(api), "--seed", "2", "--quiet", *extra]
-    proc = subprocess.Popen(cmd)
-    return Sitl(proc, log_dir, hil, gcs, api, time.monotonic())
+def start_sitl(tmp_path: Path, *extra: str, speed: float = 1.0) -> SitlRun:
+    """A SITL in ``tmp_path`` outside a fixture (a test that restarts one on the same folder); stop it yourself."""
+    return launch(tmp_path, *extra, speed=speed, seed=SEED)
 
 
 @pytest.fixture
-def sitl_factory(tmp_path):
-    started: list[Sitl] = []
-
-    def make(*extra: str, speed: float = 1.0) -> Sitl:
-        s = start_sitl(tmp_path / f"run{len(started)}", *extra, speed=speed)
-        started.append(s)
-        return s
-
-    yield make
-    for s in started:
-        s.stop()
+def sitl_factory(trirotor_sitl):
+    """``sitl_factory(*launcher_args, speed=1.0)``: the plugin's factory with this suite's seed."""
+    def make(*extra: str, speed: float = 1.0, count: int = 1) -> SitlRun:
+        return trirotor_sitl(*extra, speed=speed, seed=SEED, count=count)
+    return make

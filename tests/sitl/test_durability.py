@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import os
-import random
+import json
 import signal
 import subprocess
 import sys
@@ -18,10 +18,14 @@ pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 
 def test_kill_9_keeps_everything_but_the_last_second(tmp_path):
     # GIVEN both processes flying in real time, logging
-    port = random.randrange(20000, 60000, 10)
-    ap = subprocess.Popen([sys.executable, "-m", "autopilot", "--sim", f"udpin:127.0.0.1:{port}", "--gcs", "none",
-                           "--auto-takeoff", "1.0", "--log-dir", str(tmp_path)],
+    ready = tmp_path / "ready.json"  # the autopilot binds a free port and says which
+    ap = subprocess.Popen([sys.executable, "-m", "autopilot", "--sim", "udpin:127.0.0.1:0", "--gcs", "none",
+                           "--auto-takeoff", "1.0", "--log-dir", str(tmp_path), "--ready-file", str(ready)],
                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 20.0
+    while not ready.exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    port = json.loads(ready.read_text())["hil_port"]
     sim = subprocess.Popen([sys.executable, "-m", "simulator", "--connect", f"udpout:127.0.0.1:{port}",
                             "--log-dir", str(tmp_path)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     time.sleep(8.0)
@@ -42,11 +46,10 @@ def test_kill_9_keeps_everything_but_the_last_second(tmp_path):
 
 def test_hover_with_10_percent_hil_datagram_loss_in_real_time(tmp_path):
     # GIVEN the free-running real-time link (no lockstep) losing 10 % of HIL datagrams in both directions
-    port = random.randrange(20000, 60000, 10)
     cmd = [sys.executable, "-m", "trirotor_sitl.launcher",
            "--no-lockstep", "--hil-loss", "0.1", "--duration", "22",
-           "--auto-takeoff", "1.0", "--log-dir", str(tmp_path), "--port", str(port), "--gcs-port", str(port + 1),
-           "--api-port", str(port + 2), "--seed", "5", "--quiet"]
+           "--auto-takeoff", "1.0", "--log-dir", str(tmp_path), "--auto-ports",
+           "--seed", "5", "--quiet"]
     # WHEN it takes off and hovers
     assert subprocess.run(cmd, timeout=120).returncode == 0
     truth, _ = read_csv(tmp_path / "truth.csv")

@@ -44,15 +44,13 @@ def test_gcs_loss_lands_at_the_threshold(sitl_factory):
 
 def _run(tmp_path, duration: float, *extra: str, speed: float = 0.0):
     """Fly the scripted mission (auto takeoff to 1 m at ~3.5 s) with both processes; return (truth, flight, events)."""
-    import random
     import subprocess
     import sys
     from trirotor_sitl.logs import read_csv
-    port = random.randrange(20000, 60000, 10)
     cmd = [sys.executable, "-m", "trirotor_sitl.launcher",
            "--speed-factor", str(speed), "--duration", str(duration),
-           "--auto-takeoff", "1.0", "--log-dir", str(tmp_path), "--port", str(port), "--gcs-port", str(port + 1),
-           "--api-port", str(port + 2), "--seed", "3", "--quiet", *extra]
+           "--auto-takeoff", "1.0", "--log-dir", str(tmp_path), "--auto-ports",
+           "--seed", "3", "--quiet", *extra]
     assert subprocess.run(cmd, timeout=300).returncode == 0
     truth, sim_events = read_csv(tmp_path / "truth.csv")
     flight, events = read_csv(tmp_path / "flight.csv")

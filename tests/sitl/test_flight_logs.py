@@ -6,6 +6,8 @@ from __future__ import annotations
 import asyncio
 import os
 import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -71,6 +73,26 @@ def test_a_takeoff_hover_land_writes_ulogs_that_pyulog_reads_and_truth_agrees(si
     qt /= np.linalg.norm(qt, axis=1, keepdims=True)
     angle = 2 * np.degrees(np.arccos(np.clip(np.abs((qa * qt).sum(1)), 0.0, 1.0)))
     assert np.percentile(angle, 99) <= 2.0, np.percentile(angle, 99)
+    # AND pymavlink's mavlogdump.py reads the telemetry log of the ground links (what MAVProxy and QGC replay)
+    dump = subprocess.run([sys.executable, str(Path(sys.executable).parent / "mavlogdump.py"), "--types",
+                           "HEARTBEAT,COMMAND_LONG,COMMAND_ACK", str(sitl.log_dir / "mav.tlog")],
+                          capture_output=True, text=True, timeout=120)
+    assert dump.returncode == 0, dump.stderr[-500:]
+    kinds = {ln.split("{")[0].split()[-1] for ln in dump.stdout.splitlines() if "{" in ln}
+    assert {"HEARTBEAT", "COMMAND_LONG", "COMMAND_ACK"} <= kinds, kinds
+    # AND trirotor-report turns the flight log into a self-contained HTML page and its plots, with the truth found
+    # next to it, and its summary reads the flight: the 1 m takeoff (truth) and the three modes flown
+    from trirotor_sitl import report
+    out = sitl.log_dir.parent / "report"
+    assert report.main([str(flights[0]), "--out", str(out)]) == 0
+    page = (out / "report.html").read_text()
+    assert "http://" not in page and "https://" not in page and page.count("data:image/png;base64,") == 9
+    fd = report.load(flights[0])
+    assert fd.truth_path == sitl.log_dir / "truth.ulg"
+    s = report.summary(fd)
+    top = float(s["Max altitude"].split("m (truth)")[0].split(", ")[-1])
+    assert abs(top - 1.0) <= 0.15, s["Max altitude"]
+    assert {"Takeoff", "Hold", "Land"} <= {m.name for m in fd.modes}, fd.modes
 
 
 def test_a_log_cut_by_kill_9_still_parses(sitl_factory):

@@ -22,8 +22,8 @@ def _sensor(t_us: int, zacc: float = -9.8, sys_id: int = 1, comp: int = 200) -> 
 
 @pytest.fixture
 def autopilot():
-    port = random.randint(20000, 40000)
-    ap = Autopilot(build_parser().parse_args(["--sim", f"udpin:127.0.0.1:{port}", "--gcs", "none"]))
+    ap = Autopilot(build_parser().parse_args(["--sim", "udpin:127.0.0.1:0", "--gcs", "none"]))  # a free port
+    port = ap.sim.local_address[1]
     sim = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sim.bind(("127.0.0.1", 0))
     sim.settimeout(1.0)

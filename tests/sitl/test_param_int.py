@@ -4,7 +4,7 @@ its own import name), against the real processes (GIVEN / WHEN / THEN)."""
 from __future__ import annotations
 
 import asyncio
-import random
+import socket
 
 import pytest
 
@@ -15,6 +15,13 @@ from ground.common import connect
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 
 INT_PARAMS = [p for p in all_params() if p.type == INT32]
+
+
+def _free_tcp_port() -> int:
+    """A TCP port free now, for the classic API's mavsdk_server (gRPC)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 def _other_value(p) -> int:
@@ -68,7 +75,7 @@ def test_every_integer_parameter_round_trips_through_mavsdk(sitl_factory, api):
     if api == "native":
         got = asyncio.run(_native(sitl.api_url))
     else:
-        got = asyncio.run(asyncio.wait_for(_classic(sitl.api_url, random.randrange(50100, 59000)), 120.0))
+        got = asyncio.run(asyncio.wait_for(_classic(sitl.api_url, _free_tcp_port()), 120.0))
     # THEN every call succeeded (an error raises) and every read-back is the value written
     assert set(got) == {p.name for p in INT_PARAMS} and len(got) >= 15
     bad = {k: v for k, v in got.items() if v[0] != v[1]}

@@ -1,7 +1,7 @@
 """Two real processes over real UDP on 127.0.0.1: the autopilot flies on noisy sensors, judged against truth."""
 from __future__ import annotations
 
-import random
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -14,10 +14,9 @@ pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 
 
 def _run_sitl(tmp_path: Path, duration_s: float, extra: list[str] = ()) -> Path:
-    port = random.randint(20000, 40000)
     cmd = [sys.executable, "-m", "trirotor_sitl.launcher",
            "--speed-factor", "0", "--duration", str(duration_s),
-           "--auto-takeoff", "1.0", "--log-dir", str(tmp_path), "--port", str(port), "--seed", "4", "--quiet",
+           "--auto-takeoff", "1.0", "--log-dir", str(tmp_path), "--auto-ports", "--seed", "4", "--quiet",
            *extra]
     r = subprocess.run(cmd, timeout=240)
     assert r.returncode == 0, f"trirotor-sitl exited with {r.returncode}"
@@ -44,10 +43,14 @@ def test_simulator_reset_bit_restarts_the_estimator_and_disarms(tmp_path):
     import signal
     import time
     # GIVEN both processes flying (auto takeoff), started directly
-    port = random.randint(20000, 40000)
-    ap = subprocess.Popen([sys.executable, "-m", "autopilot", "--sim", f"udpin:127.0.0.1:{port}", "--gcs", "none",
-                           "--auto-takeoff", "1.0", "--log-dir", str(tmp_path)],
+    ready = tmp_path / "ready.json"  # the autopilot binds a free port and says which
+    ap = subprocess.Popen([sys.executable, "-m", "autopilot", "--sim", "udpin:127.0.0.1:0", "--gcs", "none",
+                           "--auto-takeoff", "1.0", "--log-dir", str(tmp_path), "--ready-file", str(ready)],
                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 20.0
+    while not ready.exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    port = json.loads(ready.read_text())["hil_port"]
     sim = subprocess.Popen([sys.executable, "-m", "simulator", "--connect", f"udpout:127.0.0.1:{port}",
                             "--speed-factor", "4", "--log-dir", str(tmp_path)],
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

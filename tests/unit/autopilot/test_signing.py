@@ -1,7 +1,6 @@
 """MAVLink 2 signing: unsigned, wrong key, replay, cross-link replay, far-future forgery, MAVLink 1 downgrade."""
 from __future__ import annotations
 
-import random
 import socket
 
 import pytest
@@ -80,11 +79,11 @@ def test_the_autopilot_refuses_unsigned_commands_on_a_signed_link(tmp_path):
     # GIVEN an autopilot whose GCS link requires signing (the key from a file)
     from autopilot.app import Autopilot, build_parser
     (tmp_path / "key").write_text(KEY.hex())
-    port = random.randrange(20000, 60000)
     gcs_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    gcs_sock.bind(("127.0.0.1", port))
+    gcs_sock.bind(("127.0.0.1", 0))  # a free port
+    port = gcs_sock.getsockname()[1]
     gcs_sock.settimeout(0.3)
-    ap = Autopilot(build_parser().parse_args(["--sim", f"udpin:127.0.0.1:{port + 1}", "--gcs",
+    ap = Autopilot(build_parser().parse_args(["--sim", "udpin:127.0.0.1:0", "--gcs",
                                               f"udpout:127.0.0.1:{port}", "--signing-key-file", str(tmp_path / "key")]))
     try:
         ap.service_gcs()

@@ -13,6 +13,7 @@ from mavwire.url import BAUDS, DEFAULT_BAUD, Endpoint, LinkError, parse_url
     ("udpout:127.0.0.1:14550", Endpoint("udpout", "127.0.0.1", 14550)),
     ("udpout:localhost:1", Endpoint("udpout", "localhost", 1)),
     ("udpout:10.0.0.2:65535", Endpoint("udpout", "10.0.0.2", 65535)),
+    ("udpin:127.0.0.1:0", Endpoint("udpin", "127.0.0.1", 0)),  # a free port, picked when bound
     ("serial:/dev/ttyUSB0:57600", Endpoint("serial", device="/dev/ttyUSB0", baud=57600)),
     ("serial:/dev/ttyUSB0", Endpoint("serial", device="/dev/ttyUSB0", baud=DEFAULT_BAUD)),
     ("/dev/ttyACM0:115200", Endpoint("serial", device="/dev/ttyACM0", baud=115200)),
@@ -28,10 +29,10 @@ def test_valid_connection_strings_parse_to_their_endpoint(url, expected):
 
 
 @pytest.mark.parametrize("url, message", [
-    ("udpin:127.0.0.1", "'udpin:127.0.0.1': expected udpin:HOST:PORT with a port in 1..65535"),
+    ("udpin:127.0.0.1", "'udpin:127.0.0.1': expected udpin:HOST:PORT with a port in 0..65535"),
     ("udpout:127.0.0.1:0", "'udpout:127.0.0.1:0': expected udpout:HOST:PORT with a port in 1..65535"),
-    ("udp:127.0.0.1:65536", "'udp:127.0.0.1:65536': expected udp:HOST:PORT with a port in 1..65535"),
-    ("udpin:127.0.0.1:port", "'udpin:127.0.0.1:port': expected udpin:HOST:PORT with a port in 1..65535"),
+    ("udp:127.0.0.1:65536", "'udp:127.0.0.1:65536': expected udp:HOST:PORT with a port in 0..65535"),
+    ("udpin:127.0.0.1:port", "'udpin:127.0.0.1:port': expected udpin:HOST:PORT with a port in 0..65535"),
     ("udpout:127.0.0.1:-5", "'udpout:127.0.0.1:-5': expected udpout:HOST:PORT with a port in 1..65535"),
     ("serial:/dev/ttyUSB0:12345", f"'serial:/dev/ttyUSB0:12345': baud 12345 not one of {sorted(BAUDS)}"),
     ("/dev/ttyS0:300", f"'/dev/ttyS0:300': baud 300 not one of {sorted(BAUDS)}"),
