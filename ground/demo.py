@@ -34,6 +34,16 @@ def truth_hover_error(log_dir: Path, window_s: tuple[float, float], alt: float) 
             "truth_xy_radius_m": float(np.linalg.norm(xy - xy.mean(axis=0), axis=1).max()), "n": int(w.sum())}
 
 
+def _flight_report(log_dir: Path, out: Path) -> Path | None:
+    """trirotor-report on this run's flight log (the newest ULog under <data>/log/<date>/), or None if none."""
+    from trirotor_sitl import report
+    flights = sorted(log_dir.glob("*/*.ulg"), key=lambda p: p.stat().st_mtime)
+    if not flights:
+        return None
+    page = out / flights[-1].stem
+    return page / "report.html" if report.main([str(flights[-1]), "--out", str(page)]) == 0 else None
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/demo")
@@ -60,6 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     plot(s, 1.0, str(out / "takeoff_hover_land.png"))
     t = truth_hover_error(log_dir, s.hover_window, 1.0) if a.speed_factor == 1.0 else {}
     (out / "summary.json").write_text(json.dumps({**asdict(s), **t}, indent=1))
+    report_page = _flight_report(log_dir, out / "report")
     print("\n=== trirotor-sitl demo: MAVSDK takeoff to 1 m, hover, land ===")
     print(f"autopilot identity      {s.autopilot_type}")
     print(f"discovered / healthy    {s.discovered_s:.2f} s / {s.healthy_s:.2f} s later")
@@ -73,7 +84,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"land                    landed and disarmed {s.landed_disarmed_s:.2f} s after the command")
     print(f"actions                 {', '.join(f'{k}: {v}' for k, v in s.actions.items())}")
     print(f"plot                    {out / 'takeoff_hover_land.png'}")
-    print(f"logs                    {log_dir} (truth.csv, flight.csv), summary {out / 'summary.json'}")
+    print(f"logs                    {log_dir} (truth.csv, flight.csv, truth.ulg, mav.tlog), summary "
+          f"{out / 'summary.json'}")
+    if report_page is not None:
+        print(f"flight report           {report_page} (trirotor-report on {report_page.parent.name}.ulg)")
     return 0 if all(v == "SUCCESS" for v in s.actions.values()) else 1
 
 

@@ -1,0 +1,62 @@
+"""trirotor-report's pure parts: where it finds the truth log, how it reads modes and angles (GIVEN / WHEN / THEN)."""
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+from trirotor_sitl.report import NAV_STATE_NAMES, _mode_spans, euler_deg, find_truth
+
+
+def _touch(p, mtime: float | None = None):
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_bytes(b"")
+    if mtime is not None:
+        os.utime(p, (mtime, mtime))
+    return p
+
+
+def test_truth_next_to_the_log_folder_or_above_it_wins(tmp_path):
+    # GIVEN the launcher's --log-dir layout: run/log/truth.ulg and run/log/<date>/<time>.ulg
+    flight = _touch(tmp_path / "run" / "log" / "2026-12-15" / "05_04_17.ulg")
+    truth = _touch(tmp_path / "run" / "log" / "truth.ulg")
+    # WHEN the truth is searched for; THEN the nearest parent's truth.ulg is found
+    assert find_truth(flight) == truth.resolve()
+
+
+def test_truth_in_a_sibling_run_folder_closest_in_time_is_found(tmp_path):
+    # GIVEN the default layout: logs/log/<date>/x.ulg and run folders logs/<run>/truth.ulg of two runs
+    flight = _touch(tmp_path / "logs" / "log" / "2026-12-15" / "x.ulg", 1_000_000.0)
+    _touch(tmp_path / "logs" / "run-a" / "truth.ulg", 900_000.0)
+    near = _touch(tmp_path / "logs" / "run-b" / "truth.ulg", 1_000_010.0)
+    # WHEN searched; THEN the one modified closest to the flight log is chosen
+    assert find_truth(flight) == near.resolve()
+
+
+def test_no_truth_anywhere_is_none(tmp_path):
+    assert find_truth(_touch(tmp_path / "a" / "b.ulg")) is None
+
+
+def test_mode_spans_split_on_nav_state_and_arming():
+    # GIVEN vehicle_status samples: disarmed HOLD, armed TAKEOFF, armed HOLD, armed LAND, disarmed
+    status = {"t": np.array([0.0, 1.0, 3.0, 6.0, 9.0]), "nav_state": np.array([4, 17, 4, 18, 18]),
+              "arming_state": np.array([1, 2, 2, 2, 1])}
+    spans = _mode_spans(status, 10.0)
+    # THEN each change starts a span, and a disarmed span is "Disarmed" whatever its nav_state
+    assert [s.name for s in spans] == ["Disarmed", "Takeoff", "Hold", "Land", "Disarmed"]
+    assert [(s.start, s.end) for s in spans] == [(0.0, 1.0), (1.0, 3.0), (3.0, 6.0), (6.0, 9.0), (9.0, 10.0)]
+    assert NAV_STATE_NAMES[14] == "Offboard"
+
+
+@pytest.mark.parametrize("roll,pitch,yaw", [(10.0, -20.0, 30.0), (-45.0, 5.0, 170.0), (0.0, 0.0, -90.0)])
+def test_euler_angles_from_hamilton_quaternions(roll, pitch, yaw):
+    # GIVEN a ZYX rotation built from its angles as a Hamilton quaternion [w, x, y, z]
+    r, p, y = (math.radians(a) / 2 for a in (roll, pitch, yaw))
+    q = np.array([[math.cos(r) * math.cos(p) * math.cos(y) + math.sin(r) * math.sin(p) * math.sin(y)],
+                  [math.sin(r) * math.cos(p) * math.cos(y) - math.cos(r) * math.sin(p) * math.sin(y)],
+                  [math.cos(r) * math.sin(p) * math.cos(y) + math.sin(r) * math.cos(p) * math.sin(y)],
+                  [math.cos(r) * math.cos(p) * math.sin(y) - math.sin(r) * math.sin(p) * math.cos(y)]])
+    # THEN the report reads the same angles back [deg]
+    assert euler_deg(q)[:, 0] == pytest.approx([roll, pitch, yaw], abs=1e-9)
