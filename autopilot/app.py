@@ -244,6 +244,8 @@ class Autopilot:
                 self.sim.send(encode_actuators(r.actuators, True, self.model, self.sim_writer))
                 self.publish(r.events, r.heartbeat_due)
         self.service_gcs()
+        if self.tlog is not None:
+            self.tlog.commit()  # this iteration's frames: one queue item
 
     def _handler_error(self, what: str) -> None:
         self.counts["handler_errors"] += 1
@@ -569,7 +571,8 @@ class Autopilot:
                      "signing_rejected": dict(self.verifier.rejected) if self.verifier else {},
                      "ulog_records": self.recorder.records_written if self.recorder else None,
                      "ulog_dropped": self.recorder.records_dropped if self.recorder else None,
-                     "tlog_dropped": self.tlog.dropped if self.tlog else None}
+                     "tlog_dropped": self.tlog.dropped if self.tlog else None,
+                     "cpu_process_s": time.process_time(), "cpu_main_thread_s": time.thread_time()}
             Path(self.args.stats_file).write_text(json.dumps(stats))
         self.sim.close()
         for link in self.gcs:
