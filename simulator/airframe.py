@@ -122,3 +122,15 @@ def by_name(name: str) -> Airframe:
         return AIRFRAMES[name]()
     except KeyError:
         raise ConfigError(f"unknown airframe {name!r}; known: {', '.join(sorted(AIRFRAMES))}") from None
+
+
+def with_errors(af: Airframe, mass_scale: float = 1.0, inertia_scale: float = 1.0) -> Airframe:
+    """The plant with its mass and principal inertias scaled (the autopilot's model is not): a campaign's model
+    error. ConfigError for a scale outside (0, 10]."""
+    for what, k in (("mass", mass_scale), ("inertia", inertia_scale)):
+        if not 0.0 < k <= 10.0:
+            raise ConfigError(f"{what} scale {k} must be in (0, 10]")
+    if mass_scale == 1.0 and inertia_scale == 1.0:
+        return af
+    return dataclasses.replace(af, mass=af.mass * mass_scale, ixx=af.ixx * inertia_scale,
+                               iyy=af.iyy * inertia_scale, izz=af.izz * inertia_scale)

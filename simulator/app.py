@@ -30,7 +30,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
 import mavwire
-from simulator.airframe import by_name
+from simulator.airframe import ConfigError, by_name, with_errors
 from simulator.core import SensorConfig, SimCore
 from simulator.dynamics import PHYSICS_DT_US
 from simulator.environment import Disturbance, DisturbanceMode, Environment, Wind
@@ -63,6 +63,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gust", type=float, default=0.0, help="gust standard deviation [m/s] (horizontal; half vertical)")
     p.add_argument("--drag", type=float, default=0.3, help="linear drag coefficient [N s/m] (couples the wind in)")
     p.add_argument("--no-noise", action="store_true", help="ideal sensors")
+    p.add_argument("--noise-scale", type=float, default=1.0, help="every sensor noise and bias magnitude times this")
+    p.add_argument("--mass-scale", type=float, default=1.0, help="the plant's mass times this (a model error: the "
+                   "autopilot's model is unchanged)")
+    p.add_argument("--inertia-scale", type=float, default=1.0, help="the plant's principal inertias times this")
     p.add_argument("--battery-soc", type=float, default=1.0, help="initial battery state of charge (0..1)")
     p.add_argument("--fault", action="append", default=[], metavar="UNIT:TYPE[:N]@T",
                    help="inject a fault at simulated time T [s], e.g. motor:off:1@12 (see simulator/faults.py)")
@@ -95,7 +99,11 @@ class Simulation:
         wind = tuple(float(v) for v in args.wind.split(","))
         env = Environment(wind=Wind(steady_ned=wind, gust_sigma=(args.gust, args.gust, args.gust / 2)),
                           disturbance=Disturbance(mode=DisturbanceMode(args.disturbance)))
-        airframe = dataclasses.replace(by_name(args.airframe), drag_coeff=args.drag)
+        try:
+            airframe = with_errors(dataclasses.replace(by_name(args.airframe), drag_coeff=args.drag),
+                                   args.mass_scale, args.inertia_scale)
+        except ConfigError as e:
+            raise SystemExit(str(e)) from None
         if not 0.0 < args.physics_rate <= 20_000.0:
             raise SystemExit(f"--physics-rate {args.physics_rate:g} Hz must be in (0, 20000]")
         if not 0.0 < args.rate <= 2_000.0:
@@ -105,7 +113,8 @@ class Simulation:
                              f"{args.rate:g} Hz (equal RK4 steps within each HIL step)")
         try:
             self.core = SimCore(airframe, env, seed=args.seed,
-                                sensors=SensorConfig.noise_free() if args.no_noise else None,
+                                sensors=SensorConfig.noise_free() if args.no_noise else
+                                SensorConfig().scaled(args.noise_scale),
                                 physics_dt_us=round(1e6 / args.physics_rate))
         except ValueError as e:
             raise SystemExit(str(e)) from None

@@ -8,7 +8,7 @@ the noise of the others.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -34,6 +34,19 @@ class SensorConfig:
     gps: GpsNoise = field(default_factory=GpsNoise)
     mag_rate_hz: float = 100.0  # Gazebo magnetometer plugin
     baro_rate_hz: float = 50.0  # Gazebo barometer plugin
+
+    def scaled(self, k: float) -> "SensorConfig":
+        """Every noise, walk, bias and drift magnitude times ``k`` >= 0 (rates, latencies, time constants and
+        the reported GPS accuracies unchanged): the noise-scale factor of campaigns."""
+        if not (k >= 0.0 and k < float("inf")):
+            raise ValueError(f"noise scale {k} must be a finite number >= 0")
+
+        def scale(noise):
+            keys = [f.name for f in fields(noise)
+                    if any(w in f.name for w in ("density", "walk", "sigma", "drift"))]
+            return replace(noise, **{n: getattr(noise, n) * k for n in keys})
+        return SensorConfig(scale(self.imu), scale(self.mag), scale(self.baro), scale(self.gps),
+                            self.mag_rate_hz, self.baro_rate_hz)
 
     @classmethod
     def noise_free(cls) -> "SensorConfig":

@@ -24,6 +24,7 @@ from autopilot.mavlink.hil_codec import HilDecoder, encode_actuators
 from autopilot.parameters import all_params
 from autopilot.vehicle import Vehicle
 from simulator.airframe import by_name as airframe_by_name
+from simulator.airframe import with_errors
 from simulator.core import SensorConfig, SimCore
 from simulator.environment import Environment
 from simulator.hil import RECEIVED as SIM_RECEIVED
@@ -39,9 +40,11 @@ class InProcessSitl:
 
     def __init__(self, seed: int = 0, airframe: str = "table1", env: Environment | None = None,
                  sensors: SensorConfig | None = None, params: Mapping[str, float] | None = None,
-                 script: FlightScript | None = None, battery_soc: float = 1.0, drag: float = DRAG) -> None:
-        """drag [N s/m]: the linear drag that couples the wind in (the simulator process's --drag default)."""
-        af = dataclasses.replace(airframe_by_name(airframe), drag_coeff=drag)
+                 script: FlightScript | None = None, battery_soc: float = 1.0, drag: float = DRAG,
+                 mass_scale: float = 1.0, inertia_scale: float = 1.0) -> None:
+        """drag [N s/m]: the linear drag that couples the wind in (the simulator process's --drag default);
+        mass_scale / inertia_scale: the plant's errors against the autopilot's model (simulator --mass-scale)."""
+        af = with_errors(dataclasses.replace(airframe_by_name(airframe), drag_coeff=drag), mass_scale, inertia_scale)
         self.core = SimCore(af, env, seed=seed, sensors=sensors)
         self.core.set_battery_soc(battery_soc)
         self.model = model_by_name(airframe)

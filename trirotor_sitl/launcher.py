@@ -65,6 +65,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--auto-takeoff", type=float, default=0.0, help="autopilot arms and takes off to this [m]")
     p.add_argument("--auto-land-after", type=float, default=0.0)
     p.add_argument("--no-noise", action="store_true")
+    p.add_argument("--noise-scale", type=float, default=1.0, help="simulator: every sensor noise magnitude times this")
+    p.add_argument("--mass-scale", type=float, default=1.0, help="simulator: the plant's mass times this")
+    p.add_argument("--inertia-scale", type=float, default=1.0, help="simulator: the plant's inertias times this")
     p.add_argument("--battery-soc", type=float, default=1.0, help="initial battery state of charge (0..1)")
     p.add_argument("--fault", action="append", default=[], metavar="UNIT:TYPE[:N]@T", help="simulator fault (repeatable)")
     p.add_argument("--hil-loss", type=float, default=0.0, help="share of HIL datagrams the simulator drops")
@@ -107,7 +110,7 @@ class Instance:
                 "autopilot_pid": self.ap.pid if self.ap else None, "simulator_pid": self.sim.pid if self.sim else None}
 
 
-def _die_with_parent() -> None:  # runs in the child between fork and exec
+def die_with_parent() -> None:  # runs in the child between fork and exec
     try:
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
     except (OSError, AttributeError):  # not Linux: Ctrl-C still reaches the process group
@@ -220,7 +223,8 @@ def child_commands(a: argparse.Namespace, inst: Instance, ready: Path) -> tuple[
         sim += ["--cpu", str(c_sim)]
     if a.no_noise:
         sim.append("--no-noise")
-    sim += ["--battery-soc", str(a.battery_soc), "--hil-loss", str(a.hil_loss)]
+    sim += ["--battery-soc", str(a.battery_soc), "--hil-loss", str(a.hil_loss), "--noise-scale", str(a.noise_scale),
+            "--mass-scale", str(a.mass_scale), "--inertia-scale", str(a.inertia_scale)]
     for f in a.fault:
         sim += ["--fault", f]
     if a.no_lockstep:
@@ -284,12 +288,12 @@ def start(a: argparse.Namespace, insts: list[Instance]) -> None:
             ready.unlink(missing_ok=True)
             sim_cmd, ap_cmd = child_commands(a, inst, ready)
             inst.extra["sim_cmd"] = sim_cmd
-            inst.ap = subprocess.Popen(ap_cmd, stdout=out, stderr=out, preexec_fn=_die_with_parent)
+            inst.ap = subprocess.Popen(ap_cmd, stdout=out, stderr=out, preexec_fn=die_with_parent)
         for inst in insts:
             info = _wait_ready(inst, inst.run_dir / "autopilot_ready.json")
             inst.hil_port = int(info["hil_port"]) or inst.hil_port
             sim_cmd = [*inst.extra["sim_cmd"], "--connect", f"udpout:127.0.0.1:{inst.hil_port}"]
-            inst.sim = subprocess.Popen(sim_cmd, stdout=out, stderr=out, preexec_fn=_die_with_parent)
+            inst.sim = subprocess.Popen(sim_cmd, stdout=out, stderr=out, preexec_fn=die_with_parent)
     except BaseException:
         _stop_all(insts)
         raise
