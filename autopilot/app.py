@@ -579,6 +579,21 @@ class Autopilot:
             link.close()
 
 
+def _same_port(argv: list[str], sim_url: str, bound: tuple[str, int] | None) -> list[str]:
+    """``argv`` for a reboot: a HIL link that bound a free port (``udpin:HOST:0``) binds the same port again, so
+    the simulator, which keeps running, still reaches the vehicle."""
+    if bound is None or not sim_url.startswith(("udpin:", "udp:")) or not sim_url.endswith(":0"):
+        return list(argv)
+    fixed = f"{sim_url[:-2]}:{bound[1]}"
+    out = list(argv)
+    for i, a in enumerate(out):
+        if a == sim_url and i > 0 and out[i - 1] == "--sim":
+            out[i] = fixed
+        elif a == f"--sim={sim_url}":
+            out[i] = f"--sim={fixed}"
+    return out
+
+
 def _write_ready(path: Path, ap: Autopilot) -> None:
     """Once every link is open: the actual HIL endpoint (port 0 binds a free one) and the ground links, as JSON
     written atomically, for a launcher that waits for it (``--ready-file``)."""
@@ -616,6 +631,7 @@ def main(argv: list[str] | None = None) -> int:
     gc.set_threshold(50_000, 50, 100)
     log.info("autopilot: model %s, controller %s, sysid %d, simulator link %s, GCS links %s", args.airframe,
              ap.vehicle.snapshot().controller, ap.sysid, args.sim, [l.url for l in ap.gcs] or "none")
+    bound = ap.sim.local_address if hasattr(ap.sim, "local_address") else None
     try:
         ap.run()
     finally:
@@ -624,5 +640,5 @@ def main(argv: list[str] | None = None) -> int:
     if ap.exit_action == "reboot":  # PREFLIGHT_REBOOT_SHUTDOWN: start again, same process (the launcher keeps it)
         log.info("rebooting: parameters and plans are on disk, the simulator keeps running")
         logging.shutdown()
-        os.execv(sys.executable, [sys.executable, "-m", "autopilot", *argv])
+        os.execv(sys.executable, [sys.executable, "-m", "autopilot", *_same_port(argv, args.sim, bound)])
     return 0

@@ -36,7 +36,8 @@ def test_truth_in_a_sibling_run_folder_closest_in_time_is_found(tmp_path):
 
 
 def test_no_truth_anywhere_is_none(tmp_path):
-    assert find_truth(_touch(tmp_path / "a" / "b.ulg")) is None
+    # GIVEN a log deep enough that the search (its folder, 3 parents, their sub-folders) stays inside tmp_path
+    assert find_truth(_touch(tmp_path / "a" / "b" / "c" / "d" / "x.ulg")) is None
 
 
 def test_mode_spans_split_on_nav_state_and_arming():

@@ -117,3 +117,15 @@ def test_servo_test_holds_the_tail_servo_and_is_refused_when_armed(ground):
     assert s.vehicle.arm(False).result == 0
     out = h.handle(cmd(m.MAV_CMD_DO_SET_ACTUATOR, 0.2), 4.0)
     assert out.result == m.MAV_RESULT_TEMPORARILY_REJECTED and "armed" in out.reason
+
+
+def test_a_reboot_binds_the_free_port_it_got_again():
+    # GIVEN an autopilot started on a free HIL port (udpin:...:0) that got port 40123
+    from autopilot.app import _same_port
+    argv = ["--sim", "udpin:127.0.0.1:0", "--gcs", "none"]
+    # THEN its reboot asks for that port, and a fixed port or another argument is left alone
+    assert _same_port(argv, "udpin:127.0.0.1:0", ("127.0.0.1", 40123)) == ["--sim", "udpin:127.0.0.1:40123",
+                                                                              "--gcs", "none"]
+    assert _same_port(["--sim=udpin:127.0.0.1:0"], "udpin:127.0.0.1:0", ("127.0.0.1", 5)) == ["--sim=udpin:127.0.0.1:5"]
+    assert _same_port(["--sim", "udpin:127.0.0.1:14560"], "udpin:127.0.0.1:14560", ("127.0.0.1", 14560)) == \
+        ["--sim", "udpin:127.0.0.1:14560"]

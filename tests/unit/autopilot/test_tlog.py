@@ -33,3 +33,4 @@ def test_an_unwritable_path_is_an_error_not_an_exception(tmp_path):
     w.frame(b"\xfd")
     w.close()
     assert "cannot open" in w.error
+
