@@ -71,6 +71,7 @@ MISSION_IDS = frozenset({M.MAVLINK_MSG_ID_MISSION_COUNT, M.MAVLINK_MSG_ID_MISSIO
 LOG_IDS = frozenset({M.MAVLINK_MSG_ID_LOG_REQUEST_LIST, M.MAVLINK_MSG_ID_LOG_REQUEST_DATA, M.MAVLINK_MSG_ID_LOG_ERASE,
                      M.MAVLINK_MSG_ID_LOG_REQUEST_END})
 DEFAULT_DT_S = 0.004  # [s] the first cycle's step (one 250 Hz period)
+SERVICE_PERIOD_S = 0.002  # [s] wall time between telemetry / file-transfer passes (PX4 streams are <= 250 Hz)
 FORWARD_TIMEOUT_S = 1.0  # [s] wall time the simulator has to answer a forwarded INJECT_FAILURE
 
 
@@ -135,6 +136,7 @@ class Autopilot:
         # (link, command, wall time) of each INJECT_FAILURE the simulator has not answered yet, oldest first (it
         # answers in order over one link)
         self._forwarded: collections.deque = collections.deque()
+        self._serviced_s = -math.inf  # [s] wall time of the last service_gcs pass
         self.exit_action = ""  # "reboot" / "shutdown" asked by PREFLIGHT_REBOOT_SHUTDOWN
         script = FlightScript(args.auto_takeoff, args.auto_land_after) if args.auto_takeoff > 0.0 else None
         self.vehicle = Vehicle(self.model, self.params, script)
@@ -229,9 +231,11 @@ class Autopilot:
         ready = {fd for fd, _ in self._poller.poll(timeout_s * 1000.0)}
         if self._sim_fd in ready:
             self._read_sim()
+        heard = False
         for link in self.gcs:
             if link.fileno() in ready:
                 for msg in link.receive():
+                    heard = True
                     try:
                         self.handle_gcs(link, msg)
                     except Exception:  # a bug in a ground-station handler must not take the vehicle down
@@ -243,7 +247,10 @@ class Autopilot:
             if r is not None:
                 self.sim.send(encode_actuators(r.actuators, True, self.model, self.sim_writer))
                 self.publish(r.events, r.heartbeat_due)
-        self.service_gcs()
+        t = time.monotonic()
+        if heard or t - self._serviced_s >= SERVICE_PERIOD_S:  # lockstep at 20x polls every ~0.2 ms of wall time
+            self._serviced_s = t
+            self.service_gcs()
         if self.tlog is not None:
             self.tlog.commit()  # this iteration's frames: one queue item
 

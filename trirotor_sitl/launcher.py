@@ -31,6 +31,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -177,6 +178,20 @@ def plan_instances(a: argparse.Namespace, now: dt.datetime | None = None) -> lis
     return out
 
 
+def claim_cpu(cpus: list[int]) -> tuple[int, object | None]:
+    """A core for one vehicle's pair: the first whose machine-wide lock file is free (held for the launcher's
+    life), so that parallel launchers (test workers, campaign workers, --count) spread over the cores instead of
+    all pinning to the first; when every core is taken, one by pid."""
+    for c in cpus:
+        f = open(Path(tempfile.gettempdir()) / f"trirotor-sitl-cpu{c}.lock", "a+")  # noqa: SIM115 - held
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return c, f
+        except OSError:
+            f.close()
+    return cpus[os.getpid() % len(cpus)], None
+
+
 def _lock(inst: Instance) -> None:
     """Hold the data folder's lock for the launcher's life: a second launcher on it is refused."""
     inst.data_dir.mkdir(parents=True, exist_ok=True)
@@ -217,7 +232,7 @@ def child_commands(a: argparse.Namespace, inst: Instance, ready: Path) -> tuple[
            "--stats-file", str(inst.run_dir / "sim_stats.json"), "--duration", str(a.duration)]
     cpus = sorted(os.sched_getaffinity(0))
     if a.cpu_placement != "none":
-        c_ap = cpus[inst.n % len(cpus)] if a.count > 1 else cpus[0]  # several vehicles: spread over the cores
+        c_ap = inst.extra.get("cpu", cpus[0])
         c_sim = c_ap if a.cpu_placement == "same" or len(cpus) < 2 else cpus[(cpus.index(c_ap) + 1) % len(cpus)]
         ap += ["--cpu", str(c_ap)]
         sim += ["--cpu", str(c_sim)]
@@ -282,7 +297,10 @@ def start(a: argparse.Namespace, insts: list[Instance]) -> None:
             if inst.hil_port and not udp_port_free(inst.hil_port):
                 raise LaunchError(f"instance {inst.n}: HIL port {inst.hil_port} of 127.0.0.1 is in use (another "
                                   "SITL?); use another instance (-i), --port or --auto-ports")
+        cpus = sorted(os.sched_getaffinity(0))
         for inst in insts:
+            if a.cpu_placement != "none":
+                inst.extra["cpu"], inst.extra["cpu_lock"] = claim_cpu(cpus)
             inst.run_dir.mkdir(parents=True, exist_ok=True)
             ready = inst.run_dir / "autopilot_ready.json"
             ready.unlink(missing_ok=True)
