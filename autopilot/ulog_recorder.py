@@ -12,8 +12,9 @@ Files are named as PX4 names them, ``log_dir/YYYY-MM-DD/HH_MM_SS.ulg`` by the UT
 (``_1``, ``_2``… when a name is taken); ULog timestamps are the vehicle's ``time_us``.
 
 Rates: the control loop calls ``on_snapshot`` (or the cheaper ``on_step``, which builds the snapshot only when
-it logs) every step (250 Hz); the fast topics go out every ``every_n`` calls (50 Hz by default), the slow ones
-every ``SLOW_FACTOR × every_n`` (10 Hz), vehicle_status and the land detector also at once when arming, mode,
+it logs) every step (250 Hz); the fast topics go out every ``every_n`` calls (50 Hz by default), each at its
+PX4 default interval on that grid (``ulog_topics.FAST_DIVIDER``: attitude 25 Hz, rates 50 Hz, local position
+and actuators 10 Hz), the slow ones every ``SLOW_FACTOR × every_n`` (10 Hz), vehicle_status and the land detector also at once when arming, mode,
 failsafe or landing change. Logging never raises into the caller and never blocks it; a write error (a full
 disk) stops the file, and ``pop_error()`` hands the reason over once so it can be announced (STATUSTEXT). The
 flight goes on.
@@ -136,6 +137,7 @@ class FlightRecorder:
         self._pending: deque[tuple[int, int, str]] = deque(maxlen=32)  # events while no file is open
         self._errors: list[str] = []
         self._reported = 0
+        self._fast_n = 0
         self.records_written = 0  # over every closed file (the stats file's figures)
         self.records_dropped = 0
         self._closing: list[threading.Thread] = []  # files being closed in the background
@@ -220,6 +222,12 @@ class FlightRecorder:
             self._track_disarm(s)
             return
         recs = ut.records(s, imu, fast=fast, slow=slow, ctx=self._ctx) if fast or slow else []
+        if fast:
+            n = self._fast_n
+            self._fast_n = n + 1
+            if n:  # the first fast tick of a file logs every topic
+                div = ut.FAST_DIVIDER
+                recs = [r for r in recs if n % div.get(r[0], 1) == 0]
         key = (s.armed, s.mode, s.failsafe, s.landed, s.maybe_landed)
         if key != self._status_key:
             self._status_key = key
@@ -318,6 +326,7 @@ class FlightRecorder:
             w.close()
             return None
         self._writer = w
+        self._fast_n = 0  # fast ticks logged into this file (FAST_DIVIDER counts them)
         self.paths.append(path)
         self._status_key = None
         self._disarm_us = None

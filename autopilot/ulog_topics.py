@@ -137,6 +137,14 @@ TOPICS: tuple[Topic, ...] = (
     ESTIMATOR_SENSOR_BIAS, MANUAL_CONTROL_SETPOINT, SENSOR_COMBINED, NDO_DISTURBANCE, ALLOCATION, TILT_SERVO,
     MISSION_PROGRESS)
 
+# Fast topics logged every k-th fast tick (the fast ticks are 50 Hz): PX4's default logging intervals
+# (src/modules/logger/logged_topics.cpp: attitude and its setpoint 50 ms, rates and their setpoint 20 ms, local
+# position, its setpoint and the actuator outputs 100 ms) on this 20 ms grid; sensor_combined (PX4: full rate)
+# and the NDO at 50 Hz; the allocation at 25 Hz. A fast topic not listed comes every tick.
+FAST_DIVIDER: dict[Topic, int] = {
+    VEHICLE_ATTITUDE: 2, VEHICLE_ATTITUDE_SETPOINT: 2, ALLOCATION: 2, VEHICLE_LOCAL_POSITION: 5,
+    VEHICLE_LOCAL_POSITION_SETPOINT: 5, ACTUATOR_OUTPUTS: 5, ACTUATOR_MOTORS: 5, ACTUATOR_SERVOS: 5, TILT_SERVO: 5}
+
 _NAN6, _NAN7, _NAN9 = (NAN,) * 6, (NAN,) * 7, (NAN,) * 9
 _ZERO12 = (0.0,) * 12
 DEFAULT_CONTEXT = RecordContext()

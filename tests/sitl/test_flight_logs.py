@@ -64,7 +64,9 @@ def test_a_takeoff_hover_land_writes_ulogs_that_pyulog_reads_and_truth_agrees(si
     assert TRUTH_TOPICS <= {d.name for d in t.data_list}
     est, tru = _topic(u, "vehicle_local_position").data, _topic(t, "vehicle_local_position_groundtruth").data
     z_true = np.interp(est["timestamp"], tru["timestamp"], tru["z"])
-    assert len(est["z"]) > 200 and np.abs(est["z"] - z_true).max() <= 0.1, np.abs(est["z"] - z_true).max()
+    span_s = (est["timestamp"][-1] - est["timestamp"][0]) * 1e-6  # vehicle_local_position: 10 Hz, as PX4
+    assert span_s > 8.0 and len(est["z"]) >= 9.0 * span_s, (span_s, len(est["z"]))
+    assert np.abs(est["z"] - z_true).max() <= 0.1, np.abs(est["z"] - z_true).max()
     # AND the attitude estimate agrees with the true one within 2° (quaternion angle)
     qa = np.stack([_topic(u, "vehicle_attitude").data[f"q[{k}]"] for k in range(4)], 1)
     tq = _topic(t, "vehicle_attitude_groundtruth").data

@@ -111,9 +111,12 @@ def test_the_px4_topics_are_in_the_file(two_hops):
     # AND the attitude quaternion is a unit quaternion [w, x, y, z]
     norm = q["q[0]"] ** 2 + q["q[1]"] ** 2 + q["q[2]"] ** 2 + q["q[3]"] ** 2
     assert np.allclose(norm, 1.0, atol=1e-5) and np.all(q["q[0]"] > 0.9)
-    # AND the fast topics come at 50 Hz and the slow ones at 10 Hz (vehicle time)
-    assert set(np.diff(q["timestamp"])) == {20_000}
-    assert set(np.diff(u.get_dataset("battery_status").data["timestamp"])) == {100_000}
+    # AND each fast topic comes at its PX4 default interval on the 50 Hz grid (attitude 40 ms, rates 20 ms, local
+    # position and actuators 100 ms) and the slow ones at 10 Hz (vehicle time)
+    for name, period_us in (("vehicle_attitude", 40_000), ("vehicle_angular_velocity", 20_000),
+                            ("sensor_combined", 20_000), ("vehicle_local_position", 100_000),
+                            ("actuator_outputs", 100_000), ("battery_status", 100_000)):
+        assert set(np.diff(u.get_dataset(name).data["timestamp"])) == {period_us}, name
     # AND the actuators are logged in their documented units
     out = u.get_dataset("actuator_outputs").data
     motors = u.get_dataset("actuator_motors").data
