@@ -27,20 +27,14 @@ import tempfile
 import time
 from pathlib import Path
 
-
-def free_port() -> int:
-    """A UDP port of 127.0.0.1 free now (the kernel's choice)."""
-    import socket
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from trirotor_sitl.launcher import free_udp_port
 
 
 def run_pair(duration: float, realtime: bool, cpus: tuple[int, int] | None, tree: Path | None = None,
              logging_on: bool = False) -> dict:
     """One two-process run; ``tree``: run the code checked out there instead of this one; ``logging_on``: the
     autopilot writes its ULog flight log, tlog and flight.csv (in a temporary folder) as a user's run does."""
-    port = free_port()
+    port = free_udp_port()
     env = dict(os.environ, PYTHONPATH=str(tree)) if tree is not None else None
     with tempfile.TemporaryDirectory() as d:
         ap_stats, sim_stats = Path(d) / "ap.json", Path(d) / "sim.json"

@@ -103,24 +103,34 @@ class SitlRun:
             return 0.0
         return int.from_bytes(raw[:8], sys.byteorder, signed=True) * 1e-6 if len(raw) >= 8 else 0.0
 
+    def _deadline(self, sim_timeout_s: float, vehicle: int) -> Callable[[], bool]:
+        """A check that says whether ``sim_timeout_s`` simulated seconds have passed since now; it raises if the
+        simulated clock stands still for STALL_S of wall time (the SITL stopped)."""
+        t_end = self.sim_time_s(vehicle) + sim_timeout_s
+        last = [-1.0, time.monotonic()]  # the clock's last value, and the wall time it changed
+
+        def expired() -> bool:
+            now = self.sim_time_s(vehicle)
+            if now >= t_end:
+                return True
+            if now != last[0]:
+                last[0], last[1] = now, time.monotonic()
+            elif time.monotonic() - last[1] > STALL_S:
+                raise RuntimeError(f"the simulated clock stood at {now:.3f} s for {STALL_S:g} s of wall time "
+                                   f"(launcher exit code {self.proc.poll()}; output in {self.output})")
+            return False
+        return expired
+
     def wait_until(self, pred: Callable[[], bool], sim_timeout_s: float, vehicle: int = 0,
                    poll_s: float = 0.01) -> bool:
         """Poll ``pred`` until true (True) or ``sim_timeout_s`` simulated seconds pass (False); raises if the
         simulated clock stands still for STALL_S of wall time (the SITL stopped)."""
-        t_end = self.sim_time_s(vehicle) + sim_timeout_s
-        last, last_wall = -1.0, time.monotonic()
-        while True:
-            if pred():
-                return True
-            now = self.sim_time_s(vehicle)
-            if now >= t_end:
+        expired = self._deadline(sim_timeout_s, vehicle)
+        while not pred():
+            if expired():
                 return False
-            if now != last:
-                last, last_wall = now, time.monotonic()
-            elif time.monotonic() - last_wall > STALL_S:
-                raise RuntimeError(f"the simulated clock stood at {now:.3f} s for {STALL_S:g} s of wall time "
-                                   f"(launcher exit code {self.proc.poll()}; output in {self.output})")
             time.sleep(poll_s)
+        return True
 
     def wait_sim(self, seconds: float, vehicle: int = 0) -> None:
         """Sleep ``seconds`` of simulated time."""
@@ -129,19 +139,12 @@ class SitlRun:
     async def async_wait_until(self, pred: Callable[[], bool], sim_timeout_s: float, vehicle: int = 0,
                                poll_s: float = 0.01) -> bool:
         """``wait_until`` for asyncio tests (MAVSDK): the event loop runs while it waits."""
-        t_end = self.sim_time_s(vehicle) + sim_timeout_s
-        last, last_wall = -1.0, time.monotonic()
-        while True:
-            if pred():
-                return True
-            now = self.sim_time_s(vehicle)
-            if now >= t_end:
+        expired = self._deadline(sim_timeout_s, vehicle)
+        while not pred():
+            if expired():
                 return False
-            if now != last:
-                last, last_wall = now, time.monotonic()
-            elif time.monotonic() - last_wall > STALL_S:
-                raise RuntimeError(f"the simulated clock stood at {now:.3f} s for {STALL_S:g} s of wall time")
             await asyncio.sleep(poll_s)
+        return True
 
     async def async_wait_sim(self, seconds: float, vehicle: int = 0) -> None:
         await self.async_wait_until(lambda: False, seconds, vehicle)

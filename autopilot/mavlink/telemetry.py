@@ -34,7 +34,6 @@ SENSORS = (S.MAV_SYS_STATUS_SENSOR_3D_GYRO | S.MAV_SYS_STATUS_SENSOR_3D_ACCEL | 
            | S.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS | S.MAV_SYS_STATUS_AHRS | S.MAV_SYS_STATUS_SENSOR_BATTERY
            | S.MAV_SYS_STATUS_PREARM_CHECK)
 
-# Default stream rates [Hz, wall clock]; 0 = only on request.
 M = m
 # Stream rates [Hz] per link profile, PX4's (mavlink_main.cpp, configure_streams_to_default): "normal" for ground
 # stations (14550), "onboard" for companion computers and the API port (14540). 0 = only on request.
