@@ -102,7 +102,9 @@ class Instance:
     sim: subprocess.Popen | None = None
     lock: object | None = None
     done: bool = False
-    extra: dict = field(default_factory=dict)
+    cpu: int | None = None  # the core its pair is pinned to (claim_cpu), None before the start
+    cpu_lock: object | None = None
+    sim_cmd: list[str] = field(default_factory=list)  # the simulator's command line, less its --connect
 
     def describe(self) -> dict:
         return {"instance": self.n, "sysid": self.sysid, "hil_port": self.hil_port,
@@ -232,7 +234,7 @@ def child_commands(a: argparse.Namespace, inst: Instance, ready: Path) -> tuple[
            "--stats-file", str(inst.run_dir / "sim_stats.json"), "--duration", str(a.duration)]
     cpus = sorted(os.sched_getaffinity(0))
     if a.cpu_placement != "none":
-        c_ap = inst.extra.get("cpu", cpus[0])
+        c_ap = inst.cpu if inst.cpu is not None else cpus[0]
         c_sim = c_ap if a.cpu_placement == "same" or len(cpus) < 2 else cpus[(cpus.index(c_ap) + 1) % len(cpus)]
         ap += ["--cpu", str(c_ap)]
         sim += ["--cpu", str(c_sim)]
@@ -300,17 +302,17 @@ def start(a: argparse.Namespace, insts: list[Instance]) -> None:
         cpus = sorted(os.sched_getaffinity(0))
         for inst in insts:
             if a.cpu_placement != "none":
-                inst.extra["cpu"], inst.extra["cpu_lock"] = claim_cpu(cpus)
+                inst.cpu, inst.cpu_lock = claim_cpu(cpus)
             inst.run_dir.mkdir(parents=True, exist_ok=True)
             ready = inst.run_dir / "autopilot_ready.json"
             ready.unlink(missing_ok=True)
             sim_cmd, ap_cmd = child_commands(a, inst, ready)
-            inst.extra["sim_cmd"] = sim_cmd
+            inst.sim_cmd = sim_cmd
             inst.ap = subprocess.Popen(ap_cmd, stdout=out, stderr=out, preexec_fn=die_with_parent)
         for inst in insts:
             info = _wait_ready(inst, inst.run_dir / "autopilot_ready.json")
             inst.hil_port = int(info["hil_port"]) or inst.hil_port
-            sim_cmd = [*inst.extra["sim_cmd"], "--connect", f"udpout:127.0.0.1:{inst.hil_port}"]
+            sim_cmd = [*inst.sim_cmd, "--connect", f"udpout:127.0.0.1:{inst.hil_port}"]
             inst.sim = subprocess.Popen(sim_cmd, stdout=out, stderr=out, preexec_fn=die_with_parent)
     except BaseException:
         _stop_all(insts)

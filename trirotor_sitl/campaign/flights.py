@@ -19,15 +19,17 @@ from trirotor_sitl.campaign.spec import Run
 from trirotor_sitl.launcher import die_with_parent
 
 HEALTHY_S = 4.0  # [s] simulated, from start until the pre-arm checks pass (GPS, estimator)
-TAKEOFF_RATE_M_S = 0.5  # [s/m] allowance for the climb
-LAND_S = 4.0  # [s] allowance for the descent from 1 m and the disarm, plus per metre the descent rate's share
+TAKEOFF_S = 2.0  # [s] from the takeoff command to "takeoff complete", besides the climb
+CLIMB_S_PER_M = 1.0  # [s/m] climb allowance
+LAND_S = 4.0  # [s] touchdown detection and the disarm
+DESCENT_S_PER_M = 1.5  # [s/m] descent allowance
 
 
 def duration_s(run: Run) -> tuple[float, float]:
     """(simulated seconds to fly, land-after [s] from the takeoff command)."""
     alt, hover = run.flight["takeoff_alt_m"], run.flight["hover_s"]
-    land_after = 2.0 + alt / TAKEOFF_RATE_M_S * 0.5 + hover
-    return HEALTHY_S + land_after + LAND_S + 1.5 * alt, land_after
+    land_after = TAKEOFF_S + CLIMB_S_PER_M * alt + hover
+    return HEALTHY_S + land_after + LAND_S + DESCENT_S_PER_M * alt, land_after
 
 
 def _controller_index(name: str) -> int:
