@@ -10,16 +10,18 @@ cost ~100 µs here).
 of the launcher's default placement, both processes on one core).
 ``--logging``: logging on (ULog flight log, tlog, flight.csv) against off, interleaved on one core: the ratio of
 the real-time factors and the log records dropped.
-``--against DIR``: also run the code checked out in DIR (e.g. ``git worktree add /tmp/old <commit>``), interleaved
-with this code on one core, and print both side by side with their ratio (the host's speed drifts between runs).
+``--against DIR|REV``: also run another version, a checkout folder or a git revision of this repository (checked
+out for the run in a temporary worktree), interleaved with this code on one core, and print both side by side:
+real-time factors, flights of 60 s per core-hour, their ratio (the host's speed drifts between runs).
+Flights per core-hour count the lockstep flight alone (both processes share the core); the campaign's own
+figure (``trirotor-campaign --against``) includes each flight's launch.
 
-    python scripts/bench_sitl.py [--json] [--realtime] [--duration S] [--against DIR]
+    python scripts/bench_sitl.py [--json] [--realtime] [--duration S] [--against DIR|REV]
 """
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
 import subprocess
 import sys
@@ -27,7 +29,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from trirotor_sitl.checkout import CheckoutError, env_for, other_code
 from trirotor_sitl.launcher import free_udp_port
+
+MISSION_S = 60.0  # [s] the mission that flights per core-hour are counted for
 
 
 def run_pair(duration: float, realtime: bool, cpus: tuple[int, int] | None, tree: Path | None = None,
@@ -35,7 +40,7 @@ def run_pair(duration: float, realtime: bool, cpus: tuple[int, int] | None, tree
     """One two-process run; ``tree``: run the code checked out there instead of this one; ``logging_on``: the
     autopilot writes its ULog flight log, tlog and flight.csv (in a temporary folder) as a user's run does."""
     port = free_udp_port()
-    env = dict(os.environ, PYTHONPATH=str(tree)) if tree is not None else None
+    env = env_for(tree)
     with tempfile.TemporaryDirectory() as d:
         ap_stats, sim_stats = Path(d) / "ap.json", Path(d) / "sim.json"
         ap = [sys.executable, "-m", "autopilot", "--sim", f"udpin:127.0.0.1:{port}", "--auto-takeoff", "1.0",
@@ -74,12 +79,18 @@ def main() -> int:
     p.add_argument("--realtime", action="store_true")
     p.add_argument("--duration", type=float, default=None)
     p.add_argument("--repeats", type=int, default=3, help="lockstep runs per placement")
-    p.add_argument("--against", type=Path, default=None, help="another checkout to compare with (one core)")
+    p.add_argument("--against", default=None, metavar="DIR|REV",
+                   help="another version to compare with, a checkout folder or a git revision (one core)")
     p.add_argument("--logging", action="store_true",
                    help="logging on (ULog, tlog, flight.csv) against off, interleaved, one core")
     args = p.parse_args()
     if args.against is not None:
-        return compare(args)
+        try:
+            with other_code(args.against) as tree:
+                return compare(args, tree)
+        except CheckoutError as e:
+            print(f"bench_sitl: --against: {e}", file=sys.stderr)
+            return 2
     if args.logging:
         return compare_logging(args)
     if args.realtime:
@@ -122,18 +133,20 @@ def main() -> int:
                   f"{fmt(a['loop_p50_us']) + ' / ' + fmt(a['loop_p99_us']):>30}{lost:>6}{resends:>9}")
             out_runs[name] = {"median": med, "min": rtf[0], "max": rtf[-1], "lost": lost, "resends": resends}
         d = out_runs["one core"]  # the launcher's default placement
+        print(f"one core: {3600.0 * d['median'] / MISSION_S:.0f} flights of {MISSION_S:.0f} s per core-hour")
         out = {"mode": "lockstep", "real_time_factor": d["median"], "real_time_factor_min": d["min"],
-               "lost": d["lost"], "best_placement": max(out_runs, key=lambda k: out_runs[k]["median"]),
+               "flights_per_core_hour": 3600.0 * d["median"] / MISSION_S, "lost": d["lost"], "best_placement": max(out_runs, key=lambda k: out_runs[k]["median"]),
                "by_placement": out_runs}
     if args.json:
         print(json.dumps(out))
     return 0
 
 
-def compare(args: argparse.Namespace) -> int:
-    """This code against ``--against``, interleaved, both processes on one core: real-time factor side by side."""
+def compare(args: argparse.Namespace, other: Path) -> int:
+    """This code against ``other``, interleaved, both processes on one core: real-time factor and flights per
+    core-hour side by side."""
     dur = args.duration or 30.0
-    trees = {"this code": None, str(args.against): args.against.resolve()}
+    trees = {"this code": None, str(args.against): other}
     rtf: dict[str, list[float]] = {k: [] for k in trees}
     loop: dict[str, list[float]] = {k: [] for k in trees}
     for _ in range(args.repeats):
@@ -143,12 +156,17 @@ def compare(args: argparse.Namespace) -> int:
             loop[name].append(r["ap"]["loop_p50_us"] or 0.0)
     print(f"lockstep, {dur:.0f} s simulated, one core, {args.repeats} interleaved runs each")
     for name in trees:
-        print(f"{name:<40} RTF median {statistics.median(rtf[name]):6.1f}x (runs {', '.join(f'{v:.1f}' for v in rtf[name])})"
+        med = statistics.median(rtf[name])
+        print(f"{name:<40} RTF median {med:6.1f}x (runs {', '.join(f'{v:.1f}' for v in rtf[name])})"
+              f"  {3600.0 * med / MISSION_S:5.0f} flights of {MISSION_S:.0f} s per core-hour"
               f"  autopilot loop p50 {statistics.median(loop[name]):6.1f} µs")
     a, b = (statistics.median(v) for v in rtf.values())
     print(f"ratio this / other: {a / b:.2f}")
     if args.json:
-        print(json.dumps({"mode": "compare", "real_time_factor": a, "other_real_time_factor": b, "ratio": a / b}))
+        print(json.dumps({"mode": "compare", "other": str(args.against), "real_time_factor": a,
+                          "other_real_time_factor": b, "flights_per_core_hour": 3600.0 * a / MISSION_S,
+                          "other_flights_per_core_hour": 3600.0 * b / MISSION_S, "ratio": a / b,
+                          "runs": rtf["this code"], "other_runs": rtf[str(args.against)]}))
     return 0
 
 

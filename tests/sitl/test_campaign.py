@@ -76,3 +76,35 @@ def test_a_bad_spec_is_refused_before_anything_starts(tmp_path):
     p = subprocess.run([sys.executable, "-m", "trirotor_sitl.campaign.cli", str(spec), "--out", str(tmp_path / "o")],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and "seeds.count" in p.stderr and not (tmp_path / "o").exists()
+
+
+def test_against_a_git_revision_prints_both_throughputs_side_by_side(tmp_path):
+    # GIVEN a two-run in-process campaign and HEAD as the other version (checked out in a temporary worktree)
+    spec = tmp_path / "spec.json"
+    spec.write_text('{"name": "sbs", "mode": "inprocess", "seeds": [1, 2], '
+                    '"flight": {"takeoff_alt_m": 1.0, "hover_s": 1.0}}')
+    before = subprocess.run(["git", "worktree", "list"], capture_output=True, text=True).stdout
+    # WHEN it runs with --against HEAD
+    p = subprocess.run([sys.executable, "-m", "trirotor_sitl.campaign.cli", str(spec), "--out", str(tmp_path / "o"),
+                        "--workers", "1", "--against", "HEAD", "--against-runs", "2"],
+                       capture_output=True, text=True, timeout=600)
+    # THEN both versions flew both runs, each printed with its real-time factor and flights per core-hour
+    assert p.returncode == 0, p.stderr[-2000:]
+    import json
+    sbs = json.loads((tmp_path / "o" / "side_by_side.json").read_text())
+    assert sbs["other_code"] == "HEAD" and len(sbs["runs"]) == 2
+    for k in ("this", "other"):
+        assert len(sbs[k]["rtf"]) == 2 and all(x > 1.0 for x in sbs[k]["rtf"]), sbs
+        assert sbs[k]["flights_per_core_hour"] == pytest.approx(60.0 * sbs[k]["rtf_median"])
+    assert "side by side" in p.stdout and "this code" in p.stdout and "ratio this / other" in p.stdout
+    # AND the temporary worktree is gone again
+    assert subprocess.run(["git", "worktree", "list"], capture_output=True, text=True).stdout == before
+
+
+def test_against_something_that_is_not_a_version_is_refused_before_anything_flies(tmp_path):
+    spec = tmp_path / "spec.json"
+    spec.write_text('{"name": "x", "mode": "inprocess", "seeds": [1]}')
+    p = subprocess.run([sys.executable, "-m", "trirotor_sitl.campaign.cli", str(spec), "--out", str(tmp_path / "o"),
+                        "--against", "no-such-revision-xyz"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "neither a folder nor a git revision" in p.stderr
+    assert not (tmp_path / "o" / "results.csv").exists()

@@ -6,12 +6,16 @@ workers have trirotor-sitl installed. Results go to ``<out>/results.csv`` one ro
 each arrives, so a crash loses no finished run; a run whose worker dies is retried by Dask (``--retries``), and
 a campaign started again on the same folder skips the runs it already has (``--fresh`` starts over). The end
 prints a summary (success rate and hover error per factor level, flights per core-hour) and writes
-``summary.png``.
+``summary.png``. ``--against DIR|REV`` then flies the first runs again, alternately with this code and with
+another version (a checkout folder or a git revision), and prints both throughputs side by side
+(``trirotor_sitl/campaign/compare.py``; also written to ``side_by_side.json``).
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
+import json
 import logging
 import math
 import os
@@ -21,6 +25,7 @@ from pathlib import Path
 from typing import Callable
 
 from trirotor_sitl.campaign.spec import Campaign, Run, SpecError, build, load_spec
+from trirotor_sitl.checkout import CheckoutError, other_code
 
 log = logging.getLogger(__name__)
 
@@ -201,23 +206,48 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--retries", type=int, default=2, help="tries again for a run whose worker died")
     p.add_argument("--fresh", action="store_true", help="start over instead of resuming")
     p.add_argument("--dry-run", action="store_true", help="validate the spec and list the number of runs")
+    p.add_argument("--against", default="", metavar="DIR|REV",
+                   help="also fly the first runs with another version (a checkout or a git revision) and print "
+                        "both throughputs side by side")
+    p.add_argument("--against-runs", type=int, default=3, help="runs flown by each version for --against")
     a = p.parse_args(argv)
     try:
         camp = build(load_spec(a.spec))
     except (SpecError, OSError) as e:
         print(f"trirotor-campaign: {a.spec}: {e}", file=sys.stderr)
         return 2
-    if a.workers < 0 or a.retries < 0:
-        print("trirotor-campaign: --workers and --retries must be >= 0", file=sys.stderr)
+    if a.workers < 0 or a.retries < 0 or a.against_runs < 1:
+        print("trirotor-campaign: --workers and --retries must be >= 0, --against-runs >= 1", file=sys.stderr)
         return 2
     if a.dry_run:
         print(f"{camp.name}: {len(camp.runs)} runs ({camp.mode}); varied: {', '.join(camp.varied) or 'nothing'}")
         return 0
     out = a.out or Path("out") / "campaigns" / camp.name
-    rows = run_campaign(camp, out, scheduler=a.scheduler, workers=a.workers, retries=a.retries, fresh=a.fresh)
-    print(summarize(camp, rows))
-    plot_summary(camp, rows, out / "summary.png")
-    print(f"results {out / 'results.csv'}, plot {out / 'summary.png'}")
+    with contextlib.ExitStack() as stack:
+        other = None
+        if a.against:  # checked out before anything flies: a bad name fails at once
+            try:
+                other = stack.enter_context(other_code(a.against))
+            except CheckoutError as e:
+                print(f"trirotor-campaign: --against: {e}", file=sys.stderr)
+                return 2
+        rows = run_campaign(camp, out, scheduler=a.scheduler, workers=a.workers, retries=a.retries,
+                            fresh=a.fresh)
+        print(summarize(camp, rows))
+        plot_summary(camp, rows, out / "summary.png")
+        print(f"results {out / 'results.csv'}, plot {out / 'summary.png'}")
+        if other is not None:
+            from trirotor_sitl.campaign.compare import format_side_by_side, side_by_side
+            print(f"flying {min(a.against_runs, len(camp.runs))} runs with each version for the side by side ...",
+                  file=sys.stderr, flush=True)
+            try:
+                sbs = side_by_side(camp, other, a.against_runs)
+            except RuntimeError as e:
+                print(f"trirotor-campaign: --against: {e}", file=sys.stderr)
+                return 1
+            sbs["other_code"] = a.against
+            print(format_side_by_side(sbs))
+            (out / "side_by_side.json").write_text(json.dumps(sbs, indent=1))
     return 0
 
 
