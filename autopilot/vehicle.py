@@ -25,7 +25,7 @@ from autopilot.commander.commander import Commander
 from autopilot.commander.failsafe import FailsafeMonitor
 from autopilot.commander.land_detector import LandDetector, LandDetectorParams
 from autopilot.commander.modes import MANUAL_MODES, ModeInputs
-from autopilot.commander.script import FlightScript
+from autopilot.commander.script import FlightScript, ScriptRequest
 from autopilot.control import params as ctlparams
 from autopilot.control import registry
 from autopilot.control.model import VehicleModel
@@ -398,8 +398,7 @@ class Vehicle(Requests):
         s = self._script
         if s is None or self._est is None:
             return
-        from autopilot.commander.script import ScriptRequest
-        req = s.next_request(t_us, not self.prearm_failures(), self._commander.mode)
+        req = s.next_request(t_us, lambda: not self.prearm_failures(), self._commander.mode)
         if req is ScriptRequest.ARM_AND_TAKEOFF:
             ok = self.arm(False).result == 0 and self.takeoff(s.takeoff_alt_m).result == 0
             s.done(req, t_us, ok)

@@ -6,6 +6,7 @@ autopilot's clock, so a scripted flight in lockstep is deterministic at any spee
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from enum import Enum
 
 from autopilot.core.topics import Mode
@@ -29,10 +30,11 @@ class FlightScript:
         self.takeoff_at_us: int | None = None
         self._landing = False
 
-    def next_request(self, now_us: int, can_arm: bool, mode: Mode) -> ScriptRequest | None:
-        """What the script asks for now, given whether the pre-arm checks pass and the current mode."""
+    def next_request(self, now_us: int, can_arm: Callable[[], bool], mode: Mode) -> ScriptRequest | None:
+        """What the script asks for now, given the current mode and ``can_arm()``, whether the pre-arm checks
+        pass (asked only while the script waits to take off: the checks cost more than the rest of the step)."""
         if self.takeoff_at_us is None:
-            return ScriptRequest.ARM_AND_TAKEOFF if can_arm else None
+            return ScriptRequest.ARM_AND_TAKEOFF if can_arm() else None
         if (self.land_after_s > 0.0 and not self._landing and mode is Mode.HOLD
                 and now_us - self.takeoff_at_us > self.land_after_s * 1e6):
             return ScriptRequest.LAND
