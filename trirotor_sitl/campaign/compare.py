@@ -23,10 +23,13 @@ MISSION_S = 60.0  # [s] the mission length that flights per core-hour are counte
 
 _FLY = """
 import json, sys, tempfile
+from pathlib import Path
+import autopilot, simulator
 from trirotor_sitl.campaign.spec import Run
 from trirotor_sitl.campaign.flights import run_one
 with tempfile.TemporaryDirectory() as d:
     row = run_one(Run(**json.loads(sys.argv[1])), root=d)
+row["code"] = [str(Path(m.__file__).resolve().parents[1]) for m in (autopilot, simulator)]
 print(json.dumps(row, default=str))
 """
 
@@ -40,7 +43,11 @@ def fly(run: Run, tree: Path | None, timeout_s: float = 900.0) -> dict:
         who = "this code" if tree is None else str(tree)
         raise RuntimeError(f"{who} could not fly {run.run_id} (exit {p.returncode}): "
                            f"{(p.stderr.strip() or p.stdout.strip())[-400:]}")
-    return json.loads(lines[-1])
+    row = json.loads(lines[-1])
+    if tree is not None and any(Path(c) != tree.resolve() for c in row.get("code", ["?"])):
+        raise RuntimeError(f"the flight meant for {tree} ran the code in {row.get('code')}: is that version "
+                           f"installed in a way that hides PYTHONPATH?")
+    return row
 
 
 def _rtf(row: dict) -> float:
