@@ -149,8 +149,8 @@ def compare(args: argparse.Namespace, other: Path) -> int:
     trees = {"this code": None, str(args.against): other}
     rtf: dict[str, list[float]] = {k: [] for k in trees}
     loop: dict[str, list[float]] = {k: [] for k in trees}
-    for _ in range(args.repeats):
-        for name, tree in trees.items():
+    for i in range(args.repeats):  # ABBA order: neither version always runs first
+        for name, tree in (list(trees.items()) if i % 2 == 0 else list(trees.items())[::-1]):
             r = run_pair(dur, False, (0, 0), tree)
             rtf[name].append(r["sim"].get("real_time_factor") or 0.0)
             loop[name].append(r["ap"]["loop_p50_us"] or 0.0)

@@ -1,7 +1,7 @@
 """Campaign throughput side by side with another version of the code (``trirotor-campaign --against``).
 
 The first few runs of the campaign are flown again, one at a time, alternately by this code and by the other
-version (the host's speed drifts between runs, so interleaving hits both alike). Each flight runs in its own
+version, in ABBA order (the host's speed drifts between runs, so interleaving hits both alike). Each flight runs in its own
 child process, so neither version has a warm start; its real-time factor is simulated seconds over wall seconds,
 launch included, as in the campaign's own throughput line.
 """
@@ -63,9 +63,9 @@ def side_by_side(camp: Campaign, other: Path, runs: int = 3) -> dict:
     real-time factors, their median and the flights of 60 s per core-hour that median gives."""
     chosen = camp.runs[:max(1, runs)]
     rtf: dict[str, list[float]] = {"this": [], "other": []}
-    for run in chosen:
-        rtf["this"].append(_rtf(fly(run, None)))
-        rtf["other"].append(_rtf(fly(run, other)))
+    for i, run in enumerate(chosen):  # ABBA order: neither version always flies first
+        for k in (("this", "other") if i % 2 == 0 else ("other", "this")):
+            rtf[k].append(_rtf(fly(run, None if k == "this" else other)))
     out: dict = {"runs": [r.run_id for r in chosen], "mode": camp.mode, "other_code": str(other)}
     for k, v in rtf.items():
         good = [x for x in v if math.isfinite(x)]
