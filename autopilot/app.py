@@ -33,6 +33,8 @@ from autopilot.core.params import ParamError, ParamStore
 from autopilot.core.geo import FlatEarth
 from autopilot.core.rotation import yaw_from_quat
 from autopilot.core.topics import Event, Plan, Severity, StepResult, VehicleInputs
+from autopilot.navigation.plan import make_plan
+from autopilot.navigation.qgc_plan import PlanFileError, parse_plan
 from autopilot.flightlog import FlightLog
 from autopilot.mavlink import streams_sensors, telemetry
 from autopilot.mavlink.commands import (Command, CommandHandler, from_command_int, from_command_long, from_set_mode,
@@ -91,6 +93,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="set a parameter at start")
     p.add_argument("--auto-takeoff", type=float, default=0.0, help="arm and take off to this altitude [m] once healthy")
     p.add_argument("--auto-land-after", type=float, default=0.0, help="land this many seconds after the takeoff")
+    p.add_argument("--mission", default="", metavar="FILE.plan",
+                   help="load this QGroundControl .plan file (mission, geofence, rally points) at start, as if "
+                        "uploaded: it replaces the stored plans")
+    p.add_argument("--auto-mission", action="store_true",
+                   help="arm and start the mission (from its first item) once healthy: a scripted mission flight")
     p.add_argument("--log-dir", default="", help="write flight.csv here")
     p.add_argument("--data-dir", default="", help="the vehicle's data folder: flight logs (log/, PX4's layout, served "
                    "by LOG_REQUEST_*), and the root MAVLink FTP serves; default: the --params-file folder")
@@ -138,7 +145,10 @@ class Autopilot:
         self._forwarded: collections.deque = collections.deque()
         self._serviced_s = -math.inf  # [s] wall time of the last service_gcs pass
         self.exit_action = ""  # "reboot" / "shutdown" asked by PREFLIGHT_REBOOT_SHUTDOWN
-        script = FlightScript(args.auto_takeoff, args.auto_land_after) if args.auto_takeoff > 0.0 else None
+        if args.auto_mission and args.auto_takeoff > 0.0:
+            raise SystemExit("--auto-takeoff and --auto-mission: choose one (a mission starts with its own takeoff)")
+        script = FlightScript(args.auto_takeoff, args.auto_land_after, mission=args.auto_mission) \
+            if args.auto_takeoff > 0.0 or args.auto_mission else None
         self.vehicle = Vehicle(self.model, self.params, script)
         sysid, compid = int(self.params["MAV_SYS_ID"]), int(self.params["MAV_COMP_ID"])
         self.sysid, self.compid = sysid, compid
@@ -171,6 +181,10 @@ class Autopilot:
             why = self.vehicle.commit_plan(plan)
             if why:
                 log.warning("stored %s plan not applied: %s", ("mission", "fence", "rally")[plan.mission_type], why)
+        if args.mission:
+            self._load_plan_file(Path(args.mission))
+        if args.auto_mission and not self.vehicle.plan(0).items:
+            raise SystemExit("--auto-mission: no mission to fly (give --mission FILE.plan, or upload one first)")
         self.param_proto = ParamProtocol(self.params, self.vehicle.check_param)
         data_dir = args.data_dir or (str(Path(args.params_file).parent) if args.params_file else "")
         self.data_dir = Path(data_dir) if data_dir else None
@@ -215,6 +229,25 @@ class Autopilot:
         for pr in problems:
             log.warning("%s", pr)
         return [p for p in plans.values() if p.items]
+
+    def _load_plan_file(self, path: Path) -> None:
+        """--mission: the file's mission, fence and rally plans, each committed as a complete upload would be (a
+        type the file leaves empty is cleared, as QGroundControl's upload of the file does)."""
+        try:
+            by_type = parse_plan(path.read_text())
+        except (OSError, UnicodeDecodeError, PlanFileError) as e:
+            raise SystemExit(f"--mission {path}: {e}") from None
+        for mtype, items in by_type.items():
+            plan = make_plan(mtype, items)
+            why = self.vehicle.commit_plan(plan)
+            if why:
+                raise SystemExit(f"--mission {path}: {('mission', 'geofence', 'rally points')[mtype]} refused: {why}")
+            if self.plan_file is not None:
+                try:
+                    self.plan_file.save(plan)
+                except OSError as e:
+                    log.warning("--mission %s: plan not saved: %s", path, e)
+        log.info("--mission %s: %d mission items, %d fence items, %d rally points", path, *map(len, by_type.values()))
 
     def _commit_plan(self, plan: Plan) -> str:
         """A complete upload: the vehicle takes it (or says why not), then it is persisted."""

@@ -402,6 +402,8 @@ class Vehicle(Requests):
         if req is ScriptRequest.ARM_AND_TAKEOFF:
             ok = self.arm(False).result == 0 and self.takeoff(s.takeoff_alt_m).result == 0
             s.done(req, t_us, ok)
+        elif req is ScriptRequest.ARM_AND_MISSION:
+            s.done(req, t_us, self.mission_start(0).result == 0)
         elif req is ScriptRequest.LAND:
             s.done(req, t_us, self.set_mode(Mode.LAND).result == 0)
 

@@ -65,6 +65,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=0.0, help="simulated seconds; 0 = until stopped")
     p.add_argument("--auto-takeoff", type=float, default=0.0, help="autopilot arms and takes off to this [m]")
     p.add_argument("--auto-land-after", type=float, default=0.0)
+    p.add_argument("--mission", default="", metavar="FILE.plan",
+                   help="autopilot: load this QGroundControl .plan file (mission, geofence, rally) at start")
+    p.add_argument("--auto-mission", action="store_true",
+                   help="autopilot arms and flies the mission once healthy (a scripted mission flight)")
     p.add_argument("--no-noise", action="store_true")
     p.add_argument("--noise-scale", type=float, default=1.0, help="simulator: every sensor noise magnitude times this")
     p.add_argument("--mass-scale", type=float, default=1.0, help="simulator: the plant's mass times this")
@@ -228,6 +232,10 @@ def child_commands(a: argparse.Namespace, inst: Instance, ready: Path) -> tuple[
         ap += ["--auto-takeoff", str(a.auto_takeoff)]
     if a.auto_land_after > 0:
         ap += ["--auto-land-after", str(a.auto_land_after)]
+    if a.mission:
+        ap += ["--mission", str(Path(a.mission).resolve())]
+    if a.auto_mission:
+        ap += ["--auto-mission"]
     sim = [sys.executable, "-m", "simulator", "--airframe", a.airframe,
            "--seed", str(inst.seed), "--speed-factor", str(a.speed_factor), "--disturbance", a.disturbance,
            "--wind", a.wind, "--gust", str(a.gust), "--log-dir", run, "--clock-file", str(inst.run_dir / "sim_clock"),
@@ -256,8 +264,12 @@ def _wait_ready(inst: Instance, ready: Path) -> dict:
             return json.loads(ready.read_text())
         rc = inst.ap.poll()
         if rc is not None:
+            log_file = inst.run_dir / "autopilot.log"
+            said = ""
+            if log_file.exists():  # --quiet: the children's output went there
+                said = ": " + " | ".join(log_file.read_text(errors="replace").strip().splitlines()[-3:])
             raise LaunchError(f"instance {inst.n}: the autopilot exited with {rc} before opening its links "
-                              f"(see its log above; HIL port {inst.hil_port or 'auto'})")
+                              f"(HIL port {inst.hil_port or 'auto'}){said or '; see its log above'}")
         time.sleep(0.02)
     raise LaunchError(f"instance {inst.n}: the autopilot did not open its links within {READY_TIMEOUT_S:g} s")
 
@@ -292,7 +304,9 @@ def _stop_all(insts: list[Instance]) -> None:
 
 def start(a: argparse.Namespace, insts: list[Instance]) -> None:
     """Every vehicle started (autopilot first, the simulator once its links are open), or none: LaunchError."""
-    out = subprocess.DEVNULL if a.quiet else None
+    def out(inst: Instance, name: str):
+        """--quiet: a child's output to <run folder>/<name>.log (a failure can then say why), else the terminal."""
+        return open(inst.run_dir / f"{name}.log", "wb") if a.quiet else None
     try:
         for inst in insts:
             _lock(inst)
@@ -308,12 +322,20 @@ def start(a: argparse.Namespace, insts: list[Instance]) -> None:
             ready.unlink(missing_ok=True)
             sim_cmd, ap_cmd = child_commands(a, inst, ready)
             inst.sim_cmd = sim_cmd
-            inst.ap = subprocess.Popen(ap_cmd, stdout=out, stderr=out, preexec_fn=die_with_parent)
+            f = out(inst, "autopilot")
+            inst.ap = subprocess.Popen(ap_cmd, stdout=f, stderr=subprocess.STDOUT if f else None,
+                                       preexec_fn=die_with_parent)
+            if f:
+                f.close()  # the child holds its own copy
         for inst in insts:
             info = _wait_ready(inst, inst.run_dir / "autopilot_ready.json")
             inst.hil_port = int(info["hil_port"]) or inst.hil_port
             sim_cmd = [*inst.sim_cmd, "--connect", f"udpout:127.0.0.1:{inst.hil_port}"]
-            inst.sim = subprocess.Popen(sim_cmd, stdout=out, stderr=out, preexec_fn=die_with_parent)
+            f = out(inst, "simulator")
+            inst.sim = subprocess.Popen(sim_cmd, stdout=f, stderr=subprocess.STDOUT if f else None,
+                                        preexec_fn=die_with_parent)
+            if f:
+                f.close()
     except BaseException:
         _stop_all(insts)
         raise
