@@ -30,3 +30,25 @@ def test_a_scripted_flight_is_byte_identical_at_any_speed_and_placement(trirotor
     other = trirotor_sitl(*FLIGHT, speed=0.0, seed=8)
     assert other.proc.wait(timeout=120) == 0
     assert (other.log_dir / "truth.csv").read_bytes() != fast[0]
+
+
+def test_a_mission_file_flight_is_byte_identical_at_two_speeds(trirotor_sitl, tmp_path):
+    import json
+    # GIVEN a QGroundControl plan: take off to 3 m, a waypoint 8 m north held 1 s, return to launch
+    lat = 47.397742 + 8.0 / 6371000.0 * 57.29577951308232
+    items = [{"type": "SimpleItem", "command": 22, "frame": 3, "params": [0, 0, 0, None, 47.397742, 8.545594, 3]},
+             {"type": "SimpleItem", "command": 16, "frame": 3, "params": [1, 1, 0, None, lat, 8.545594, 3]},
+             {"type": "SimpleItem", "command": 20, "frame": 2, "params": [0, 0, 0, 0, 0, 0, 0]}]
+    plan = tmp_path / "north.plan"
+    plan.write_text(json.dumps({"fileType": "Plan", "version": 1, "mission": {"version": 2, "items": items}}))
+    args = ("--mission", str(plan), "--auto-mission", "--duration", "30", "--wind", "1,0.5,0", "--gust", "0.5")
+    # WHEN the scripted mission flies as fast as possible on one core, and at 3x split over two cores
+    logs = []
+    for speed, placement in ((0.0, "same"), (3.0, "split")):
+        run = trirotor_sitl(*args, "--cpu-placement", placement, speed=speed, seed=7)
+        assert run.proc.wait(timeout=120) == 0, run.output_tail()
+        logs.append(((run.log_dir / "truth.csv").read_bytes(), (run.log_dir / "flight.csv").read_bytes()))
+    # THEN the flight happened (mission, return, landing) and both runs' logs are byte-identical
+    assert b"mode mission -> rtl" in logs[0][1] and b"landed" in logs[0][1]
+    assert logs[0][0] == logs[1][0], "truth.csv differs between speed factors / placements"
+    assert logs[0][1] == logs[1][1], "flight.csv differs between speed factors / placements"
