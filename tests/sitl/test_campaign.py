@@ -108,3 +108,22 @@ def test_against_something_that_is_not_a_version_is_refused_before_anything_flie
                         "--against", "no-such-revision-xyz"], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and "neither a folder nor a git revision" in p.stderr
     assert not (tmp_path / "o" / "results.csv").exists()
+
+
+def test_a_mission_file_campaign_in_both_modes_flies_the_plan(tmp_path):
+    from pathlib import Path
+    from trirotor_sitl.campaign.cli import summarize
+    example = Path(__file__).resolve().parents[2] / "examples" / "plans" / "square_20m.plan"
+    for mode in ("sitl", "inprocess"):
+        # GIVEN the 20 m square mission (0.5 s at each corner) with a 3 m/s wind, two seeds
+        camp = build({"name": f"square-{mode}", "mode": mode, "seeds": [1, 2], "fixed": {"wind_n_m_s": 3.0},
+                      "flight": {"mission": str(example)}})
+        # WHEN the campaign runs
+        rows = run_campaign(camp, tmp_path / mode, workers=2, progress=False)
+        # THEN every run passed every corner, landed and disarmed, within a GPS-aided estimator's error of the legs
+        assert len(rows) == 2
+        for r in rows:
+            assert r["ok"] == "True", (mode, r["status"], r.get("error"))
+            assert float(r["xt_rms_m"]) < 0.5 and float(r["xt_max_m"]) < 1.5, (mode, r["xt_rms_m"], r["xt_max_m"])
+            assert 30.0 < float(r["mission_s"]) < 70.0
+        assert "cross-track RMS median" in summarize(camp, rows)

@@ -30,8 +30,9 @@ from trirotor_sitl.checkout import CheckoutError, other_code
 log = logging.getLogger(__name__)
 
 SCHEDULER_TIMEOUT_S = 10.0
-METRICS = ("status", "ok", "settle_s", "alt_rms_m", "alt_max_err_m", "hold_radius_m", "drift_m", "max_tilt_deg",
-           "saturation", "failsafes", "first_failsafe", "crashed", "wall_s", "sim_s", "error")
+METRICS = ("status", "ok", "settle_s", "alt_rms_m", "alt_max_err_m", "hold_radius_m", "drift_m", "xt_rms_m",
+           "xt_max_m", "mission_s", "max_tilt_deg", "saturation", "failsafes", "first_failsafe", "crashed", "wall_s",
+           "sim_s", "error")
 
 
 def columns(camp: Campaign) -> list[str]:
@@ -149,18 +150,25 @@ def summarize(camp: Campaign, rows: list[dict]) -> str:
     import numpy as np
     lines = [f"campaign {camp.name}: {len(rows)} of {len(camp.runs)} runs have results"]
     ok = [r for r in rows if r.get("ok") in ("True", True)]
-    lines.append(f"  success {len(ok)}/{len(rows)}; alt RMS median "
-                 f"{np.nanmedian([_f(r['alt_rms_m']) for r in rows] or [math.nan]):.3f} m, hold radius median "
-                 f"{np.nanmedian([_f(r['hold_radius_m']) for r in rows] or [math.nan]):.3f} m")
+    mission = bool(camp.runs) and "mission" in camp.runs[0].flight
+    key, label = ("xt_rms_m", "cross-track RMS") if mission else ("alt_rms_m", "alt RMS")
+
+    def med(rs: list[dict], k: str) -> float:
+        v = [_f(r.get(k)) for r in rs]
+        return float(np.nanmedian(v)) if any(math.isfinite(x) for x in v) else math.nan
+
+    second = ("mission time median", med(rows, "mission_s"), "s") if mission else \
+        ("hold radius median", med(rows, "hold_radius_m"), "m")
+    lines.append(f"  success {len(ok)}/{len(rows)}; {label} median {med(rows, key):.3f} m, {second[0]} "
+                 f"{second[1]:.3f} {second[2]}")
     for k in camp.varied:
         levels = sorted({r[k] for r in rows}, key=lambda v: (_f(v), v))
         lines.append(f"  by {k}:")
         for v in levels:
             rs = [r for r in rows if r[k] == v]
             good = sum(r.get("ok") in ("True", True) for r in rs)
-            lines.append(f"    {v:>10}: success {good}/{len(rs)}, alt RMS median "
-                         f"{np.nanmedian([_f(r['alt_rms_m']) for r in rs]):.3f} m, max tilt median "
-                         f"{np.nanmedian([_f(r['max_tilt_deg']) for r in rs]):.1f} deg")
+            lines.append(f"    {v:>10}: success {good}/{len(rs)}, {label} median {med(rs, key):.3f} m, max tilt "
+                         f"median {med(rs, 'max_tilt_deg'):.1f} deg")
     walls = [_f(r.get("wall_s")) for r in rows]
     sims = [_f(r.get("sim_s")) for r in rows]
     pairs = [(w, s) for w, s in zip(walls, sims) if math.isfinite(w) and math.isfinite(s) and w > 0]
@@ -179,10 +187,12 @@ def plot_summary(camp: Campaign, rows: list[dict], path: Path) -> None:
     factors = camp.varied[:3]
     fig, axes = plt.subplots(1, 1 + len(factors), figsize=(4.5 * (1 + len(factors)), 3.8), squeeze=False,
                              layout="constrained")
-    err = np.array([_f(r["alt_rms_m"]) for r in rows])
+    mission = bool(camp.runs) and "mission" in camp.runs[0].flight
+    err = np.array([_f(r.get("xt_rms_m" if mission else "alt_rms_m")) for r in rows])
     ax = axes[0, 0]
     ax.hist(err[np.isfinite(err)] * 100, bins=20, color="C0")
-    ax.set_xlabel("hover altitude error RMS [cm] (truth)")
+    ax.set_xlabel("cross-track error RMS on the legs [cm] (truth)" if mission else
+                  "hover altitude error RMS [cm] (truth)")
     ax.set_ylabel("runs")
     ax.set_title(f"{camp.name}: {len(rows)} runs")
     for ax, k in zip(axes[0, 1:], factors):
@@ -212,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--against-runs", type=int, default=3, help="runs flown by each version for --against")
     a = p.parse_args(argv)
     try:
-        camp = build(load_spec(a.spec))
+        camp = build(load_spec(a.spec), a.spec.parent)
     except (SpecError, OSError) as e:
         print(f"trirotor-campaign: {a.spec}: {e}", file=sys.stderr)
         return 2

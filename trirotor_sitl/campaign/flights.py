@@ -26,7 +26,9 @@ DESCENT_S_PER_M = 1.5  # [s/m] descent allowance
 
 
 def duration_s(run: Run) -> tuple[float, float]:
-    """(simulated seconds to fly, land-after [s] from the takeoff command)."""
+    """(simulated seconds to fly, land-after [s] from the takeoff command; 0 for a mission, which lands itself)."""
+    if "mission" in run.flight:
+        return run.flight["duration_s"], 0.0
     alt, hover = run.flight["takeoff_alt_m"], run.flight["hover_s"]
     land_after = TAKEOFF_S + CLIMB_S_PER_M * alt + hover
     return HEALTHY_S + land_after + LAND_S + DESCENT_S_PER_M * alt, land_after
@@ -43,9 +45,10 @@ def run_sitl(run: Run, folder: Path) -> dict:
     f = run.factors
     dur, land_after = duration_s(run)
     log_dir = folder / "log"
+    script = ["--mission", run.flight["mission"], "--auto-mission"] if "mission" in run.flight else \
+        ["--auto-takeoff", str(run.flight["takeoff_alt_m"]), "--auto-land-after", f"{land_after:.3f}"]
     cmd = [sys.executable, "-m", "trirotor_sitl.launcher", "--auto-ports", "--log-dir", str(log_dir),
-           "--speed-factor", "0", "--duration", f"{dur:.3f}", "--seed", str(run.seed), "--quiet",
-           "--auto-takeoff", str(run.flight["takeoff_alt_m"]), "--auto-land-after", f"{land_after:.3f}",
+           "--speed-factor", "0", "--duration", f"{dur:.3f}", "--seed", str(run.seed), "--quiet", *script,
            "--airframe", f["airframe"], "--wind", f"{f['wind_n_m_s']},{f['wind_e_m_s']},0",
            "--gust", str(f["gust_m_s"]), "--disturbance", f["disturbance"], "--noise-scale", str(f["noise_scale"]),
            "--mass-scale", str(f["mass_scale"]), "--inertia-scale", str(f["inertia_scale"]),
@@ -66,7 +69,21 @@ def run_sitl(run: Run, folder: Path) -> dict:
                           np.stack([truth[k] for k in ("q_w", "q_x", "q_y", "q_z")], 1), truth["crashed"] > 0,
                           truth["armed"] > 0, events, _saturation_share(log_dir.parent), est["time_us"],
                           est["mode"])
-    return {**metrics.evaluate(trace, run.flight["takeoff_alt_m"]), "wall_s": wall, "sim_s": dur}
+    return {**_evaluate(run, trace), "wall_s": wall, "sim_s": dur}
+
+
+def _evaluate(run: Run, trace: metrics.Trace) -> dict:
+    """The hover metrics, or for a mission flight the track metrics against the plan's legs."""
+    if "mission" not in run.flight:
+        return metrics.evaluate(trace, run.flight["takeoff_alt_m"])
+    from autopilot.core.geo import FlatEarth
+    from autopilot.navigation.qgc_plan import parse_plan, plan_waypoints
+    from simulator.environment import Environment
+    env = Environment()  # the simulator's home: truth is north/east of it
+    fe = FlatEarth(env.home_lat_deg, env.home_lon_deg)
+    wps = [(*fe.to_ne(lat, lon), radius or metrics.NAV_ACC_RAD_M) for lat, lon, _, radius in
+           plan_waypoints(parse_plan(Path(run.flight["mission"]).read_text())[0])]
+    return metrics.evaluate_mission(trace, wps)
 
 
 def _saturation_share(data_dir: Path) -> float:
@@ -95,11 +112,20 @@ def run_inprocess(run: Run, folder: Path) -> dict:  # noqa: ARG001 - same signat
                                 gust_sigma=(f["gust_m_s"], f["gust_m_s"], f["gust_m_s"] / 2)),
                       disturbance=Disturbance(mode=DisturbanceMode(f["disturbance"])))
     t0 = time.monotonic()
+    mission = "mission" in run.flight
     sitl = InProcessSitl(seed=run.seed, airframe=f["airframe"], env=env,
                          sensors=SensorConfig().scaled(f["noise_scale"]),
                          params={"ATT_CTRL": _controller_index(f["controller"])},
-                         script=FlightScript(run.flight["takeoff_alt_m"], land_after),
+                         script=FlightScript(mission=True) if mission else
+                         FlightScript(run.flight["takeoff_alt_m"], land_after),
                          mass_scale=f["mass_scale"], inertia_scale=f["inertia_scale"])
+    if mission:  # as the autopilot's --mission does: each plan type committed as an upload
+        from autopilot.navigation.plan import make_plan
+        from autopilot.navigation.qgc_plan import parse_plan
+        for mtype, items in parse_plan(Path(run.flight["mission"]).read_text()).items():
+            why = sitl.vehicle.commit_plan(make_plan(mtype, items))
+            if why:
+                return {"status": "error", "error": f"plan refused: {why}"}
     if f["fault"]:
         from simulator.faults import parse_fault_spec
         faults = [parse_fault_spec(f["fault"])]
@@ -128,7 +154,7 @@ def run_inprocess(run: Run, folder: Path) -> dict:  # noqa: ARG001 - same signat
     trace = metrics.Trace(np.array(t_us), np.array(pos), np.array(q), np.array(crashed), np.array(armed), events,
                           float(np.mean([s for s, a in zip(sat, armed) if a])) if any(armed) else float("nan"),
                           np.array(t_us), np.array(modes))
-    return {**metrics.evaluate(trace, run.flight["takeoff_alt_m"]), "wall_s": wall, "sim_s": dur}
+    return {**_evaluate(run, trace), "wall_s": wall, "sim_s": dur}
 
 
 def run_one(run: Run, root: str) -> dict:

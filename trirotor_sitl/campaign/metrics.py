@@ -7,6 +7,12 @@
   mean position of the hover's last second against its first;
 * ``max_tilt_deg``: the true tilt's maximum while armed; ``saturation``: the share of armed control steps with a
   saturated allocation; ``failsafes``: failsafe events, ``crashed``: the plant's crash flag.
+
+A mission flight (:func:`evaluate_mission`) has instead: ``ok`` when every waypoint was passed within its
+acceptance radius (the item's param2, else NAV_ACC_RAD's default of 10 m: inside it the vehicle turns for the next
+leg, as PX4 does) and the vehicle ended landed and disarmed, with no crash and no failsafe; ``xt_rms_m`` /
+``xt_max_m``: the true cross-track error on the legs between waypoints (``trirotor_sitl/track.py``, each leg's
+ends excluded over the acceptance radius); ``mission_s``: from the mission's start to the disarm.
 """
 from __future__ import annotations
 
@@ -16,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 SETTLE_M = 0.05  # [m] the altitude band that counts as "reached"
+NAV_ACC_RAD_M = 10.0  # [m] PX4's default waypoint acceptance radius (NAV_ACC_RAD), where an item sets none
 HOVER_START_S = 1.0  # [s] after "takeoff complete"
 
 
@@ -82,4 +89,48 @@ def evaluate(tr: Trace, alt_m: float) -> dict:
         why = ("crashed" if out["crashed"] else f"failsafe ({failsafes[0]})" if failsafes else
                "no takeoff completed" if t_done is None else "not landed and disarmed at the end")
         out["error"] = why
+    return out
+
+
+def evaluate_mission(tr: Trace, waypoints: list[tuple[float, float, float]]) -> dict:
+    """A mission flight against its plan's waypoints (north [m], east [m] of home, acceptance radius [m]; in plan
+    order); NaN where the flight did not get that far."""
+    from trirotor_sitl.track import closest_approach, leg_stats, overall
+    nan = math.nan
+    t = tr.t_us
+    h = -tr.pos_ned[:, 2]
+    q = tr.q_ned_frd
+    tilt = np.degrees(np.arccos(np.clip(1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2), -1.0, 1.0)))
+    failsafes = [text for _, text in tr.events if text.startswith("failsafe:")]
+    out = {"settle_s": nan, "alt_rms_m": nan, "alt_max_err_m": nan, "hold_radius_m": nan, "drift_m": nan,
+           "xt_rms_m": nan, "xt_max_m": nan, "mission_s": nan,
+           "max_tilt_deg": float(tilt[tr.armed].max()) if tr.armed.any() else nan,
+           "saturation": tr.saturation, "failsafes": len(failsafes),
+           "first_failsafe": failsafes[0] if failsafes else "", "crashed": bool(tr.crashed.any())}
+    t_start = _first_mode(tr, "mission")
+    missed = len(waypoints)
+    if t_start is not None:
+        fly = (t >= t_start) & tr.armed
+        ne = tr.pos_ned[fly, :2]
+        if len(ne) >= 2:
+            dt_s = np.maximum(np.gradient(t[fly] * 1e-6), 1e-6)
+            vel = np.gradient(ne, axis=0) / dt_s[:, None]
+            stats = []
+            for (an, ae, ar), (bn, be, br) in zip(waypoints, waypoints[1:]):
+                margin = max(ar, br)
+                if math.dist((an, ae), (bn, be)) > 2.0 * margin:
+                    stats += leg_stats(ne, vel, [((an, ae), (bn, be))], end_margin_m=margin)
+            out["xt_rms_m"], out["xt_max_m"] = overall(stats)
+            missed = sum(closest_approach(ne, (n, e)) > r for n, e, r in waypoints)
+            off = np.flatnonzero((t >= t_start) & ~tr.armed)
+            if len(off):
+                out["mission_s"] = float((t[off[0]] - t_start) * 1e-6)
+    landed = bool(len(t)) and not tr.armed[-1] and h[-1] < 0.2
+    out["ok"] = bool(t_start is not None and missed == 0 and landed and not out["crashed"] and not failsafes)
+    out["status"] = "ok" if out["ok"] else "failed"
+    if not out["ok"]:
+        out["error"] = ("crashed" if out["crashed"] else f"failsafe ({failsafes[0]})" if failsafes else
+                        "the mission never started" if t_start is None else
+                        f"{missed} waypoint(s) not passed within their acceptance radius" if missed else
+                        "not landed and disarmed at the end")
     return out

@@ -1,5 +1,5 @@
-"""A campaign spec (JSON or TOML) → the list of runs, validated before anything starts. Pure: no I/O but
-``load_spec``'s read of the file. docs/testing.md §Campaigns describes the format; in short::
+"""A campaign spec (JSON or TOML) → the list of runs, validated before anything starts. No I/O but reading the
+spec (``load_spec``) and its mission file. docs/testing.md §Campaigns describes the format; in short::
 
     name = "wind-sweep"
     mode = "sitl"                  # two-process lockstep flights, or "inprocess" (control-only, no sockets)
@@ -7,6 +7,7 @@
     [flight]                        # the scripted flight: auto-takeoff, hover, land (simulated seconds)
     takeoff_alt_m = 1.0
     hover_s = 10.0
+    # or a mission: mission = "square.plan" (a QGroundControl plan, relative to the spec), duration_s = 90
     [fixed]                         # factor values every run shares
     gust_m_s = 0.5
     [grid]                          # every combination of these
@@ -34,7 +35,8 @@ MAX_RUNS = 100_000  # a bigger campaign is almost certainly a typo (10 factors �
 MODES = ("sitl", "inprocess")
 DISTURBANCES = ("off", "torque", "accel")
 TOP_KEYS = {"name", "mode", "seeds", "flight", "fixed", "grid", "random"}
-FLIGHT_KEYS = {"takeoff_alt_m": (0.3, 50.0), "hover_s": (1.0, 3600.0)}
+FLIGHT_KEYS = {"takeoff_alt_m": (0.3, 50.0), "hover_s": (1.0, 3600.0), "duration_s": (5.0, 36000.0)}
+MISSION_SPEED_M_S = 5.0  # [m/s] MPC_XY_CRUISE's default, for the estimated length of a mission flight
 # numeric factors: (lowest, highest) allowed; strings are checked by _check_text
 NUMERIC = {"wind_n_m_s": (-20.0, 20.0), "wind_e_m_s": (-20.0, 20.0), "gust_m_s": (0.0, 10.0),
            "mass_scale": (0.5, 2.0), "inertia_scale": (0.5, 2.0), "noise_scale": (0.0, 20.0)}
@@ -55,7 +57,7 @@ class Run:
     run_id: str
     seed: int
     factors: dict[str, Any]
-    flight: dict[str, float]
+    flight: dict[str, Any]  # takeoff_alt_m, hover_s [s]; or mission (a .plan path), mission_sha1, duration_s [s]
     mode: str
 
 
@@ -139,8 +141,40 @@ def _run_id(seed: int, factors: dict[str, Any]) -> str:
     return hashlib.sha1(key.encode()).hexdigest()[:12]
 
 
-def build(spec: dict) -> Campaign:
-    """Validate ``spec`` and expand it into runs; SpecError (naming the field) for anything wrong."""
+def _mission_flight(path: Any, fl: dict, base_dir: Path | None) -> dict[str, Any]:
+    """flight.mission: the plan file (relative to the spec's folder) read and checked now, its flight length
+    ``duration_s`` given or estimated (takeoff, the legs at MISSION_SPEED_M_S with half again for the turns, the
+    way home and the landing)."""
+    from autopilot.core.geo import FlatEarth
+    from autopilot.navigation.qgc_plan import PlanFileError, parse_plan, plan_waypoints
+    if not isinstance(path, str) or not path:
+        raise SpecError(f"flight.mission: {path!r} must be the path of a QGroundControl .plan file")
+    wrong = {"takeoff_alt_m", "hover_s"} & set(fl)
+    if wrong:
+        raise SpecError(f"flight: {', '.join(sorted(wrong))} do not apply to a mission flight (the plan says)")
+    f = Path(path)
+    if not f.is_absolute() and base_dir is not None:
+        f = base_dir / f
+    try:
+        text = f.read_text()
+        items = parse_plan(text)[0]
+    except (OSError, UnicodeDecodeError, PlanFileError) as e:
+        raise SpecError(f"flight.mission: {f}: {e}") from None
+    wps = plan_waypoints(items)
+    if not wps:
+        raise SpecError(f"flight.mission: {f} has no positional mission item")
+    fe = FlatEarth(wps[0][0], wps[0][1])
+    ne = [fe.to_ne(lat, lon) for lat, lon, *_ in wps]
+    length = sum(math.dist(a, b) for a, b in zip(ne, ne[1:])) + max(math.hypot(*p) for p in ne)
+    top = max(w[2] for w in wps)
+    estimate = 10.0 + 2.0 * top + 1.5 * length / MISSION_SPEED_M_S + 2.0 * len(wps) + 1.5 * top + 10.0
+    return {"mission": str(f.resolve()), "mission_sha1": hashlib.sha1(text.encode()).hexdigest()[:12],
+            "duration_s": round(estimate, 1)}
+
+
+def build(spec: dict, base_dir: Path | None = None) -> Campaign:
+    """Validate ``spec`` and expand it into runs; SpecError (naming the field) for anything wrong. ``base_dir``:
+    the folder a relative ``flight.mission`` path is taken from (the spec file's)."""
     if not isinstance(spec, dict):
         raise SpecError("the spec must be a table / object")
     unknown = set(spec) - TOP_KEYS
@@ -152,10 +186,14 @@ def build(spec: dict) -> Campaign:
     mode = spec.get("mode", "sitl")
     if mode not in MODES:
         raise SpecError(f"mode: {mode!r} is not one of {', '.join(MODES)}")
-    flight = {"takeoff_alt_m": 1.0, "hover_s": 10.0}
-    fl = spec.get("flight", {})
-    if not isinstance(fl, dict):
+    flight: dict[str, Any] = {"takeoff_alt_m": 1.0, "hover_s": 10.0}
+    fl = dict(spec.get("flight", {})) if isinstance(spec.get("flight", {}), dict) else None
+    if fl is None:
         raise SpecError("flight: must be a table")
+    if "mission" in fl:
+        flight = _mission_flight(fl.pop("mission"), fl, base_dir)
+    elif "duration_s" in fl:
+        raise SpecError("flight.duration_s: only for a mission flight (a hover's length is takeoff + hover_s)")
     for k, v in fl.items():
         if k not in FLIGHT_KEYS:
             raise SpecError(f"flight: unknown key {k!r} (known: {', '.join(FLIGHT_KEYS)})")

@@ -80,3 +80,61 @@ def test_a_crash_or_a_failsafe_is_a_failed_run_with_the_reason():
     assert not m["ok"] and m["crashed"] and m["error"] == "crashed"
     m = evaluate(_trace(h, modes, [(200_000, "takeoff complete"), (500_000, "failsafe: battery low")]), 1.0)
     assert not m["ok"] and m["failsafes"] == 1 and "battery low" in m["error"]
+
+
+def _square_trace(offset_m: float, skip_corner: bool = False) -> Trace:
+    """A 20 m square flown at 5 m/s, 5 m up, ``offset_m`` to the left of each leg; landed and disarmed at the
+    end. ``skip_corner``: the second corner cut 6 m short."""
+    corners = [(0.0, 0.0), (20.0, 0.0), (20.0, 20.0), (0.0, 20.0), (0.0, 0.0)]
+    if skip_corner:
+        corners[2] = (14.0, 14.0)
+    pts = []
+    for (an, ae), (bn, be) in zip(corners, corners[1:]):
+        length = math.dist((an, ae), (bn, be))
+        un, ue = (bn - an) / length, (be - ae) / length
+        for s in np.arange(0.0, length, 0.1):  # 0.02 s at 5 m/s
+            pts.append((an + un * s - ue * offset_m, ae + ue * s + un * offset_m))
+    n = len(pts) + 50
+    pos = np.zeros((n, 3))
+    pos[:len(pts), :2] = pts
+    pos[:len(pts), 2] = -5.0
+    pos[len(pts):, :2] = pts[-1]
+    t = np.arange(n) * 20_000
+    armed = np.r_[np.ones(n - 10, bool), np.zeros(10, bool)]
+    q = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    return Trace(t, pos, q, np.zeros(n, bool), armed, [], 0.0, t, np.array(["mission"] * n))
+
+
+def test_mission_metrics_against_the_plans_legs():
+    from trirotor_sitl.campaign.metrics import evaluate_mission
+    wps = [(0.0, 0.0, 2.0), (20.0, 0.0, 2.0), (20.0, 20.0, 2.0), (0.0, 20.0, 2.0), (0.0, 0.0, 2.0)]
+    # GIVEN a square flown 0.3 m beside its legs; THEN the cross-track error is 0.3 m and every corner passed
+    m = evaluate_mission(_square_trace(0.3), wps)
+    assert m["ok"], m
+    assert m["xt_rms_m"] == pytest.approx(0.3, abs=1e-6) and m["xt_max_m"] == pytest.approx(0.3, abs=1e-6)
+    assert m["mission_s"] == pytest.approx(16.0 + 0.8, abs=0.05)  # 80 m at 5 m/s, then 40 samples landed
+    # AND a corner cut 6 m short is a failed run that says so
+    m = evaluate_mission(_square_trace(0.0, skip_corner=True), wps)
+    assert not m["ok"] and "1 waypoint(s) not passed" in m["error"]
+
+
+def test_a_mission_flight_spec(tmp_path):
+    from pathlib import Path
+    example = Path(__file__).resolve().parents[3] / "examples" / "plans" / "square_20m.plan"
+    (tmp_path / "m.plan").write_text(example.read_text())
+    # GIVEN a mission relative to the spec's folder; THEN it is found, hashed and given an estimated length
+    camp = build({"name": "m", "seeds": [1, 2], "flight": {"mission": "m.plan"}}, tmp_path)
+    fl = camp.runs[0].flight
+    assert fl["mission"] == str(tmp_path / "m.plan") and len(fl["mission_sha1"]) == 12
+    assert 40.0 < fl["duration_s"] < 200.0
+    # AND a changed file is a different run (a resumed campaign flies it again)
+    ids = {r.run_id for r in camp.runs}
+    (tmp_path / "m.plan").write_text(example.read_text().replace('"hoverSpeed": 5', '"hoverSpeed": 4'))
+    assert not ids & {r.run_id for r in build({"name": "m", "seeds": [1, 2], "flight": {"mission": "m.plan"}},
+                                               tmp_path).runs}
+    # AND an explicit duration_s wins; a missing file, hover keys with a mission, or duration_s without one are refused
+    assert build({"flight": {"mission": "m.plan", "duration_s": 30}}, tmp_path).runs[0].flight["duration_s"] == 30.0
+    for bad, needle in [({"mission": "none.plan"}, "flight.mission"), ({"mission": "m.plan", "hover_s": 5}, "hover_s"),
+                        ({"duration_s": 30}, "only for a mission")]:
+        with pytest.raises(SpecError, match=needle):
+            build({"flight": bad}, tmp_path)
