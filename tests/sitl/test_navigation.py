@@ -333,3 +333,30 @@ def test_a_goto_outside_an_inclusion_fence_stops_before_it_and_a_cut_upload_keep
     assert math.hypot(*ne[last]) <= 1.0
     texts = [t for _, t in events]
     assert any("geofence" in t for t in texts), texts
+
+
+async def _download_and_import(sitl, plan_path: str) -> tuple[list, list]:
+    mavsdk, system = await connect(sitl.api_url, timeout_s=60.0)
+    try:
+        raw = MissionRawAsync(system)
+        down = await raw.download_mission()
+        imported = await raw.import_qgroundcontrol_mission(plan_path)
+    finally:
+        mavsdk.destroy()
+
+    def key(i):
+        return (i.seq, i.frame, i.command, i.autocontinue, *(None if p != p else round(p, 4) for p in
+                (i.param1, i.param2, i.param3, i.param4)), i.x, i.y, round(i.z, 3), i.mission_type)
+    return [key(i) for i in down], [key(i) for i in imported.mission_items]
+
+
+def test_a_plan_file_loaded_at_start_is_what_mavsdk_imports_from_it(sitl_factory):
+    from pathlib import Path
+    plan = str(Path(__file__).resolve().parents[2] / "examples" / "plans" / "square_20m.plan")
+    # GIVEN the SITL started with --mission examples/plans/square_20m.plan (no ground station uploaded anything)
+    sitl = sitl_factory("--mission", plan, speed=SPEED)
+    # WHEN MAVSDK downloads the vehicle's mission and imports the same file with its own QGC importer
+    down, imported = asyncio.run(_download_and_import(sitl, plan))
+    sitl.stop()
+    # THEN the two are the same items, field for field (NaN where QGC wrote null)
+    assert len(down) == 6 and down == imported, (down, imported)
