@@ -27,6 +27,7 @@ from pathlib import Path
 from pymavlink.dialects.v20 import development as mavlink2
 
 import mavwire
+from autopilot.commander.offboard_script import OffboardScript
 from autopilot.commander.script import FlightScript
 from autopilot.control.model import ModelError, by_name
 from autopilot.core.params import ParamError, ParamStore
@@ -96,6 +97,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mission", default="", metavar="FILE.plan",
                    help="load this QGroundControl .plan file (mission, geofence, rally points) at start, as if "
                         "uploaded: it replaces the stored plans")
+    p.add_argument("--offboard-script", default="", metavar="FILE.json",
+                   help="with --auto-takeoff: once the takeoff is complete, fly these offboard setpoints on vehicle "
+                        "time, then land, RTL or hold (autopilot/commander/offboard_script.py)")
     p.add_argument("--auto-mission", action="store_true",
                    help="arm and start the mission (from its first item) once healthy: a scripted mission flight")
     p.add_argument("--log-dir", default="", help="write flight.csv here")
@@ -147,8 +151,12 @@ class Autopilot:
         self.exit_action = ""  # "reboot" / "shutdown" asked by PREFLIGHT_REBOOT_SHUTDOWN
         if args.auto_mission and args.auto_takeoff > 0.0:
             raise SystemExit("--auto-takeoff and --auto-mission: choose one (a mission starts with its own takeoff)")
-        script = FlightScript(args.auto_takeoff, args.auto_land_after, mission=args.auto_mission) \
-            if args.auto_takeoff > 0.0 or args.auto_mission else None
+        offboard = _load_offboard_script(args)
+        try:
+            script = FlightScript(args.auto_takeoff, args.auto_land_after, mission=args.auto_mission,
+                                  offboard=offboard) if args.auto_takeoff > 0.0 or args.auto_mission else None
+        except ValueError as e:
+            raise SystemExit(f"scripted flight: {e}") from None
         self.vehicle = Vehicle(self.model, self.params, script)
         sysid, compid = int(self.params["MAV_SYS_ID"]), int(self.params["MAV_COMP_ID"])
         self.sysid, self.compid = sysid, compid
@@ -643,6 +651,17 @@ def _write_ready(path: Path, ap: Autopilot) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(json.dumps(info))
     os.replace(tmp, path)
+
+
+def _load_offboard_script(args: argparse.Namespace) -> OffboardScript | None:
+    if not args.offboard_script:
+        return None
+    if not args.auto_takeoff > 0.0:
+        raise SystemExit("--offboard-script needs --auto-takeoff ALT (the script starts once the takeoff is complete)")
+    try:
+        return OffboardScript.parse(json.loads(Path(args.offboard_script).read_text()))
+    except (OSError, UnicodeDecodeError, ValueError) as e:  # json.JSONDecodeError is a ValueError
+        raise SystemExit(f"--offboard-script {args.offboard_script}: {e}") from None
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -399,13 +399,18 @@ class Vehicle(Requests):
         if s is None or self._est is None:
             return
         req = s.next_request(t_us, lambda: not self.prearm_failures(), self._commander.mode)
+        sp = s.offboard_setpoint(t_us) if s.offboard is not None else None
+        if sp is not None:  # streamed every step, as a ground station's offboard script would (before the switch too)
+            self.offboard_setpoint(sp, needs_position=True)
         if req is ScriptRequest.ARM_AND_TAKEOFF:
             ok = self.arm(False).result == 0 and self.takeoff(s.takeoff_alt_m).result == 0
             s.done(req, t_us, ok)
         elif req is ScriptRequest.ARM_AND_MISSION:
             s.done(req, t_us, self.mission_start(0).result == 0)
-        elif req is ScriptRequest.LAND:
-            s.done(req, t_us, self.set_mode(Mode.LAND).result == 0)
+        elif req in (ScriptRequest.LAND, ScriptRequest.RTL, ScriptRequest.HOLD, ScriptRequest.OFFBOARD):
+            mode = {ScriptRequest.LAND: Mode.LAND, ScriptRequest.RTL: Mode.RTL, ScriptRequest.HOLD: Mode.HOLD,
+                    ScriptRequest.OFFBOARD: Mode.OFFBOARD}[req]
+            s.done(req, t_us, self.set_mode(mode).result == 0)
 
     def sensors_silent(self, age_s: float) -> StepResult | None:
         """HIL_SENSOR (the loop's clock) has been silent for age_s [s] of wall time: after COM_SENS_LOSS_T while

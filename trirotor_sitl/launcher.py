@@ -69,6 +69,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="autopilot: load this QGroundControl .plan file (mission, geofence, rally) at start")
     p.add_argument("--auto-mission", action="store_true",
                    help="autopilot arms and flies the mission once healthy (a scripted mission flight)")
+    p.add_argument("--offboard-script", default="", metavar="FILE.json",
+                   help="autopilot: with --auto-takeoff, fly these offboard setpoints on vehicle time once airborne")
     p.add_argument("--no-noise", action="store_true")
     p.add_argument("--noise-scale", type=float, default=1.0, help="simulator: every sensor noise magnitude times this")
     p.add_argument("--mass-scale", type=float, default=1.0, help="simulator: the plant's mass times this")
@@ -236,6 +238,8 @@ def child_commands(a: argparse.Namespace, inst: Instance, ready: Path) -> tuple[
         ap += ["--mission", str(Path(a.mission).resolve())]
     if a.auto_mission:
         ap += ["--auto-mission"]
+    if a.offboard_script:
+        ap += ["--offboard-script", str(Path(a.offboard_script).resolve())]
     sim = [sys.executable, "-m", "simulator", "--airframe", a.airframe,
            "--seed", str(inst.seed), "--speed-factor", str(a.speed_factor), "--disturbance", a.disturbance,
            "--wind", a.wind, "--gust", str(a.gust), "--log-dir", run, "--clock-file", str(inst.run_dir / "sim_clock"),

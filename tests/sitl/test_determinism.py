@@ -52,3 +52,25 @@ def test_a_mission_file_flight_is_byte_identical_at_two_speeds(trirotor_sitl, tm
     assert b"mode mission -> rtl" in logs[0][1] and b"landed" in logs[0][1]
     assert logs[0][0] == logs[1][0], "truth.csv differs between speed factors / placements"
     assert logs[0][1] == logs[1][1], "flight.csv differs between speed factors / placements"
+
+
+def test_an_offboard_script_flight_is_byte_identical_at_two_speeds(trirotor_sitl):
+    from pathlib import Path
+    box = Path(__file__).resolve().parents[2] / "examples" / "offboard" / "box.json"
+    # GIVEN the example offboard script (positions, a velocity leg, yaw and a yaw rate, then land) after a 2 m takeoff
+    args = ("--auto-takeoff", "2", "--offboard-script", str(box), "--duration", "34", "--wind", "1,0.5,0",
+            "--gust", "0.5")
+    # WHEN it flies as fast as possible on one core, and at 3x split over two cores
+    logs = []
+    for speed, placement in ((0.0, "same"), (3.0, "split")):
+        run = trirotor_sitl(*args, "--cpu-placement", placement, speed=speed, seed=7)
+        assert run.proc.wait(timeout=120) == 0, run.output_tail()
+        logs.append(((run.log_dir / "truth.csv").read_bytes(), (run.log_dir / "flight.csv").read_bytes()))
+    # THEN it flew the script (offboard, then the landing) and both runs' logs are byte-identical
+    from trirotor_sitl.logs import read_csv
+    cols, events = read_csv(run.log_dir / "flight.csv")
+    modes = set(cols["mode"].tolist())
+    assert {"offboard", "land"} <= modes, modes
+    assert any("landed" in text for _, text in events)
+    assert logs[0][0] == logs[1][0], "truth.csv differs between speed factors / placements"
+    assert logs[0][1] == logs[1][1], "flight.csv differs between speed factors / placements"
