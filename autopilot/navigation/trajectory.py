@@ -259,11 +259,19 @@ class LineTrajectory:
     along-track speed v0_along [m/s] and acceleration a0_along [m/s²] (the vehicle's motion projected on the line,
     see from_motion), so a leg begun while moving does not jump; moving backwards it brakes, reverses and comes
     back. exit_speed [m/s] ≥ 0 (capped at the line's speed) flies through the end: done is then True and the
-    reference coasts on along the line at the exit speed until the caller switches legs."""
+    reference coasts on along the line at the exit speed until the caller switches legs.
+
+    A leg can also begin off its line (``s0_along`` [m] along it, ``lateral`` = (unit n ⟂ the line, offset d0 [m],
+    its rate [m/s] and acceleration [m/s²] along n)): the reference then starts at start + s0 u + d0 n, exactly where
+    it was, and the offset goes to zero on its own jerk-limited profile with the horizontal limits while the
+    along-track part runs as usual. A mission's next leg after a fly-through waypoint is so a leg from that
+    waypoint, merged onto from where the reference turned (PX4 flies the line between the waypoints). done waits
+    for both."""
 
     def __init__(self, start_ned: Sequence[float], end_ned: Sequence[float], limits: Limits = Limits(),
                  v0_along: float = 0.0, a0_along: float = 0.0, exit_speed: float = 0.0,
-                 _unit_ned: Vec3 | None = None) -> None:
+                 _unit_ned: Vec3 | None = None, s0_along: float = 0.0,
+                 lateral: tuple[Vec3, float, float, float] | None = None) -> None:
         self.start_ned, self.end_ned = _vec("start_ned", start_ned), _vec("end_ned", end_ned)
         self.limits = _check_limits(limits)
         s, e = self.start_ned, self.end_ned
@@ -275,22 +283,38 @@ class LineTrajectory:
         if x < 0.0:
             raise ValueError("exit_speed must be ≥ 0")
         self.exit_speed = min(x, self._v_max)
-        self._gen = JerkLimited1D(0.0, v0_along, a0_along)
+        self._gen = JerkLimited1D(s0_along, v0_along, a0_along)
+        self._lat: JerkLimited1D | None = None
+        self._lat_unit: Vec3 = ZERO3
+        if lateral is not None and lateral[1] != 0.0:
+            n = self._lat_unit = lateral[0]
+            self._lat = JerkLimited1D(lateral[1], lateral[2], lateral[3])
+            self._lat_v, self._lat_a = limits.along(*n)
+        self._along_done = False
         self.done = False
 
     @classmethod
     def from_motion(cls, start_ned: Sequence[float], end_ned: Sequence[float], limits: Limits = Limits(),
                     vel_ned: Sequence[float] = ZERO3, accel_ned: Sequence[float] = ZERO3,
-                    exit_speed: float = 0.0) -> LineTrajectory:
-        """The leg starting from the vehicle's velocity [m/s] and acceleration [m/s²] (NED) projected on it."""
+                    exit_speed: float = 0.0, from_ned: Sequence[float] | None = None) -> LineTrajectory:
+        """The leg starting from the vehicle's velocity [m/s] and acceleration [m/s²] (NED) projected on it; with
+        ``from_ned`` [m] the reference begins there (off the line: it merges onto it, the class docstring says how)."""
         s, e = _vec("start_ned", start_ned), _vec("end_ned", end_ned)
         v, a = _vec("vel_ned", vel_ned), _vec("accel_ned", accel_ned)
         u, n = _unit((e[0] - s[0], e[1] - s[1], e[2] - s[2]))
         if n == 0.0:  # a zero-length leg: along the motion (it brakes and comes back)
             u, n = _unit(v)
             u = u if n > 0.0 else _unit(a)[0]
+        s0, lateral = 0.0, None
+        if from_ned is not None:
+            f = _vec("from_ned", from_ned)
+            r = (f[0] - s[0], f[1] - s[1], f[2] - s[2])
+            s0 = r[0] * u[0] + r[1] * u[1] + r[2] * u[2]
+            w, d0 = _unit((r[0] - s0 * u[0], r[1] - s0 * u[1], r[2] - s0 * u[2]))
+            if d0 > 1e-6:
+                lateral = (w, d0, v[0] * w[0] + v[1] * w[1] + v[2] * w[2], a[0] * w[0] + a[1] * w[1] + a[2] * w[2])
         return cls(s, e, limits, v[0] * u[0] + v[1] * u[1] + v[2] * u[2], a[0] * u[0] + a[1] * u[1] + a[2] * u[2],
-                   exit_speed, _unit_ned=u)
+                   exit_speed, _unit_ned=u, s0_along=s0, lateral=lateral)
 
     @property
     def remaining_m(self) -> float:
@@ -305,20 +329,31 @@ class LineTrajectory:
     def step(self, dt: float) -> TrajectoryPoint:
         """Advance dt [s] (≤ 0: no-op; NaN or ∞: ValueError) and return the reference."""
         g = self._gen
-        if not self.done:
-            self.done = g.step_to_position(dt, self.length_m, self._v_max, self._a_max, self.limits.j,
-                                           self.exit_speed)
+        if not self._along_done:
+            self._along_done = g.step_to_position(dt, self.length_m, self._v_max, self._a_max, self.limits.j,
+                                                  self.exit_speed)
         elif self.exit_speed > 0.0:
             g.step_to_velocity(dt, self.exit_speed, self._a_max, self.limits.j)
         elif not dt < _INF:
             raise ValueError(f"dt must be finite, got {dt}")
+        lat = self._lat
+        if lat is not None and lat.step_to_position(dt, 0.0, self._lat_v, self._lat_a, self.limits.j):
+            self._lat = None  # on the line (snapped exactly)
+        self.done = self._along_done and self._lat is None
         return self.point()
 
     def point(self) -> TrajectoryPoint:
         """The current reference (pos_ned [m], vel_ned [m/s], accel_ned [m/s²], done)."""
-        if self.done and self._gen.v == 0.0:
-            return TrajectoryPoint(self.end_ned, ZERO3, ZERO3, True)
-        return _on_line(self.start_ned, self.unit_ned, self._gen, self.done)
+        lat = self._lat
+        if lat is None:
+            if self.done and self._gen.v == 0.0:
+                return TrajectoryPoint(self.end_ned, ZERO3, ZERO3, True)
+            return _on_line(self.start_ned, self.unit_ned, self._gen, self.done)
+        p, v, a, _ = _on_line(self.start_ned, self.unit_ned, self._gen, False)
+        n, d, dv, da = self._lat_unit, lat.x, lat.v, lat.a
+        return TrajectoryPoint((p[0] + d * n[0], p[1] + d * n[1], p[2] + d * n[2]),
+                               (v[0] + dv * n[0], v[1] + dv * n[1], v[2] + dv * n[2]),
+                               (a[0] + da * n[0], a[1] + da * n[1], a[2] + da * n[2]), False)
 
 
 class BrakeTrajectory(LineTrajectory):

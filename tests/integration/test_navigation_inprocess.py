@@ -165,3 +165,32 @@ def test_items_the_vehicle_cannot_fly_are_refused_and_the_old_plan_kept(bad, cod
     assert validate_item(bad)[0] == code
     assert v.commit_plan(make_plan(0, [bad])) != ""
     assert v.plan(0).items == tuple(good)
+
+
+def test_fly_through_corners_follow_the_lines_between_the_waypoints():
+    # GIVEN a 20 m square at 5 m: fly-through waypoints (no hold) with a 2 m acceptance radius, then RTL
+    s = ready(seed=1)
+    corners = [(20.0, 0.0), (20.0, 20.0), (0.0, 20.0), (0.0, 0.0)]
+    plan = [item(0, TAKEOFF, alt=5.0)]
+    for k, (n, e) in enumerate(corners, 1):
+        lat, lon = at(s, n, e)
+        plan.append(item(k, WAYPOINT, 0.0, 2.0, lat=lat, lon=lon, alt=5.0))
+    plan.append(item(len(plan), RTL))
+    assert s.vehicle.commit_plan(make_plan(0, plan)) == "" and s.vehicle.mission_start(0).result == 0
+    # WHEN it flies the mission (estimate: the vehicle's own frame, in which the plan was placed)
+    track = []
+    for _ in range(round(40.0 / 0.004)):
+        s.step()
+        snap = s.vehicle.snapshot()
+        if snap.mode is Mode.MISSION:
+            track.append(snap.estimate.pos_ned[:2])
+    import numpy as np
+    from trirotor_sitl.track import closest_approach, leg_stats, overall
+    ne = np.array(track)
+    # THEN every corner was passed within its radius, and after each turn the vehicle merged onto the next line:
+    # the cross-track error over the legs (2 m from their ends excluded) stays small. Before the legs ran from the
+    # waypoint to the next, the turn began a diagonal from where the vehicle was: 1.4 m RMS, 4.2 m max.
+    assert all(closest_approach(ne, c) <= 2.0 for c in corners)
+    legs = [((0.0, 0.0), corners[0])] + list(zip(corners, corners[1:]))
+    rms, worst = overall(leg_stats(ne, np.gradient(ne, axis=0) / 0.004, legs, end_margin_m=2.0))
+    assert rms < 0.5 and worst < 1.5, (rms, worst)

@@ -16,11 +16,13 @@ class Leg:
     """One straight leg to ``end`` with the auto limits, heading per MPC_YAW_MODE (or a fixed yaw)."""
 
     def __init__(self, ctx: TaskContext, start: Vec3, end: Vec3, cruise: float | None = None, yaw: float = NAN,
-                 exit_speed: float = 0.0, yaw_slew: YawSlew | None = None) -> None:
+                 exit_speed: float = 0.0, yaw_slew: YawSlew | None = None, from_ned: Vec3 | None = None) -> None:
+        """``from_ned``: where the reference is now, when the leg's line begins elsewhere (``start``: a fly-through
+        waypoint); the reference merges onto the line from there."""
         self.start, self.end = start, end
         e = ctx.est  # the leg starts from the vehicle's motion projected on it (braking and reversing if needed)
         self.traj = LineTrajectory.from_motion(start, end, auto_limits(ctx.nav, cruise), e.vel_ned, e.accel_ned,
-                                               exit_speed=exit_speed)
+                                               exit_speed=exit_speed, from_ned=from_ned)
         self.yaw_target = yaw if math.isfinite(yaw) else self._mode_yaw(ctx, start, end)
         self.slew = yaw_slew or YawSlew(ctx.yaw, ctx.nav.yaw_rate_max)
         self.done = False

@@ -3,7 +3,8 @@
 Positional items (NAV_WAYPOINT, NAV_TAKEOFF, NAV_LAND, NAV_LOITER_*) are flown as straight legs from where the
 vehicle is; a waypoint is reached inside its acceptance radius (param2, 0 = NAV_ACC_RAD) horizontally and
 NAV_MC_ALT_RAD vertically, then held for param1 seconds. A waypoint with no hold time and a successor waypoint is
-flown through: its leg ends at cruise speed and the next leg starts inside the acceptance radius. DO_* and
+flown through: its leg ends at cruise speed and the next leg starts inside the acceptance radius, on the line from
+the waypoint just passed to the next (as PX4): the reference turns from where it is and merges onto that line. DO_* and
 CONDITION_* items act at once. Camera, gimbal and video items are accepted (they round-trip on download) and have
 no effect: this vehicle carries neither. ``rtl_requested`` / ``land`` / ``done`` tell the navigator what comes next.
 """
@@ -52,6 +53,7 @@ class MissionTask:
         self._slew: YawSlew | None = None
         self._hold_point: Vec3 | None = None
         self._climb_first: Vec3 | None = None  # the item's own target while an implicit takeoff climbs
+        self._through: tuple[Vec3, Vec3] | None = None  # (the waypoint flown through, the reference there)
         self._events: list[str] = []
 
     # ------------------------------------------------------------------ progress
@@ -71,6 +73,7 @@ class MissionTask:
         if not 0 <= seq < len(self.items):
             return f"mission item {seq} does not exist (0..{len(self.items) - 1})"
         self.seq, self.finished, self._item_started = seq, False, False
+        self._through = None
         return ""
 
     def reset_jumps(self) -> None:
@@ -79,6 +82,7 @@ class MissionTask:
     def resume(self) -> None:
         """Fly the current item again from where the vehicle is (after a pause)."""
         self._item_started = False
+        self._through = None
 
     # ------------------------------------------------------------------ flying
     def update(self, ctx: TaskContext) -> TaskOutput:
@@ -127,7 +131,10 @@ class MissionTask:
             exit_speed = 0.0
             if c == WAYPOINT and not it.param1 > 0.0 and self._next_is_waypoint():
                 exit_speed = FLY_THROUGH_EXIT * (self.cruise or ctx.nav.cruise)
-            start = ctx.est.pos_ned
+            start, from_ned = ctx.est.pos_ned, None
+            if self._through is not None and not ctx.landed:  # after a fly-through: the line between waypoints
+                start, from_ned = self._through
+            self._through = None
             if c == LAND:
                 target = (target[0], target[1], start[2])  # fly there at the current altitude, then land
             self._climb_first = None
@@ -136,7 +143,8 @@ class MissionTask:
                 self._climb_first = target
                 target = (start[0], start[1], z)
                 exit_speed, yaw = 0.0, ctx.yaw
-            self._leg = Leg(ctx, start, target, self.cruise, yaw, exit_speed, yaw_slew=self._slew)
+            self._leg = Leg(ctx, start, target, self.cruise, yaw, exit_speed, yaw_slew=self._slew,
+                            from_ned=from_ned)
             return True
         if c == RTL:
             self._mark_reached()
@@ -233,6 +241,8 @@ class MissionTask:
                 self._land = LandTask(ctx, (self._leg.end[0], self._leg.end[1]))
             elif c != LAND and (through or self._leg.done and ctx.now_us >= self._hold_until_us):
                 self._advance(ctx)
+                if through and not self.finished:
+                    self._through = (self._leg.end, sp.pos_ned)
         return TaskOutput(sp, wants_air=True, events=self._take())
 
     def _within_acceptance(self, ctx: TaskContext, it: MissionItem) -> bool:

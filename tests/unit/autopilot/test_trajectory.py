@@ -180,6 +180,30 @@ def test_fly_through_meets_the_exit_speed_at_the_end_and_coasts_on():
     check_limits(ts, ps, lim)
 
 
+def test_a_leg_begun_off_its_line_starts_where_the_reference_was_and_merges_onto_the_line():
+    # GIVEN the leg (20, 0) → (20, 30) east, begun from a reference 0.6 m past the corner still moving north at
+    # 2 m/s (a fly-through of the corner waypoint)
+    lim = Limits()
+    traj = LineTrajectory.from_motion((20, 0, -5), (20, 30, -5), lim, (2.0, 1.0, 0.0), (0.0, 0.0, 0.0),
+                                      from_ned=(20.6, 0.2, -5.0))
+    # THEN its first point is that reference, with that velocity (no jump)
+    p0 = traj.point()
+    assert p0.pos_ned == pytest.approx((20.6, 0.2, -5.0), abs=1e-12)
+    assert p0.vel_ned == pytest.approx((2.0, 1.0, 0.0), abs=1e-12)
+    # WHEN it runs to its end
+    ts, ps = run(traj, 20.0)
+    # THEN the offset turns back within the jerk-limited stopping distance (time-optimal: it reverses at full
+    # deceleration rather than stopping first), is exactly zero well before the end, and the leg ends at rest there
+    north = [p.pos_ned[0] for p in ps]
+    k = next(i for i, n in enumerate(north) if n == 20.0)
+    assert 20.6 + 1.0 < max(north) <= 20.6 + stopping_distance(2.0, 0.0, lim.a_xy, lim.j)
+    assert all(n == 20.0 for n in north[k:])
+    assert ps[k].pos_ned[1] < 15.0 and ps[-1].done and ps[-1].pos_ned == (20.0, 30.0, -5.0)
+    # AND each axis stays within the horizontal limits while merging (acceleration ≤ a_xy per direction)
+    assert all(abs(p.accel_ned[0]) <= lim.a_xy + 1e-9 and abs(p.accel_ned[1]) <= lim.a_xy + 1e-9 for p in ps)
+    assert all(math.hypot(p.vel_ned[0], p.vel_ned[1]) <= math.hypot(lim.v_xy, lim.v_xy) + 1e-9 for p in ps)
+
+
 # ---------------------------------------------------------------------------------------------------- brake
 @pytest.mark.parametrize("vel,acc", [((4.0, 3.0, 0.0), (0.0, 0.0, 0.0)), ((3.0, -4.0, -1.0), (0.5, 0.2, 0.1)),
                                      ((0.0, 0.0, 2.0), (0.0, 0.0, 0.0)), ((0.0, 0.0, 0.0), (0.5, 0.0, 0.0))])
