@@ -1,8 +1,10 @@
-"""A scripted flight on vehicle time (pure): arm and take off once the vehicle may arm, land some seconds later.
+"""A scripted flight on vehicle time (pure): arm and take off once the vehicle may arm and land some seconds later,
+or start the uploaded mission, or fly an offboard script after the takeoff.
 
-This is how the two-process tests fly without a ground station (``trirotor-autopilot --auto-takeoff 1
---auto-land-after 10``): the requests it makes are the ones a ground station would send, timed on the
-autopilot's clock, so a scripted flight in lockstep is deterministic at any speed factor.
+This is how the two-process tests and campaigns fly without a ground station (``trirotor-autopilot --auto-takeoff 1
+--auto-land-after 10``, ``--mission FILE.plan --auto-mission``, ``--auto-takeoff 2 --offboard-script FILE.json``):
+the requests it makes are the ones a ground station would send, timed on the autopilot's clock, so a scripted
+flight in lockstep is deterministic at any speed factor.
 """
 from __future__ import annotations
 
@@ -84,8 +86,8 @@ class FlightScript:
             self.offboard_start_us = now_us
 
     def offboard_setpoint(self, now_us: int) -> OffboardSetpoint | None:
-        """The script's setpoint to stream now: from just before its takeoff of OFFBOARD (PX4 wants the stream
-        first) until its end; None outside that."""
+        """The script's setpoint to stream now: from the takeoff on, before the switch to OFFBOARD too (PX4 wants
+        the stream first), until the script's end; None outside that."""
         ob = self.offboard
         if ob is None or self.takeoff_at_us is None or self._offboard_done:
             return None
