@@ -58,6 +58,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "a whole multiple of --rate")
     p.add_argument("--truth-rate", type=float, default=50.0, help="HIL_STATE_QUATERNION and truth log rate [Hz]")
     p.add_argument("--duration", type=float, default=0.0, help="simulated seconds to run; 0 = until stopped")
+    p.add_argument("--end-after-landed", type=float, default=0.0, metavar="S",
+                   help="end the run S simulated seconds after the vehicle, armed before, is disarmed on the ground "
+                        "(a scripted flight that has landed); 0 = off")
     p.add_argument("--disturbance", choices=[m.value for m in DisturbanceMode], default="off")
     p.add_argument("--wind", default="0,0,0", help="steady wind N,E,D [m/s]")
     p.add_argument("--gust", type=float, default=0.0, help="gust standard deviation [m/s] (horizontal; half vertical)")
@@ -163,6 +166,21 @@ class Simulation:
                                   self.core.home, {"airframe": args.airframe, "seed": str(args.seed)}) \
             if args.log_dir else None
         self._clock = _open_clock(Path(args.clock_file)) if args.clock_file else None
+        self._was_armed = False
+        self._disarmed_at_us: int | None = None
+
+    def _landed_long_enough(self, after_s: float) -> bool:
+        """Armed once, now disarmed with the plant on the ground, for after_s [s] of simulated time."""
+        if self.armed:
+            self._was_armed, self._disarmed_at_us = True, None
+            return False
+        if not self._was_armed:
+            return False
+        if self._disarmed_at_us is None:
+            if not self.core.truth().on_ground:
+                return False
+            self._disarmed_at_us = self.core.time_us
+        return self.core.time_us - self._disarmed_at_us >= after_s * 1e6
 
     def _lost(self) -> bool:
         p = max(self.args.hil_loss, self.core.link_loss)
@@ -383,6 +401,11 @@ class Simulation:
             self.step_wall_us.append((time.perf_counter() - w_start) * 1e6)
             self.stats["steps"] += 1
             k += 1
+            if a.end_after_landed > 0.0 and self._landed_long_enough(a.end_after_landed):
+                log.info("the vehicle landed and disarmed at t=%.3f s: run ended (--end-after-landed)",
+                         self._disarmed_at_us * 1e-6)
+                self.stats["ended_landed"] = True
+                break
         self.stats["sim_s"] = core.time_us * 1e-6
         if self._linked_at is not None:
             w, t = self._linked_at

@@ -63,6 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--wind", default="0.5,0.3,0", help="steady wind N,E,D [m/s] (light by default)")
     p.add_argument("--gust", type=float, default=0.2, help="gust standard deviation [m/s]")
     p.add_argument("--duration", type=float, default=0.0, help="simulated seconds; 0 = until stopped")
+    p.add_argument("--end-after-landed", type=float, default=0.0, metavar="S",
+                   help="end the run S simulated seconds after the vehicle has landed and disarmed; 0 = off")
     p.add_argument("--auto-takeoff", type=float, default=0.0, help="autopilot arms and takes off to this [m]")
     p.add_argument("--auto-land-after", type=float, default=0.0)
     p.add_argument("--mission", default="", metavar="FILE.plan",
@@ -243,7 +245,8 @@ def child_commands(a: argparse.Namespace, inst: Instance, ready: Path) -> tuple[
     sim = [sys.executable, "-m", "simulator", "--airframe", a.airframe,
            "--seed", str(inst.seed), "--speed-factor", str(a.speed_factor), "--disturbance", a.disturbance,
            "--wind", a.wind, "--gust", str(a.gust), "--log-dir", run, "--clock-file", str(inst.run_dir / "sim_clock"),
-           "--stats-file", str(inst.run_dir / "sim_stats.json"), "--duration", str(a.duration)]
+           "--stats-file", str(inst.run_dir / "sim_stats.json"), "--duration", str(a.duration),
+           "--end-after-landed", str(a.end_after_landed)]
     cpus = sorted(os.sched_getaffinity(0))
     if a.cpu_placement != "none":
         c_ap = inst.cpu if inst.cpu is not None else cpus[0]

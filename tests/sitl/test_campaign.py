@@ -126,4 +126,6 @@ def test_a_mission_file_campaign_in_both_modes_flies_the_plan(tmp_path):
             assert r["ok"] == "True", (mode, r["status"], r.get("error"))
             assert float(r["xt_rms_m"]) < 0.5 and float(r["xt_max_m"]) < 1.5, (mode, r["xt_rms_m"], r["xt_max_m"])
             assert 30.0 < float(r["mission_s"]) < 70.0
+            # AND the flight ended 1 s after the disarm (--end-after-landed), not at the estimated duration
+            assert float(r["mission_s"]) < float(r["sim_s"]) < camp.runs[0].flight["duration_s"] - 10.0, r["sim_s"]
         assert "cross-track RMS median" in summarize(camp, rows)

@@ -7,6 +7,7 @@ for a failed flight (the result says what went wrong); only a broken installatio
 """
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import time
@@ -22,6 +23,8 @@ HEALTHY_S = 4.0  # [s] simulated, from start until the pre-arm checks pass (GPS,
 TAKEOFF_S = 2.0  # [s] from the takeoff command to "takeoff complete", besides the climb
 CLIMB_S_PER_M = 1.0  # [s/m] climb allowance
 LAND_S = 4.0  # [s] touchdown detection and the disarm
+END_AFTER_LANDED_S = 1.0  # [s] a flight ends this long after the vehicle disarmed on the ground (its duration is
+# then only an upper bound: a mission's is an estimate)
 DESCENT_S_PER_M = 1.5  # [s/m] descent allowance
 
 
@@ -52,7 +55,7 @@ def run_sitl(run: Run, folder: Path) -> dict:
            "--airframe", f["airframe"], "--wind", f"{f['wind_n_m_s']},{f['wind_e_m_s']},0",
            "--gust", str(f["gust_m_s"]), "--disturbance", f["disturbance"], "--noise-scale", str(f["noise_scale"]),
            "--mass-scale", str(f["mass_scale"]), "--inertia-scale", str(f["inertia_scale"]),
-           "--param", f"ATT_CTRL={_controller_index(f['controller'])}"]
+           "--param", f"ATT_CTRL={_controller_index(f['controller'])}", "--end-after-landed", str(END_AFTER_LANDED_S)]
     if f["fault"]:
         cmd += ["--fault", f["fault"]]
     t0 = time.monotonic()
@@ -69,7 +72,11 @@ def run_sitl(run: Run, folder: Path) -> dict:
                           np.stack([truth[k] for k in ("q_w", "q_x", "q_y", "q_z")], 1), truth["crashed"] > 0,
                           truth["armed"] > 0, events, _saturation_share(log_dir.parent), est["time_us"],
                           est["mode"])
-    return {**_evaluate(run, trace), "wall_s": wall, "sim_s": dur}
+    try:  # the simulated time flown (less than dur when the flight ended after landing)
+        flown = float(json.loads((log_dir / "sim_stats.json").read_text())["sim_s"])
+    except (OSError, ValueError, KeyError):
+        flown = dur
+    return {**_evaluate(run, trace), "wall_s": wall, "sim_s": flown}
 
 
 def _evaluate(run: Run, trace: metrics.Trace) -> dict:
@@ -133,6 +140,7 @@ def run_inprocess(run: Run, folder: Path) -> dict:  # noqa: ARG001 - same signat
         faults = []
     n = round(dur * 250)
     t_us, pos, q, crashed, armed, sat, modes = [], [], [], [], [], [], []
+    was_armed, disarmed_us = False, None
     for k in range(n):
         while faults and faults[0][0] * 1e6 <= sitl.time_us:
             _, unit, ftype, inst = faults.pop(0)
@@ -149,12 +157,19 @@ def run_inprocess(run: Run, folder: Path) -> dict:  # noqa: ARG001 - same signat
             modes.append(snap.mode.value)
             fo = snap.flight
             sat.append(bool(fo.allocation.saturated) if fo is not None and fo.allocation is not None else False)
+            if armed[-1]:  # as the simulator's --end-after-landed: stop once landed and disarmed for a while
+                was_armed, disarmed_us = True, None
+            elif was_armed:
+                if disarmed_us is None and tr.on_ground:
+                    disarmed_us = tr.time_us
+                if disarmed_us is not None and tr.time_us - disarmed_us >= END_AFTER_LANDED_S * 1e6:
+                    break
     wall = time.monotonic() - t0
     events = [(e.time_us, e.text) for e in sitl.events]
     trace = metrics.Trace(np.array(t_us), np.array(pos), np.array(q), np.array(crashed), np.array(armed), events,
                           float(np.mean([s for s, a in zip(sat, armed) if a])) if any(armed) else float("nan"),
                           np.array(t_us), np.array(modes))
-    return {**_evaluate(run, trace), "wall_s": wall, "sim_s": dur}
+    return {**_evaluate(run, trace), "wall_s": wall, "sim_s": sitl.time_us * 1e-6}
 
 
 def run_one(run: Run, root: str) -> dict:
