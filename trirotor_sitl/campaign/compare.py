@@ -1,9 +1,9 @@
 """Campaign throughput side by side with another version of the code (``trirotor-campaign --against``).
 
 The first few runs of the campaign are flown again, one at a time, alternately by this code and by the other
-version, in ABBA order (the host's speed drifts between runs, so interleaving hits both alike). Each flight runs in its own
-child process, so neither version has a warm start; its real-time factor is simulated seconds over wall seconds,
-launch included, as in the campaign's own throughput line.
+version, in ABBA order (the host's speed drifts between runs, so interleaving hits both alike). Each flight runs
+in its own child process, so neither version has a warm start; its real-time factor is simulated seconds over
+wall seconds, launch included, as in the campaign's own throughput line.
 """
 from __future__ import annotations
 
