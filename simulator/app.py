@@ -31,7 +31,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 import mavwire
 from simulator.airframe import ConfigError, by_name, with_errors
-from simulator.core import SensorConfig, SimCore
+from simulator.core import LandedWatch, SensorConfig, SimCore
 from simulator.dynamics import PHYSICS_DT_US
 from simulator.environment import Disturbance, DisturbanceMode, Environment, Wind
 from simulator.hil import (RECEIVED, SensorEncoder, decode_actuators, decode_inject_failure, encode_battery,
@@ -166,21 +166,7 @@ class Simulation:
                                   self.core.home, {"airframe": args.airframe, "seed": str(args.seed)}) \
             if args.log_dir else None
         self._clock = _open_clock(Path(args.clock_file)) if args.clock_file else None
-        self._was_armed = False
-        self._disarmed_at_us: int | None = None
-
-    def _landed_long_enough(self, after_s: float) -> bool:
-        """Armed once, now disarmed with the plant on the ground, for after_s [s] of simulated time."""
-        if self.armed:
-            self._was_armed, self._disarmed_at_us = True, None
-            return False
-        if not self._was_armed:
-            return False
-        if self._disarmed_at_us is None:
-            if not self.core.truth().on_ground:
-                return False
-            self._disarmed_at_us = self.core.time_us
-        return self.core.time_us - self._disarmed_at_us >= after_s * 1e6
+        self._landed = LandedWatch(args.end_after_landed) if args.end_after_landed > 0.0 else None
 
     def _lost(self) -> bool:
         p = max(self.args.hil_loss, self.core.link_loss)
@@ -401,9 +387,10 @@ class Simulation:
             self.step_wall_us.append((time.perf_counter() - w_start) * 1e6)
             self.stats["steps"] += 1
             k += 1
-            if a.end_after_landed > 0.0 and self._landed_long_enough(a.end_after_landed):
+            if self._landed is not None and self._landed.over(core.time_us, self.armed,
+                                                               lambda: core.truth().on_ground):
                 log.info("the vehicle landed and disarmed at t=%.3f s: run ended (--end-after-landed)",
-                         self._disarmed_at_us * 1e-6)
+                         self._landed.disarmed_at_us * 1e-6)
                 self.stats["ended_landed"] = True
                 break
         self.stats["sim_s"] = core.time_us * 1e-6

@@ -8,6 +8,7 @@ the noise of the others.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 from typing import NamedTuple
 
@@ -259,3 +260,25 @@ class SimCore:
     def truth(self) -> TruthState:
         """The true state now. For logs, tests and HIL_STATE_QUATERNION only."""
         return self.plant.truth(self.time_us, self.command)
+
+
+class LandedWatch:
+    """When a scripted run is over (``--end-after-landed``): the vehicle armed once, then disarmed with the plant on
+    the ground for ``after_s`` [s] of simulated time. ``on_ground`` is asked only once disarmed (truth costs)."""
+
+    def __init__(self, after_s: float) -> None:
+        self.after_us = after_s * 1e6
+        self.disarmed_at_us: int | None = None  # [µs] when the disarmed vehicle was first seen on the ground
+        self._was_armed = False
+
+    def over(self, time_us: int, armed: bool, on_ground: Callable[[], bool]) -> bool:
+        if armed:
+            self._was_armed, self.disarmed_at_us = True, None
+            return False
+        if not self._was_armed:
+            return False
+        if self.disarmed_at_us is None:
+            if not on_ground():
+                return False
+            self.disarmed_at_us = time_us
+        return time_us - self.disarmed_at_us >= self.after_us

@@ -23,9 +23,8 @@ HEALTHY_S = 4.0  # [s] simulated, from start until the pre-arm checks pass (GPS,
 TAKEOFF_S = 2.0  # [s] from the takeoff command to "takeoff complete", besides the climb
 CLIMB_S_PER_M = 1.0  # [s/m] climb allowance
 LAND_S = 4.0  # [s] touchdown detection and the disarm
-END_AFTER_LANDED_S = 1.0  # [s] a flight ends this long after the vehicle disarmed on the ground (its duration is
-# then only an upper bound: a mission's is an estimate)
 DESCENT_S_PER_M = 1.5  # [s/m] descent allowance
+END_AFTER_LANDED_S = 1.0  # [s] a flight ends this long after the disarm on the ground: its duration is a bound
 
 
 def duration_s(run: Run) -> tuple[float, float]:
@@ -55,7 +54,8 @@ def run_sitl(run: Run, folder: Path) -> dict:
            "--airframe", f["airframe"], "--wind", f"{f['wind_n_m_s']},{f['wind_e_m_s']},0",
            "--gust", str(f["gust_m_s"]), "--disturbance", f["disturbance"], "--noise-scale", str(f["noise_scale"]),
            "--mass-scale", str(f["mass_scale"]), "--inertia-scale", str(f["inertia_scale"]),
-           "--param", f"ATT_CTRL={_controller_index(f['controller'])}", "--end-after-landed", str(END_AFTER_LANDED_S)]
+           "--param", f"ATT_CTRL={_controller_index(f['controller'])}",
+           "--end-after-landed", str(END_AFTER_LANDED_S)]
     if f["fault"]:
         cmd += ["--fault", f["fault"]]
     t0 = time.monotonic()
@@ -110,7 +110,7 @@ def run_inprocess(run: Run, folder: Path) -> dict:  # noqa: ARG001 - same signat
     """The flight in one process (no sockets, no clocks): the simulator core and the autopilot's Vehicle
     exchanging the same MAVLink bytes; truth sampled at 50 Hz."""
     from autopilot.commander.script import FlightScript
-    from simulator.core import SensorConfig
+    from simulator.core import LandedWatch, SensorConfig
     from simulator.environment import Disturbance, DisturbanceMode, Environment, Wind
     from trirotor_sitl.inprocess import InProcessSitl
     f = run.factors
@@ -140,7 +140,7 @@ def run_inprocess(run: Run, folder: Path) -> dict:  # noqa: ARG001 - same signat
         faults = []
     n = round(dur * 250)
     t_us, pos, q, crashed, armed, sat, modes = [], [], [], [], [], [], []
-    was_armed, disarmed_us = False, None
+    landed = LandedWatch(END_AFTER_LANDED_S)  # the simulator's --end-after-landed
     for k in range(n):
         while faults and faults[0][0] * 1e6 <= sitl.time_us:
             _, unit, ftype, inst = faults.pop(0)
@@ -157,13 +157,8 @@ def run_inprocess(run: Run, folder: Path) -> dict:  # noqa: ARG001 - same signat
             modes.append(snap.mode.value)
             fo = snap.flight
             sat.append(bool(fo.allocation.saturated) if fo is not None and fo.allocation is not None else False)
-            if armed[-1]:  # as the simulator's --end-after-landed: stop once landed and disarmed for a while
-                was_armed, disarmed_us = True, None
-            elif was_armed:
-                if disarmed_us is None and tr.on_ground:
-                    disarmed_us = tr.time_us
-                if disarmed_us is not None and tr.time_us - disarmed_us >= END_AFTER_LANDED_S * 1e6:
-                    break
+            if landed.over(tr.time_us, armed[-1], lambda: tr.on_ground):  # on the 50 Hz samples
+                break
     wall = time.monotonic() - t0
     events = [(e.time_us, e.text) for e in sitl.events]
     trace = metrics.Trace(np.array(t_us), np.array(pos), np.array(q), np.array(crashed), np.array(armed), events,
