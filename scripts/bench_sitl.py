@@ -29,10 +29,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from trirotor_sitl.campaign.compare import MISSION_S, flights_per_core_hour
 from trirotor_sitl.checkout import CheckoutError, env_for, other_code
 from trirotor_sitl.launcher import free_udp_port
-
-MISSION_S = 60.0  # [s] the mission that flights per core-hour are counted for
 
 
 def run_pair(duration: float, realtime: bool, cpus: tuple[int, int] | None, tree: Path | None = None,
@@ -133,10 +132,10 @@ def main() -> int:
                   f"{fmt(a['loop_p50_us']) + ' / ' + fmt(a['loop_p99_us']):>30}{lost:>6}{resends:>9}")
             out_runs[name] = {"median": med, "min": rtf[0], "max": rtf[-1], "lost": lost, "resends": resends}
         d = out_runs["one core"]  # the launcher's default placement
-        print(f"one core: {3600.0 * d['median'] / MISSION_S:.0f} flights of {MISSION_S:.0f} s per core-hour")
+        print(f"one core: {flights_per_core_hour(d['median']):.0f} flights of {MISSION_S:.0f} s per core-hour")
         out = {"mode": "lockstep", "real_time_factor": d["median"], "real_time_factor_min": d["min"],
-               "flights_per_core_hour": 3600.0 * d["median"] / MISSION_S, "lost": d["lost"], "best_placement": max(out_runs, key=lambda k: out_runs[k]["median"]),
-               "by_placement": out_runs}
+               "flights_per_core_hour": flights_per_core_hour(d["median"]), "lost": d["lost"],
+               "best_placement": max(out_runs, key=lambda k: out_runs[k]["median"]), "by_placement": out_runs}
     if args.json:
         print(json.dumps(out))
     return 0
@@ -158,14 +157,14 @@ def compare(args: argparse.Namespace, other: Path) -> int:
     for name in trees:
         med = statistics.median(rtf[name])
         print(f"{name:<40} RTF median {med:6.1f}x (runs {', '.join(f'{v:.1f}' for v in rtf[name])})"
-              f"  {3600.0 * med / MISSION_S:5.0f} flights of {MISSION_S:.0f} s per core-hour"
+              f"  {flights_per_core_hour(med):5.0f} flights of {MISSION_S:.0f} s per core-hour"
               f"  autopilot loop p50 {statistics.median(loop[name]):6.1f} µs")
     a, b = (statistics.median(v) for v in rtf.values())
     print(f"ratio this / other: {a / b:.2f}")
     if args.json:
         print(json.dumps({"mode": "compare", "other": str(args.against), "real_time_factor": a,
-                          "other_real_time_factor": b, "flights_per_core_hour": 3600.0 * a / MISSION_S,
-                          "other_flights_per_core_hour": 3600.0 * b / MISSION_S, "ratio": a / b,
+                          "other_real_time_factor": b, "flights_per_core_hour": flights_per_core_hour(a),
+                          "other_flights_per_core_hour": flights_per_core_hour(b), "ratio": a / b,
                           "runs": rtf["this code"], "other_runs": rtf[str(args.against)]}))
     return 0
 

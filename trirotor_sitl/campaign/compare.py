@@ -21,6 +21,12 @@ from trirotor_sitl.checkout import env_for
 
 MISSION_S = 60.0  # [s] the mission length that flights per core-hour are counted for
 
+
+def flights_per_core_hour(rtf: float, mission_s: float = MISSION_S) -> float:
+    """Flights of ``mission_s`` [s] one core flies in an hour at the real-time factor ``rtf`` (one flight per core
+    at a time: in lockstep both processes share their core)."""
+    return 3600.0 * rtf / mission_s
+
 _FLY = """
 import json, sys, tempfile
 from pathlib import Path
@@ -70,7 +76,7 @@ def side_by_side(camp: Campaign, other: Path, runs: int = 3) -> dict:
     for k, v in rtf.items():
         good = [x for x in v if math.isfinite(x)]
         med = statistics.median(good) if good else math.nan
-        out[k] = {"rtf": v, "rtf_median": med, "flights_per_core_hour": 3600.0 * med / MISSION_S}
+        out[k] = {"rtf": v, "rtf_median": med, "flights_per_core_hour": flights_per_core_hour(med)}
     a, b = out["this"]["rtf_median"], out["other"]["rtf_median"]
     out["ratio"] = a / b if b and math.isfinite(a) and math.isfinite(b) else math.nan
     return out
