@@ -311,9 +311,14 @@ def _stop_all(insts: list[Instance]) -> None:
 
 def start(a: argparse.Namespace, insts: list[Instance]) -> None:
     """Every vehicle started (autopilot first, the simulator once its links are open), or none: LaunchError."""
-    def out(inst: Instance, name: str):
-        """--quiet: a child's output to <run folder>/<name>.log (a failure can then say why), else the terminal."""
-        return open(inst.run_dir / f"{name}.log", "wb") if a.quiet else None
+    def spawn(cmd: list[str], inst: Instance, name: str) -> subprocess.Popen:
+        """A child dying with the launcher; with --quiet its output goes to <run folder>/<name>.log (a failure can
+        then say why), else to the terminal."""
+        if not a.quiet:
+            return subprocess.Popen(cmd, preexec_fn=die_with_parent)
+        with open(inst.run_dir / f"{name}.log", "wb") as f:  # the child holds its own copy
+            return subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, preexec_fn=die_with_parent)
+
     try:
         for inst in insts:
             _lock(inst)
@@ -329,20 +334,12 @@ def start(a: argparse.Namespace, insts: list[Instance]) -> None:
             ready.unlink(missing_ok=True)
             sim_cmd, ap_cmd = child_commands(a, inst, ready)
             inst.sim_cmd = sim_cmd
-            f = out(inst, "autopilot")
-            inst.ap = subprocess.Popen(ap_cmd, stdout=f, stderr=subprocess.STDOUT if f else None,
-                                       preexec_fn=die_with_parent)
-            if f:
-                f.close()  # the child holds its own copy
+            inst.ap = spawn(ap_cmd, inst, "autopilot")
         for inst in insts:
             info = _wait_ready(inst, inst.run_dir / "autopilot_ready.json")
             inst.hil_port = int(info["hil_port"]) or inst.hil_port
             sim_cmd = [*inst.sim_cmd, "--connect", f"udpout:127.0.0.1:{inst.hil_port}"]
-            f = out(inst, "simulator")
-            inst.sim = subprocess.Popen(sim_cmd, stdout=f, stderr=subprocess.STDOUT if f else None,
-                                        preexec_fn=die_with_parent)
-            if f:
-                f.close()
+            inst.sim = spawn(sim_cmd, inst, "simulator")
     except BaseException:
         _stop_all(insts)
         raise
