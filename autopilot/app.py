@@ -34,8 +34,6 @@ from autopilot.core.params import ParamError, ParamStore
 from autopilot.core.geo import FlatEarth
 from autopilot.core.rotation import yaw_from_quat
 from autopilot.core.topics import Event, Plan, Severity, StepResult, VehicleInputs
-from autopilot.navigation.plan import make_plan
-from autopilot.navigation.qgc_plan import PlanFileError, parse_plan
 from autopilot.flightlog import FlightLog
 from autopilot.mavlink import streams_sensors, telemetry
 from autopilot.mavlink.commands import (Command, CommandHandler, from_command_int, from_command_long, from_set_mode,
@@ -51,6 +49,8 @@ from autopilot.mavlink.peer import PeerLock
 from autopilot.mavlink.signing import SignatureVerifier
 from autopilot.mavlink.statustext import StatusTextEncoder
 from autopilot.mavlink.streams_nav import MissionReporter
+from autopilot.navigation.plan import make_plan
+from autopilot.navigation.qgc_plan import PlanFileError, parse_plan
 from autopilot.paramfile import ParamFile
 from autopilot.ftpfs import RootedFileStore
 from autopilot.logstore import DirectoryLogStore

@@ -2,8 +2,9 @@
 format MAVProxy, QGroundControl and pymavlink's ``mavlogdump.py`` read and replay: each frame prefixed by its wall
 time as a big-endian uint64 of microseconds since 1970.
 
-Frames are batched per loop iteration (``commit``), queued (bounded; overflow counted) and written by a daemon thread with a buffered file flushed every
-0.5 s, so the control loop never waits on the disk and a kill loses at most the last half second. A write error
+Frames are batched per loop iteration (``commit``), queued (bounded; overflow counted) and written by a daemon
+thread with a buffered file flushed every 0.5 s, so the control loop never waits on the disk and a kill loses at
+most the last half second. A write error
 (a full disk) stops the log and is kept in ``error`` for the caller to announce; it never raises into the caller.
 """
 from __future__ import annotations

@@ -11,13 +11,13 @@ A file closes ``DISARM_TAIL_US`` after the disarm (vehicle time), so the disarm 
 Files are named as PX4 names them, ``log_dir/YYYY-MM-DD/HH_MM_SS.ulg`` by the UTC wall clock at the start
 (``_1``, ``_2``… when a name is taken); ULog timestamps are the vehicle's ``time_us``.
 
-Rates: the control loop calls ``on_snapshot`` (or the cheaper ``on_step``, which builds the snapshot only when
-it logs) every step (250 Hz); the fast topics go out every ``every_n`` calls (50 Hz by default), each at its
-PX4 default interval on that grid (``ulog_topics.FAST_DIVIDER``: attitude 25 Hz, rates 50 Hz, local position
-and actuators 10 Hz), the slow ones every ``SLOW_FACTOR × every_n`` (10 Hz), vehicle_status and the land detector also at once when arming, mode,
-failsafe or landing change. Logging never raises into the caller and never blocks it; a write error (a full
-disk) stops the file, and ``pop_error()`` hands the reason over once so it can be announced (STATUSTEXT). The
-flight goes on.
+Rates: the control loop calls ``on_snapshot`` (or the cheaper ``on_step``, which builds the snapshot only when it
+logs) every step (250 Hz); the fast topics go out every ``every_n`` calls (50 Hz by default), each at its PX4
+default interval on that grid (``ulog_topics.FAST_DIVIDER``: attitude 25 Hz, rates 50 Hz, local position and
+actuators 10 Hz), the slow ones every ``SLOW_FACTOR × every_n`` (10 Hz), vehicle_status and the land detector also
+at once when arming, mode, failsafe or landing change. Logging never raises into the caller and never blocks it; a
+write error (a full disk) stops the file, and ``pop_error()`` hands the reason over once so it can be announced
+(STATUSTEXT). The flight goes on.
 """
 from __future__ import annotations
 

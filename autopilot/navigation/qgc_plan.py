@@ -1,5 +1,6 @@
 """QGroundControl ``.plan`` files (pure): the mission, geofence and rally points a user already has, as the
-MISSION_ITEM_INT items an upload of the same file from QGroundControl would carry (docs/mavlink.md, "Plan files").
+MISSION_ITEM_INT items an upload of the same file from QGroundControl would carry (docs/mavlink.md §10, "Plan
+files at start").
 
 The format (QGC's ``fileType: "Plan"``, mission version 2):
 

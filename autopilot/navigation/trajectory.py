@@ -284,8 +284,9 @@ class LineTrajectory:
             raise ValueError("exit_speed must be ≥ 0")
         self.exit_speed = min(x, self._v_max)
         self._gen = JerkLimited1D(s0_along, v0_along, a0_along)
-        self._lat: JerkLimited1D | None = None
+        self._lat: JerkLimited1D | None = None  # the offset from the line along _lat_unit, None once on it
         self._lat_unit: Vec3 = ZERO3
+        self._lat_v = self._lat_a = 0.0  # [m/s], [m/s²] its limits
         if lateral is not None and lateral[1] != 0.0:
             n = self._lat_unit = lateral[0]
             self._lat = JerkLimited1D(lateral[1], lateral[2], lateral[3])

@@ -64,7 +64,8 @@ def evaluate(tr: Trace, alt_m: float) -> dict:
     failsafes = [text for _, text in tr.events if text.startswith("failsafe:")]
     out = {"settle_s": nan, "alt_rms_m": nan, "alt_max_err_m": nan, "hold_radius_m": nan, "drift_m": nan,
            "max_tilt_deg": float(tilt[tr.armed].max()) if tr.armed.any() else nan,
-           "saturation": tr.saturation, "failsafes": len(failsafes), "first_failsafe": failsafes[0] if failsafes else "",
+           "saturation": tr.saturation, "failsafes": len(failsafes),
+           "first_failsafe": failsafes[0] if failsafes else "",
            "crashed": bool(tr.crashed.any())}
     if t_cmd is not None:
         reached = np.flatnonzero((t >= t_cmd) & (np.abs(h - alt_m) <= SETTLE_M))

@@ -167,7 +167,9 @@ def _mission_flight(path: Any, fl: dict, base_dir: Path | None) -> dict[str, Any
     ne = [fe.to_ne(lat, lon) for lat, lon, *_ in wps]
     length = sum(math.dist(a, b) for a, b in zip(ne, ne[1:])) + max(math.hypot(*p) for p in ne)
     top = max(w[2] for w in wps)
-    estimate = 10.0 + 2.0 * top + 1.5 * length / MISSION_SPEED_M_S + 2.0 * len(wps) + 1.5 * top + 10.0
+    start_s, climb_s, legs_s = 10.0, 2.0 * top, 1.5 * length / MISSION_SPEED_M_S  # to healthy; climb 2 s/m
+    turns_s, descent_s, land_s = 2.0 * len(wps), 1.5 * top, 10.0  # 2 s a waypoint; descent 1.5 s/m; landing
+    estimate = start_s + climb_s + legs_s + turns_s + descent_s + land_s
     return {"mission": str(f.resolve()), "mission_sha1": hashlib.sha1(text.encode()).hexdigest()[:12],
             "duration_s": round(estimate, 1)}
 
