@@ -26,6 +26,7 @@ from autopilot.commander.failsafe import FailsafeMonitor
 from autopilot.commander.land_detector import LandDetector, LandDetectorParams
 from autopilot.commander.modes import MANUAL_MODES, ModeInputs
 from autopilot.commander.script import FlightScript, ScriptRequest
+from autopilot.commander.service import GroundService
 from autopilot.control import params as ctlparams
 from autopilot.control import registry
 from autopilot.control.model import VehicleModel
@@ -37,11 +38,10 @@ from autopilot.core.topics import (ActuatorCommand, ActuatorLimits, BaroSample, 
                                    OffboardSetpoint, Plan, Severity, StepResult, Vec3, VehicleEstimate, VehicleInputs,
                                    VehicleSnapshot)
 from autopilot.estimation import EstimatorParams
-from autopilot.estimation.geomag import declination_deg
-from autopilot.estimation.vibration import VibrationMonitor
-from autopilot.commander.service import GroundService
 from autopilot.estimation.battery import NO_ESTIMATE, BatteryEstimator, battery_params, check_values
-from autopilot.estimation.registry import make_estimator
+from autopilot.estimation.geomag import declination_deg
+from autopilot.estimation.registry import StateEstimator, make_estimator
+from autopilot.estimation.vibration import VibrationMonitor
 from autopilot.navigation.geofence import Geofence
 from autopilot.navigation.navigator import Navigator
 from autopilot.navigation.params import nav_params
@@ -59,7 +59,7 @@ class Vehicle(Requests):
     def __init__(self, model: VehicleModel, params: ParamStore, script: FlightScript | None = None) -> None:
         self.model = model
         self._params = params
-        self._estimator = None
+        self._estimator: StateEstimator | None = None
         self._est: VehicleEstimate | None = None
         self._battery: BatteryState | None = None
         self._gps: GpsSample | None = None
@@ -125,7 +125,7 @@ class Vehicle(Requests):
         return (n, e, -(self._home[2] - self._est.origin_alt_m))
 
     def snapshot(self) -> VehicleSnapshot:
-        c = self._commander
+        c, clip = self._commander, self._vibration.clipping
         return VehicleSnapshot(
             time_us=self._time_us, estimate=self._est, armed=c.armed, mode=c.mode, landed=self._landed.landed,
             crashed=c.terminated, home=self._home, battery=self._battery, gps=self._gps, setpoint=self._setpoint,
@@ -134,7 +134,7 @@ class Vehicle(Requests):
             mission=self._navigator.mission_status(c.mode), manual=self._manual, home_ned=self.home_ned(),
             fence_enabled=self._fence is not None and self._fence.enabled, fence_breach=self._fence_reason,
             maybe_landed=self._landed.maybe_landed, wants_air=self._wants_air, imu=self._imu, mag=self._mag,
-            baro=self._baro, vibration=self._vibration.levels, clipping=tuple(self._vibration.clipping),
+            baro=self._baro, vibration=self._vibration.levels, clipping=(clip[0], clip[1], clip[2]),
             wind_ned=self._wind_ned(), limits=self._limits, battery_est=self.battery_estimate,
             battery_cells=int(self._params["BAT1_N_CELLS"]))
 
@@ -324,16 +324,16 @@ class Vehicle(Requests):
             out = self._service.output(t_us)
             self._take_service_result()
             if out is not None:  # a motor or servo test: outputs live, the vehicle stays disarmed
-                w = tuple(0.0 if math.isnan(f) else f * self.model.omega_max for f in out.rotor_fraction)
-                return ActuatorCommand(t_us, w, out.servo * self.model.tilt_max, True)
+                f0, f1, f2 = (0.0 if math.isnan(f) else f * self.model.omega_max for f in out.rotor_fraction)
+                return ActuatorCommand(t_us, (f0, f1, f2), out.servo * self.model.tilt_max, True)
             return ActuatorCommand(t_us, ZERO3, 0.0, False)
         self._service.cancel()
         landed = self._landed.landed
         if landed and not wants_air:  # armed on the ground: spin at idle, no control
             self._fc.reset()
             self._flight = None
-            w = self.model.omega_max * c.p.idle_fraction
-            return ActuatorCommand(t_us, (w, w, w), 0.0, True)
+            idle = self.model.omega_max * c.p.idle_fraction
+            return ActuatorCommand(t_us, (idle, idle, idle), 0.0, True)
         if landed or self._landed.maybe_landed:
             self._fc.hold_on_ground()  # lifting off or touching down: nothing winds up against the ground
         fo = self._flight = self._fc.update(est, sp, max(dt_s, 1e-4))

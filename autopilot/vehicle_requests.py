@@ -22,6 +22,9 @@ NAV_RALLY_POINT = 5100
 class Requests:
     """Requests on a Vehicle (the attributes used here are the Vehicle's)."""
 
+    _home: tuple[float, float, float] | None  # (lat [deg], lon [deg], alt AMSL [m]); the Vehicle sets these
+    _fence: Geofence | None
+
     # ------------------------------------------------------------------ helpers
     def _result(self, why: str, refused: int = Result.TEMPORARILY_REJECTED) -> CommandResult:
         return CommandResult(refused if why else Result.ACCEPTED, why, self._take_events(), self._state_changed())

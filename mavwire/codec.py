@@ -20,10 +20,11 @@ from __future__ import annotations
 
 import inspect
 import struct
-from collections import namedtuple
 from typing import Any, Iterable
 
 from fastcrc.crc16 import mcrf4xx
+
+from mavwire.views import view_class
 
 MAGIC_V2 = 0xFD
 HEADER = struct.Struct("<BBBBBBBHB")  # magic, len, incompat, compat, seq, sysid, compid, msgid low 16, high 8
@@ -36,7 +37,7 @@ __all__ = ["CRC", "HEADER", "HEADER_LEN", "MAGIC_V2", "Reader", "Spec", "Writer"
 class Spec:
     """The wire layout of one message type, read from its pymavlink class (``MAVLink_<name>_message``)."""
 
-    def __init__(self, cls: type) -> None:
+    def __init__(self, cls: Any) -> None:  # a pymavlink message class
         self.id: int = cls.id
         self.name: str = cls.msgname
         self.crc_extra = bytes([cls.crc_extra])
@@ -61,25 +62,7 @@ class Spec:
         self._defaults = tuple(p.default for p in params)
         self._scalar_only = all(n == 1 for _, n in self._unpack_plan)
         self._perm = tuple(s for s, _ in self._unpack_plan)
-        spec = self
-
-        class View(namedtuple(self.name.lower(), [*names, "src_system_", "src_component_"])):
-            __slots__ = ()
-
-            def get_msgId(self) -> int:  # noqa: N802 (pymavlink's name)
-                return spec.id
-
-            def get_type(self) -> str:
-                return spec.name
-
-            def get_srcSystem(self) -> int:  # noqa: N802
-                return self.src_system_
-
-            def get_srcComponent(self) -> int:  # noqa: N802
-                return self.src_component_
-
-        View.__name__ = f"{self.name}_view"
-        self.view = View
+        self.view = view_class(self.id, self.name, names)
 
     def payload(self, values: tuple[Any, ...] | list[Any]) -> bytes:
         """Payload bytes for field values in declared order (arrays as sequences), trailing zeros cut as MAVLink 2
@@ -100,7 +83,7 @@ class Spec:
                 flat.extend(v)
         return self.struct.pack(*flat).rstrip(b"\x00") or b"\x00"
 
-    def decode(self, payload: bytes, sysid: int, compid: int) -> tuple:
+    def decode(self, payload: bytes, sysid: int, compid: int) -> Any:
         """The view of a payload (zero-padded to full length first, as MAVLink 2 truncation requires)."""
         if len(payload) < self.size:
             payload = payload + bytes(self.size - len(payload))
@@ -172,6 +155,6 @@ class Reader:
         return out
 
 
-def specs(*classes: type) -> list[Spec]:
+def specs(*classes: Any) -> list[Spec]:
     """One Spec per pymavlink message class, in the given order."""
     return [Spec(c) for c in classes]

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 import numpy as np
+from mypy_extensions import mypyc_attr
 
 from simulator.airframe import ConfigError
 from simulator.normals import NormalStream
@@ -37,6 +38,7 @@ class DisturbanceMode(str, Enum):
     ACCEL = "accel"  # sensitivity reading: angular acceleration [rad/s²], i.e. d_τ = J d
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class Disturbance:
     """d(t) = a1 sin(w1 t) + a2 sin(w2 t) on each body axis (eq. 34: a = 0.15, w1 = π, w2 = π/10 rad/s)."""
@@ -49,6 +51,7 @@ class Disturbance:
     axes: Vec3 = (1.0, 1.0, 1.0)  # per-axis weight (1 = eq. 34 on that axis)
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class Wind:
     """Steady wind plus first-order Gauss–Markov gusts per NED axis (a Dryden-like low-pass turbulence)."""
@@ -58,6 +61,7 @@ class Wind:
     gust_tau: float = 2.0  # [s] gust correlation time
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class Environment:
     """World the vehicle flies in. Home is the NED origin, on the ground."""
@@ -158,8 +162,8 @@ class WindField:
         if dt_s != self._dt:
             self._dt = dt_s
             self._phi = phi = math.exp(-dt_s / w.gust_tau)
-            q = math.sqrt(1.0 - phi * phi)
-            self._q = (q * w.gust_sigma[0], q * w.gust_sigma[1], q * w.gust_sigma[2])
+            k = math.sqrt(1.0 - phi * phi)
+            self._q = (k * w.gust_sigma[0], k * w.gust_sigma[1], k * w.gust_sigma[2])
         phi, q, g = self._phi, self._q, self._gust
         n, i = self._normals.take(3)
         g[0] = phi * g[0] + q[0] * n[i]

@@ -67,6 +67,9 @@ class PositionLoop:
     clamped to ±i_limit.
     """
 
+    _int: list[float]  # declared here: set_gains (above reset) reads them
+    _acc: list[float]
+
     def __init__(self, gravity: float, trim_roll: float, gains: PositionGains = PositionGains()) -> None:
         self.gains = gains
         self._g, self._trim_roll = gravity, trim_roll

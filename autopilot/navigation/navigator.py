@@ -8,7 +8,7 @@ and when the vehicle is armed (a task never "flies" while disarmed).
 """
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from autopilot.core.topics import FlightSetpoint, MissionStatus, Mode, Plan, Vec3
 from autopilot.navigation.tasks.auto import HoldTask, LandTask, TakeoffTask
@@ -49,7 +49,7 @@ class Navigator:
         self.mission: MissionTask | None = None
         self.mission_plan = Plan(0)
         self.rally: tuple[Vec3, ...] = ()  # rally points, local NED
-        self._task = None
+        self._task: Any = None  # the flight task of the mode (tasks/*.py; FOLLOW's update takes the target)
         self._task_mode: Mode | None = None
         self._armed = False
         self._hold_point: Vec3 | None = None  # where the next HOLD holds (the takeoff target), else it brakes

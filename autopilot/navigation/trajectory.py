@@ -153,7 +153,8 @@ class JerkLimited1D:
         """Set the state (finite, else ValueError)."""
         self.x, self.v, self.a = _num("x", x), _num("v", v), _num("a", a)
         self._ck: tuple[float, ...] = ()  # cache: (v, a, v_exit, a_max, j_max) → its braking plan and length
-        self._cp, self._cd = self._ck, 0.0
+        self._cp: tuple[float, ...] = ()  # the cached braking plan
+        self._cd = 0.0
 
     def step_to_velocity(self, dt: float, v_target: float, a_max: float, j_max: float) -> bool:
         """Advance dt [s] along the time-optimal jerk-limited change to v_target [m/s] (PX4 VelocitySmoothing);
@@ -200,7 +201,7 @@ class JerkLimited1D:
         if db >= d - eps:  # (1) on or past the braking surface
             x, v, a = _advance(0.0, u, b, pb, dt)
         else:
-            pg = _plan(u, b, v_max, a_max, j_max) if u != v_max or b != 0.0 else ()
+            pg: tuple[float, ...] = _plan(u, b, v_max, a_max, j_max) if u != v_max or b != 0.0 else ()
             if pg:
                 x, v, a = _advance(0.0, u, b, pg, dt)
                 pn = _plan(v, a, ue, a_max, j_max)

@@ -8,8 +8,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 from simulator.airframe import ConfigError
+
+Samples = Any  # a float, or a numpy array of them (an ensemble: the tests' use); compiled code then checks no type
 
 
 def white_sigma(noise_density: float, dt_s: float) -> float:
@@ -32,7 +35,7 @@ def gauss_markov_coeffs(sigma_rw: float, tau_s: float, dt_s: float) -> tuple[flo
     return phi, sigma_bd
 
 
-def gauss_markov_step(bias: float, sigma_rw: float, tau_s: float, dt_s: float, n: float) -> float:
+def gauss_markov_step(bias: Samples, sigma_rw: float, tau_s: float, dt_s: float, n: Samples) -> Samples:
     """Advance a Gazebo-style bias by dt_s [s]: bias·exp(−dt/τ) + σ_bd·n, n a standard normal draw."""
     phi, sigma_bd = gauss_markov_coeffs(sigma_rw, tau_s, dt_s)
     return phi * bias + sigma_bd * n

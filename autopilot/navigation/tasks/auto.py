@@ -114,7 +114,7 @@ class LandTask:
 
     def __init__(self, ctx: TaskContext, ne: tuple[float, float] | None = None) -> None:
         self.hold = HoldTask(ctx) if ne is None else None
-        self.ne = ne if ne is not None else (self.hold.point[0], self.hold.point[1])
+        self.ne = ne if ne is not None else (self.hold.point[0], self.hold.point[1]) if self.hold else (0.0, 0.0)
         self.yaw = ctx.yaw
 
     def descent_speed(self, ctx: TaskContext) -> float:
