@@ -5,3 +5,6 @@ Pure algorithm code (``core``, ``control``, ``estimation``, ``commander``, ``veh
 ``paramfile``, ``mavlink.gcs``) wrap it (docs/architecture.md). Frames: world NED, body FRD; quaternions Hamilton
 ``[w, x, y, z]``; SI units unless a suffix says otherwise. This package never imports from ``simulator``.
 """
+from trirotor_native.guard import check as _check_compiled
+
+_check_compiled(__name__, __path__[0])  # compiled modules only while they match their sources

@@ -9,6 +9,10 @@
 """
 from __future__ import annotations
 
+from trirotor_native.guard import check as _check_compiled
+
+_check_compiled(__name__, __path__[0])  # compiled modules only while they match their sources
+
 from mavwire.codec import CRC, HEADER, HEADER_LEN, MAGIC_V2, Reader, Spec, Writer, specs
 from mavwire.parser import FrameParser
 from mavwire.transport import SerialTransport, Transport, UdpTransport, open_transport

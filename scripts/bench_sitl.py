@@ -13,15 +13,20 @@ the real-time factors and the log records dropped.
 ``--against DIR|REV``: also run another version, a checkout folder or a git revision of this repository (checked
 out for the run in a temporary worktree), interleaved with this code on one core, and print both side by side:
 real-time factors, flights of 60 s per core-hour, their ratio (the host's speed drifts between runs).
+``--against pure``: this code as built by ``trirotor-native build`` against the same source run as pure Python
+(TRIROTOR_SITL_PURE=1). A worktree of another revision has no build: it always runs pure Python.
+``--inprocess``: the in-process SITL (the simulator core and the whole autopilot vehicle in one process, no
+sockets; ``trirotor_sitl.inprocess``) instead of the two processes: the same takeoff and hover, one core.
 Flights per core-hour count the lockstep flight alone (both processes share the core); the campaign's own
 figure (``trirotor-campaign --against``) includes each flight's launch.
 
-    python scripts/bench_sitl.py [--json] [--realtime] [--duration S] [--against DIR|REV]
+    python scripts/bench_sitl.py [--json] [--realtime] [--inprocess] [--duration S] [--against DIR|REV|pure]
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -31,15 +36,56 @@ from pathlib import Path
 
 from trirotor_sitl.campaign.compare import MISSION_S, flights_per_core_hour
 from trirotor_sitl.checkout import CheckoutError, env_for, other_code
+from trirotor_native.build import MODULES, status
 from trirotor_sitl.launcher import free_udp_port
 
 
-def run_pair(duration: float, realtime: bool, cpus: tuple[int, int] | None, tree: Path | None = None,
-             logging_on: bool = False) -> dict:
-    """One two-process run; ``tree``: run the code checked out there instead of this one; ``logging_on``: the
-    autopilot writes its ULog flight log, tlog and flight.csv (in a temporary folder) as a user's run does."""
-    port = free_udp_port()
+INPROCESS = r"""
+import json, os, sys, time
+os.sched_setaffinity(0, {0})
+from autopilot.commander.script import FlightScript
+from simulator.environment import Environment, Wind
+from trirotor_sitl.inprocess import InProcessSitl
+from trirotor_native.guard import states
+s = InProcessSitl(seed=1, env=Environment(wind=Wind(steady_ned=(0.5, 0.3, 0.0), gust_sigma=(0.2, 0.2, 0.2))),
+                  script=FlightScript(takeoff_alt_m=1.0))
+t0 = time.perf_counter()
+s.run(float(sys.argv[1]))
+wall = time.perf_counter() - t0
+sim_s = float(sys.argv[1])
+print(json.dumps({"real_time_factor": sim_s / wall, "step_us": wall / (sim_s / 0.004) * 1e6,
+                  "states": states()}))
+"""
+
+
+def child_env(tree: Path | None, pure: bool) -> dict[str, str] | None:
+    """The environment of a run of the code in ``tree`` (None: this code); ``pure``: without its build."""
     env = env_for(tree)
+    if pure:
+        env = dict(env or os.environ, TRIROTOR_SITL_PURE="1")
+    return env
+
+
+def run_inprocess(duration: float, tree: Path | None = None, pure: bool = False) -> dict:
+    """One in-process takeoff and hover of ``duration`` simulated seconds in a child process on core 0 (the
+    same wind and gusts as the two-process run): its real-time factor and mean wall time per 4 ms step."""
+    r = subprocess.run([sys.executable, "-c", INPROCESS, str(duration)], capture_output=True, text=True,
+                       check=True, timeout=600, env=child_env(tree, pure), cwd=tree)
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def code_line() -> str:
+    """Which build this checkout runs: compiled modules (trirotor-native build) or pure Python."""
+    return "code: " + "; ".join(status(pkg) for pkg in MODULES)
+
+
+def run_pair(duration: float, realtime: bool, cpus: tuple[int, int] | None, tree: Path | None = None,
+             logging_on: bool = False, pure: bool = False) -> dict:
+    """One two-process run; ``tree``: run the code checked out there instead of this one; ``logging_on``: the
+    autopilot writes its ULog flight log, tlog and flight.csv (in a temporary folder) as a user's run does;
+    ``pure``: without the compiled build (TRIROTOR_SITL_PURE=1)."""
+    port = free_udp_port()
+    env = child_env(tree, pure)
     with tempfile.TemporaryDirectory() as d:
         ap_stats, sim_stats = Path(d) / "ap.json", Path(d) / "sim.json"
         ap = [sys.executable, "-m", "autopilot", "--sim", f"udpin:127.0.0.1:{port}", "--auto-takeoff", "1.0",
@@ -78,11 +124,19 @@ def main() -> int:
     p.add_argument("--realtime", action="store_true")
     p.add_argument("--duration", type=float, default=None)
     p.add_argument("--repeats", type=int, default=3, help="lockstep runs per placement")
-    p.add_argument("--against", default=None, metavar="DIR|REV",
-                   help="another version to compare with, a checkout folder or a git revision (one core)")
+    p.add_argument("--against", default=None, metavar="DIR|REV|pure",
+                   help="another version to compare with, a checkout folder or a git revision (one core); "
+                        "'pure': this code without its compiled build")
+    p.add_argument("--inprocess", action="store_true",
+                   help="the in-process SITL (no sockets) instead of the two processes, one core")
     p.add_argument("--logging", action="store_true",
                    help="logging on (ULog, tlog, flight.csv) against off, interleaved, one core")
     args = p.parse_args()
+    print(code_line())
+    if args.against == "pure":
+        return compare(args, None, pure=True)
+    if args.inprocess and args.against is None:
+        return bench_inprocess(args)
     if args.against is not None:
         try:
             with other_code(args.against) as tree:
@@ -141,31 +195,56 @@ def main() -> int:
     return 0
 
 
-def compare(args: argparse.Namespace, other: Path) -> int:
-    """This code against ``other``, interleaved, both processes on one core: real-time factor and flights per
-    core-hour side by side."""
+def bench_inprocess(args: argparse.Namespace) -> int:
+    """The in-process SITL alone: the median real-time factor of ``--repeats`` runs, flights per core-hour."""
     dur = args.duration or 30.0
-    trees = {"this code": None, str(args.against): other}
+    rs = [run_inprocess(dur) for _ in range(args.repeats)]
+    rtf = sorted(r["real_time_factor"] for r in rs)
+    med = statistics.median(rtf)
+    step_us = statistics.median(r["step_us"] for r in rs)
+    print(f"in process, {dur:.0f} s simulated takeoff and hover, one core, {args.repeats} runs: RTF median "
+          f"{med:.1f}x (range {rtf[0]:.1f} - {rtf[-1]:.1f}), {step_us:.1f} µs per 4 ms step = "
+          f"{flights_per_core_hour(med):.0f} flights of {MISSION_S:.0f} s per core-hour")
+    if args.json:
+        print(json.dumps({"mode": "inprocess", "real_time_factor": med, "real_time_factor_min": rtf[0],
+                          "flights_per_core_hour": flights_per_core_hour(med), "runs": rtf}))
+    return 0
+
+
+def compare(args: argparse.Namespace, other: Path | None, pure: bool = False) -> int:
+    """This code against ``other`` (or, with ``pure``, against itself without its compiled build),
+    interleaved, on one core: real-time factor and flights per core-hour side by side (in process with
+    ``--inprocess``)."""
+    dur = args.duration or 30.0
+    label = "pure Python (TRIROTOR_SITL_PURE=1)" if pure else str(args.against)
+    trees = {"this code": (None, False), label: (other, pure)}
     rtf: dict[str, list[float]] = {k: [] for k in trees}
     loop: dict[str, list[float]] = {k: [] for k in trees}
     for i in range(args.repeats):  # ABBA order: neither version always runs first
-        for name, tree in (list(trees.items()) if i % 2 == 0 else list(trees.items())[::-1]):
-            r = run_pair(dur, False, (0, 0), tree)
-            rtf[name].append(r["sim"].get("real_time_factor") or 0.0)
-            loop[name].append(r["ap"]["loop_p50_us"] or 0.0)
-    print(f"lockstep, {dur:.0f} s simulated, one core, {args.repeats} interleaved runs each")
+        for name, (tree, no_build) in (list(trees.items()) if i % 2 == 0 else list(trees.items())[::-1]):
+            if args.inprocess:
+                r = run_inprocess(dur, tree, no_build)
+                rtf[name].append(r["real_time_factor"])
+                loop[name].append(r["step_us"])
+            else:
+                r = run_pair(dur, False, (0, 0), tree, pure=no_build)
+                rtf[name].append(r["sim"].get("real_time_factor") or 0.0)
+                loop[name].append(r["ap"]["loop_p50_us"] or 0.0)
+    where = "in process" if args.inprocess else "lockstep"
+    what = "mean step" if args.inprocess else "autopilot loop p50"
+    print(f"{where}, {dur:.0f} s simulated, one core, {args.repeats} interleaved runs each")
     for name in trees:
         med = statistics.median(rtf[name])
         print(f"{name:<40} RTF median {med:6.1f}x (runs {', '.join(f'{v:.1f}' for v in rtf[name])})"
               f"  {flights_per_core_hour(med):5.0f} flights of {MISSION_S:.0f} s per core-hour"
-              f"  autopilot loop p50 {statistics.median(loop[name]):6.1f} µs")
+              f"  {what} {statistics.median(loop[name]):6.1f} µs")
     a, b = (statistics.median(v) for v in rtf.values())
     print(f"ratio this / other: {a / b:.2f}")
     if args.json:
-        print(json.dumps({"mode": "compare", "other": str(args.against), "real_time_factor": a,
+        print(json.dumps({"mode": "compare", "where": where, "other": label, "real_time_factor": a,
                           "other_real_time_factor": b, "flights_per_core_hour": flights_per_core_hour(a),
                           "other_flights_per_core_hour": flights_per_core_hour(b), "ratio": a / b,
-                          "runs": rtf["this code"], "other_runs": rtf[str(args.against)]}))
+                          "runs": rtf["this code"], "other_runs": rtf[label]}))
     return 0
 
 

@@ -4,3 +4,6 @@ The pure core (everything except ``app.py``, ``link.py``, ``truthlog.py`` and ``
 no globals. Frames: world NED, body FRD. Quaternions Hamilton, scalar first ``[w, x, y, z]``. SI units unless a
 suffix says otherwise. This package never imports from ``autopilot``: the two share only the MAVLink wire.
 """
+from trirotor_native.guard import check as _check_compiled
+
+_check_compiled(__name__, __path__[0])  # compiled modules only while they match their sources

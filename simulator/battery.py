@@ -9,11 +9,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from mypy_extensions import mypyc_attr
+
 # Open-circuit voltage of one LiPo cell against state of charge (typical discharge curve, 0 → 1).
 _SOC = (0.0, 0.05, 0.10, 0.20, 0.30, 0.40, 0.50, 0.60, 0.70, 0.80, 0.90, 1.00)
 _VOC = (3.27, 3.50, 3.61, 3.69, 3.73, 3.77, 3.80, 3.84, 3.89, 3.96, 4.06, 4.20)
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class BatteryConfig:
     cells: int = 3

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, fields, replace
 from typing import NamedTuple
 
 import numpy as np
+from mypy_extensions import mypyc_attr
 
 from simulator.airframe import Airframe, table1
 from simulator.battery import Battery, BatteryConfig
@@ -27,6 +28,7 @@ from simulator.trim import HoverTrim, hover_trim
 Command = tuple[float, float, float, float]  # (ω1, ω2, ω3 [rad/s], α [rad])
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class SensorConfig:
     imu: ImuNoise = field(default_factory=ImuNoise)
@@ -41,18 +43,19 @@ class SensorConfig:
         the reported GPS accuracies unchanged): the noise-scale factor of campaigns."""
         if not (k >= 0.0 and k < float("inf")):
             raise ValueError(f"noise scale {k} must be a finite number >= 0")
-
-        def scale(noise):
-            keys = [f.name for f in fields(noise)
-                    if any(w in f.name for w in ("density", "walk", "sigma", "drift"))]
-            return replace(noise, **{n: getattr(noise, n) * k for n in keys})
-        return SensorConfig(scale(self.imu), scale(self.mag), scale(self.baro), scale(self.gps),
-                            self.mag_rate_hz, self.baro_rate_hz)
+        return SensorConfig(_scaled(self.imu, k), _scaled(self.mag, k), _scaled(self.baro, k),
+                            _scaled(self.gps, k), self.mag_rate_hz, self.baro_rate_hz)
 
     @classmethod
     def noise_free(cls) -> "SensorConfig":
         """Ideal sensors (same rates and GPS latency), for tests."""
         return cls(imu=ImuNoise.zero(), mag=MagNoise.zero(), baro=BaroNoise.zero(), gps=GpsNoise.zero())
+
+
+def _scaled(noise, k: float):  # noqa: ANN001 (any of the noise dataclasses)
+    """A copy of a noise dataclass with every density, walk, sigma and drift field times k."""
+    keys = [f.name for f in fields(noise) if any(w in f.name for w in ("density", "walk", "sigma", "drift"))]
+    return replace(noise, **{n: getattr(noise, n) * k for n in keys})
 
 
 class SensorFrame(NamedTuple):

@@ -11,12 +11,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from mypy_extensions import mypyc_attr
+
 from autopilot.commander.modes import ModeInputs, refusal
 from autopilot.core.topics import FailsafeAction, FailsafeDecision, Mode, Severity
 
 FAILSAFE_MODES = {FailsafeAction.HOLD: Mode.HOLD, FailsafeAction.RTL: Mode.RTL, FailsafeAction.LAND: Mode.LAND}
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class CommanderParams:
     disarm_after_land_s: float = 2.0  # [s] COM_DISARM_LAND: auto-disarm this long after touchdown

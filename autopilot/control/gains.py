@@ -7,6 +7,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from mypy_extensions import mypyc_attr
+
 
 class GainError(ValueError):
     """A gain outside its stability bound; the message names the parameter and the bound."""
@@ -21,6 +23,7 @@ def _finite(name: str, v: float) -> None:
     _require(isinstance(v, (int, float)) and math.isfinite(v), f"{name} = {v} must be a finite number")
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class PidGains:
     """Attitude PID on the nominal loop η̈ = v (docs/model.md §6.5, corrected eq. 20).
@@ -76,6 +79,7 @@ class PidGains:
         return self.kp / self.ki if self.ki > 0.0 else 0.0
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class NdoGains:
     """Nonlinear disturbance observer gain L = diag(ℓ_φ, ℓ_θ, ℓ_ψ) [rad/s] (docs/model.md §6.6, Chen
@@ -108,6 +112,7 @@ class NdoGains:
                      f"{name} = {v} rad/s must be <= 1 / tau_motor = {1.0 / tau_motor:.4g} rad/s (zeta_a >= 0.5)")
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class BksGains:
     """Backstepping on η (docs/model.md §6.7 b): V̇ = −c1|e1|² − c2|e2|² + e2ᵀ(d − d̂); c1 = 5, c2 = 7 give
@@ -122,6 +127,7 @@ class BksGains:
             _require(getattr(self, name) > 0.0, f"{name} = {getattr(self, name)} must be > 0 (V̇ < 0 needs it)")
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class CascadeGains:
     """PX4-style quaternion P attitude → PI rate (docs/model.md §6.7 c): poles −6.85 ± 5.50j and −1.29 with
@@ -144,6 +150,7 @@ class CascadeGains:
         _require(self.i_limit >= 0.0, f"i_limit = {self.i_limit} must be >= 0")
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class AltitudeGains:
     """Altitude loop (docs/model.md §6.3): a_up = K_dz (ḣ_sp − ḣ) + K_iz ∫(ḣ_sp − ḣ) dt + ḧ_r with the climb-rate
@@ -167,6 +174,7 @@ class AltitudeGains:
                  f"ki = {self.ki} with kp = {self.kp}, kd = {self.kd} makes the altitude loop unstable")
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class PositionGains:
     """Position → velocity → attitude reference (docs/model.md §6.2, corrected eqs. 32–33), with the trajectory

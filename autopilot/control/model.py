@@ -11,11 +11,14 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from mypy_extensions import mypyc_attr
+
 
 class ModelError(ValueError):
     """An impossible vehicle-model value; the message names the field and its allowed range."""
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class VehicleModel:
     name: str

@@ -30,6 +30,8 @@ from dataclasses import dataclass
 from enum import IntEnum
 from typing import Mapping, NamedTuple
 
+from mypy_extensions import mypyc_attr
+
 from autopilot.core.params import INT32, ParamDef
 
 PARAMS = [
@@ -70,6 +72,7 @@ class BatteryWarning(IntEnum):
     EMERGENCY = 3
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True, kw_only=True)
 class BatteryParams:
     """BAT1_* and the failsafe thresholds (BAT_LOW_THR, BAT_CRIT_THR, BAT_EMERGEN_THR, declared by the commander)."""

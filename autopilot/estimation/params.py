@@ -9,6 +9,8 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from mypy_extensions import mypyc_attr
+
 # Keys of Estimator.rejected: "<sensor>_time" non-increasing time, "<sensor>_nan" non-finite values, "imu_gap" an
 # IMU gap longer than imu_timeout_us (integrated over the timeout only), "accel_gate" an accelerometer correction
 # skipped (|f| too far from g), "accel_clip" a GPS-aided tilt comparison skipped (a clipped accelerometer), "mag_norm" a field whose norm left the tolerance, "mag_heading" a field too close to
@@ -19,6 +21,7 @@ REJECT_REASONS = ("imu_time", "imu_nan", "imu_gap", "accel_gate", "accel_clip", 
 RESET_REASONS = ("gps_origin", "gps_pos", "gps_vel", "baro_init", "baro")
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class EstimatorParams:
     """Every gain, gate and timeout of the estimator. Units in the comments; rates [rad/s], times [s] or [µs]."""

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+from mypy_extensions import mypyc_attr
 
 from simulator.airframe import ConfigError
 from simulator.environment import (ISA_EXPONENT, ISA_LAPSE_K_PER_M, ISA_P0_PA, ISA_T0_K, isa_pressure_pa,
@@ -24,6 +25,7 @@ def isa_altitude_m(pressure_pa: float) -> float:
     return ISA_T0_K / ISA_LAPSE_K_PER_M * (1.0 - (pressure_pa / ISA_P0_PA) ** (1.0 / ISA_EXPONENT))
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class BaroNoise:
     """Barometer noise parameters (Gazebo barometer plugin)."""

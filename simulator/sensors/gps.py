@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+from mypy_extensions import mypyc_attr
 
 from simulator.airframe import ConfigError
 from simulator.environment import ned_to_geodetic
@@ -23,6 +24,7 @@ from simulator.sensors.noise import stationary_gm_coeffs
 FIX_TYPE_3D = 3  # GPS_FIX_TYPE_3D_FIX
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class GpsNoise:
     """GPS timing and error parameters."""

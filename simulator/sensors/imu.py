@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+from mypy_extensions import mypyc_attr
 
 from simulator.normals import NormalStream
 from simulator.rotation import Vec3
@@ -22,6 +23,7 @@ ACCEL_RANGE = 16.0 * 9.80665  # [m/s²]
 GYRO_RANGE = math.radians(2000.0)  # [rad/s]
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class ImuNoise:
     """IMU noise parameters. Defaults mix the current Gazebo Classic IMU with the pre-2025 iris bias model."""

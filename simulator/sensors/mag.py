@@ -9,12 +9,14 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+from mypy_extensions import mypyc_attr
 
 from simulator.normals import NormalStream
 from simulator.rotation import Quat, Vec3, dcm_from_quat, rotate_transposed
 from simulator.sensors.noise import Vec3Noise, check_noise_fields
 
 
+@mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
 @dataclass(frozen=True, slots=True)
 class MagNoise:
     """Magnetometer noise parameters; defaults are the Gazebo magnetometer plugin's (iris sets the same)."""

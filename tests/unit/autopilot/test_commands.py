@@ -1,7 +1,6 @@
 """The command protocol, table by table: results, reasons, duplicates (GIVEN / WHEN / THEN)."""
 from __future__ import annotations
 
-import copy
 import math
 
 import pytest
@@ -19,19 +18,20 @@ from trirotor_sitl.inprocess import InProcessSitl
 NAN = math.nan
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def healthy() -> Vehicle:
-    """A vehicle on the ground whose pre-arm checks pass: the in-process SITL run until they do."""
+    """A vehicle on the ground whose pre-arm checks pass: the in-process SITL run until they do (3.5 s simulated;
+    a fresh one per test, since a compiled Vehicle cannot be deep-copied)."""
     sitl = InProcessSitl(seed=1)
     assert sitl.run_until(lambda s: s.vehicle.time_us > 0 and not s.vehicle.prearm_failures(), 30.0)
     return sitl.vehicle
 
 
 def _vehicle(healthy_vehicle: Vehicle | None, battery: float = 0.9) -> tuple[Vehicle, CommandHandler]:
-    v = copy.deepcopy(healthy_vehicle) if healthy_vehicle is not None else Vehicle(table1(), ParamStore(all_params()))
+    v = healthy_vehicle if healthy_vehicle is not None else Vehicle(table1(), ParamStore(all_params()))
     # the onboard estimate reads the state of charge off the voltage (linear between 3.6 and 4.05 V per cell, 3 cells;
     # 1 A through 0.015 Ω per cell is compensated)
-    v._battery_est.reset()  # a fresh pack at that charge (the copied vehicle's estimator has seen a full one)
+    v._battery_est.reset()  # a fresh pack at that charge (the warmed-up estimator has seen a full one)
     v.on_battery(BatteryState(3 * (3.6 + 0.45 * battery - 0.015), 1.0, float("nan"), max(v.time_us, 0)))
     return v, CommandHandler(v, StreamScheduler())
 

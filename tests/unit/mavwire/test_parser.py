@@ -109,10 +109,11 @@ def test_a_fast_path_that_raises_falls_back_to_pymavlink(monkeypatch):
     p = FrameParser(False, FAST)
     assert p.fast is not None
 
-    def boom(data: bytes) -> list:
-        raise RuntimeError("mavwire bug")
+    class BrokenReader:  # a stand-in: the Reader itself may be a compiled class, whose methods stay put
+        def parse(self, data: bytes) -> list:
+            raise RuntimeError("mavwire bug")
 
-    monkeypatch.setattr(p.fast, "parse", boom)
+    monkeypatch.setattr(p, "fast", BrokenReader())
     hb, _ = _frames()
     # WHEN a clean frame arrives
     msgs = p.parse(hb)
