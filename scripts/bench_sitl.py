@@ -76,7 +76,7 @@ def run_inprocess(duration: float, tree: Path | None = None, pure: bool = False)
 
 def code_line() -> str:
     """Which build this checkout runs: compiled modules (trirotor-native build) or pure Python."""
-    return "code: " + "; ".join(status(pkg) for pkg in MODULES)
+    return "this code: " + "; ".join(status(pkg) for pkg in MODULES)
 
 
 def run_pair(duration: float, realtime: bool, cpus: tuple[int, int] | None, tree: Path | None = None,

@@ -108,6 +108,18 @@ def status(package: str) -> str:
     return f"{package}: {len(modules)} modules compiled and current"
 
 
+def summary() -> str:
+    """One phrase for benchmark and campaign summaries: what this checkout runs."""
+    lines = {pkg: status(pkg) for pkg in MODULES}
+    current = [pkg for pkg, line in lines.items() if line.endswith("compiled and current")]
+    if len(current) == len(lines):
+        return "compiled (trirotor-native build)"
+    if not current:
+        return "pure Python" + ("" if all("not built" in line for line in lines.values()) else
+                                " (the build is stale: run trirotor-native build)")
+    return "partly compiled: " + ", ".join(current)
+
+
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     p = argparse.ArgumentParser(prog="trirotor-native", description=__doc__.splitlines()[0])

@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
+from trirotor_native.build import summary as native_summary
 from trirotor_sitl.campaign.compare import MISSION_S, flights_per_core_hour
 from trirotor_sitl.campaign.spec import Campaign, Run, SpecError, build, load_spec
 from trirotor_sitl.checkout import CheckoutError, other_code
@@ -176,7 +177,8 @@ def summarize(camp: Campaign, rows: list[dict]) -> str:
     if pairs:
         rtf = sum(s for _, s in pairs) / sum(w for w, _ in pairs)
         lines.append(f"  throughput: {rtf:.1f}x real time per flight (launch included), i.e. "
-                     f"{flights_per_core_hour(rtf):.0f} flights of {MISSION_S:.0f} s per core-hour ({camp.mode})")
+                     f"{flights_per_core_hour(rtf):.0f} flights of {MISSION_S:.0f} s per core-hour ({camp.mode}; "
+                     f"this checkout: {native_summary()})")
     return "\n".join(lines)
 
 
