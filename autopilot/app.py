@@ -207,7 +207,8 @@ class Autopilot:
         if self.data_dir is not None and int(self.params["SDLOG_MODE"]) >= 0:
             self.recorder = FlightRecorder(self.data_dir / "log", params_for_log(self.params),
                                            mode=int(self.params["SDLOG_MODE"]), airframe=self.model.name)
-            self.params.on_change(lambda n, val: self.recorder.on_param(n, val, max(self.vehicle.time_us, 0)))
+            rec = self.recorder
+            self.params.on_change(lambda n, val: rec.on_param(n, val, max(self.vehicle.time_us, 0)))
         self.texts = StatusTextEncoder()
         self.decoder = HilDecoder()
         self.peer = PeerLock()
@@ -384,7 +385,7 @@ class Autopilot:
             if self.cached_reply is not None:
                 self.sim.send(self.cached_reply)
             return
-        if status == "dropped":
+        if status == "dropped" or imu is None:
             return
         t0 = time.perf_counter()
         now = time.monotonic()
@@ -453,11 +454,11 @@ class Autopilot:
         elif mid == M.MAVLINK_MSG_ID_MANUAL_CONTROL:
             self._manual(link, msg)
         elif mid == M.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL and link.ftp is not None:
-            for out in link.ftp.handle(msg, time.monotonic()):
-                link.send(out)
+            for reply in link.ftp.handle(msg, time.monotonic()):
+                link.send(reply)
         elif mid in LOG_IDS and link.logs is not None:
-            for out in link.logs.handle(msg, time.monotonic()):
-                link.send(out)
+            for reply in link.logs.handle(msg, time.monotonic()):
+                link.send(reply)
         elif mid == M.MAVLINK_MSG_ID_FOLLOW_TARGET:
             v = tuple(msg.vel) if msg.est_capabilities & 2 else (0.0, 0.0, 0.0)
             self.vehicle.follow_target(msg.lat * 1e-7, msg.lon * 1e-7, msg.alt, v)
@@ -507,9 +508,9 @@ class Autopilot:
         if out.reason and not out.duplicate:
             log.info("command %d from %s: result %d: %s", cmd.command, cmd.source, out.result, out.reason)
         for want in out.send_messages:
-            m = telemetry.build(want, self.vehicle.snapshot(), self.ident, int(time.time() * 1e6))
-            if m is not None:
-                link.send(m)
+            asked = telemetry.build(want, self.vehicle.snapshot(), self.ident, int(time.time() * 1e6))
+            if asked is not None:
+                link.send(asked)
         for m in out.messages:
             link.send(m)
         if not out.duplicate:
@@ -570,11 +571,11 @@ class Autopilot:
         for link in self.gcs:
             for server in (link.ftp, link.logs):
                 if server is not None:
-                    for out in server.tick(t):
-                        link.send(out)
-        for msg in self.param_proto.pending(20):
+                    for reply in server.tick(t):
+                        link.send(reply)
+        for pv in self.param_proto.pending(20):
             for link in self.gcs:
-                link.send(msg)
+                link.send(pv)
         now = time.monotonic()
         for out in self.mission.tick(now):
             self.gcs[out.link].send(out.msg)
@@ -596,9 +597,9 @@ class Autopilot:
             for mid in link.scheduler.due(now):
                 if mid not in built:
                     built[mid] = telemetry.build(mid, snap, self.ident, unix_us)
-                msg = built[mid]
-                if msg is not None:
-                    link.send(msg)
+                due = built[mid]
+                if due is not None:
+                    link.send(due)
 
     def close(self) -> None:
         if self.param_file is not None:

@@ -25,6 +25,7 @@ import signal
 import statistics
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
@@ -100,7 +101,9 @@ def _open_clock(path: Path) -> memoryview:
 class Simulation:
     def __init__(self, args: argparse.Namespace) -> None:
         wind = tuple(float(v) for v in args.wind.split(","))
-        env = Environment(wind=Wind(steady_ned=wind, gust_sigma=(args.gust, args.gust, args.gust / 2)),
+        if len(wind) != 3:
+            raise SystemExit(f"--wind {args.wind!r}: give three numbers, north,east,down [m/s]")
+        env = Environment(wind=Wind(steady_ned=(wind[0], wind[1], wind[2]), gust_sigma=(args.gust, args.gust, args.gust / 2)),
                           disturbance=Disturbance(mode=DisturbanceMode(args.disturbance)))
         try:
             airframe = with_errors(dataclasses.replace(by_name(args.airframe), drag_coeff=args.drag),
@@ -154,7 +157,7 @@ class Simulation:
         self.reset_requested = False
         self._linked_at: tuple[float, int] | None = None  # (wall, sim µs) of the first actuator answer
         self.stop = False
-        self.stats = {"steps": 0, "resends": 0, "lost": 0, "bad_datagrams": 0, "actuator_msgs": 0,
+        self.stats: dict[str, Any] = {"steps": 0, "resends": 0, "lost": 0, "bad_datagrams": 0, "actuator_msgs": 0,
                       "deadline_misses": 0, "late_wakeups": 0, "late_steps": 0,
                       "dropped_by_loss": 0}
         self.step_wall_us: list[float] = []
@@ -390,7 +393,7 @@ class Simulation:
             if self._landed is not None and self._landed.over(core.time_us, self.armed,
                                                                lambda: core.truth().on_ground):
                 log.info("the vehicle landed and disarmed at t=%.3f s: run ended (--end-after-landed)",
-                         self._landed.disarmed_at_us * 1e-6)
+                         (self._landed.disarmed_at_us or 0) * 1e-6)
                 self.stats["ended_landed"] = True
                 break
         self.stats["sim_s"] = core.time_us * 1e-6
@@ -416,7 +419,7 @@ class Simulation:
             s = sorted(xs)
             return s[min(len(s) - 1, int(p / 100.0 * len(s)))]
 
-        s = dict(self.stats)
+        s: dict[str, Any] = dict(self.stats)
         s["rx_kernel_timestamps"] = self.link.kernel_timestamps
         s.update(step_wall_p50_us=pct(self.step_wall_us, 50), step_wall_p99_us=pct(self.step_wall_us, 99),
                  latency_p50_us=pct(self.latency_us, 50), latency_p99_us=pct(self.latency_us, 99),

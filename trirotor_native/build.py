@@ -41,12 +41,13 @@ MODULES: dict[str, tuple[str, ...]] = {
         "estimation.geomag", "estimation.health", "estimation.position", "estimation.vibration",
         "mavlink.hil_codec", "navigation.navigator", "navigation.tasks.auto", "navigation.tasks.base",
         "navigation.tasks.manual", "navigation.trajectory", "vehicle",
+        "app", "core.geo", "core.params", "commander.service", "mavlink.gcs", "mavlink.peer", "mavlink.telemetry",
     ),
     "simulator": (
-        "battery", "core", "dynamics", "environment", "hil", "normals", "rotation",
+        "app", "link", "battery", "core", "dynamics", "environment", "hil", "normals", "rotation",
         "sensors.baro", "sensors.gps", "sensors.imu", "sensors.mag", "sensors.noise",
     ),
-    "mavwire": ("codec",),
+    "mavwire": ("codec", "parser", "transport"),
 }
 EXT_SUFFIX = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
 

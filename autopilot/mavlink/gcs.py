@@ -10,12 +10,18 @@ from __future__ import annotations
 import logging
 import time
 from collections import Counter
+from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import common as mavlink2
 
 from mavwire import FrameParser, open_transport
 from autopilot.mavlink.signing import setup_outgoing, signing_time
 from autopilot.mavlink.telemetry import StreamScheduler
+
+if TYPE_CHECKING:
+    from autopilot.mavlink.ftp import FtpServer
+    from autopilot.mavlink.log_transfer import LogTransfer
+    from autopilot.tlog import TlogWriter
 
 log = logging.getLogger(__name__)
 
@@ -26,9 +32,9 @@ class GcsLink:
         self.url = url
         self.profile = profile
         self.scheduler = StreamScheduler(profile)  # this link's stream rates (PX4: per MAVLink instance)
-        self.tlog = None  # a TlogWriter (autopilot/tlog.py) that records every frame in and out, or None
-        self.ftp = None  # this link's MAVLink FTP server (mavlink/ftp.py), when the vehicle has a data folder
-        self.logs = None  # this link's log-download server (mavlink/log_transfer.py)
+        self.tlog: TlogWriter | None = None  # records every frame in and out (autopilot/tlog.py)
+        self.ftp: FtpServer | None = None  # this link's MAVLink FTP server, when the vehicle has a data folder
+        self.logs: LogTransfer | None = None  # this link's log-download server (mavlink/log_transfer.py)
         self.transport = open_transport(url)
         self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.counts: Counter[str] = Counter()

@@ -104,16 +104,13 @@ def test_a_parser_that_raises_is_counted_and_the_stream_parser_replaced(monkeypa
     assert p._stream is not broken and _types(second) == ["HEARTBEAT"]
 
 
-def test_a_fast_path_that_raises_falls_back_to_pymavlink(monkeypatch):
+def test_a_fast_path_that_raises_falls_back_to_pymavlink():
     # GIVEN a datagram parser whose fast decoder raises
     p = FrameParser(False, FAST)
     assert p.fast is not None
 
-    class BrokenReader:  # a stand-in: the Reader itself may be a compiled class, whose methods stay put
-        def parse(self, data: bytes) -> list:
-            raise RuntimeError("mavwire bug")
-
-    monkeypatch.setattr(p, "fast", BrokenReader())
+    for msg_id in p.fast.specs:  # a corrupt table: decoding any frame raises (compiled or not, whose methods
+        p.fast.specs[msg_id] = object()  # cannot be replaced on the instance)
     hb, _ = _frames()
     # WHEN a clean frame arrives
     msgs = p.parse(hb)
