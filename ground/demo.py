@@ -44,6 +44,19 @@ def _flight_report(log_dir: Path, out: Path) -> Path | None:
     return page / "report.html" if report.main([str(flights[-1]), "--out", str(page)]) == 0 else None
 
 
+def _wait_until_up(sitl: subprocess.Popen, ports_file: Path, timeout_s: float) -> str | None:
+    """The MAVSDK URL of the SITL once its launcher has written ``ports_file`` (its vehicles are up), or None if
+    the launcher exited first or timeout_s [s] of wall time passed."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if ports_file.exists():
+            return json.loads(ports_file.read_text())["vehicles"][0]["api_url"]
+        if sitl.poll() is not None:
+            return None
+        time.sleep(0.1)
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/demo")
@@ -58,12 +71,16 @@ def main(argv: list[str] | None = None) -> int:
     cmd = [sys.executable, "-m", "trirotor_sitl.launcher",
            "--log-dir", str(log_dir), "--speed-factor", str(a.speed_factor),
            "--seed", str(a.seed), "--param", f"MAV_IDENTITY={1 if a.identity == 'PX4' else 0}", "--quiet",
-           "--params-file", str(out / "params.json")]
+           "--params-file", str(out / "params.json"), "--ports-file", str(out / "ports.json")]
+    (out / "ports.json").unlink(missing_ok=True)
     print(f"starting the SITL: {' '.join(cmd[1:])}", flush=True)
     sitl = subprocess.Popen(cmd)
     try:
-        time.sleep(0.5)
-        s = asyncio.run(fly("udpin://127.0.0.1:14540", alt=1.0, hover_s=a.hover, timeout_s=60.0))
+        api_url = _wait_until_up(sitl, out / "ports.json", timeout_s=60.0)
+        if api_url is None:  # the launcher said why (a port in use: another SITL); never fly someone else's
+            print("demo: the SITL did not start (see above); nothing was flown", file=sys.stderr)
+            return 2
+        s = asyncio.run(fly(api_url, alt=1.0, hover_s=a.hover, timeout_s=60.0))
     finally:
         sitl.send_signal(signal.SIGTERM)
         sitl.wait(timeout=20)

@@ -27,8 +27,9 @@ from trirotor_native.guard import MANIFEST, module_source, sha256
 log = logging.getLogger("trirotor-native")
 ROOT = Path(__file__).resolve().parent.parent  # the checkout: autopilot/, simulator/ beside this package
 
-# The modules on the 4 ms step (in-process profile, docs/architecture.md §7), per package. Modules that hold only
-# declarations, I/O shells and protocol code stay interpreted: compiling them would gain nothing per step.
+# The modules on the 4 ms step, the loops and links included (docs/architecture.md §7.1), per package. The MAVLink
+# protocol machines, the loggers and the mission, RTL, orbit and offboard tasks stay interpreted: they are off a
+# hover's per-step path, and mypy does not accept all of them yet.
 MODULES: dict[str, tuple[str, ...]] = {
     "autopilot": (
         "commander.checks", "commander.commander", "commander.failsafe", "commander.land_detector",
