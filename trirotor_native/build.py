@@ -22,7 +22,7 @@ import sysconfig
 import tempfile
 from pathlib import Path
 
-from trirotor_native.guard import MANIFEST, module_source, sha256
+from trirotor_native.guard import MANIFEST, module_source, outdated, sha256
 
 log = logging.getLogger("trirotor-native")
 ROOT = Path(__file__).resolve().parent.parent  # the checkout: autopilot/, simulator/ beside this package
@@ -103,10 +103,10 @@ def status(package: str) -> str:
     if not manifest.is_file():
         return f"{package}: pure Python (not built)"
     modules = json.loads(manifest.read_text())["modules"]
-    changed = [m for m, digest in modules.items()
-               if sha256(module_source(ROOT / package, package, m)) != digest]
+    changed = outdated(modules, {m: module_source(ROOT / package, package, m) for m in modules})
     if changed:
-        return f"{package}: stale, runs pure Python ({len(changed)} sources changed since the build: {changed[0]}…)"
+        return (f"{package}: stale, runs pure Python ({len(changed)} modules changed or missing since the build: "
+                f"{changed[0]}…)")
     return f"{package}: {len(modules)} modules compiled and current"
 
 

@@ -53,6 +53,14 @@ def module_source(package_dir: Path, package: str, module: str) -> Path:
     return package_dir.joinpath(*rel[:-1], rel[-1] + ".py")
 
 
+def outdated(modules: dict[str, str], sources: dict[str, Path]) -> list[str]:
+    """The modules of a manifest ({name: SHA-256 of its source}) that cannot be run compiled: the source was
+    edited or deleted since the build, or the compiled module beside it is gone."""
+    ext = importlib.machinery.EXTENSION_SUFFIXES[0]
+    return [m for m, digest in modules.items() if not sources[m].is_file() or sha256(sources[m]) != digest
+            or not sources[m].with_name(sources[m].stem + ext).is_file()]
+
+
 def check(package: str, package_dir: str) -> str:
     """Decide, once per process, whether ``package`` runs its compiled modules; returns what was decided:
     ``"none"`` (no build), ``"compiled"``, ``"stale"`` (a source changed since the build: pure Python, with a
@@ -73,7 +81,7 @@ def check(package: str, package_dir: str) -> str:
                 if rel.name != "_native__mypyc.py" and (root / rel).is_file():
                     modules[".".join((package, *rel.with_suffix("").parts))] = ""
         sources = {m: module_source(root, package, m) for m in modules}
-        changed = [m for m, digest in modules.items() if not sources[m].is_file() or sha256(sources[m]) != digest]
+        changed = outdated(modules, sources)
         if os.environ.get(PURE_ENV, "") not in ("", "0"):
             state = "pure"
         elif changed:

@@ -12,6 +12,7 @@ import os
 import shutil
 import subprocess
 import sys
+from importlib.machinery import EXTENSION_SUFFIXES
 from pathlib import Path
 
 import pytest
@@ -25,6 +26,7 @@ import hashlib, json
 from autopilot.commander.script import FlightScript
 from simulator.environment import Environment, Wind
 from trirotor_sitl.inprocess import InProcessSitl
+import autopilot.vehicle, simulator.dynamics
 from trirotor_native.guard import states
 env = Environment(wind=Wind(steady_ned=(1.0, 0.5, 0.0), gust_sigma=(0.4, 0.4, 0.2)))
 s = InProcessSitl(seed=11, env=env, script=FlightScript(takeoff_alt_m=1.0, land_after_s=6.0))
@@ -34,7 +36,8 @@ for _ in range(4500):  # 18 s: takeoff, 6 s hover, landing, auto-disarm
     t = s.core.truth()
     h.update(repr(t).encode())
     top_m = max(top_m, -t.pos_ned[2])
-print(json.dumps({"states": states(), "truth": h.hexdigest(), "max_alt_m": top_m,
+print(json.dumps({"states": states(), "files": [autopilot.vehicle.__file__, simulator.dynamics.__file__],
+                  "truth": h.hexdigest(), "max_alt_m": top_m,
                   "events": [e.text for e in s.events], "armed": s.vehicle.snapshot().armed}))
 """
 
@@ -74,6 +77,8 @@ def test_compiled_and_pure_fly_the_same_flight(compiled_tree):
     # the two runs really were what they claim
     assert native["states"] == {p: "compiled" for p in MODULES}
     assert pure["states"] == {p: "pure" for p in MODULES}
+    assert all(f.endswith(EXTENSION_SUFFIXES[0]) for f in native["files"]), native["files"]
+    assert all(f.endswith(".py") for f in pure["files"]), pure["files"]
     # and the flight is a flight: up to about 1 m, down, disarmed
     assert 0.85 < pure["max_alt_m"] < 1.2 and not pure["armed"]
     assert any("disarm" in t.lower() for t in pure["events"])

@@ -30,7 +30,7 @@ def test_status_tells_current_from_stale(checkout):
     assert build.status("pkg") == "pkg: 1 modules compiled and current"
     assert build.summary() == "compiled (trirotor-native build)"
     src.write_text("A = 2\n")
-    assert build.status("pkg").startswith("pkg: stale, runs pure Python (1 sources changed")
+    assert build.status("pkg").startswith("pkg: stale, runs pure Python (1 modules changed or missing")
     assert build.summary() == "pure Python (the build is stale: run trirotor-native build)"
 
 

@@ -22,6 +22,7 @@ def pkg(tmp_path, monkeypatch):
     (root / "sub").mkdir(parents=True)
     src = root / "sub" / "mod.py"
     src.write_text("X = 1\n")
+    (root / "sub" / ("mod" + importlib.machinery.EXTENSION_SUFFIXES[0])).write_bytes(b"")  # (never imported here)
     (root / guard.MANIFEST).write_text(json.dumps({"modules": {"fakepkg.sub.mod": guard.sha256(src)}}))
     monkeypatch.setattr(guard, "_STATE", {})
     monkeypatch.delenv(guard.PURE_ENV, raising=False)
@@ -63,6 +64,14 @@ def test_a_deleted_source_counts_as_changed(pkg):
     assert guard.check("fakepkg", str(root)) == "stale"
 
 
+def test_a_missing_extension_module_is_not_reported_as_compiled(pkg):
+    # GIVEN a manifest that matches its source, but the compiled module beside it is gone
+    root, _ = pkg
+    (root / "sub" / ("mod" + importlib.machinery.EXTENSION_SUFFIXES[0])).unlink()
+    # THEN the package is not "compiled": it runs (and says it runs) its source
+    assert guard.check("fakepkg", str(root)) == "stale"
+
+
 def test_the_environment_can_force_pure_python(pkg, monkeypatch):
     root, _ = pkg
     monkeypatch.setenv(guard.PURE_ENV, "1")
@@ -72,9 +81,8 @@ def test_the_environment_can_force_pure_python(pkg, monkeypatch):
 
 def test_an_unreadable_manifest_distrusts_every_extension_module(pkg, caplog):
     root, src = pkg
-    # GIVEN a broken manifest and an extension module file beside the source
+    # GIVEN a broken manifest, with the extension module file beside the source
     (root / guard.MANIFEST).write_text("{not json")
-    (root / "sub" / ("mod" + importlib.machinery.EXTENSION_SUFFIXES[0])).write_bytes(b"")
     # WHEN the package checks its build
     state = guard.check("fakepkg", str(root))
     # THEN the extension is not trusted: the module comes from its source
