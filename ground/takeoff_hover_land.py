@@ -36,8 +36,10 @@ class FlightSummary:
     takeoff_wall_s: float = math.nan  # [s] wall clock (time.time) of the takeoff command, for log alignment
 
 
-async def _act(summary: FlightSummary, name: str, call, done=None, tries: int = 3) -> None:
-    """Run an Action call; on TIMEOUT (every ACK lost on a lossy link) try again, up to ``tries`` times.
+async def _act(summary: FlightSummary, name: str, call, done=None, tries: int = 3,
+               retry_on: tuple = (ActionResult.TIMEOUT,)) -> None:
+    """Run an Action call; on a result in ``retry_on`` (TIMEOUT: every ACK lost on a lossy link) try again, up to
+    ``tries`` times.
 
     A retry is safe because the vehicle answers a repeat of a command it already executed without executing it
     again; ``done`` (an async predicate) says whether the first attempt took effect although its ACK was lost
@@ -50,7 +52,7 @@ async def _act(summary: FlightSummary, name: str, call, done=None, tries: int = 
             summary.attempts[name] = attempt
             return
         except ActionError as e:
-            if e.result is not ActionResult.TIMEOUT or attempt == tries:
+            if e.result not in retry_on or attempt == tries:
                 summary.actions[name] = str(e)
                 raise
             if done is not None and await done():
@@ -88,7 +90,10 @@ async def fly(url: str = "udpin://127.0.0.1:14540", alt: float = 1.0, hover_s: f
                     samples.append((time.monotonic() - t_cmd[0], p.relative_altitude_m))
 
         rec = asyncio.ensure_future(record())
-        await _act(s, "set_takeoff_altitude", lambda: action.set_takeoff_altitude(alt))
+        # a parameter set (MIS_TAKEOFF_ALT) whose every PARAM_VALUE was lost comes back as PARAMETER_ERROR, not
+        # TIMEOUT; setting the same value again is harmless, and a real refusal fails every try alike
+        await _act(s, "set_takeoff_altitude", lambda: action.set_takeoff_altitude(alt),
+                   retry_on=(ActionResult.TIMEOUT, ActionResult.PARAMETER_ERROR))
         await _act(s, "arm", action.arm)
         t_cmd[0] = time.monotonic()
         s.takeoff_wall_s = time.time()
