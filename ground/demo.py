@@ -12,12 +12,12 @@ import json
 import signal
 import subprocess
 import sys
-import time
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
+from trirotor_sitl.launcher import wait_for_ports
 from trirotor_sitl.logs import read_csv
 from ground.takeoff_hover_land import fly, plot
 
@@ -47,14 +47,8 @@ def _flight_report(log_dir: Path, out: Path) -> Path | None:
 def _wait_until_up(sitl: subprocess.Popen, ports_file: Path, timeout_s: float) -> str | None:
     """The MAVSDK URL of the SITL once its launcher has written ``ports_file`` (its vehicles are up), or None if
     the launcher exited first or timeout_s [s] of wall time passed."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if ports_file.exists():
-            return json.loads(ports_file.read_text())["vehicles"][0]["api_url"]
-        if sitl.poll() is not None:
-            return None
-        time.sleep(0.1)
-    return None
+    vehicles = wait_for_ports(sitl, ports_file, timeout_s)
+    return vehicles[0]["api_url"] if vehicles else None
 
 
 def main(argv: list[str] | None = None) -> int:

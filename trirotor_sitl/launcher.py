@@ -128,6 +128,17 @@ def die_with_parent() -> None:  # runs in the child between fork and exec
         pass
 
 
+def wait_for_ports(proc: subprocess.Popen, ports_file: Path, timeout_s: float) -> list[dict] | None:
+    """The vehicles a launcher started as ``proc`` wrote to ``ports_file`` once they were up, or None if it
+    exited first or timeout_s [s] of wall time passed (``proc`` is then left as it is)."""
+    deadline = time.monotonic() + timeout_s
+    while not ports_file.exists():
+        if proc.poll() is not None or time.monotonic() > deadline:
+            return None
+        time.sleep(0.02)
+    return json.loads(ports_file.read_text())["vehicles"]
+
+
 def free_udp_port() -> int:
     """A UDP port of 127.0.0.1 nobody has bound (the kernel's choice; free when this returns)."""
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:

@@ -22,7 +22,6 @@ the session.
 from __future__ import annotations
 
 import asyncio
-import json
 import os
 import signal
 import subprocess
@@ -34,6 +33,8 @@ from pathlib import Path
 from typing import Callable
 
 import pytest
+
+from trirotor_sitl.launcher import wait_for_ports
 
 SESSION_ENV = "TRIROTOR_SITL_SESSION"  # inherited by every process the session starts: the leftover check's tag
 START_TIMEOUT_S = 30.0  # [s] wall time for the launcher to report every vehicle ready
@@ -181,17 +182,15 @@ def launch(root: Path, *extra: str, speed: float = 1.0, seed: int = 0, airframe:
         proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT)
     finally:
         out.close()
-    deadline = time.monotonic() + START_TIMEOUT_S
-    while not ports.exists():
-        if proc.poll() is not None or time.monotonic() > deadline:
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
-            tail = (root / "launcher.log").read_text(errors="replace")[-3000:]
-            raise RuntimeError(f"trirotor-sitl did not start (exit code {proc.returncode}):\n{tail}")
-        time.sleep(0.02)
+    vehicles = wait_for_ports(proc, ports, START_TIMEOUT_S)
+    if vehicles is None:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        tail = (root / "launcher.log").read_text(errors="replace")[-3000:]
+        raise RuntimeError(f"trirotor-sitl did not start (exit code {proc.returncode}):\n{tail}")
     vs = [VehicleLinks(v["instance"], v["sysid"], v["hil_port"], v["api_url"], v["gcs_url"], Path(v["run_dir"]),
-                       Path(v["data_dir"])) for v in json.loads(ports.read_text())["vehicles"]]
+                       Path(v["data_dir"])) for v in vehicles]
     return SitlRun(proc, root, vs, speed)
 
 
