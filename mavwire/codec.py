@@ -64,9 +64,8 @@ class Spec:
         self._perm = tuple(s for s, _ in self._unpack_plan)
         self.view = view_class(self.id, self.name, names)
 
-    def payload(self, values: tuple[Any, ...] | list[Any]) -> bytes:
-        """Payload bytes for field values in declared order (arrays as sequences), trailing zeros cut as MAVLink 2
-        requires (at least one byte stays)."""
+    def _flat(self, values: tuple[Any, ...] | list[Any]) -> list[Any]:
+        """Field values in declared order (arrays as sequences) → the struct's flat wire-order list."""
         if len(values) != len(self._defaults):
             if not self._n_required <= len(values) <= len(self._defaults):
                 raise ValueError(f"{self.name}: {len(values)} field values, expected {self._n_required}"
@@ -81,13 +80,28 @@ class Spec:
                 if len(v) != n:
                     raise ValueError(f"{self.name}: array field {i} needs {n} values, got {len(v)}")
                 flat.extend(v)
-        return self.struct.pack(*flat).rstrip(b"\x00") or b"\x00"
+        return flat
+
+    def payload(self, values: tuple[Any, ...] | list[Any]) -> bytes:
+        """Payload bytes for field values in declared order (arrays as sequences), trailing zeros cut as MAVLink 2
+        requires (at least one byte stays)."""
+        return self.struct.pack(*self._flat(values)).rstrip(b"\x00") or b"\x00"
+
+    def through(self, values: tuple[Any, ...] | list[Any], sysid: int, compid: int) -> Any:
+        """The view a receiver decodes from a frame of these field values, without the frame: the payload
+        struct's packing and unpacking (float32 rounding, integer widths and range checks) and nothing else, so
+        the values are bit for bit those of ``Reader.parse(Writer.pack(...))`` (tests/contract/test_mavwire.py).
+        For exchanges inside one process (the in-process SITL), where framing and CRC only cost time."""
+        return self._view_of(self.struct.unpack(self.struct.pack(*self._flat(values))), sysid, compid)
 
     def decode(self, payload: bytes, sysid: int, compid: int) -> Any:
         """The view of a payload (zero-padded to full length first, as MAVLink 2 truncation requires)."""
         if len(payload) < self.size:
             payload = payload + bytes(self.size - len(payload))
-        t = self.struct.unpack(payload[:self.size])
+        return self._view_of(self.struct.unpack(payload[:self.size]), sysid, compid)
+
+    def _view_of(self, t: tuple[Any, ...], sysid: int, compid: int) -> Any:
+        """The view of one unpacked flat wire-order tuple."""
         if self._scalar_only:
             return self.view(*[t[k] for k in self._perm], sysid, compid)
         vals: list[Any] = []

@@ -21,6 +21,7 @@ Autopilot → simulator: HIL_ACTUATOR_CONTROLS (the channel map, documented here
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink2
 
@@ -63,6 +64,10 @@ class SensorEncoder:
         self._reset_pending = True
 
     def encode(self, frame: SensorFrame) -> bytes:
+        return self.writer.pack(HIL_SENSOR, *self.fields(frame))
+
+    def fields(self, frame: SensorFrame) -> tuple[Any, ...]:
+        """HIL_SENSOR's field values in declared order (what ``encode`` frames)."""
         imu = frame.imu
         bits = FIELDS_ACCEL | FIELDS_GYRO
         if frame.mag is not None:
@@ -76,21 +81,26 @@ class SensorEncoder:
             bits |= FIELDS_RESET
             self._reset_pending = False
         a, g, m = imu.accel_frd, imu.gyro_frd, self._mag
-        return self.writer.pack(HIL_SENSOR, imu.time_us, a[0], a[1], a[2], g[0], g[1], g[2], m[0], m[1], m[2],
-                                self._baro[0], 0.0, self._baro[1], self._baro[2], bits, 0)
+        return (imu.time_us, a[0], a[1], a[2], g[0], g[1], g[2], m[0], m[1], m[2],
+                self._baro[0], 0.0, self._baro[1], self._baro[2], bits, 0)
 
 
 def encode_gps(frame: SensorFrame, writer: mavwire.Writer) -> bytes | None:
+    f = gps_fields(frame)
+    return None if f is None else writer.pack(HIL_GPS, *f)
+
+
+def gps_fields(frame: SensorFrame) -> tuple[Any, ...] | None:
+    """HIL_GPS's field values in declared order for the frame's GPS sample (None when it has none)."""
     s = frame.gps
     if s is None:
         return None
     vn, ve, vd = s.vel_ned
     speed = math.hypot(vn, ve)
     cog = round(math.degrees(math.atan2(ve, vn)) % 360.0 * 100.0) % 36000 if speed > 0.1 else 65535
-    return writer.pack(
-        HIL_GPS, s.time_us, s.fix_type, round(s.lat_deg * 1e7), round(s.lon_deg * 1e7), round(s.alt_m * 1000.0),
-        min(round(s.eph_m * 100.0), 65534), min(round(s.epv_m * 100.0), 65534), min(round(speed * 100.0), 65534),
-        _i16(vn * 100.0), _i16(ve * 100.0), _i16(vd * 100.0), cog, s.satellites, 0, 0)
+    return (s.time_us, s.fix_type, round(s.lat_deg * 1e7), round(s.lon_deg * 1e7), round(s.alt_m * 1000.0),
+            min(round(s.eph_m * 100.0), 65534), min(round(s.epv_m * 100.0), 65534), min(round(speed * 100.0), 65534),
+            _i16(vn * 100.0), _i16(ve * 100.0), _i16(vd * 100.0), cog, s.satellites, 0, 0)
 
 
 def encode_truth(t: TruthState, home: tuple[float, float, float], gravity: float, writer: mavwire.Writer) -> bytes:
@@ -105,12 +115,16 @@ def encode_truth(t: TruthState, home: tuple[float, float, float], gravity: float
 
 
 def encode_battery(b: Battery, writer: mavwire.Writer) -> bytes:
+    return writer.pack(BATTERY_STATUS, *battery_fields(b))
+
+
+def battery_fields(b: Battery) -> tuple[Any, ...]:
+    """BATTERY_STATUS's field values in declared order for the simulated pack."""
     cells = b.cfg.cells
     per_cell = round(max(b.voltage_v, 0.0) / cells * 1000.0)
     voltages = [min(per_cell, 65534)] * cells + [65535] * (10 - cells)
-    return writer.pack(
-        BATTERY_STATUS, 0, mavlink2.MAV_BATTERY_FUNCTION_ALL, mavlink2.MAV_BATTERY_TYPE_LIPO, 2500, voltages,
-        round(b.current_a * 100.0), round(b.consumed_mah), -1, round(100.0 * b.soc))
+    return (0, mavlink2.MAV_BATTERY_FUNCTION_ALL, mavlink2.MAV_BATTERY_TYPE_LIPO, 2500, voltages,
+            round(b.current_a * 100.0), round(b.consumed_mah), -1, round(100.0 * b.soc))
 
 
 def decode_actuators(msg, airframe: Airframe) -> tuple[bool, tuple[float, float, float, float]]:

@@ -6,6 +6,11 @@ Per 4 ms step, in the two-process order: the simulator frames HIL_SENSOR (and HI
 the autopilot decodes HIL_SENSOR and runs its cycle, answers HIL_ACTUATOR_CONTROLS, then reads the GPS and battery
 messages stamped at this step; the simulator decodes the answer and advances the physics. The autopilot never
 sees truth; ``core.truth()`` is there for tests and metrics.
+
+Each message is exchanged as its field values through the message's payload layout (``mavwire.Spec.through``:
+float32 rounding and integer widths, exactly what the receiver would decode), without framing, CRC and parsing,
+which only cost time inside one process. ``wire=True`` exchanges real MAVLink frames instead; a test holds that
+both give the same flight bit for bit (tests/integration/test_inprocess.py).
 """
 from __future__ import annotations
 
@@ -20,7 +25,7 @@ from autopilot.control.model import by_name as model_by_name
 from autopilot.core.params import ParamStore
 from autopilot.core.topics import Event, StepResult, VehicleInputs
 from autopilot.mavlink.hil_codec import RECEIVED as AP_RECEIVED
-from autopilot.mavlink.hil_codec import HilDecoder, encode_actuators
+from autopilot.mavlink.hil_codec import HIL_ACTUATOR_CONTROLS, HilDecoder, actuator_fields
 from autopilot.parameters import all_params
 from autopilot.vehicle import Vehicle
 from simulator.airframe import by_name as airframe_by_name
@@ -28,7 +33,8 @@ from simulator.airframe import with_errors
 from simulator.core import SensorConfig, SimCore
 from simulator.environment import Environment
 from simulator.hil import RECEIVED as SIM_RECEIVED
-from simulator.hil import SensorEncoder, decode_actuators, encode_battery, encode_gps
+from simulator.hil import (BATTERY_STATUS, HIL_GPS, HIL_SENSOR, SensorEncoder, battery_fields, decode_actuators,
+                           gps_fields)
 
 DRAG = 0.3  # [N s/m] the simulator process's default --drag
 STEP_US = 4000  # [µs] one HIL_SENSOR period (250 Hz)
@@ -41,9 +47,10 @@ class InProcessSitl:
     def __init__(self, seed: int = 0, airframe: str = "table1", env: Environment | None = None,
                  sensors: SensorConfig | None = None, params: Mapping[str, float] | None = None,
                  script: FlightScript | None = None, battery_soc: float = 1.0, drag: float = DRAG,
-                 mass_scale: float = 1.0, inertia_scale: float = 1.0) -> None:
+                 mass_scale: float = 1.0, inertia_scale: float = 1.0, wire: bool = False) -> None:
         """drag [N s/m]: the linear drag that couples the wind in (the simulator process's --drag default);
-        mass_scale / inertia_scale: the plant's errors against the autopilot's model (simulator --mass-scale)."""
+        mass_scale / inertia_scale: the plant's errors against the autopilot's model (simulator --mass-scale);
+        wire: exchange framed MAVLink bytes instead of payload values (same flight, slower)."""
         af = with_errors(dataclasses.replace(airframe_by_name(airframe), drag_coeff=drag), mass_scale, inertia_scale)
         self.core = SimCore(af, env, seed=seed, sensors=sensors)
         self.core.set_battery_soc(battery_soc)
@@ -58,6 +65,7 @@ class InProcessSitl:
         self._ap_reader = mavwire.Reader(AP_RECEIVED)
         self._sim_reader = mavwire.Reader(SIM_RECEIVED)
         self._decoder = HilDecoder()
+        self.wire = wire
         self._frame = self.core.sample_sensors()
         self._cmd = (0.0, 0.0, 0.0, 0.0)
         self._k = 0
@@ -68,38 +76,48 @@ class InProcessSitl:
     def time_us(self) -> int:
         return self.core.time_us
 
+    def _to_autopilot(self, spec: mavwire.Spec, fields: tuple) -> list:
+        """The messages the autopilot decodes from one simulator message (an empty list if a frame is refused)."""
+        if self.wire:
+            return self._ap_reader.parse(self._sim_writer.pack(spec, *fields)) or []
+        return [self._ap_reader.specs[spec.id].through(fields, self._sim_writer.sysid, self._sim_writer.compid)]
+
+    def _to_simulator(self, fields: tuple) -> list:
+        """The messages the simulator decodes from the autopilot's HIL_ACTUATOR_CONTROLS."""
+        if self.wire:
+            return self._sim_reader.parse(self._ap_writer.pack(HIL_ACTUATOR_CONTROLS, *fields)) or []
+        spec = self._sim_reader.specs[HIL_ACTUATOR_CONTROLS.id]
+        return [spec.through(fields, self._ap_writer.sysid, self._ap_writer.compid)]
+
     def step(self) -> StepResult | None:
         """One exchange and 4 ms of physics; the vehicle's StepResult (None if HIL_SENSOR was not decoded)."""
         core, frame = self.core, self._frame
-        sensor = self._encoder.encode(frame)
-        extra = [encode_gps(frame, self._sim_writer)]
+        sensor = self._to_autopilot(HIL_SENSOR, self._encoder.fields(frame))
+        gps = gps_fields(frame)
+        extra = [] if gps is None else self._to_autopilot(HIL_GPS, gps)
         if self._k % BATTERY_EVERY == 0:
-            extra.append(encode_battery(core.battery, self._sim_writer))
+            extra += self._to_autopilot(BATTERY_STATUS, battery_fields(core.battery))
         result = None
-        for m in self._ap_reader.parse(sensor) or ():
+        for m in sensor:
             status, imu, mag, baro = self._decoder.sensor(m)
-            if status in ("ok", "reset"):
+            if status in ("ok", "reset") and imu is not None:
                 v = self.vehicle
                 dt_s = (imu.time_us - v.time_us) * 1e-6 if v.time_us >= 0 else STEP_US * 1e-6
                 result = v.step(VehicleInputs(imu, mag, baro, dt_s, None))
                 self.events.extend(result.events)
-                reply = encode_actuators(result.actuators, True, self.model, self._ap_writer)
-                for a in self._sim_reader.parse(reply) or ():
+                for a in self._to_simulator(actuator_fields(result.actuators, True, self.model)):
                     if a.get_msgId() == mavlink2.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS:
                         _, self._cmd = decode_actuators(a, core.airframe)
-        for data in extra:
-            if data is None:
-                continue
-            for m in self._ap_reader.parse(data) or ():
-                mid = m.get_msgId()
-                if mid == mavlink2.MAVLINK_MSG_ID_HIL_GPS:
-                    s = self._decoder.gps(m, max(self.vehicle.time_us, 0))
-                    if s is not None:
-                        self.events.extend(self.vehicle.on_gps(s))
-                elif mid == mavlink2.MAVLINK_MSG_ID_BATTERY_STATUS:
-                    b = self._decoder.battery(m, max(self.vehicle.time_us, 0))
-                    if b is not None:
-                        self.vehicle.on_battery(b)
+        for m in extra:
+            mid = m.get_msgId()
+            if mid == mavlink2.MAVLINK_MSG_ID_HIL_GPS:
+                s = self._decoder.gps(m, max(self.vehicle.time_us, 0))
+                if s is not None:
+                    self.events.extend(self.vehicle.on_gps(s))
+            elif mid == mavlink2.MAVLINK_MSG_ID_BATTERY_STATUS:
+                b = self._decoder.battery(m, max(self.vehicle.time_us, 0))
+                if b is not None:
+                    self.vehicle.on_battery(b)
         self._frame = core.step(self._cmd, STEP_US)
         self._k += 1
         self.last = result

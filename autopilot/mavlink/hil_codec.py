@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink2
 
@@ -138,6 +139,11 @@ class HilDecoder:
 
 def encode_actuators(cmd: ActuatorCommand, lockstep: bool, model: VehicleModel, writer: mavwire.Writer) -> bytes:
     """One HIL_ACTUATOR_CONTROLS frame (the channel map in the module docstring)."""
+    return writer.pack(HIL_ACTUATOR_CONTROLS, *actuator_fields(cmd, lockstep, model))
+
+
+def actuator_fields(cmd: ActuatorCommand, lockstep: bool, model: VehicleModel) -> tuple[Any, ...]:
+    """HIL_ACTUATOR_CONTROLS's field values in declared order (what ``encode_actuators`` frames)."""
     controls = [0.0] * 16
     if cmd.armed:
         w = cmd.rotor_speed_cmd
@@ -145,4 +151,4 @@ def encode_actuators(cmd: ActuatorCommand, lockstep: bool, model: VehicleModel, 
             controls[i] = min(max(w[i] / model.omega_max, 0.0), 1.0)
         controls[3] = min(max(cmd.tilt_cmd / model.tilt_max, -1.0), 1.0)
     mode = mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink2.MAV_MODE_FLAG_SAFETY_ARMED if cmd.armed else 0)
-    return writer.pack(HIL_ACTUATOR_CONTROLS, cmd.time_us, controls, mode, 1 if lockstep else 0)
+    return (cmd.time_us, controls, mode, 1 if lockstep else 0)

@@ -66,6 +66,24 @@ def test_reader_decodes_pymavlink_frames_to_the_same_values(cls, rng):
         assert (list(a) if isinstance(a, tuple) else a) == b, name
 
 
+@pytest.mark.parametrize("cls", TYPES, ids=lambda c: c.msgname)
+def test_through_gives_the_values_a_receiver_decodes_from_the_frame(cls, rng):
+    # GIVEN field values that are not float32 numbers (the wire rounds them), and a zero tail (the wire cuts it)
+    spec = mavwire.Spec(cls)
+    reader = mavwire.Reader([spec])
+    for zero_tail in (False, True):
+        vals = _random_fields(cls, rng, zero_tail)
+        vals = [[x + 1e-9 * (k + 1) if isinstance(x, float) else x for k, x in enumerate(v)] if isinstance(v, list)
+                else (v + 1e-9 if isinstance(v, float) else v) for v in vals]
+        # WHEN the values go through without a frame, and through a real frame
+        direct = spec.through(vals, 7, 200)
+        framed = reader.parse(mavwire.Writer(7, 200).pack(spec, *vals))
+        # THEN the views are equal field by field, bit for bit (repr tells -0.0 from 0.0), sources included
+        assert framed is not None and len(framed) == 1
+        assert repr(tuple(direct)) == repr(tuple(framed[0]))
+        assert direct.get_msgId() == cls.id and direct.get_srcComponent() == 200
+
+
 def test_several_frames_in_one_datagram_are_all_decoded_in_order():
     mav = M.MAVLink(None, srcSystem=1, srcComponent=200)
     gps = M.MAVLink_hil_gps_message(5, 3, 1, 2, 3, 100, 100, 0, 0, 0, 0, 65535, 10).pack(mav)
