@@ -10,6 +10,7 @@ simulator resending after a lost reply) is answered from the cache without runni
 """
 from __future__ import annotations
 
+from typing import Final
 import argparse
 import collections
 import gc
@@ -73,9 +74,9 @@ MISSION_IDS = frozenset({M.MAVLINK_MSG_ID_MISSION_COUNT, M.MAVLINK_MSG_ID_MISSIO
                          M.MAVLINK_MSG_ID_MISSION_CLEAR_ALL, M.MAVLINK_MSG_ID_MISSION_SET_CURRENT})
 LOG_IDS = frozenset({M.MAVLINK_MSG_ID_LOG_REQUEST_LIST, M.MAVLINK_MSG_ID_LOG_REQUEST_DATA, M.MAVLINK_MSG_ID_LOG_ERASE,
                      M.MAVLINK_MSG_ID_LOG_REQUEST_END})
-DEFAULT_DT_S = 0.004  # [s] the first cycle's step (one 250 Hz period)
-SERVICE_PERIOD_S = 0.002  # [s] wall time between telemetry / file-transfer passes (PX4 streams are <= 250 Hz)
-FORWARD_TIMEOUT_S = 1.0  # [s] wall time the simulator has to answer a forwarded INJECT_FAILURE
+DEFAULT_DT_S: Final = 0.004  # [s] the first cycle's step (one 250 Hz period)
+SERVICE_PERIOD_S: Final = 0.002  # [s] wall time between telemetry / file-transfer passes (PX4 streams are <= 250 Hz)
+FORWARD_TIMEOUT_S: Final = 1.0  # [s] wall time the simulator has to answer a forwarded INJECT_FAILURE
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -17,6 +17,7 @@ flight controller → actuator command.
 """
 from __future__ import annotations
 
+from typing import Final
 import math
 
 from autopilot.commander import params as cparams
@@ -49,9 +50,9 @@ from autopilot.navigation.tasks.base import TaskContext
 from autopilot.navigation.trajectory import stopping_distance
 from autopilot.vehicle_requests import Requests
 
-FAILSAFE_DECIMATION = 5  # failsafe monitor every 5th 250 Hz control step (50 Hz): +20 ms worst-case latency
-ESTIMATOR = "complementary"  # the estimator flown (autopilot.estimation.registry)
-FENCE_MARGIN_M = 1.0  # [m] the geofence acts when stopping from here would come closer than this to it
+FAILSAFE_DECIMATION: Final = 5  # failsafe monitor every 5th 250 Hz control step (50 Hz): +20 ms worst-case latency
+ESTIMATOR: Final = "complementary"  # the estimator flown (autopilot.estimation.registry)
+FENCE_MARGIN_M: Final = 1.0  # [m] the geofence acts when stopping from here would come closer than this to it
 ZERO3 = (0.0, 0.0, 0.0)
 
 

@@ -20,13 +20,13 @@ from __future__ import annotations
 
 import inspect
 import struct
-from typing import Any, Iterable
+from typing import Any, Final, Iterable
 
 from fastcrc.crc16 import mcrf4xx
 
 from mavwire.views import view_class
 
-MAGIC_V2 = 0xFD
+MAGIC_V2: Final = 0xFD
 HEADER = struct.Struct("<BBBBBBBHB")  # magic, len, incompat, compat, seq, sysid, compid, msgid low 16, high 8
 HEADER_LEN = HEADER.size  # 10
 CRC = struct.Struct("<H")
@@ -62,10 +62,14 @@ class Spec:
         self._defaults = tuple(p.default for p in params)
         self._scalar_only = all(n == 1 for _, n in self._unpack_plan)
         self._perm = tuple(s for s, _ in self._unpack_plan)
+        self._wire_index = [i for i, _ in self._pack_plan]  # per wire field: its declared index
         self.view = view_class(self.id, self.name, names)
+        self._tuple_new: Any = tuple.__new__  # builds a view without its interpreted namedtuple __new__ (same tuple)
 
     def _flat(self, values: tuple[Any, ...] | list[Any]) -> list[Any]:
         """Field values in declared order (arrays as sequences) → the struct's flat wire-order list."""
+        if self._scalar_only and len(values) == len(self._defaults):
+            return [values[i] for i in self._wire_index]
         if len(values) != len(self._defaults):
             if not self._n_required <= len(values) <= len(self._defaults):
                 raise ValueError(f"{self.name}: {len(values)} field values, expected {self._n_required}"
@@ -102,12 +106,16 @@ class Spec:
 
     def _view_of(self, t: tuple[Any, ...], sysid: int, compid: int) -> Any:
         """The view of one unpacked flat wire-order tuple."""
+        vals: list[Any]
         if self._scalar_only:
-            return self.view(*[t[k] for k in self._perm], sysid, compid)
-        vals: list[Any] = []
-        for s, n in self._unpack_plan:
-            vals.append(t[s] if n == 1 else t[s:s + n])
-        return self.view(*vals, sysid, compid)
+            vals = [t[k] for k in self._perm]
+        else:
+            vals = []
+            for s, n in self._unpack_plan:
+                vals.append(t[s] if n == 1 else t[s:s + n])
+        vals.append(sysid)
+        vals.append(compid)
+        return self._tuple_new(self.view, vals)
 
 
 class Writer:

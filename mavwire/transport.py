@@ -24,7 +24,7 @@ import termios
 import time
 import tty
 from abc import ABC, abstractmethod
-from typing import Any
+from typing import Any, Final
 
 from mavwire.url import Endpoint, LinkError, parse_url
 
@@ -34,16 +34,16 @@ __all__ = ["MAX_DATAGRAM", "MAX_ERROR_RETRIES", "SerialTransport", "Source", "Tr
            "open_transport"]
 
 Source = Any  # a UDP sender's (host, port), or None on a serial line
-MAX_DATAGRAM = 65535  # [bytes] largest UDP payload read
-MAX_ERROR_RETRIES = 8  # socket errors (e.g. ECONNREFUSED of an earlier send) skipped per recv() call
-SERIAL_READ = 4096  # [bytes] per read of a serial line
-RCVBUF = 1 << 20  # [bytes] SO_RCVBUF asked for (the kernel caps it at net.core.rmem_max)
+MAX_DATAGRAM: Final = 65535  # [bytes] largest UDP payload read
+MAX_ERROR_RETRIES: Final = 8  # socket errors (e.g. ECONNREFUSED of an earlier send) skipped per recv() call
+SERIAL_READ: Final = 4096  # [bytes] per read of a serial line
+RCVBUF: Final = 1 << 20  # [bytes] SO_RCVBUF asked for (the kernel caps it at net.core.rmem_max)
 # SO_TIMESTAMPNS (Linux asm-generic/socket.h, the value on x86-64 and arm64; Python 3.11 does not export
 # it): a CLOCK_REALTIME receive timestamp on each datagram. Elsewhere the read time is used instead.
-SO_TIMESTAMPNS = 35
+SO_TIMESTAMPNS: Final = 35
 TIMESTAMPS_KNOWN = sys.platform == "linux" and platform.machine() in ("x86_64", "aarch64")
 _TIMESPEC = struct.Struct("qq")  # struct timespec: tv_sec, tv_nsec
-_ANCILLARY = 64  # [bytes] control-message buffer for one timespec
+_ANCILLARY: Final = 64  # [bytes] control-message buffer for one timespec
 _TERMIOS_BAUD = {9600: "B9600", 57600: "B57600", 115200: "B115200", 230400: "B230400", 460800: "B460800",
                  921600: "B921600"}
 

@@ -25,7 +25,7 @@ import signal
 import statistics
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
@@ -42,7 +42,7 @@ from simulator.link import SimLink
 from simulator.truthlog import TruthLog
 
 log = logging.getLogger("simulator")
-MOTOR_TIMEOUT_US = 200_000  # [µs] sim time without actuator messages after which the motors stop (Gazebo)
+MOTOR_TIMEOUT_US: Final = 200_000  # [µs] sim time without actuator messages after which the motors stop (Gazebo)
 
 
 def build_parser() -> argparse.ArgumentParser:

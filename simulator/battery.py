@@ -36,15 +36,20 @@ class Battery:
         self._f_hover = hover_thrust_n
         self.extra_resistance_ohm = 0.0  # fault injection: a degraded pack sags more ...
         self.drain_factor = 1.0  # ... and drains faster
+        self._cells = float(cfg.cells)
+        self._soc_pts: tuple[float, ...] = _SOC  # the curve, read per step as attributes (module tuples are
+        self._voc_pts: tuple[float, ...] = _VOC  # dict lookups in the compiled build)
         self.voltage_v = self.open_circuit_v()
 
     def open_circuit_v(self) -> float:
+        """[V] pack open-circuit voltage at the present state of charge (the cell curve, linearly interpolated)."""
         s = min(max(self.soc, 0.0), 1.0)
-        for i in range(1, len(_SOC)):
-            if s <= _SOC[i]:
-                k = (s - _SOC[i - 1]) / (_SOC[i] - _SOC[i - 1])
-                return self.cfg.cells * (_VOC[i - 1] + k * (_VOC[i] - _VOC[i - 1]))
-        return self.cfg.cells * _VOC[-1]
+        soc, voc = self._soc_pts, self._voc_pts
+        for i in range(1, len(soc)):
+            if s <= soc[i]:
+                k = (s - soc[i - 1]) / (soc[i] - soc[i - 1])
+                return self._cells * (voc[i - 1] + k * (voc[i] - voc[i - 1]))
+        return self._cells * voc[-1]
 
     def update(self, rotor_thrust_n: tuple[float, float, float], dt_s: float) -> None:
         """Drain for dt_s [s] at the load set by the rotor thrusts [N]."""

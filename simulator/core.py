@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
-from typing import NamedTuple
 
 import numpy as np
 from mypy_extensions import mypyc_attr
@@ -58,13 +57,27 @@ def _scaled(noise, k: float):  # noqa: ANN001 (any of the noise dataclasses)
     return replace(noise, **{n: getattr(noise, n) * k for n in keys})
 
 
-class SensorFrame(NamedTuple):
-    """What the sensors produced at the end of one step; None where a sensor had no new sample."""
+class SensorFrame:
+    """What the sensors produced at the end of one step; None where a sensor had no new sample. A plain class, not
+    a NamedTuple: it is built every step, and compiled a plain class costs a tenth (docs/architecture.md §7.1)."""
 
-    imu: ImuSample
-    mag: MagSample | None
-    baro: BaroSample | None
-    gps: GpsSample | None
+    def __init__(self, imu: ImuSample, mag: MagSample | None, baro: BaroSample | None, gps: GpsSample | None) -> None:
+        self.imu = imu
+        self.mag = mag
+        self.baro = baro
+        self.gps = gps
+
+    def _values(self) -> tuple[ImuSample, MagSample | None, BaroSample | None, GpsSample | None]:
+        return (self.imu, self.mag, self.baro, self.gps)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, SensorFrame) and self._values() == other._values()
+
+    def __hash__(self) -> int:
+        return hash(self._values())
+
+    def __repr__(self) -> str:
+        return f"SensorFrame(imu={self.imu!r}, mag={self.mag!r}, baro={self.baro!r}, gps={self.gps!r})"
 
 
 class SimCore:
@@ -240,7 +253,7 @@ class SimCore:
             gps = None
         elif gps is not None and f.gps_glitch_m:
             gps = gps._replace(lat_deg=gps.lat_deg + f.gps_glitch_m / 111_132.0)
-        return SensorFrame(imu=imu, mag=mag, baro=baro, gps=gps)
+        return SensorFrame(imu, mag, baro, gps)
 
     def _imu_specific_force(self, q: Quat) -> Vec3:
         """What the accelerometer reports: the specific force averaged over the sample interval, R^T (ā − g e3)

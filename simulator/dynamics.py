@@ -32,15 +32,15 @@ exceeds ``tip_angle``.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Final, NamedTuple
 
 from simulator.airframe import Airframe
 from simulator.environment import DisturbanceMode, Environment
 from simulator.rotation import Quat, Vec3, quat_from_euler
 
-PHYSICS_DT_US = 4000  # [µs] RK4 step of the simulator (250 Hz; the module docstring says why)
+PHYSICS_DT_US: Final = 4000  # [µs] RK4 step of the simulator (250 Hz; the module docstring says why)
 
-N_STATES = 17
+N_STATES: Final = 17
 IDX_POS, IDX_VEL, IDX_Q, IDX_OMEGA, IDX_ROTOR, IDX_TILT = 0, 3, 6, 10, 13, 16
 
 

@@ -4,6 +4,7 @@ Pure: wind gusts draw from an injected ``numpy.random.Generator``; nothing reads
 """
 from __future__ import annotations
 
+from typing import Final
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -17,14 +18,14 @@ from simulator.normals import NormalStream
 from simulator.rotation import Vec3
 
 # ISA troposphere (ICAO Doc 7488; the constants Gazebo's barometer plugin uses, docs/model.md §7).
-ISA_T0_K = 288.15  # [K] sea-level temperature
-ISA_P0_PA = 101325.0  # [Pa] sea-level pressure
-ISA_LAPSE_K_PER_M = 0.0065  # [K/m] temperature lapse rate
-ISA_EXPONENT = 5.25588  # g M / (R L)
+ISA_T0_K: Final = 288.15  # [K] sea-level temperature
+ISA_P0_PA: Final = 101325.0  # [Pa] sea-level pressure
+ISA_LAPSE_K_PER_M: Final = 0.0065  # [K/m] temperature lapse rate
+ISA_EXPONENT: Final = 5.25588  # g M / (R L)
 
 # WGS84 ellipsoid, for the flat-earth NED <-> geodetic map around home.
-WGS84_A_M = 6378137.0
-WGS84_E2 = 6.69437999014e-3
+WGS84_A_M: Final = 6378137.0
+WGS84_E2: Final = 6.69437999014e-3
 
 # IGRF-13 degree-1 Gauss coefficients for epoch 2020.0 [nT] (a tilted centred dipole).
 IGRF_G10_NT, IGRF_G11_NT, IGRF_H11_NT = -29404.8, -1450.9, 4652.5

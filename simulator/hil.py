@@ -21,7 +21,7 @@ Autopilot → simulator: HIL_ACTUATOR_CONTROLS (the channel map, documented here
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Final
 
 from pymavlink.dialects.v20 import common as mavlink2
 
@@ -33,13 +33,13 @@ from simulator.dynamics import TruthState
 from simulator.environment import ned_to_geodetic
 from simulator.rotation import Vec3
 
-FIELDS_ACCEL = 0b111
-FIELDS_GYRO = 0b111000
-FIELDS_MAG = 0b111000000
-FIELDS_BARO = 0b1101000000000
-FIELDS_RESET = 1 << 31
-MODE_ARMED = 128
-FLAG_LOCKSTEP = 1
+FIELDS_ACCEL: Final = 0b111
+FIELDS_GYRO: Final = 0b111000
+FIELDS_MAG: Final = 0b111000000
+FIELDS_BARO: Final = 0b1101000000000
+FIELDS_RESET: Final = 1 << 31
+MODE_ARMED: Final = 128
+FLAG_LOCKSTEP: Final = 1
 
 HIL_SENSOR = mavwire.Spec(mavlink2.MAVLink_hil_sensor_message)
 HIL_GPS = mavwire.Spec(mavlink2.MAVLink_hil_gps_message)

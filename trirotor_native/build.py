@@ -42,7 +42,7 @@ MODULES: dict[str, tuple[str, ...]] = {
         "estimation.geomag", "estimation.health", "estimation.position", "estimation.vibration",
         "mavlink.hil_codec", "navigation.navigator", "navigation.tasks.auto", "navigation.tasks.base",
         "navigation.tasks.manual", "navigation.trajectory", "vehicle",
-        "app", "core.geo", "core.params", "commander.service", "mavlink.gcs", "mavlink.peer", "mavlink.telemetry",
+        "app", "core.geo", "core.params", "core.record", "core.cycle", "commander.service", "mavlink.gcs", "mavlink.peer", "mavlink.telemetry",
     ),
     "simulator": (
         "app", "link", "battery", "core", "dynamics", "environment", "hil", "normals", "rotation",

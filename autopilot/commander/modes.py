@@ -2,27 +2,33 @@
 requirements). A refused request returns the reason, which goes to COMMAND_ACK and STATUSTEXT."""
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import ClassVar
 
+from autopilot.core.record import Record
 from autopilot.core.topics import Mode
 
 __all__ = ["AUTO_MODES", "MANUAL_MODES", "Mode", "ModeInputs", "REQUIREMENTS", "refusal"]
 
 
-class ModeInputs(NamedTuple):
-    """What the mode requirements are checked against."""
+class ModeInputs(Record):
+    """What the mode requirements are checked against (built every cycle: a compiled Record, core/record.py)."""
 
-    armed: bool
-    landed: bool
-    attitude_ok: bool
-    height_ok: bool
-    position_ok: bool
-    home: bool  # a home position exists
-    mission: bool  # a mission plan with items exists
-    offboard: bool  # an offboard setpoint stream is alive (within COM_OF_LOSS_T)
-    offboard_position: bool  # ... and it needs a position estimate (position / velocity / acceleration setpoints)
-    manual: bool  # manual control (sticks) is alive (within COM_RC_LOSS_T)
-    terminated: bool
+    _fields: ClassVar[tuple[str, ...]] = ("armed", "landed", "attitude_ok", "height_ok", "position_ok", "home",
+                                          "mission", "offboard", "offboard_position", "manual", "terminated")
+
+    def __init__(self, armed: bool, landed: bool, attitude_ok: bool, height_ok: bool, position_ok: bool, home: bool,
+                 mission: bool, offboard: bool, offboard_position: bool, manual: bool, terminated: bool) -> None:
+        self.armed = armed
+        self.landed = landed
+        self.attitude_ok = attitude_ok
+        self.height_ok = height_ok
+        self.position_ok = position_ok
+        self.home = home  # a home position exists
+        self.mission = mission  # a mission plan with items exists
+        self.offboard = offboard  # an offboard setpoint stream is alive (within COM_OF_LOSS_T)
+        self.offboard_position = offboard_position  # ... and it needs a position estimate (pos / vel / acc setpoints)
+        self.manual = manual  # manual control (sticks) is alive (within COM_RC_LOSS_T)
+        self.terminated = terminated
 
 
 _POS = ("attitude", "height", "position")

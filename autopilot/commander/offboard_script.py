@@ -21,14 +21,14 @@ from __future__ import annotations
 
 import bisect
 import math
-from typing import Any, NamedTuple
+from typing import Any, Final, NamedTuple
 
 from autopilot.core.topics import OffboardSetpoint, Vec3
 
 NAN = math.nan
 THEN = ("land", "rtl", "hold")
 _KEYS = {"t_s", "pos_ned", "vel_ned", "accel_ned", "yaw_deg", "yaw_rate_deg_s"}
-MAX_ENTRIES = 10_000
+MAX_ENTRIES: Final = 10_000
 
 
 class ScriptEntry(NamedTuple):

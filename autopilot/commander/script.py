@@ -8,6 +8,7 @@ flight in lockstep is deterministic at any speed factor.
 """
 from __future__ import annotations
 
+from typing import Final
 from collections.abc import Callable
 from enum import Enum
 
@@ -15,7 +16,7 @@ from autopilot.commander.offboard_script import OffboardScript
 from autopilot.core.topics import Mode, OffboardSetpoint
 
 
-RETRY_US = 1_000_000  # [µs] between tries of a refused OFFBOARD switch
+RETRY_US: Final = 1_000_000  # [µs] between tries of a refused OFFBOARD switch
 
 
 class ScriptRequest(str, Enum):

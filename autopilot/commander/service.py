@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Final, NamedTuple
 
 from autopilot.core.params import ParamDef
 from autopilot.core.rotation import Vec3
@@ -30,11 +30,11 @@ PARAMS = [
     ParamDef("SENS_BOARD_Y_OFF", 0.0, -45.0, 45.0, "deg", "Board pitch offset (set by the level calibration)"),
 ]
 
-MAX_TEST_S = 3.0  # [s] PX4's motor-test timeout limit
-MAX_TEST_FRACTION = 0.5  # [-] of the rotor's speed range
-CAL_SAMPLES = 250  # 1 s at 250 Hz
-CAL_STILL_RAD_S = 0.05  # [rad/s] per-sample deviation from the mean that counts as motion
-CAL_TIMEOUT_S = 10.0  # [s]
+MAX_TEST_S: Final = 3.0  # [s] PX4's motor-test timeout limit
+MAX_TEST_FRACTION: Final = 0.5  # [-] of the rotor's speed range
+CAL_SAMPLES: Final = 250  # 1 s at 250 Hz
+CAL_STILL_RAD_S: Final = 0.05  # [rad/s] per-sample deviation from the mean that counts as motion
+CAL_TIMEOUT_S: Final = 10.0  # [s]
 
 
 class ServiceOutput(NamedTuple):

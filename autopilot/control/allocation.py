@@ -23,6 +23,7 @@ Plain float arithmetic on scalars: the unsaturated path runs every 2 ms and nump
 """
 from __future__ import annotations
 
+from typing import Final
 import math
 from autopilot.control.model import VehicleModel
 from autopilot.core.topics import AllocationResult
@@ -31,8 +32,8 @@ Vec3 = tuple[float, float, float]
 
 __all__ = ["AllocationResult", "Allocator", "wrench_from_actuators"]
 
-BISECT_ITERS = 36  # bisection steps on λ or k: resolution 2^-36 ≈ 1.5e-11
-_EDGE = 1e-12  # relative margin that keeps the zero-moment thrust range strictly inside the limits despite rounding
+BISECT_ITERS: Final = 36  # bisection steps on λ or k: resolution 2^-36 ≈ 1.5e-11
+_EDGE: Final = 1e-12  # relative margin that keeps the zero-moment thrust range strictly inside the limits despite rounding
 
 
 def _forward(kt: float, l: float, c: float, w1: float, w2: float, w3: float,

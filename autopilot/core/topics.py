@@ -1,6 +1,7 @@
 """Topics: every record that crosses a module boundary inside the autopilot, declared once (PX4's ``msg/*.msg``).
 
-Records are immutable NamedTuples (cheap to build on the 250 Hz path). Every field carries its unit and frame in
+Records are immutable NamedTuples, except the few built every control cycle, which are plain classes with the
+same value semantics (``core/cycle.py``, ``core/record.py``: compiled, they cost a tenth of a NamedTuple). Every field carries its unit and frame in
 its name or its comment; times are integer microseconds of the autopilot clock, which in lockstep is HIL_SENSOR
 ``time_usec``. No module imports another module's internals to get a type: it imports it from here.
 
@@ -246,46 +247,12 @@ class FailsafeDecision(NamedTuple):
 
 
 # ---------------------------------------------------------------------------------------------------- control
-class AllocationResult(NamedTuple):
-    """Actuator commands and the wrench they actually produce (body FRD); PX4's control_allocator_status."""
-
-    rotor_speed_cmd: Vec3  # [rad/s] ω1 (tail), ω2 (front-left), ω3 (front-right), within [ω_min, ω_max]
-    tilt_cmd: float  # [rad] tail servo angle α about body x, within ±tilt_max
-    thrust: float  # [N] achieved T (body −z force)
-    moment_frd: Vec3  # [N m] achieved (M_x, M_y, M_z)
-    side_force: float  # [N] achieved Y (body +y force of the tilted tail rotor)
-    saturated: bool  # the demand was modified (limited, shed or non-finite)
-    yaw_scale: float  # λ applied to M_z (1.0 when none; 0.0 when yaw was dropped in step 3)
-    rp_scale: float  # k applied to (M_x, M_y) (1.0 when none)
-    thrust_clamped: bool  # T was clamped to [T_min0, T_max0]
-
-
-class FlightOutput(NamedTuple):
-    rotor_speed_cmd: Vec3  # [rad/s] ω1 (tail), ω2 (front-left), ω3 (front-right)
-    tilt_cmd: float  # [rad] tail servo α
-    thrust_demand: float  # [N] T from the altitude loop
-    moment_demand_frd: Vec3  # [N m] M from the attitude law
-    allocation: AllocationResult  # achieved wrench and saturation
-    eta_ref: Vec3  # [rad] (φ_r, θ_r, ψ_r)
-    eta: Vec3  # [rad] (φ, θ, ψ) flown on
-    d_hat: Vec3  # [rad/s²] NDO estimate (zeros for controllers without one)
-
-
 class ActuatorLimits(NamedTuple):
     """The ranges that normalise actuator telemetry (SERVO_OUTPUT_RAW, ATTITUDE_TARGET thrust, logs)."""
 
     omega_max: float  # [rad/s] rotor speed at full command
     tilt_max: float  # [rad] tail servo travel each way
     thrust_max_n: float  # [N] collective thrust at full command with zero moment
-
-
-class ActuatorCommand(NamedTuple):
-    """What goes to the simulator (or the ESCs and the servo): HIL_ACTUATOR_CONTROLS for one cycle."""
-
-    time_us: int  # [µs] the cycle (the HIL_SENSOR time it answers)
-    rotor_speed_cmd: Vec3  # [rad/s] ω1 (tail), ω2, ω3
-    tilt_cmd: float  # [rad] tail servo
-    armed: bool
 
 
 # ---------------------------------------------------------------------------------------------------- vehicle
@@ -321,22 +288,6 @@ class Event(NamedTuple):
     time_us: int  # [µs] vehicle time
     severity: int  # MAV_SEVERITY: 0 emergency … 2 critical, 4 warning, 5 notice, 6 info
     text: str
-
-
-class VehicleInputs(NamedTuple):
-    """Everything one control cycle reads; the I/O shell builds it."""
-
-    imu: ImuSample
-    mag: MagSample | None = None
-    baro: BaroSample | None = None
-    dt_s: float = 0.004  # [s] since the previous cycle
-    gcs_age_s: float | None = None  # [s] wall time since the last ground-station heartbeat (None: never)
-
-
-class StepResult(NamedTuple):
-    actuators: ActuatorCommand
-    events: tuple[Event, ...]  # for people, in order
-    heartbeat_due: bool  # arming or mode changed: send a HEARTBEAT now, not at the next 1 Hz tick
 
 
 class CommandResult(NamedTuple):
@@ -382,3 +333,9 @@ class VehicleSnapshot(NamedTuple):
     limits: "ActuatorLimits | None" = None  # the airframe's actuator ranges (for normalised telemetry)
     battery_est: object = None  # the onboard battery estimate (estimation.battery.BatteryEstimate) or None
     battery_cells: int = 3  # BAT1_N_CELLS
+
+
+# The per-cycle records (AllocationResult, FlightOutput, ActuatorCommand, VehicleInputs, StepResult) are declared in
+# core/cycle.py as compiled plain classes; they are topics like the others and are imported from here.
+from autopilot.core.cycle import (ActuatorCommand, AllocationResult, FlightOutput, StepResult,  # noqa: E402
+                                  VehicleInputs)

@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import Mapping, NamedTuple
+from typing import Final, Mapping, NamedTuple
 
 from mypy_extensions import mypyc_attr
 
@@ -49,20 +49,20 @@ PARAMS = [
              in_flight=False),
 ]
 
-TAU_V_S = 1.0  # [s] voltage low-pass (PX4: 1 s)
-TAU_I_S = 1.0  # [s] current low-pass for the load compensation (PX4: 0.5 s; equal to TAU_V_S here, see above)
-TAU_I_AVG_S = 10.0  # [s] average current for the time remaining
-K_VOLT = 0.03  # [1/s] pull towards the voltage-based estimate at soc_v = 0 (PX4's 3e-4 per sample at 100 Hz)
+TAU_V_S: Final = 1.0  # [s] voltage low-pass (PX4: 1 s)
+TAU_I_S: Final = 1.0  # [s] current low-pass for the load compensation (PX4: 0.5 s; equal to TAU_V_S here, see above)
+TAU_I_AVG_S: Final = 10.0  # [s] average current for the time remaining
+K_VOLT: Final = 0.03  # [1/s] pull towards the voltage-based estimate at soc_v = 0 (PX4's 3e-4 per sample at 100 Hz)
 MIN_CELL_V, MAX_CELL_V = 0.5, 4.5  # [V] a per-cell reading outside this is a wiring or sensor fault: rejected
 #                                   (a sagging, failing pack reads 1.5-2 V per cell under load: that is data)
-VOLT_CEILING = 0.05  # [-] the reported charge is at most the voltage-based charge + this
-MAX_CURRENT_A = 500.0  # [A] beyond this the reading is rejected; readings in [-1, 0) (PX4's -1 "not measured",
+VOLT_CEILING: Final = 0.05  # [-] the reported charge is at most the voltage-based charge + this
+MAX_CURRENT_A: Final = 500.0  # [A] beyond this the reading is rejected; readings in [-1, 0) (PX4's -1 "not measured",
 #                        sensor offset) count as 0 A
-MIN_AVG_CURRENT_A = 0.1  # [A] below this average current the time remaining is unknown
+MIN_AVG_CURRENT_A: Final = 0.1  # [A] below this average current the time remaining is unknown
 RLS_R0, RLS_P_OCV0, RLS_P_R0 = 0.005, 0.1, 0.1  # [Ω], [V²], [Ω²] initial per-cell resistance and covariances
-RLS_TAU_S = 10.0  # [s] forgetting time constant of the resistance estimate
-RLS_P_MAX = 1.0  # covariance trace cap (no excitation at a steady current would wind it up)
-R_MAX = 0.2  # [Ω] per cell, clamp of the online estimate (BAT1_R_INTERNAL's maximum)
+RLS_TAU_S: Final = 10.0  # [s] forgetting time constant of the resistance estimate
+RLS_P_MAX: Final = 1.0  # covariance trace cap (no excitation at a steady current would wind it up)
+R_MAX: Final = 0.2  # [Ω] per cell, clamp of the online estimate (BAT1_R_INTERNAL's maximum)
 
 
 class BatteryWarning(IntEnum):

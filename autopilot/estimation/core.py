@@ -17,6 +17,7 @@ Everything else a model keeps (sample times, reject timers, residuals) is its ow
 """
 from __future__ import annotations
 
+from typing import Final
 import math
 from collections import deque
 
@@ -26,7 +27,7 @@ from autopilot.estimation.params import REJECT_REASONS, RESET_REASONS, Estimator
 from autopilot.estimation.position import PositionFilter
 
 ZERO3: Vec3 = (0.0, 0.0, 0.0)
-SF_HISTORY_US = 1_000_000  # [µs] depth of the specific-force integral (GPS delay + two GPS intervals fit)
+SF_HISTORY_US: Final = 1_000_000  # [µs] depth of the specific-force integral (GPS delay + two GPS intervals fit)
 
 
 class StillAverages:

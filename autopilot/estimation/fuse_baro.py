@@ -13,6 +13,7 @@ counted). Pure: no I/O, no clock, no globals.
 """
 from __future__ import annotations
 
+from typing import Final
 import math
 
 from autopilot.core.topics import BaroSample
@@ -20,10 +21,10 @@ from autopilot.estimation.core import EstimatorCore
 from autopilot.estimation.health import fresh
 
 # ISA troposphere.
-ISA_T0_K = 288.15  # [K]
-ISA_LAPSE_K_PER_M = 0.0065  # [K/m]
-ISA_P0_PA = 101325.0  # [Pa]
-ISA_EXPONENT = 5.25588  # [-] g M / (R L)
+ISA_T0_K: Final = 288.15  # [K]
+ISA_LAPSE_K_PER_M: Final = 0.0065  # [K/m]
+ISA_P0_PA: Final = 101325.0  # [Pa]
+ISA_EXPONENT: Final = 5.25588  # [-] g M / (R L)
 
 
 def baro_altitude_m(pressure_pa: float) -> float:

@@ -22,6 +22,7 @@ no globals.
 """
 from __future__ import annotations
 
+from typing import Final
 import math
 
 from autopilot.core.rotation import Vec3, clamp_abs
@@ -31,7 +32,7 @@ from autopilot.estimation.health import fresh
 from autopilot.core.geo import FlatEarth
 
 
-CLIP_GUARD_US = 200_000  # [µs] how far before an interval a clipped sample still spoils it (the low-pass)
+CLIP_GUARD_US: Final = 200_000  # [µs] how far before an interval a clipped sample still spoils it (the low-pass)
 
 
 class GpsFusion:

@@ -7,10 +7,11 @@ formulas, and tests/contract checks the two agree.
 """
 from __future__ import annotations
 
+from typing import Final
 import math
 
 G10_NT, G11_NT, H11_NT = -29404.8, -1450.9, 4652.5
-EARTH_RADIUS_M = 6378137.0
+EARTH_RADIUS_M: Final = 6378137.0
 
 
 def field_ned_gauss(lat_deg: float, lon_deg: float, alt_m: float = 0.0) -> tuple[float, float, float]:

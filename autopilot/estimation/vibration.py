@@ -8,12 +8,13 @@ counts only grow (uint32 on the wire).
 """
 from __future__ import annotations
 
+from typing import Final
 import math
 
 from autopilot.core.rotation import Vec3
 
-FLOOR_HZ = 5.0  # [Hz] the low-pass that separates motion from vibration
-VIBE_HZ = 2.0  # [Hz] the low-pass of the squared residual
+FLOOR_HZ: Final = 5.0  # [Hz] the low-pass that separates motion from vibration
+VIBE_HZ: Final = 2.0  # [Hz] the low-pass of the squared residual
 RANGE_M_S2 = 16.0 * 9.80665  # [m/s²] accelerometer range (±16 g, the simulated IMU's)
 
 

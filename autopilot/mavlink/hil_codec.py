@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from typing import Any
+from typing import Any, Final
 
 from pymavlink.dialects.v20 import common as mavlink2
 
@@ -22,14 +22,20 @@ import mavwire
 from autopilot.control.model import VehicleModel
 from autopilot.core.topics import ActuatorCommand, BaroSample, BatteryState, GpsSample, ImuSample, MagSample
 
-ACCEL, GYRO, MAG, BARO, RESET = 0b111, 0b111000, 0b111000000, 0b1101000000000, 1 << 31
+ACCEL: Final = 0b111
+GYRO: Final = 0b111000
+MAG: Final = 0b111000000
+BARO: Final = 0b1101000000000
+RESET: Final = 1 << 31
 # Physical ranges (PX4's simulated FIFO: ±16 g, ±2000 deg/s), with 1 % headroom: a saturated sensor reads its
 # full scale (float32 on the wire may round just past it), which is valid data, not garbage.
-MAX_ACCEL = 16.0 * 9.80665 * 1.01  # [m/s²]
-MAX_GYRO = math.radians(2000.0) * 1.01  # [rad/s]
-MAX_MAG_GAUSS = 4.0
-PRESSURE_RANGE_HPA = (10.0, 1200.0)
-TEMPERATURE_RANGE_DEGC = (-80.0, 120.0)
+MAX_ACCEL: Final = 16.0 * 9.80665 * 1.01  # [m/s²]
+MAX_GYRO: Final = math.radians(2000.0) * 1.01  # [rad/s]
+MAX_MAG_GAUSS: Final = 4.0
+PRESSURE_MIN_HPA: Final = 10.0
+PRESSURE_MAX_HPA: Final = 1200.0
+TEMPERATURE_MIN_DEGC: Final = -80.0
+TEMPERATURE_MAX_DEGC: Final = 120.0
 
 HIL_ACTUATOR_CONTROLS = mavwire.Spec(mavlink2.MAVLink_hil_actuator_controls_message)
 # what the autopilot reads fast on the simulator link (everything else goes to pymavlink's robust parser)
@@ -77,13 +83,13 @@ class HilDecoder:
         if (bits & (ACCEL | GYRO)) != (ACCEL | GYRO):
             self._drop("no_imu")
             return "dropped", None, None, None
-        acc = (m.xacc, m.yacc, m.zacc)
-        gyr = (m.xgyro, m.ygyro, m.zgyro)
-        if not _finite(acc + gyr):
-            self._drop("imu_not_finite")
+        acc: tuple[float, float, float] = (m.xacc, m.yacc, m.zacc)  # typed: compiled, read as C doubles
+        gyr: tuple[float, float, float] = (m.xgyro, m.ygyro, m.zgyro)
+        if not math.isfinite(acc[0] + acc[1] + acc[2] + gyr[0] + gyr[1] + gyr[2]):
+            self._drop("imu_not_finite")  # NaN and ±inf survive a sum; float32 wire values cannot overflow it
             return "dropped", None, None, None
-        if (max(acc) > MAX_ACCEL or min(acc) < -MAX_ACCEL or max(gyr) > MAX_GYRO
-                or min(gyr) < -MAX_GYRO):
+        if (abs(acc[0]) > MAX_ACCEL or abs(acc[1]) > MAX_ACCEL or abs(acc[2]) > MAX_ACCEL or abs(gyr[0]) > MAX_GYRO
+                or abs(gyr[1]) > MAX_GYRO or abs(gyr[2]) > MAX_GYRO):
             self._drop("imu_out_of_range")
             return "dropped", None, None, None
         mag = baro = None
@@ -95,8 +101,8 @@ class HilDecoder:
                 self._drop("mag_invalid")
         if (bits & BARO) == BARO:
             p, temp = m.abs_pressure, m.temperature
-            if (_finite((p, temp)) and PRESSURE_RANGE_HPA[0] <= p <= PRESSURE_RANGE_HPA[1]
-                    and TEMPERATURE_RANGE_DEGC[0] <= temp <= TEMPERATURE_RANGE_DEGC[1]):
+            if (_finite((p, temp)) and PRESSURE_MIN_HPA <= p <= PRESSURE_MAX_HPA
+                    and TEMPERATURE_MIN_DEGC <= temp <= TEMPERATURE_MAX_DEGC):
                 baro = BaroSample(t, p * 100.0, temp)
             else:
                 self._drop("baro_invalid")

@@ -15,6 +15,7 @@ Decisions where PX4's own source differs from this vehicle:
 from __future__ import annotations
 
 import math
+from typing import Any, Callable
 
 from pymavlink.dialects.v20 import development as m
 
@@ -204,7 +205,7 @@ def timesync_reply(v: VehicleSnapshot, ts1: int):
     return m.MAVLink_timesync_message(_usec(v) * 1000, ts1)
 
 
-BUILDERS = {
+BUILDERS: dict[int, Callable[..., Any]] = {
     m.MAVLINK_MSG_ID_HIGHRES_IMU: highres_imu,
     m.MAVLINK_MSG_ID_SCALED_PRESSURE: scaled_pressure,
     m.MAVLINK_MSG_ID_VFR_HUD: vfr_hud,

@@ -8,8 +8,9 @@ and when the vehicle is armed (a task never "flies" while disarmed).
 """
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any, ClassVar, Final, NamedTuple
 
+from autopilot.core.record import Record
 from autopilot.core.topics import FlightSetpoint, MissionStatus, Mode, Plan, Vec3
 from autopilot.navigation.tasks.auto import HoldTask, LandTask, TakeoffTask
 from autopilot.navigation.tasks.base import TaskContext, TaskOutput
@@ -19,15 +20,21 @@ from autopilot.navigation.tasks.offboard import OffboardTask
 from autopilot.navigation.tasks.orbit import FollowTask, OrbitTask
 from autopilot.navigation.tasks.rtl import RtlTask
 
-NAV_RALLY_POINT = 5100
-FOLLOW_TIMEOUT_S = 5.0  # [s] a follow-me target silent this long is lost: hold
+NAV_RALLY_POINT: Final = 5100
+FOLLOW_TIMEOUT_S: Final = 5.0  # [s] a follow-me target silent this long is lost: hold
 
 
-class NavOutput(NamedTuple):
-    setpoint: FlightSetpoint
-    wants_air: bool
-    next_mode: tuple[Mode, str] | None  # (mode, why) the task asks for
-    events: tuple[str, ...]
+class NavOutput(Record):
+    """The navigator's answer for one cycle (a compiled Record, core/record.py)."""
+
+    _fields: ClassVar[tuple[str, ...]] = ("setpoint", "wants_air", "next_mode", "events")
+
+    def __init__(self, setpoint: FlightSetpoint, wants_air: bool, next_mode: tuple[Mode, str] | None,
+                 events: tuple[str, ...]) -> None:
+        self.setpoint = setpoint
+        self.wants_air = wants_air
+        self.next_mode = next_mode  # (mode, why) the task asks for
+        self.events = events
 
 
 class OrbitRequest(NamedTuple):

@@ -35,14 +35,14 @@ Inputs are finite numbers: a NaN (or infinite) state, limit, target or dt raises
 from __future__ import annotations
 
 import math
-from typing import NamedTuple, Sequence
+from typing import Final, NamedTuple, Sequence
 
 from autopilot.core.rotation import wrap_pi
 from autopilot.core.topics import ZERO3, TrajectoryPoint, Vec3
 
-EPS_X = 1e-9  # [m] a state this close to the braking surface is on it (rounding is ~1e-13 m)
+EPS_X: Final = 1e-9  # [m] a state this close to the braking surface is on it (rounding is ~1e-13 m)
 SNAP_X, SNAP_V, SNAP_A = 1e-6, 1e-9, 1e-9  # [m, m/s, m/s²] at rest this close to the target: snap onto it
-C_MIN = 1e-3  # [-] floor of an axis's share of the horizontal limits (VelocityTrajectory)
+C_MIN: Final = 1e-3  # [-] floor of an axis's share of the horizontal limits (VelocityTrajectory)
 _INF = math.inf
 
 

@@ -11,7 +11,7 @@ import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Final, NamedTuple
 
 import numpy as np
 from mypy_extensions import mypyc_attr
@@ -21,7 +21,7 @@ from simulator.environment import ned_to_geodetic
 from simulator.rotation import Vec3
 from simulator.sensors.noise import stationary_gm_coeffs
 
-FIX_TYPE_3D = 3  # GPS_FIX_TYPE_3D_FIX
+FIX_TYPE_3D: Final = 3  # GPS_FIX_TYPE_3D_FIX
 
 
 @mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class

@@ -2,8 +2,9 @@
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import ClassVar
 
+from autopilot.core.record import Record
 from autopilot.core.rotation import wrap_pi, yaw_from_quat
 from autopilot.core.topics import FlightSetpoint, ManualInput, OffboardSetpoint, TrajectoryPoint, Vec3, VehicleEstimate
 from autopilot.navigation.params import NavParams
@@ -12,17 +13,22 @@ from autopilot.navigation.trajectory import Limits
 NAN = math.nan
 
 
-class TaskContext(NamedTuple):
-    """One control cycle's view of the vehicle for a task (local NED; heights are above home)."""
+class TaskContext(Record):
+    """One control cycle's view of the vehicle for a task (local NED; heights are above home). A compiled Record
+    (core/record.py), as it is built every cycle."""
 
-    now_us: int  # [µs]
-    dt_s: float  # [s] since the last cycle
-    est: VehicleEstimate
-    landed: bool  # the land detector's verdict
-    home_ned: Vec3  # [m] home in the local frame (its z is −(home height above the local origin))
-    nav: NavParams
-    manual: ManualInput | None = None  # fresh sticks (None: none, or stale)
-    offboard: OffboardSetpoint | None = None  # the latest fresh offboard setpoint
+    _fields: ClassVar[tuple[str, ...]] = ("now_us", "dt_s", "est", "landed", "home_ned", "nav", "manual", "offboard")
+
+    def __init__(self, now_us: int, dt_s: float, est: VehicleEstimate, landed: bool, home_ned: Vec3, nav: NavParams,
+                 manual: ManualInput | None = None, offboard: OffboardSetpoint | None = None) -> None:
+        self.now_us = now_us  # [µs]
+        self.dt_s = dt_s  # [s] since the last cycle
+        self.est = est
+        self.landed = landed  # the land detector's verdict
+        self.home_ned = home_ned  # [m] home in the local frame (its z is −(home height above the local origin))
+        self.nav = nav
+        self.manual = manual  # fresh sticks (None: none, or stale)
+        self.offboard = offboard  # the latest fresh offboard setpoint
 
     @property
     def yaw(self) -> float:
@@ -35,11 +41,17 @@ class TaskContext(NamedTuple):
         return self.home_ned[2] - self.est.pos_ned[2]
 
 
-class TaskOutput(NamedTuple):
-    setpoint: FlightSetpoint
-    wants_air: bool  # on the ground: lift off now (False: stay at idle on the ground)
-    done: bool = False  # the task finished (takeoff reached, landed, mission complete, …)
-    events: tuple[str, ...] = ()  # for people
+class TaskOutput(Record):
+    """A flight task's answer for one cycle (a compiled Record)."""
+
+    _fields: ClassVar[tuple[str, ...]] = ("setpoint", "wants_air", "done", "events")
+
+    def __init__(self, setpoint: FlightSetpoint, wants_air: bool, done: bool = False,
+                 events: tuple[str, ...] = ()) -> None:
+        self.setpoint = setpoint
+        self.wants_air = wants_air  # on the ground: lift off now (False: stay at idle on the ground)
+        self.done = done  # the task finished (takeoff reached, landed, mission complete, …)
+        self.events = events  # for people
 
 
 def auto_limits(nav: NavParams, cruise: float | None = None) -> Limits:

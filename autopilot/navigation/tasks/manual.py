@@ -11,6 +11,7 @@ does. The tilt of these modes is about the trim roll φ* (this vehicle hovers ro
 """
 from __future__ import annotations
 
+from typing import Final
 import math
 
 from autopilot.commander import sticks
@@ -19,7 +20,7 @@ from autopilot.core.topics import NAN, FlightSetpoint, ManualInput
 from autopilot.navigation.tasks.base import TaskContext, TaskOutput
 from autopilot.navigation.trajectory import BrakeTrajectory, Limits, VelocityTrajectory
 
-TAKEOFF_THROTTLE = 0.625  # PX4: on the ground, a throttle above 62.5 % of its travel takes off
+TAKEOFF_THROTTLE: Final = 0.625  # PX4: on the ground, a throttle above 62.5 % of its travel takes off
 CENTRED = ManualInput(0, 0.0, 0.0, 0.5, 0.0, 0, (0, 0))
 
 

@@ -1,0 +1,87 @@
+"""The records every control cycle builds on its way from the sensors to the actuators (part of the topics:
+import them from ``autopilot.core.topics``). Plain classes on ``Record`` rather than NamedTuples, because the compiled
+build builds and reads them natively (autopilot/core/record.py); their meaning and fields are those they had as
+NamedTuples. Units and frames as everywhere: in the name or the comment.
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, ClassVar
+
+from autopilot.core.record import Record
+
+if TYPE_CHECKING:  # the sample types live in topics, which imports this module at its end
+    from autopilot.core.topics import BaroSample, Event, ImuSample, MagSample, Vec3
+
+
+class AllocationResult(Record):
+    """Actuator commands and the wrench they actually produce (body FRD); PX4's control_allocator_status."""
+
+    _fields: ClassVar[tuple[str, ...]] = ("rotor_speed_cmd", "tilt_cmd", "thrust", "moment_frd", "side_force",
+                                          "saturated", "yaw_scale", "rp_scale", "thrust_clamped")
+
+    def __init__(self, rotor_speed_cmd: Vec3, tilt_cmd: float, thrust: float, moment_frd: Vec3, side_force: float,
+                 saturated: bool, yaw_scale: float, rp_scale: float, thrust_clamped: bool) -> None:
+        self.rotor_speed_cmd = rotor_speed_cmd  # [rad/s] ω1 (tail), ω2 (front-left), ω3 (front-right), in [ω_min, ω_max]
+        self.tilt_cmd = tilt_cmd  # [rad] tail servo angle α about body x, within ±tilt_max
+        self.thrust = thrust  # [N] achieved T (body −z force)
+        self.moment_frd = moment_frd  # [N m] achieved (M_x, M_y, M_z)
+        self.side_force = side_force  # [N] achieved Y (body +y force of the tilted tail rotor)
+        self.saturated = saturated  # the demand was modified (limited, shed or non-finite)
+        self.yaw_scale = yaw_scale  # λ applied to M_z (1.0 when none; 0.0 when yaw was dropped in step 3)
+        self.rp_scale = rp_scale  # k applied to (M_x, M_y) (1.0 when none)
+        self.thrust_clamped = thrust_clamped  # T was clamped to [T_min0, T_max0]
+
+
+class FlightOutput(Record):
+    """One flight-controller step: the commands, the demands behind them and the attitude they flew on."""
+
+    _fields: ClassVar[tuple[str, ...]] = ("rotor_speed_cmd", "tilt_cmd", "thrust_demand", "moment_demand_frd",
+                                          "allocation", "eta_ref", "eta", "d_hat")
+
+    def __init__(self, rotor_speed_cmd: Vec3, tilt_cmd: float, thrust_demand: float, moment_demand_frd: Vec3,
+                 allocation: AllocationResult, eta_ref: Vec3, eta: Vec3, d_hat: Vec3) -> None:
+        self.rotor_speed_cmd = rotor_speed_cmd  # [rad/s] ω1 (tail), ω2 (front-left), ω3 (front-right)
+        self.tilt_cmd = tilt_cmd  # [rad] tail servo α
+        self.thrust_demand = thrust_demand  # [N] T from the altitude loop
+        self.moment_demand_frd = moment_demand_frd  # [N m] M from the attitude law
+        self.allocation = allocation  # achieved wrench and saturation
+        self.eta_ref = eta_ref  # [rad] (φ_r, θ_r, ψ_r)
+        self.eta = eta  # [rad] (φ, θ, ψ) flown on
+        self.d_hat = d_hat  # [rad/s²] NDO estimate (zeros for controllers without one)
+
+
+class ActuatorCommand(Record):
+    """What goes to the simulator (or the ESCs and the servo): HIL_ACTUATOR_CONTROLS for one cycle."""
+
+    _fields: ClassVar[tuple[str, ...]] = ("time_us", "rotor_speed_cmd", "tilt_cmd", "armed")
+
+    def __init__(self, time_us: int, rotor_speed_cmd: Vec3, tilt_cmd: float, armed: bool) -> None:
+        self.time_us = time_us  # [µs] the cycle (the HIL_SENSOR time it answers)
+        self.rotor_speed_cmd = rotor_speed_cmd  # [rad/s] ω1 (tail), ω2, ω3
+        self.tilt_cmd = tilt_cmd  # [rad] tail servo
+        self.armed = armed
+
+
+class VehicleInputs(Record):
+    """Everything one control cycle reads; the I/O shell builds it."""
+
+    _fields: ClassVar[tuple[str, ...]] = ("imu", "mag", "baro", "dt_s", "gcs_age_s")
+
+    def __init__(self, imu: ImuSample, mag: MagSample | None = None, baro: BaroSample | None = None,
+                 dt_s: float = 0.004, gcs_age_s: float | None = None) -> None:
+        self.imu = imu
+        self.mag = mag
+        self.baro = baro
+        self.dt_s = dt_s  # [s] since the previous cycle
+        self.gcs_age_s = gcs_age_s  # [s] wall time since the last ground-station heartbeat (None: never)
+
+
+class StepResult(Record):
+    """What one control cycle gives the I/O shell."""
+
+    _fields: ClassVar[tuple[str, ...]] = ("actuators", "events", "heartbeat_due")
+
+    def __init__(self, actuators: ActuatorCommand, events: tuple[Event, ...], heartbeat_due: bool) -> None:
+        self.actuators = actuators
+        self.events = events  # for people, in order
+        self.heartbeat_due = heartbeat_due  # arming or mode changed: send a HEARTBEAT now, not at the next 1 Hz tick
