@@ -10,7 +10,7 @@ sees truth; ``core.truth()`` is there for tests and metrics.
 Each message is exchanged as its field values through the message's payload layout (``mavwire.Spec.through``:
 float32 rounding and integer widths, exactly what the receiver would decode), without framing, CRC and parsing,
 which only cost time inside one process. ``wire=True`` exchanges real MAVLink frames instead; a test holds that
-both give the same flight bit for bit (tests/integration/test_inprocess.py).
+both give the same flight bit for bit (tests/integration/test_inprocess_exchange.py).
 """
 from __future__ import annotations
 

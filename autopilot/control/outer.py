@@ -71,13 +71,25 @@ class PositionLoop:
     _acc: list[float]
 
     def __init__(self, gravity: float, trim_roll: float, gains: PositionGains = PositionGains()) -> None:
-        self.gains = gains
         self._g, self._trim_roll = gravity, trim_roll
         self.reset()
+        self._take_gains(gains)
+
+    def _take_gains(self, gains: PositionGains) -> None:
+        """Keep the gains, and each one as a float attribute: the gains are a plain (picklable) class whose field
+        reads are generic lookups in the compiled build, and update() reads them every cycle."""
+        self._gains = gains
+        self._k_pos, self._v_max, self._v_total_max = gains.k_pos, gains.v_max, gains.v_total_max
+        self._tau, self._ki, self._i_lim = gains.accel_filter_tau, gains.ki_vel, gains.i_limit
+        self._kp, self._kd, self._tilt_max = gains.kp_vel, gains.kd_vel, gains.tilt_max
+
+    @property
+    def gains(self) -> PositionGains:
+        return self._gains
 
     def set_gains(self, gains: PositionGains) -> None:
         """New gains, in flight too: the filtered acceleration and the integral carry over (limited)."""
-        self.gains = gains
+        self._take_gains(gains)
         lim = gains.i_limit
         self._int = [_sat(self._int[0], lim), _sat(self._int[1], lim)]
 
@@ -102,33 +114,32 @@ class PositionLoop:
                acc_ff_ne: tuple[float, float] = (0.0, 0.0)) -> tuple[float, float]:
         """(φ_r, θ_r) [rad] from the N/E position reference and estimate [m], velocity [m/s], yaw [rad], and the
         velocity and acceleration feed-forward [m/s, m/s²] (NED)."""
-        g = self.gains
-        pn = g.k_pos * (pos_ref_ne[0] - pos_ne[0]) if pos_ref_ne[0] == pos_ref_ne[0] else 0.0
-        pe = g.k_pos * (pos_ref_ne[1] - pos_ne[1]) if pos_ref_ne[1] == pos_ref_ne[1] else 0.0
+        pn = self._k_pos * (pos_ref_ne[0] - pos_ne[0]) if pos_ref_ne[0] == pos_ref_ne[0] else 0.0
+        pe = self._k_pos * (pos_ref_ne[1] - pos_ne[1]) if pos_ref_ne[1] == pos_ref_ne[1] else 0.0
         n = math.hypot(pn, pe)
-        if n > g.v_max:
-            pn, pe = pn * g.v_max / n, pe * g.v_max / n
+        if n > self._v_max:
+            pn, pe = pn * self._v_max / n, pe * self._v_max / n
         vdn, vde = pn + vel_ff_ne[0], pe + vel_ff_ne[1]
         n = math.hypot(vdn, vde)
-        if n > g.v_total_max:
-            vdn, vde = vdn * g.v_total_max / n, vde * g.v_total_max / n
+        if n > self._v_total_max:
+            vdn, vde = vdn * self._v_total_max / n, vde * self._v_total_max / n
         if self._prev_v is not None and dt_s > 0.0:
-            k = dt_s / (g.accel_filter_tau + dt_s)
+            k = dt_s / (self._tau + dt_s)
             a = self._acc
             a[0] += k * ((vel_ne[0] - self._prev_v[0]) / dt_s - a[0])
             a[1] += k * ((vel_ne[1] - self._prev_v[1]) / dt_s - a[1])
         self._prev_v = vel_ne
         c, s = math.cos(yaw), math.sin(yaw)
         en, ee = vdn - vel_ne[0], vde - vel_ne[1]
-        if g.ki_vel > 0.0 and not self.saturated:
-            i, lim = self._int, g.i_limit
-            i[0] = _sat(i[0] + g.ki_vel * en * dt_s, lim)
-            i[1] = _sat(i[1] + g.ki_vel * ee * dt_s, lim)
+        if self._ki > 0.0 and not self.saturated:
+            i, lim = self._int, self._i_lim
+            i[0] = _sat(i[0] + self._ki * en * dt_s, lim)
+            i[1] = _sat(i[1] + self._ki * ee * dt_s, lim)
         fn, fe = acc_ff_ne[0] + self._int[0], acc_ff_ne[1] + self._int[1]
         ex, ey = c * en + s * ee, -s * en + c * ee  # heading frame
         ax, ay = c * self._acc[0] + s * self._acc[1], -s * self._acc[0] + c * self._acc[1]
-        acx = g.kp_vel * ex - g.kd_vel * ax + (c * fn + s * fe)
-        acy = g.kp_vel * ey - g.kd_vel * ay + (-s * fn + c * fe)
+        acx = self._kp * ex - self._kd * ax + (c * fn + s * fe)
+        acy = self._kp * ey - self._kd * ay + (-s * fn + c * fe)
         rx, ry = -acx / self._g, acy / self._g
-        self.saturated = abs(rx) >= g.tilt_max or abs(ry) >= g.tilt_max
-        return (_sat(ry, g.tilt_max) + self._trim_roll, _sat(rx, g.tilt_max))
+        self.saturated = abs(rx) >= self._tilt_max or abs(ry) >= self._tilt_max
+        return (_sat(ry, self._tilt_max) + self._trim_roll, _sat(rx, self._tilt_max))

@@ -20,13 +20,15 @@ class Record:
         return tuple([getattr(self, f) for f in self._fields])
 
     def __eq__(self, other: object) -> bool:
-        if type(other) is not type(self) or not isinstance(other, Record):
-            return NotImplemented  # type: ignore[no-any-return]
-        return self._values() == other._values()
+        """Equal to a record of the same class with equal fields (never to a plain tuple)."""
+        return type(other) is type(self) and isinstance(other, Record) and self._values() == other._values()
 
     def __ne__(self, other: object) -> bool:
-        eq = self.__eq__(other)
-        return eq if eq is NotImplemented else not eq  # type: ignore[no-any-return]
+        return not self.__eq__(other)
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        """Copy and pickle by rebuilding from the field values (``_fields`` is the constructor's order)."""
+        return type(self), self._values()
 
     def __hash__(self) -> int:
         return hash((type(self).__qualname__, self._values()))
