@@ -10,7 +10,6 @@ simulator resending after a lost reply) is answered from the cache without runni
 """
 from __future__ import annotations
 
-from typing import Final
 import argparse
 import collections
 import gc
@@ -24,6 +23,7 @@ import sys
 import time
 from collections import Counter
 from pathlib import Path
+from typing import Final
 
 from pymavlink.dialects.v20 import development as mavlink2
 

@@ -17,8 +17,8 @@ flight controller → actuator command.
 """
 from __future__ import annotations
 
-from typing import Final
 import math
+from typing import Final
 
 from autopilot.commander import params as cparams
 from autopilot.commander.checks import prearm_failures

@@ -34,11 +34,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from trirotor_native.build import MODULES, status
 from trirotor_sitl.campaign.compare import MISSION_S, flights_per_core_hour
 from trirotor_sitl.checkout import CheckoutError, env_for, other_code
-from trirotor_native.build import MODULES, status
 from trirotor_sitl.launcher import free_udp_port
-
 
 INPROCESS = r"""
 import json, os, sys, time

@@ -103,7 +103,8 @@ class Simulation:
         wind = tuple(float(v) for v in args.wind.split(","))
         if len(wind) != 3:
             raise SystemExit(f"--wind {args.wind!r}: give three numbers, north,east,down [m/s]")
-        env = Environment(wind=Wind(steady_ned=(wind[0], wind[1], wind[2]), gust_sigma=(args.gust, args.gust, args.gust / 2)),
+        gust_sigma = (args.gust, args.gust, args.gust / 2)
+        env = Environment(wind=Wind(steady_ned=(wind[0], wind[1], wind[2]), gust_sigma=gust_sigma),
                           disturbance=Disturbance(mode=DisturbanceMode(args.disturbance)))
         try:
             airframe = with_errors(dataclasses.replace(by_name(args.airframe), drag_coeff=args.drag),

@@ -4,11 +4,11 @@ Pure: wind gusts draw from an injected ``numpy.random.Generator``; nothing reads
 """
 from __future__ import annotations
 
-from typing import Final
 import dataclasses
 import math
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import Final
 
 import numpy as np
 from mypy_extensions import mypyc_attr

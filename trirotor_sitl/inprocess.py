@@ -24,8 +24,8 @@ from autopilot.commander.script import FlightScript
 from autopilot.control.model import by_name as model_by_name
 from autopilot.core.params import ParamStore
 from autopilot.core.topics import Event, StepResult, VehicleInputs
-from autopilot.mavlink.hil_codec import RECEIVED as AP_RECEIVED
 from autopilot.mavlink.hil_codec import HIL_ACTUATOR_CONTROLS, HilDecoder, actuator_fields
+from autopilot.mavlink.hil_codec import RECEIVED as AP_RECEIVED
 from autopilot.parameters import all_params
 from autopilot.vehicle import Vehicle
 from simulator.airframe import by_name as airframe_by_name

@@ -8,9 +8,9 @@ flight in lockstep is deterministic at any speed factor.
 """
 from __future__ import annotations
 
-from typing import Final
 from collections.abc import Callable
 from enum import Enum
+from typing import Final
 
 from autopilot.commander.offboard_script import OffboardScript
 from autopilot.core.topics import Mode, OffboardSetpoint

@@ -23,8 +23,9 @@ Plain float arithmetic on scalars: the unsaturated path runs every 2 ms and nump
 """
 from __future__ import annotations
 
-from typing import Final
 import math
+from typing import Final
+
 from autopilot.control.model import VehicleModel
 from autopilot.core.topics import AllocationResult
 

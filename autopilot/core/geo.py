@@ -3,8 +3,8 @@ north/east metres around an origin. The simulator keeps its own copy (simulator/
 this one in tests/contract."""
 from __future__ import annotations
 
-from typing import Final
 import math
+from typing import Final
 
 WGS84_A_M: Final = 6378137.0  # [m] semi-major axis
 WGS84_E2: Final = 6.69437999014e-3  # [-] first eccentricity squared

@@ -337,5 +337,5 @@ class VehicleSnapshot(NamedTuple):
 
 # The per-cycle records (AllocationResult, FlightOutput, ActuatorCommand, VehicleInputs, StepResult) are declared in
 # core/cycle.py as compiled plain classes; they are topics like the others and are imported from here.
-from autopilot.core.cycle import (ActuatorCommand, AllocationResult, FlightOutput, StepResult,  # noqa: E402
-                                  VehicleInputs)
+from autopilot.core.cycle import ActuatorCommand, AllocationResult, FlightOutput  # noqa: E402, F401 (re-export)
+from autopilot.core.cycle import StepResult, VehicleInputs  # noqa: E402, F401 (re-exported)

@@ -17,9 +17,9 @@ Everything else a model keeps (sample times, reject timers, residuals) is its ow
 """
 from __future__ import annotations
 
-from typing import Final
 import math
 from collections import deque
+from typing import Final
 
 from autopilot.core.rotation import Vec3
 from autopilot.estimation.attitude import AttitudeState

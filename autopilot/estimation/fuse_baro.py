@@ -13,8 +13,8 @@ counted). Pure: no I/O, no clock, no globals.
 """
 from __future__ import annotations
 
-from typing import Final
 import math
+from typing import Final
 
 from autopilot.core.topics import BaroSample
 from autopilot.estimation.core import EstimatorCore

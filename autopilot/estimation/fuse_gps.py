@@ -22,8 +22,8 @@ no globals.
 """
 from __future__ import annotations
 
-from typing import Final
 import math
+from typing import Final
 
 from autopilot.core.rotation import Vec3, clamp_abs
 from autopilot.core.topics import GpsSample

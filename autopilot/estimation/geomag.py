@@ -7,8 +7,8 @@ formulas, and tests/contract checks the two agree.
 """
 from __future__ import annotations
 
-from typing import Final
 import math
+from typing import Final
 
 G10_NT, G11_NT, H11_NT = -29404.8, -1450.9, 4652.5
 EARTH_RADIUS_M: Final = 6378137.0

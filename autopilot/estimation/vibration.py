@@ -8,8 +8,8 @@ counts only grow (uint32 on the wire).
 """
 from __future__ import annotations
 
-from typing import Final
 import math
+from typing import Final
 
 from autopilot.core.rotation import Vec3
 

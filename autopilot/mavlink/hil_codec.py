@@ -83,13 +83,13 @@ class HilDecoder:
         if (bits & (ACCEL | GYRO)) != (ACCEL | GYRO):
             self._drop("no_imu")
             return "dropped", None, None, None
-        acc: tuple[float, float, float] = (m.xacc, m.yacc, m.zacc)  # typed: compiled, read as C doubles
-        gyr: tuple[float, float, float] = (m.xgyro, m.ygyro, m.zgyro)
-        if not math.isfinite(acc[0] + acc[1] + acc[2] + gyr[0] + gyr[1] + gyr[2]):
+        acc_frd: tuple[float, float, float] = (m.xacc, m.yacc, m.zacc)  # typed: compiled, read as C doubles
+        gyr_frd: tuple[float, float, float] = (m.xgyro, m.ygyro, m.zgyro)
+        if not math.isfinite(acc_frd[0] + acc_frd[1] + acc_frd[2] + gyr_frd[0] + gyr_frd[1] + gyr_frd[2]):
             self._drop("imu_not_finite")  # NaN and ±inf survive a sum; float32 wire values cannot overflow it
             return "dropped", None, None, None
-        if (abs(acc[0]) > MAX_ACCEL or abs(acc[1]) > MAX_ACCEL or abs(acc[2]) > MAX_ACCEL or abs(gyr[0]) > MAX_GYRO
-                or abs(gyr[1]) > MAX_GYRO or abs(gyr[2]) > MAX_GYRO):
+        if (abs(acc_frd[0]) > MAX_ACCEL or abs(acc_frd[1]) > MAX_ACCEL or abs(acc_frd[2]) > MAX_ACCEL
+                or abs(gyr_frd[0]) > MAX_GYRO or abs(gyr_frd[1]) > MAX_GYRO or abs(gyr_frd[2]) > MAX_GYRO):
             self._drop("imu_out_of_range")
             return "dropped", None, None, None
         mag = baro = None
@@ -107,7 +107,7 @@ class HilDecoder:
             else:
                 self._drop("baro_invalid")
         self.last_sensor_us = t
-        return ("reset" if reset else "ok"), ImuSample(t, acc, gyr), mag, baro
+        return ("reset" if reset else "ok"), ImuSample(t, acc_frd, gyr_frd), mag, baro
 
     def gps(self, m, now_us: int) -> GpsSample | None:
         """A GpsSample stamped with the autopilot time of arrival now_us, or None (dropped and counted)."""

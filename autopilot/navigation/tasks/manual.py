@@ -11,8 +11,8 @@ does. The tilt of these modes is about the trim roll φ* (this vehicle hovers ro
 """
 from __future__ import annotations
 
-from typing import Final
 import math
+from typing import Final
 
 from autopilot.commander import sticks
 from autopilot.core.rotation import wrap_pi
