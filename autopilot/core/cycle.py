@@ -1,16 +1,90 @@
-"""The records every control cycle builds on its way from the sensors to the actuators (part of the topics:
+"""The records every control cycle builds on its way from the estimator to the actuators (part of the topics:
 import them from ``autopilot.core.topics``). Plain classes on ``Record`` rather than NamedTuples, because the compiled
 build builds and reads them natively (autopilot/core/record.py); their meaning and fields are those they had as
 NamedTuples. Units and frames as everywhere: in the name or the comment.
 """
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, ClassVar
 
 from autopilot.core.record import Record
 
 if TYPE_CHECKING:  # the sample types live in topics, which imports this module at its end
-    from autopilot.core.topics import BaroSample, Event, ImuSample, MagSample, Vec3
+    from autopilot.core.topics import BaroSample, Event, ImuSample, MagSample, Quat, Vec3
+
+_ZERO3 = (0.0, 0.0, 0.0)
+
+
+class EstimatorHealth(Record):
+    """The estimator's verdict per sensor and per state (built every cycle)."""
+
+    _fields: ClassVar[tuple[str, ...]] = ("imu_ok", "mag_ok", "baro_ok", "gps_ok", "attitude_ok", "height_ok",
+                                          "position_ok")
+
+    def __init__(self, imu_ok: bool, mag_ok: bool, baro_ok: bool, gps_ok: bool, attitude_ok: bool, height_ok: bool,
+                 position_ok: bool) -> None:
+        self.imu_ok = imu_ok  # IMU samples fresh
+        self.mag_ok = mag_ok  # magnetometer fresh and consistent
+        self.baro_ok = baro_ok  # barometer fresh, innovations within the gate
+        self.gps_ok = gps_ok  # 3D fix, fresh, accurate enough, innovations within the gate
+        self.attitude_ok = attitude_ok  # attitude converged
+        self.height_ok = height_ok  # vertical position/velocity valid
+        self.position_ok = position_ok  # horizontal position/velocity valid (needs GPS)
+
+    @property
+    def all_ok(self) -> bool:
+        return (self.imu_ok and self.mag_ok and self.baro_ok and self.gps_ok and self.attitude_ok
+                and self.height_ok and self.position_ok)
+
+
+HEALTH_ALL_OK = EstimatorHealth(True, True, True, True, True, True, True)
+
+
+class VehicleEstimate(Record):
+    """The one state estimate every consumer flies or reports on (the estimator's output; in the in-process paper
+    loop it is built from truth with ``HEALTH_ALL_OK``)."""
+
+    _fields: ClassVar[tuple[str, ...]] = ("time_us", "pos_ned", "vel_ned", "q_ned_frd", "omega_frd", "gyro_bias_frd",
+                                          "accel_ned", "origin_lat_deg", "origin_lon_deg", "origin_alt_m", "health")
+
+    def __init__(self, time_us: int, pos_ned: Vec3, vel_ned: Vec3, q_ned_frd: Quat, omega_frd: Vec3,
+                 gyro_bias_frd: Vec3, accel_ned: Vec3, origin_lat_deg: float, origin_lon_deg: float,
+                 origin_alt_m: float, health: EstimatorHealth) -> None:
+        self.time_us = time_us  # [µs]
+        self.pos_ned = pos_ned  # [m] relative to the local origin (where the estimator started, on the ground), NED
+        self.vel_ned = vel_ned  # [m/s] NED
+        self.q_ned_frd = q_ned_frd  # attitude [w, x, y, z], FRD → NED
+        self.omega_frd = omega_frd  # [rad/s] bias-corrected body rate, FRD
+        self.gyro_bias_frd = gyro_bias_frd  # [rad/s] estimated gyro bias
+        self.accel_ned = accel_ned  # [m/s²] estimated kinematic acceleration, NED
+        self.origin_lat_deg = origin_lat_deg  # [deg] local origin (NaN until the first good GPS fix)
+        self.origin_lon_deg = origin_lon_deg  # [deg]
+        self.origin_alt_m = origin_alt_m  # [m] AMSL of the origin (NaN until known)
+        self.health = health
+
+
+class FlightSetpoint(Record):
+    """What the flight controller flies (PX4 ``trajectory_setpoint`` + ``vehicle_attitude_setpoint``), local NED.
+
+    A NaN position component leaves that axis to velocity control: ``vel_ned`` is then the target, otherwise
+    the feed-forward. ``tilt`` replaces the horizontal loops by a roll/pitch reference, ``thrust`` the altitude
+    loop by a collective thrust (manual and offboard attitude modes)."""
+
+    _fields: ClassVar[tuple[str, ...]] = ("pos_ned", "yaw", "vel_ned", "accel_ned", "yaw_rate", "attitude_only",
+                                          "tilt", "thrust")
+
+    def __init__(self, pos_ned: Vec3, yaw: float = 0.0, vel_ned: Vec3 = _ZERO3, accel_ned: Vec3 = _ZERO3,
+                 yaw_rate: float = 0.0, attitude_only: bool = False, tilt: tuple[float, float] | None = None,
+                 thrust: float = math.nan) -> None:
+        self.pos_ned = pos_ned  # [m] position reference; pos_ned[2] = −h_r; NaN per axis = not position-controlled
+        self.yaw = yaw  # [rad] heading reference ψ_r
+        self.vel_ned = vel_ned  # [m/s] velocity feed-forward, or the target of an axis without position
+        self.accel_ned = accel_ned  # [m/s²] acceleration feed-forward
+        self.yaw_rate = yaw_rate  # [rad/s] heading-rate feed-forward (ψ̇_r)
+        self.attitude_only = attitude_only  # horizontal loops off: η_r = (φ*, 0, ψ_r) (the paper's attitude-only case)
+        self.tilt = tilt  # [rad] (φ_r, θ_r) absolute, instead of the horizontal loops
+        self.thrust = thrust  # [N] collective thrust instead of the altitude loop (NaN = altitude / climb-rate loop)
 
 
 class AllocationResult(Record):

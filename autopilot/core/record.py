@@ -5,11 +5,12 @@ compiled code, and its fields are read through descriptors; a plain class compil
 natively (~35 ns; docs/architecture.md §7.1). The per-cycle records (``autopilot/core/cycle.py`` and the task and
 mode records) subclass this instead. Each subclass lists its fields once in ``_fields``, in ``__init__`` order, and
 assigns each exactly once in ``__init__``; nothing assigns a field afterwards (they are values, as NamedTuples were),
-and ``_replace`` makes a changed copy. Equality, hashing and repr go by the fields in order.
+and ``_replace`` makes a changed copy. Equality, hashing, iteration and repr go by the fields in order; a
+record is not a tuple (it never equals one, and it has no indexing).
 """
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Iterator
 
 
 class Record:
@@ -18,6 +19,10 @@ class Record:
     def _values(self) -> tuple[Any, ...]:
         """The field values in order (what a NamedTuple would hold)."""
         return tuple([getattr(self, f) for f in self._fields])
+
+    def __iter__(self) -> Iterator[Any]:
+        """The field values in order (``any(health)``, unpacking), as a NamedTuple iterates."""
+        return iter(self._values())
 
     def __eq__(self, other: object) -> bool:
         """Equal to a record of the same class with equal fields (never to a plain tuple)."""

@@ -8,20 +8,17 @@ laws and displays. The simulator keeps its own copy of these formulas (the two p
 from __future__ import annotations
 
 import math
-from typing import Final
 
-PI: Final = 3.141592653589793  # math.pi, as a literal: the compiled build inlines it (math.pi is a module lookup)
-TWO_PI: Final = 6.283185307179586  # 2π exactly (doubling is exact)
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
 
 def wrap_pi(a: float) -> float:
     """Wrap an angle [rad] to (−π, π]."""
-    a = math.fmod(a + PI, TWO_PI)
+    a = math.fmod(a + math.pi, 2.0 * math.pi)
     if a <= 0.0:
-        a += TWO_PI
-    return a - PI
+        a += 2.0 * math.pi
+    return a - math.pi
 
 
 def clamp(v: float, lo: float, hi: float) -> float:

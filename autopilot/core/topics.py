@@ -62,42 +62,6 @@ class BatteryState(NamedTuple):
     time_us: int  # [µs] when measured
 
 
-# ---------------------------------------------------------------------------------------------------- estimation
-class EstimatorHealth(NamedTuple):
-    imu_ok: bool  # IMU samples fresh
-    mag_ok: bool  # magnetometer fresh and consistent
-    baro_ok: bool  # barometer fresh, innovations within the gate
-    gps_ok: bool  # 3D fix, fresh, accurate enough, innovations within the gate
-    attitude_ok: bool  # attitude converged
-    height_ok: bool  # vertical position/velocity valid
-    position_ok: bool  # horizontal position/velocity valid (needs GPS)
-
-    @property
-    def all_ok(self) -> bool:
-        return (self.imu_ok and self.mag_ok and self.baro_ok and self.gps_ok and self.attitude_ok
-                and self.height_ok and self.position_ok)
-
-
-HEALTH_ALL_OK = EstimatorHealth(True, True, True, True, True, True, True)
-
-
-class VehicleEstimate(NamedTuple):
-    """The one state estimate every consumer flies or reports on (the estimator's output; in the in-process paper
-    loop it is built from truth with ``HEALTH_ALL_OK``)."""
-
-    time_us: int  # [µs]
-    pos_ned: Vec3  # [m] relative to the local origin (where the estimator started, on the ground), NED
-    vel_ned: Vec3  # [m/s] NED
-    q_ned_frd: Quat  # attitude [w, x, y, z], FRD → NED
-    omega_frd: Vec3  # [rad/s] bias-corrected body rate, FRD
-    gyro_bias_frd: Vec3  # [rad/s] estimated gyro bias
-    accel_ned: Vec3  # [m/s²] estimated kinematic acceleration, NED
-    origin_lat_deg: float  # [deg] local origin (NaN until the first good GPS fix)
-    origin_lon_deg: float  # [deg]
-    origin_alt_m: float  # [m] AMSL of the origin (NaN until known)
-    health: EstimatorHealth
-
-
 # ---------------------------------------------------------------------------------------------------- commander
 class Mode(str, Enum):
     """Flight modes: PX4's multicopter nav states (their MAVLink encoding is in ``mavlink.identity``)."""
@@ -114,23 +78,6 @@ class Mode(str, Enum):
     ORBIT = "orbit"  # POSCTL sub-mode ORBIT (MAV_CMD_DO_ORBIT)
     OFFBOARD = "offboard"
     TERMINATION = "termination"  # flight terminated: motors off, final until a reboot
-
-
-class FlightSetpoint(NamedTuple):
-    """What the flight controller flies (PX4 ``trajectory_setpoint`` + ``vehicle_attitude_setpoint``), local NED.
-
-    A NaN position component leaves that axis to velocity control: ``vel_ned`` is then the target, otherwise
-    the feed-forward. ``tilt`` replaces the horizontal loops by a roll/pitch reference, ``thrust`` the altitude
-    loop by a collective thrust (manual and offboard attitude modes)."""
-
-    pos_ned: Vec3  # [m] position reference; pos_ned[2] = −h_r; NaN per axis = not position-controlled
-    yaw: float = 0.0  # [rad] heading reference ψ_r
-    vel_ned: Vec3 = ZERO3  # [m/s] velocity feed-forward, or the target of an axis without position
-    accel_ned: Vec3 = ZERO3  # [m/s²] acceleration feed-forward
-    yaw_rate: float = 0.0  # [rad/s] heading-rate feed-forward (ψ̇_r)
-    attitude_only: bool = False  # horizontal loops off: η_r = (φ*, 0, ψ_r) (the paper's attitude-only case)
-    tilt: tuple[float, float] | None = None  # [rad] (φ_r, θ_r) absolute, instead of the horizontal loops
-    thrust: float = NAN  # [N] collective thrust instead of the altitude loop (NaN = altitude / climb-rate loop)
 
 
 class TrajectoryPoint(NamedTuple):
@@ -335,7 +282,9 @@ class VehicleSnapshot(NamedTuple):
     battery_cells: int = 3  # BAT1_N_CELLS
 
 
-# The per-cycle records (AllocationResult, FlightOutput, ActuatorCommand, VehicleInputs, StepResult) are declared in
-# core/cycle.py as compiled plain classes; they are topics like the others and are imported from here.
+# The per-cycle records (EstimatorHealth, VehicleEstimate, FlightSetpoint, AllocationResult, FlightOutput,
+# ActuatorCommand, VehicleInputs, StepResult) are declared in core/cycle.py as compiled plain classes; they are
+# topics like the others and are imported from here.
+from autopilot.core.cycle import HEALTH_ALL_OK, EstimatorHealth, FlightSetpoint, VehicleEstimate  # noqa: E402, F401
 from autopilot.core.cycle import ActuatorCommand, AllocationResult, FlightOutput  # noqa: E402, F401 (re-export)
 from autopilot.core.cycle import StepResult, VehicleInputs  # noqa: E402, F401 (re-exported)

@@ -204,15 +204,3 @@ def test_wrap_pi():
     assert wrap_pi(-math.pi) == pytest.approx(math.pi)
     assert wrap_pi(0.3) == pytest.approx(0.3)
 
-
-def test_the_literal_pi_constants_are_exactly_math_pi():
-    # GIVEN the rotation module's literal π (inlined by the compiled build) and wrap_pi written with math.pi
-    from autopilot.core.rotation import PI, TWO_PI
-
-    def with_math_pi(a: float) -> float:
-        a = math.fmod(a + math.pi, 2.0 * math.pi)
-        return (a + 2.0 * math.pi if a <= 0.0 else a) - math.pi
-    # THEN the constants are math.pi and 2π to the bit, and wrap_pi gives exactly what it gave before
-    assert PI == math.pi and TWO_PI == 2.0 * math.pi
-    for a in (-7.0, -math.pi, -3.2, -1e-12, 0.0, 0.1, math.pi, 3.2, 9.9, 1e6):
-        assert wrap_pi(a) == with_math_pi(a), a

@@ -78,8 +78,13 @@ def test_combined_flags():
     h = estimator_health(**{**ok, "initialised": False})
     assert not (h.attitude_ok or h.height_ok or h.position_ok)
     # WHEN only convergence, height or position is missing / THEN only its flag goes
-    assert estimator_health(**{**ok, "converged": False})[4:] == (False, True, True)
-    assert estimator_health(**{**ok, "height_valid": False})[4:] == (True, False, True)
-    assert estimator_health(**{**ok, "position_valid": False})[4:] == (True, True, False)
+    assert _derived(estimator_health(**{**ok, "converged": False})) == (False, True, True)
+    assert _derived(estimator_health(**{**ok, "height_valid": False})) == (True, False, True)
+    assert _derived(estimator_health(**{**ok, "position_valid": False})) == (True, True, False)
     # AND a sensor's own flag does not clear the state's validity (gps_ok False: position still valid)
     assert estimator_health(**{**ok, "gps_ok": False}).position_ok
+
+
+def _derived(h) -> tuple[bool, bool, bool]:
+    """(attitude_ok, height_ok, position_ok): the flags derived from the states."""
+    return (h.attitude_ok, h.height_ok, h.position_ok)
