@@ -11,9 +11,37 @@ from typing import TYPE_CHECKING, ClassVar
 from autopilot.core.record import Record
 
 if TYPE_CHECKING:  # the sample types live in topics, which imports this module at its end
-    from autopilot.core.topics import BaroSample, Event, ImuSample, MagSample, Quat, Vec3
+    from autopilot.core.topics import Event, Quat, Vec3
 
 _ZERO3 = (0.0, 0.0, 0.0)
+
+
+class ImuSample(Record):
+    """One IMU sample, as the HIL codec decoded it."""
+
+    _fields: ClassVar[tuple[str, ...]] = ("time_us", "accel_frd", "gyro_frd")
+
+    def __init__(self, time_us: int, accel_frd: Vec3, gyro_frd: Vec3) -> None:
+        self.time_us = time_us  # [µs] sample time
+        self.accel_frd = accel_frd  # [m/s²] specific force, body FRD
+        self.gyro_frd = gyro_frd  # [rad/s] angular rate, body FRD (not bias-corrected)
+
+
+class MagSample(Record):
+    _fields: ClassVar[tuple[str, ...]] = ("time_us", "field_frd_gauss")
+
+    def __init__(self, time_us: int, field_frd_gauss: Vec3) -> None:
+        self.time_us = time_us  # [µs]
+        self.field_frd_gauss = field_frd_gauss  # [gauss] magnetic field, body FRD
+
+
+class BaroSample(Record):
+    _fields: ClassVar[tuple[str, ...]] = ("time_us", "pressure_pa", "temperature_degc")
+
+    def __init__(self, time_us: int, pressure_pa: float, temperature_degc: float) -> None:
+        self.time_us = time_us  # [µs]
+        self.pressure_pa = pressure_pa  # [Pa] static pressure
+        self.temperature_degc = temperature_degc  # [°C]
 
 
 class EstimatorHealth(Record):

@@ -24,23 +24,6 @@ NAN = math.nan
 
 
 # ---------------------------------------------------------------------------------------------------- sensors
-class ImuSample(NamedTuple):
-    time_us: int  # [µs] sample time
-    accel_frd: Vec3  # [m/s²] specific force, body FRD
-    gyro_frd: Vec3  # [rad/s] angular rate, body FRD (not bias-corrected)
-
-
-class MagSample(NamedTuple):
-    time_us: int  # [µs]
-    field_frd_gauss: Vec3  # [gauss] magnetic field, body FRD
-
-
-class BaroSample(NamedTuple):
-    time_us: int  # [µs]
-    pressure_pa: float  # [Pa] static pressure
-    temperature_degc: float  # [°C]
-
-
 class GpsSample(NamedTuple):
     time_us: int  # [µs] autopilot time of arrival (the measurement is older by the receiver latency)
     lat_deg: float  # [deg] WGS84
@@ -282,9 +265,10 @@ class VehicleSnapshot(NamedTuple):
     battery_cells: int = 3  # BAT1_N_CELLS
 
 
-# The per-cycle records (EstimatorHealth, VehicleEstimate, FlightSetpoint, AllocationResult, FlightOutput,
-# ActuatorCommand, VehicleInputs, StepResult) are declared in core/cycle.py as compiled plain classes; they are
+# The per-cycle records (ImuSample, MagSample, BaroSample, EstimatorHealth, VehicleEstimate, FlightSetpoint,
+# AllocationResult, FlightOutput, ActuatorCommand, VehicleInputs, StepResult) are declared in core/cycle.py as compiled plain classes; they are
 # topics like the others and are imported from here.
+from autopilot.core.cycle import BaroSample, ImuSample, MagSample  # noqa: E402, F401 (re-exported)
 from autopilot.core.cycle import HEALTH_ALL_OK, EstimatorHealth, FlightSetpoint, VehicleEstimate  # noqa: E402, F401
 from autopilot.core.cycle import ActuatorCommand, AllocationResult, FlightOutput  # noqa: E402, F401 (re-export)
 from autopilot.core.cycle import StepResult, VehicleInputs  # noqa: E402, F401 (re-exported)
