@@ -60,6 +60,10 @@ class TruthState(NamedTuple):
     crashed: bool
 
 
+# the 14 state rates _rates returns (states 3..16), as a fixed-length tuple
+Rates = tuple[float, float, float, float, float, float, float, float, float, float, float, float, float, float]
+
+
 class Trirotor:
     """The physical vehicle: state, RK4 step and ground contact. Pure: no I/O, no clock, no randomness."""
 
@@ -78,7 +82,7 @@ class Trirotor:
         self._dist_on = d.mode is not DisturbanceMode.OFF
         self._dist = (dist, d.amp1, d.omega1, d.amp2, d.omega2)
         self._k = (a.k_thrust, a.arm_length, c, math.sqrt(3.0) / 2.0 * a.arm_length, 1.0 / a.mass,
-                   env.gravity, a.drag_coeff, a.ixx, a.iyy, a.izz)
+                   env.gravity, a.drag_coeff)
         # reciprocals and inertia ratios, so the derivative multiplies instead of dividing
         self._k2 = (1.0 / a.tau_motor_up, 1.0 / a.tau_motor_down, 1.0 / a.tau_servo, a.servo_rate_max,
                     (a.iyy - a.izz) / a.ixx, (a.izz - a.ixx) / a.iyy, (a.ixx - a.iyy) / a.izz,
@@ -123,10 +127,11 @@ class Trirotor:
 
     def _rates(self, vn: float, ve: float, vd: float, qw: float, qx: float, qy: float, qz: float, p: float,
                q: float, r: float, w1: float, w2: float, w3: float, al: float, cmd: tuple[float, float, float, float],
-               t_s: float) -> tuple[float, ...]:
+               t_s: float) -> Rates:
         """The derivative of states 3..16 (the position rate is the velocity) as scalars: the model equations of
-        the module docstring, written once, for the RK4 hot path without lists (``derivative`` is the vector form)."""
-        kt, l, c, s, inv_m, g, kd, _, _, _ = self._k
+        the module docstring, written once, for the RK4 hot path without lists (``derivative`` is the vector form).
+        A fixed-length tuple, which the compiled build keeps unboxed (docs/architecture.md §7.1)."""
+        kt, l, c, s, inv_m, g, kd = self._k
         f1, f2, f3 = kt * w1 * abs(w1), kt * w2 * abs(w2), kt * w3 * abs(w3)
         fx, fy = f1 * math.cos(al), f1 * math.sin(al)
         s23 = f2 + f3
@@ -170,23 +175,22 @@ class Trirotor:
         if self.crashed:
             x[IDX_ROTOR:] = [0.0, 0.0, 0.0, x[IDX_TILT]]
             return
-        f = self._rates
         (n0, e0, d0, vn0, ve0, vd0, qw0, qx0, qy0, qz0, p0, q0, r0, w10, w20, w30, al0) = x
         h2 = 0.5 * h_s
-        a1, b1, c1, qw1, qx1, qy1, qz1, p1, q1, r1, w11, w21, w31, al1 = f(
+        a1, b1, c1, qw1, qx1, qy1, qz1, p1, q1, r1, w11, w21, w31, al1 = self._rates(
             vn0, ve0, vd0, qw0, qx0, qy0, qz0, p0, q0, r0, w10, w20, w30, al0, cmd, t_s)
         vn1, ve1, vd1 = vn0 + h2 * a1, ve0 + h2 * b1, vd0 + h2 * c1
-        a2, b2, c2, qw2, qx2, qy2, qz2, p2, q2, r2, w12, w22, w32, al2 = f(
+        a2, b2, c2, qw2, qx2, qy2, qz2, p2, q2, r2, w12, w22, w32, al2 = self._rates(
             vn1, ve1, vd1, qw0 + h2 * qw1, qx0 + h2 * qx1, qy0 + h2 * qy1, qz0 + h2 * qz1,
             p0 + h2 * p1, q0 + h2 * q1, r0 + h2 * r1, w10 + h2 * w11, w20 + h2 * w21, w30 + h2 * w31,
             al0 + h2 * al1, cmd, t_s + h2)
         vn2, ve2, vd2 = vn0 + h2 * a2, ve0 + h2 * b2, vd0 + h2 * c2
-        a3, b3, c3, qw3, qx3, qy3, qz3, p3, q3, r3, w13, w23, w33, al3 = f(
+        a3, b3, c3, qw3, qx3, qy3, qz3, p3, q3, r3, w13, w23, w33, al3 = self._rates(
             vn2, ve2, vd2, qw0 + h2 * qw2, qx0 + h2 * qx2, qy0 + h2 * qy2, qz0 + h2 * qz2,
             p0 + h2 * p2, q0 + h2 * q2, r0 + h2 * r2, w10 + h2 * w12, w20 + h2 * w22, w30 + h2 * w32,
             al0 + h2 * al2, cmd, t_s + h2)
         vn3, ve3, vd3 = vn0 + h_s * a3, ve0 + h_s * b3, vd0 + h_s * c3
-        a4, b4, c4, qw4, qx4, qy4, qz4, p4, q4, r4, w14, w24, w34, al4 = f(
+        a4, b4, c4, qw4, qx4, qy4, qz4, p4, q4, r4, w14, w24, w34, al4 = self._rates(
             vn3, ve3, vd3, qw0 + h_s * qw3, qx0 + h_s * qx3, qy0 + h_s * qy3, qz0 + h_s * qz3,
             p0 + h_s * p3, q0 + h_s * q3, r0 + h_s * r3, w10 + h_s * w13, w20 + h_s * w23, w30 + h_s * w33,
             al0 + h_s * al3, cmd, t_s + h_s)

@@ -26,30 +26,40 @@ class VibrationMonitor:
         self.reset()
 
     def reset(self) -> None:
-        self._floor: list[float] | None = None
-        self._sq = [0.0, 0.0, 0.0]
+        self._started = False
+        self._fx = self._fy = self._fz = 0.0  # [m/s²] the floor per axis
+        self._sx = self._sy = self._sz = 0.0  # [m²/s⁴] low-passed squared residual per axis
         self.clipping = [0, 0, 0]
 
     def update(self, accel_frd: Vec3, dt_s: float) -> None:
-        """One accelerometer sample [m/s², FRD] after dt_s [s]; non-finite samples and dt_s ≤ 0 are ignored."""
-        if not (dt_s > 0.0 and math.isfinite(accel_frd[0] + accel_frd[1] + accel_frd[2])):
+        """One accelerometer sample [m/s², FRD] after dt_s [s]; non-finite samples and dt_s ≤ 0 are ignored.
+
+        Written per axis on scalars: the compiled build keeps them unboxed (docs/architecture.md §7.1)."""
+        ax, ay, az = accel_frd
+        if not (dt_s > 0.0 and math.isfinite(ax + ay + az)):
             return
-        for k in range(3):
-            if abs(accel_frd[k]) >= self.range:
-                self.clipping[k] += 1
-        if self._floor is None:
-            self._floor = list(accel_frd)
+        lim = self.range
+        if ax >= lim or ax <= -lim:
+            self.clipping[0] += 1
+        if ay >= lim or ay <= -lim:
+            self.clipping[1] += 1
+        if az >= lim or az <= -lim:
+            self.clipping[2] += 1
+        if not self._started:
+            self._started = True
+            self._fx, self._fy, self._fz = ax, ay, az
             return
         a_f = dt_s / (dt_s + 1.0 / (2.0 * math.pi * FLOOR_HZ))
         a_v = dt_s / (dt_s + 1.0 / (2.0 * math.pi * VIBE_HZ))
-        f, sq = self._floor, self._sq
-        for k in range(3):
-            f[k] += a_f * (accel_frd[k] - f[k])
-            r = accel_frd[k] - f[k]
-            sq[k] += a_v * (r * r - sq[k])
+        self._fx += a_f * (ax - self._fx)
+        self._fy += a_f * (ay - self._fy)
+        self._fz += a_f * (az - self._fz)
+        rx, ry, rz = ax - self._fx, ay - self._fy, az - self._fz
+        self._sx += a_v * (rx * rx - self._sx)
+        self._sy += a_v * (ry * ry - self._sy)
+        self._sz += a_v * (rz * rz - self._sz)
 
     @property
     def levels(self) -> Vec3:
         """[m/s²] vibration per body axis (FRD)."""
-        s = self._sq
-        return (math.sqrt(s[0]), math.sqrt(s[1]), math.sqrt(s[2]))
+        return (math.sqrt(self._sx), math.sqrt(self._sy), math.sqrt(self._sz))
