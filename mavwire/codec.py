@@ -19,6 +19,7 @@ Both processes use it the way both use pymavlink: it is a MAVLink library, not c
 from __future__ import annotations
 
 import inspect
+import operator
 import struct
 from typing import Any, Final, Iterable
 
@@ -50,26 +51,33 @@ class Spec:
         for extra in ("src_system_", "src_component_"):
             if extra in names:
                 raise ValueError(f"{self.name}: field {extra!r} collides with the view's source fields")
-        lengths = list(cls.lengths)  # per wire field: values it takes in the flat struct tuple
+        lengths: list[int] = list(cls.lengths)  # per wire field: values it takes in the flat struct tuple
         starts = [sum(lengths[:k]) for k in range(len(lengths))]
-        wire_of = list(cls.orders)  # declared index -> wire index
-        self._pack_plan = [(cls.fieldnames.index(n), lengths[k]) for k, n in enumerate(cls.ordered_fieldnames)]
+        wire_of: list[int] = list(cls.orders)  # declared index -> wire index
+        self._pack_plan: list[tuple[int, int]] = [(cls.fieldnames.index(n), lengths[k])
+                                                  for k, n in enumerate(cls.ordered_fieldnames)]
         # per declared field: (first flat index, length)
-        self._unpack_plan = [(starts[wire_of[i]], lengths[wire_of[i]]) for i in range(len(names))]
+        self._unpack_plan: list[tuple[int, int]] = [(starts[wire_of[i]], lengths[wire_of[i]])
+                                                    for i in range(len(names))]
         # trailing fields with defaults in pymavlink's constructor (MAVLink 2 extensions) may be left out
         params = list(inspect.signature(cls.__init__).parameters.values())[1:]
-        self._n_required = sum(1 for p in params if p.default is inspect.Parameter.empty)
-        self._defaults = tuple(p.default for p in params)
-        self._scalar_only = all(n == 1 for _, n in self._unpack_plan)
-        self._perm = tuple(s for s, _ in self._unpack_plan)
-        self._wire_index = [i for i, _ in self._pack_plan]  # per wire field: its declared index
+        self._n_required: int = sum(1 for p in params if p.default is inspect.Parameter.empty)
+        self._defaults: tuple[Any, ...] = tuple(p.default for p in params)
+        self._scalar_only: bool = all(n == 1 for _, n in self._unpack_plan)
+        perm = [s for s, _ in self._unpack_plan]
+        wire_index = [i for i, _ in self._pack_plan]  # per wire field: its declared index
+        # C-level reorderings (declared <-> wire order) for messages of two or more scalar fields, the common case;
+        # itemgetter returns a tuple only for two or more indices
+        self._reorder: bool = self._scalar_only and len(names) >= 2
+        self._to_wire: Any = operator.itemgetter(*wire_index) if self._reorder else None
+        self._to_view: Any = operator.itemgetter(*perm) if self._reorder else None
         self.view = view_class(self.id, self.name, names)
         self._tuple_new: Any = tuple.__new__  # builds a view without its interpreted namedtuple __new__ (same tuple)
 
-    def _flat(self, values: tuple[Any, ...] | list[Any]) -> list[Any]:
-        """Field values in declared order (arrays as sequences) → the struct's flat wire-order list."""
-        if self._scalar_only and len(values) == len(self._defaults):
-            return [values[i] for i in self._wire_index]
+    def _flat(self, values: tuple[Any, ...] | list[Any]) -> tuple[Any, ...]:
+        """Field values in declared order (arrays as sequences) → the struct's flat wire-order tuple."""
+        if self._reorder and len(values) == len(self._defaults):
+            return self._to_wire(values)
         if len(values) != len(self._defaults):
             if not self._n_required <= len(values) <= len(self._defaults):
                 raise ValueError(f"{self.name}: {len(values)} field values, expected {self._n_required}"
@@ -84,7 +92,7 @@ class Spec:
                 if len(v) != n:
                     raise ValueError(f"{self.name}: array field {i} needs {n} values, got {len(v)}")
                 flat.extend(v)
-        return flat
+        return tuple(flat)
 
     def payload(self, values: tuple[Any, ...] | list[Any]) -> bytes:
         """Payload bytes for field values in declared order (arrays as sequences), trailing zeros cut as MAVLink 2
@@ -106,13 +114,11 @@ class Spec:
 
     def _view_of(self, t: tuple[Any, ...], sysid: int, compid: int) -> Any:
         """The view of one unpacked flat wire-order tuple."""
-        vals: list[Any]
-        if self._scalar_only:
-            vals = [t[k] for k in self._perm]
-        else:
-            vals = []
-            for s, n in self._unpack_plan:
-                vals.append(t[s] if n == 1 else t[s:s + n])
+        if self._reorder:
+            return self._tuple_new(self.view, self._to_view(t) + (sysid, compid))
+        vals: list[Any] = []
+        for s, n in self._unpack_plan:
+            vals.append(t[s] if n == 1 else t[s:s + n])
         vals.append(sysid)
         vals.append(compid)
         return self._tuple_new(self.view, vals)
