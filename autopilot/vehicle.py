@@ -33,7 +33,7 @@ from autopilot.control import registry
 from autopilot.control.model import VehicleModel
 from autopilot.core.geo import FlatEarth
 from autopilot.core.params import ParamError, ParamStore
-from autopilot.core.rotation import euler_from_quat, quat_from_euler, rotate_frd_to_ned
+from autopilot.core.rotation import euler_from_quat, finite, quat_from_euler, rotate_frd_to_ned
 from autopilot.core.topics import (ActuatorCommand, ActuatorLimits, BaroSample, BatteryState, Event, FailsafeInputs,
                                    FlightOutput, FlightSetpoint, GpsSample, ImuSample, MagSample, ManualInput, Mode,
                                    OffboardSetpoint, Plan, Severity, StepResult, Vec3, VehicleEstimate, VehicleInputs,
@@ -254,9 +254,9 @@ class Vehicle(Requests):
             e.push_baro(inp.baro)
             self._baro = inp.baro
         est = self._est = e.estimate(t_us)
-        if self._origin is None and math.isfinite(est.origin_lat_deg):
+        if self._origin is None and finite(est.origin_lat_deg):
             self._origin = FlatEarth(est.origin_lat_deg, est.origin_lon_deg)  # fixed from the first good fix
-        if self._home is None and est.health.position_ok and math.isfinite(est.origin_lat_deg):
+        if self._home is None and est.health.position_ok and finite(est.origin_lat_deg):
             self._home = (est.origin_lat_deg, est.origin_lon_deg, est.origin_alt_m)
             self._on_home_changed()
         self._run_script(t_us)

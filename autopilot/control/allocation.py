@@ -27,6 +27,7 @@ import math
 from typing import Final
 
 from autopilot.control.model import VehicleModel
+from autopilot.core.rotation import finite
 from autopilot.core.topics import AllocationResult
 
 Vec3 = tuple[float, float, float]
@@ -107,7 +108,7 @@ class Allocator:
     def is_feasible(self, thrust: float, moment_frd: Vec3) -> bool:
         """True when (T [N], M_frd [N m]) is achievable without saturation; False for non-finite input."""
         mx, my, mz = moment_frd
-        if not (math.isfinite(thrust) and math.isfinite(mx) and math.isfinite(my) and math.isfinite(mz)):
+        if not (finite(thrust) and finite(mx) and finite(my) and finite(mz)):
             return False
         return self._feasible(thrust, mx, my, mz)
 
@@ -120,10 +121,10 @@ class Allocator:
         """
         mx, my, mz = moment_frd
         forced = False
-        if not (math.isfinite(thrust) and math.isfinite(mx) and math.isfinite(my) and math.isfinite(mz)):
+        if not (finite(thrust) and finite(mx) and finite(my) and finite(mz)):
             forced = True
-            thrust = thrust if math.isfinite(thrust) else self.t_min0
-            mx, my, mz = (v if math.isfinite(v) else 0.0 for v in (mx, my, mz))
+            thrust = thrust if finite(thrust) else self.t_min0
+            mx, my, mz = (v if finite(v) else 0.0 for v in (mx, my, mz))
         # Step 1: the full demand (the docs/model.md §5.1 inverse and the feasibility test inlined: this is
         # the 500 Hz hot path).
         p, q = my + self._l * thrust, mz + self._c * thrust

@@ -21,15 +21,15 @@ from autopilot.control.attitude_model import EulerModel
 from autopilot.control.gains import BksGains, CascadeGains, NdoGains, PidGains
 from autopilot.control.model import VehicleModel
 from autopilot.control.ndo import DisturbanceObserver
-from autopilot.core.rotation import Quat, Vec3, clamp_abs, quat_from_euler, wrap_pi
+from autopilot.core.rotation import Quat, Vec3, clamp_abs, finite, quat_from_euler, wrap_pi
 
 ZERO: Vec3 = (0.0, 0.0, 0.0)
 
 
-def _all_finite(values: tuple[float, ...]) -> bool:
-    """True when every value is finite: NaN and ±inf survive a sum (inf − inf is NaN); only a sum of finite
+def _finite3(v: Vec3) -> bool:
+    """True when every component is finite: NaN and ±inf survive a sum (inf − inf is NaN); only a sum of finite
     values near 1e308 could overflow, and refusing that is the safe side."""
-    return math.isfinite(sum(values))
+    return finite(v[0] + v[1] + v[2])
 
 
 class AttitudeController:
@@ -46,6 +46,7 @@ class AttitudeController:
         self.faults = 0  # steps refused for non-finite input
         self._yaw_rate_ref = 0.0  # [rad/s] ψ̇_r of the current step
         self._direct_tilt = False  # roll/pitch references of the current step are a pilot's or offboard's
+        self._valid = False  # the current step's inputs and output were finite (feedback runs only then)
 
     def reset(self) -> None:
         if self.ndo is not None:
@@ -62,7 +63,8 @@ class AttitudeController:
         """Body moment demand [N m, FRD] for reference eta_ref [rad] (and a heading-rate feed-forward ψ̇_r [rad/s],
         0 in the paper) from attitude q / eta and rate omega_frd. ``direct_tilt``: roll and pitch come straight
         from a pilot or an offboard attitude setpoint (steps), not from the position loop (NdoPid shapes them)."""
-        if not (_all_finite((*eta_ref, *q, *eta, *omega_frd, dt_s, yaw_rate_ref)) and dt_s > 0.0):
+        if not (finite(eta_ref[0] + eta_ref[1] + eta_ref[2] + q[0] + q[1] + q[2] + q[3] + eta[0] + eta[1] + eta[2]
+                       + omega_frd[0] + omega_frd[1] + omega_frd[2] + dt_s + yaw_rate_ref) and dt_s > 0.0):
             self.faults += 1
             self._valid = False
             return self.last_moment
@@ -74,7 +76,7 @@ class AttitudeController:
         if self.ndo is not None:
             self.d_hat = self.ndo.estimate(em.eta_dot)
         m = self._law(eta_ref, q, eta, omega_frd, dt_s)
-        if not _all_finite(m):
+        if not _finite3(m):
             self.faults += 1
             self._valid = False
             return self.last_moment
@@ -96,7 +98,7 @@ class AttitudeController:
 
     def feedback(self, achieved_moment_frd: Vec3, saturated: bool, dt_s: float) -> None:
         """After allocation: feed the NDO the achieved moment [N m] and run integrators unless saturated."""
-        if not getattr(self, "_valid", False):
+        if not self._valid:
             return
         if self.ndo is not None:
             em = self.euler

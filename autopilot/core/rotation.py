@@ -13,9 +13,18 @@ Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
 
+def finite(x: float) -> bool:
+    """True unless x is NaN or ±inf (x − x is NaN for both). ``math.isfinite`` does the same, but compiled it is a
+    module attribute lookup and a generic call; this is two float operations (docs/architecture.md §7.1)."""
+    return x - x == 0.0
+
+
 def wrap_pi(a: float) -> float:
     """Wrap an angle [rad] to (−π, π]."""
-    a = math.fmod(a + math.pi, 2.0 * math.pi)
+    b = a + math.pi
+    if 0.0 < b < 2.0 * math.pi:  # fmod would return b itself: the same bits, without the call
+        return b - math.pi
+    a = math.fmod(b, 2.0 * math.pi)
     if a <= 0.0:
         a += 2.0 * math.pi
     return a - math.pi

@@ -33,6 +33,7 @@ from typing import Final, Mapping, NamedTuple
 from mypy_extensions import mypyc_attr
 
 from autopilot.core.params import INT32, ParamDef
+from autopilot.core.rotation import finite
 
 PARAMS = [
     ParamDef("BAT1_N_CELLS", 3, 1, 16, "", "Number of cells in series (PX4's default is 0, unknown; 3 here, this "
@@ -181,10 +182,10 @@ class BatteryEstimator:
         """
         p = self.params
         n = p.n_cells
-        if not (math.isfinite(voltage_v) and MIN_CELL_V * n <= voltage_v <= MAX_CELL_V * n):
+        if not (finite(voltage_v) and MIN_CELL_V * n <= voltage_v <= MAX_CELL_V * n):
             self.rejected["voltage"] += 1
             return self._last
-        if not (math.isfinite(current_a) and -1.0 <= current_a <= MAX_CURRENT_A):
+        if not (finite(current_a) and -1.0 <= current_a <= MAX_CURRENT_A):
             self.rejected["current"] += 1
             return self._last
         if self._t_us is not None and time_us <= self._t_us:

@@ -13,9 +13,9 @@ counted). Pure: no I/O, no clock, no globals.
 """
 from __future__ import annotations
 
-import math
 from typing import Final
 
+from autopilot.core.rotation import finite
 from autopilot.core.topics import BaroSample
 from autopilot.estimation.core import EstimatorCore
 from autopilot.estimation.health import fresh
@@ -71,7 +71,7 @@ class BaroFusion:
             core.rejected["baro_time"] += 1
             return
         pa = s.pressure_pa
-        if not (math.isfinite(pa) and pa > 0.0):
+        if not (finite(pa) and pa > 0.0):
             core.rejected["baro_nan"] += 1
             return
         self.baro_us = t

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 from typing import Final
 
-from autopilot.core.rotation import Vec3, clamp_abs
+from autopilot.core.rotation import Vec3, clamp_abs, finite
 from autopilot.core.topics import GpsSample
 from autopilot.estimation.core import EstimatorCore
 from autopilot.estimation.health import fresh
@@ -81,7 +81,7 @@ class GpsFusion:
             core.rejected["gps_time"] += 1
             return
         vel = s.vel_ned
-        if not math.isfinite(s.lat_deg + s.lon_deg + s.alt_m + vel[0] + vel[1] + vel[2] + s.eph_m + s.epv_m):
+        if not finite(s.lat_deg + s.lon_deg + s.alt_m + vel[0] + vel[1] + vel[2] + s.eph_m + s.epv_m):
             core.rejected["gps_nan"] += 1
             return
         self.gps_us = t

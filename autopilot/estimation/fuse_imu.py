@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-from autopilot.core.rotation import Quat, Vec3, rotate_frd_to_ned, rotate_ned_to_frd
+from autopilot.core.rotation import Quat, Vec3, finite, rotate_frd_to_ned, rotate_ned_to_frd
 from autopilot.core.topics import ImuSample
 from autopilot.estimation.core import EstimatorCore, norm3
 from autopilot.estimation.health import fresh
@@ -96,7 +96,7 @@ class ImuFusion:
             core.rejected["imu_time"] += 1
             return None
         a, w = s.accel_frd, s.gyro_frd
-        if not math.isfinite(a[0] + a[1] + a[2] + w[0] + w[1] + w[2]):
+        if not finite(a[0] + a[1] + a[2] + w[0] + w[1] + w[2]):
             core.rejected["imu_nan"] += 1
             return None
         self.imu_us = t

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from autopilot.core.rotation import Quat, Vec3, quat_from_euler, rotate_frd_to_ned, wrap_pi
+from autopilot.core.rotation import Quat, Vec3, finite, quat_from_euler, rotate_frd_to_ned, wrap_pi
 from autopilot.core.topics import MagSample
 from autopilot.estimation.core import EstimatorCore, norm3
 from autopilot.estimation.health import fresh
@@ -41,7 +41,7 @@ def attitude_from_accel_mag(accel_frd: Vec3, mag_frd: Vec3, declination_rad: flo
     # level-frame field: m_l = R_y(θ) R_x(φ) m_b
     mlx = cp * mx + sp * (sr * my + cr * mz)
     mly = cr * my - sr * mz
-    if not (mlx * mlx + mly * mly > 1e-12) or not math.isfinite(mlx + mly):
+    if not (mlx * mlx + mly * mly > 1e-12) or not finite(mlx + mly):
         return None
     yaw = wrap_pi(math.atan2(-mly, mlx) + declination_rad)
     return quat_from_euler(roll, pitch, yaw)
@@ -53,7 +53,7 @@ def heading_error_rad(q_ned_frd: Quat, mag_frd: Vec3, declination_rad: float) ->
     mn, me, _ = rotate_frd_to_ned(q_ned_frd, mag_frd)
     mx, my, mz = mag_frd
     h2 = mn * mn + me * me
-    if not (h2 > 1e-3 * (mx * mx + my * my + mz * mz)) or not math.isfinite(h2):
+    if not (h2 > 1e-3 * (mx * mx + my * my + mz * mz)) or not finite(h2):
         return None
     return wrap_pi(declination_rad - math.atan2(me, mn))
 
@@ -103,7 +103,7 @@ class MagFusion:
             core.rejected["mag_time"] += 1
             return
         m = s.field_frd_gauss
-        if not math.isfinite(m[0] + m[1] + m[2]):
+        if not finite(m[0] + m[1] + m[2]):
             core.rejected["mag_nan"] += 1
             return
         self.mag_us = t
@@ -160,7 +160,7 @@ class MagFusion:
             still.clear()
             return
         lim = p.gyro_bias_limit  # a larger mean rate means the vehicle was turning: no bias learnt from it
-        ok = math.isfinite(b[0] + b[1] + b[2]) and max(abs(b[0]), abs(b[1]), abs(b[2])) <= lim
+        ok = finite(b[0] + b[1] + b[2]) and max(abs(b[0]), abs(b[1]), abs(b[2])) <= lim
         core.att.initialise(q, (b[0], b[1], b[2]) if ok else (0.0, 0.0, 0.0))
         self.norm_ref = norm
         self.used_us = t

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from typing import Final
 
-from autopilot.core.rotation import Vec3
+from autopilot.core.rotation import Vec3, finite
 
 FLOOR_HZ: Final = 5.0  # [Hz] the low-pass that separates motion from vibration
 VIBE_HZ: Final = 2.0  # [Hz] the low-pass of the squared residual
@@ -36,7 +36,7 @@ class VibrationMonitor:
 
         Written per axis on scalars: the compiled build keeps them unboxed (docs/architecture.md §7.1)."""
         ax, ay, az = accel_frd
-        if not (dt_s > 0.0 and math.isfinite(ax + ay + az)):
+        if not (dt_s > 0.0 and finite(ax + ay + az)):
             return
         lim = self.range
         if ax >= lim or ax <= -lim:
