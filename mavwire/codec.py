@@ -71,13 +71,15 @@ class Spec:
         self._reorder: bool = self._scalar_only and len(names) >= 2
         self._to_wire: Any = operator.itemgetter(*wire_index) if self._reorder else None
         self._to_view: Any = operator.itemgetter(*perm) if self._reorder else None
+        # the wire order is the declared order (HIL_SENSOR, for one): nothing to reorder at all
+        self._identity: bool = self._reorder and wire_index == list(range(len(names)))
         self.view = view_class(self.id, self.name, names)
         self._tuple_new: Any = tuple.__new__  # builds a view without its interpreted namedtuple __new__ (same tuple)
 
     def _flat(self, values: tuple[Any, ...] | list[Any]) -> tuple[Any, ...]:
         """Field values in declared order (arrays as sequences) → the struct's flat wire-order tuple."""
         if self._reorder and len(values) == len(self._defaults):
-            return self._to_wire(values)
+            return tuple(values) if self._identity else self._to_wire(values)
         if len(values) != len(self._defaults):
             if not self._n_required <= len(values) <= len(self._defaults):
                 raise ValueError(f"{self.name}: {len(values)} field values, expected {self._n_required}"
@@ -115,7 +117,7 @@ class Spec:
     def _view_of(self, t: tuple[Any, ...], sysid: int, compid: int) -> Any:
         """The view of one unpacked flat wire-order tuple."""
         if self._reorder:
-            return self._tuple_new(self.view, self._to_view(t) + (sysid, compid))
+            return self._tuple_new(self.view, (t if self._identity else self._to_view(t)) + (sysid, compid))
         vals: list[Any] = []
         for s, n in self._unpack_plan:
             vals.append(t[s] if n == 1 else t[s:s + n])
