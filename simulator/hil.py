@@ -127,21 +127,26 @@ def battery_fields(b: Battery) -> tuple[Any, ...]:
             round(b.current_a * 100.0), round(b.consumed_mah), -1, round(100.0 * b.soc))
 
 
+def _unit(u: float, lo: float) -> float:
+    """u limited to [lo, 1]; NaN or ±inf (u − u is NaN for both) → 0."""
+    if u - u != 0.0:
+        return 0.0
+    return lo if u < lo else (1.0 if u > 1.0 else u)
+
+
 def decode_actuators(msg, airframe: Airframe) -> tuple[bool, tuple[float, float, float, float]]:
     """(armed, (ω1, ω2, ω3 [rad/s], α [rad])) from HIL_ACTUATOR_CONTROLS (a pymavlink message or a mavwire view);
     disarmed or non-finite → 0."""
-    armed = bool(msg.mode & MODE_ARMED)
-    if not armed:
+    mode: int = msg.mode
+    if not mode & MODE_ARMED:
         return False, (0.0, 0.0, 0.0, 0.0)
     c = msg.controls
-    out = []
-    for i in range(3):
-        u = c[i]
-        u = 0.0 if not math.isfinite(u) else min(max(u, 0.0), 1.0)
-        out.append(u * airframe.omega_max)
-    s = c[3]
-    s = 0.0 if not math.isfinite(s) else min(max(s, -1.0), 1.0)
-    return True, (out[0], out[1], out[2], s * airframe.tilt_max)
+    u1: float = c[0]
+    u2: float = c[1]
+    u3: float = c[2]
+    s: float = c[3]
+    om = airframe.omega_max
+    return True, (_unit(u1, 0.0) * om, _unit(u2, 0.0) * om, _unit(u3, 0.0) * om, _unit(s, -1.0) * airframe.tilt_max)
 
 
 def decode_inject_failure(msg) -> tuple[int, int, int] | None:

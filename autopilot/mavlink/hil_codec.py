@@ -27,6 +27,10 @@ GYRO: Final = 0b111000
 MAG: Final = 0b111000000
 BARO: Final = 0b1101000000000
 RESET: Final = 1 << 31
+# HIL_ACTUATOR_CONTROLS.mode: MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MAV_MODE_FLAG_SAFETY_ARMED (tests/contract checks them)
+MODE_CUSTOM: Final = 1
+MODE_ARMED: Final = 128
+ZERO_CONTROLS = (0.0,) * 12  # controls[4:16], unused
 # Physical ranges (PX4's simulated FIFO: ±16 g, ±2000 deg/s), with 1 % headroom: a saturated sensor reads its
 # full scale (float32 on the wire may round just past it), which is valid data, not garbage.
 MAX_ACCEL: Final = 16.0 * 9.80665 * 1.01  # [m/s²]
@@ -150,11 +154,19 @@ def encode_actuators(cmd: ActuatorCommand, lockstep: bool, model: VehicleModel, 
 
 def actuator_fields(cmd: ActuatorCommand, lockstep: bool, model: VehicleModel) -> tuple[Any, ...]:
     """HIL_ACTUATOR_CONTROLS's field values in declared order (what ``encode_actuators`` frames)."""
-    controls = [0.0] * 16
     if cmd.armed:
         w = cmd.rotor_speed_cmd
-        for i in range(3):
-            controls[i] = min(max(w[i] / model.omega_max, 0.0), 1.0)
-        controls[3] = min(max(cmd.tilt_cmd / model.tilt_max, -1.0), 1.0)
-    mode = mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink2.MAV_MODE_FLAG_SAFETY_ARMED if cmd.armed else 0)
+        om, tm = model.omega_max, model.tilt_max
+        controls = [_clamp(w[0] / om, 0.0, 1.0), _clamp(w[1] / om, 0.0, 1.0), _clamp(w[2] / om, 0.0, 1.0),
+                    _clamp(cmd.tilt_cmd / tm, -1.0, 1.0), *ZERO_CONTROLS]
+        mode = MODE_CUSTOM | MODE_ARMED
+    else:
+        controls = [0.0] * 16
+        mode = MODE_CUSTOM
     return (cmd.time_us, controls, mode, 1 if lockstep else 0)
+
+
+def _clamp(v: float, lo: float, hi: float) -> float:
+    """min(max(v, lo), hi), as the builtins order it (NaN passes through max and min unchanged)."""
+    v = v if not v < lo else lo
+    return v if not v > hi else hi

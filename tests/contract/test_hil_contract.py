@@ -13,11 +13,13 @@ from autopilot.estimation.geomag import field_ned_gauss
 import mavwire
 from autopilot.mavlink.hil_codec import RECEIVED as AP_RECEIVED
 from autopilot.core.topics import ActuatorCommand
+from autopilot.mavlink import hil_codec as ap_hil
 from autopilot.mavlink.hil_codec import HilDecoder, encode_actuators
 from mavwire import FrameParser
 from simulator.airframe import table1 as sim_table1
 from simulator.core import SimCore
 from simulator.environment import magnetic_field_ned_gauss
+from simulator import hil as sim_hil
 from simulator.hil import RECEIVED as SIM_RECEIVED
 from simulator.hil import SensorEncoder, decode_actuators, encode_gps
 
@@ -111,6 +113,26 @@ def test_actuator_channel_map_round_trips(armed):
         assert cmd == pytest.approx((*rotors, tilt), rel=1e-6)
     else:
         assert cmd == (0.0, 0.0, 0.0, 0.0)
+    # AND the mode flags are MAVLink's, on both ends
+    mode = _to_simulator(data).mode
+    assert mode == mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink2.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
+    assert sim_hil.MODE_ARMED == ap_hil.MODE_ARMED == mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
+
+
+@pytest.mark.parametrize("controls, expected", [
+    ((1.5, -0.2, math.nan, -3.0), (1.0, 0.0, 0.0, -1.0)),  # beyond the range: clamped; NaN: 0
+    ((math.inf, -math.inf, 0.5, math.inf), (0.0, 0.0, 0.5, 0.0)),  # infinite: 0, as NaN
+])
+def test_out_of_range_or_non_finite_actuator_controls_are_limited(controls, expected):
+    # GIVEN an armed HIL_ACTUATOR_CONTROLS with controls out of range or not finite
+    airframe = sim_table1()
+    msg = mavlink2.MAVLink_hil_actuator_controls_message(0, [*controls] + [0.0] * 12, sim_hil.MODE_ARMED, 1)
+    # WHEN the simulator decodes it
+    armed, cmd = decode_actuators(msg, airframe)
+    # THEN rotors are held to [0, 1] of ω_max, the tilt to [-1, 1] of its limit, and a non-finite control is 0
+    assert armed
+    assert cmd == (expected[0] * airframe.omega_max, expected[1] * airframe.omega_max,
+                   expected[2] * airframe.omega_max, expected[3] * airframe.tilt_max)
 
 
 def test_both_world_magnetic_models_agree():
