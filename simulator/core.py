@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
+from typing import ClassVar
 
 import numpy as np
 from mypy_extensions import mypyc_attr
@@ -19,6 +20,7 @@ from simulator.battery import Battery, BatteryConfig
 from simulator.dynamics import PHYSICS_DT_US, Trirotor, TruthState
 from simulator.environment import Environment, WindField, disturbance_torque_frd, magnetic_field_ned_gauss
 from simulator.faults import FaultState
+from simulator.record import Sample
 from simulator.rotation import Quat, Vec3, quat_from_euler, rotation_vector_between
 from simulator.sensors import (BaroNoise, Barometer, BaroSample, Gps, GpsNoise, GpsSample, Imu, ImuNoise,
                                ImuSample, Magnetometer, MagNoise, MagSample)
@@ -57,27 +59,17 @@ def _scaled(noise, k: float):  # noqa: ANN001 (any of the noise dataclasses)
     return replace(noise, **{n: getattr(noise, n) * k for n in keys})
 
 
-class SensorFrame:
+class SensorFrame(Sample):
     """What the sensors produced at the end of one step; None where a sensor had no new sample. A plain class, not
     a NamedTuple: it is built every step, and compiled a plain class costs a tenth (docs/architecture.md §7.1)."""
+
+    _fields: ClassVar[tuple[str, ...]] = ("imu", "mag", "baro", "gps")
 
     def __init__(self, imu: ImuSample, mag: MagSample | None, baro: BaroSample | None, gps: GpsSample | None) -> None:
         self.imu = imu
         self.mag = mag
         self.baro = baro
         self.gps = gps
-
-    def _values(self) -> tuple[ImuSample, MagSample | None, BaroSample | None, GpsSample | None]:
-        return (self.imu, self.mag, self.baro, self.gps)
-
-    def __eq__(self, other: object) -> bool:
-        return isinstance(other, SensorFrame) and self._values() == other._values()
-
-    def __hash__(self) -> int:
-        return hash(self._values())
-
-    def __repr__(self) -> str:
-        return f"SensorFrame(imu={self.imu!r}, mag={self.mag!r}, baro={self.baro!r}, gps={self.gps!r})"
 
 
 class SimCore:

@@ -45,7 +45,7 @@ MODULES: dict[str, tuple[str, ...]] = {
         "app", "core.geo", "core.params", "core.record", "core.cycle", "commander.service", "mavlink.gcs", "mavlink.peer", "mavlink.telemetry",
     ),
     "simulator": (
-        "app", "link", "battery", "core", "dynamics", "environment", "hil", "normals", "rotation",
+        "app", "link", "battery", "core", "dynamics", "environment", "hil", "normals", "record", "rotation",
         "sensors.baro", "sensors.gps", "sensors.imu", "sensors.mag", "sensors.noise",
     ),
     "mavwire": ("codec", "parser", "transport"),

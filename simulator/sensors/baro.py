@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import ClassVar
 
 import numpy as np
 from mypy_extensions import mypyc_attr
@@ -17,6 +17,7 @@ from simulator.airframe import ConfigError
 from simulator.environment import (ISA_EXPONENT, ISA_LAPSE_K_PER_M, ISA_P0_PA, ISA_T0_K, isa_pressure_pa,
                                    isa_temperature_degc)
 from simulator.normals import NormalStream
+from simulator.record import Sample
 
 
 def isa_altitude_m(pressure_pa: float) -> float:
@@ -47,13 +48,16 @@ class BaroNoise:
         return self
 
 
-class BaroSample(NamedTuple):
+class BaroSample(Sample):
     """One barometer reading."""
 
-    time_us: int  # [µs] simulation time of the sample
-    pressure_hpa: float  # [hPa] static (absolute) pressure
-    temperature_degc: float  # [°C] static temperature
-    pressure_alt_m: float  # [m] ISA pressure altitude AMSL of the measured (noisy) pressure
+    _fields: ClassVar[tuple[str, ...]] = ("time_us", "pressure_hpa", "temperature_degc", "pressure_alt_m")
+
+    def __init__(self, time_us: int, pressure_hpa: float, temperature_degc: float, pressure_alt_m: float) -> None:
+        self.time_us = time_us  # [µs] simulation time of the sample
+        self.pressure_hpa = pressure_hpa  # [hPa] static (absolute) pressure
+        self.temperature_degc = temperature_degc  # [°C] static temperature
+        self.pressure_alt_m = pressure_alt_m  # [m] ISA pressure altitude AMSL of the measured (noisy) pressure
 
 
 class Barometer:

@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import ClassVar
 
 import numpy as np
 from mypy_extensions import mypyc_attr
 
 from simulator.normals import NormalStream
+from simulator.record import Sample
 from simulator.rotation import Vec3
 from simulator.sensors.noise import Vec3Noise, check_noise_fields
 
@@ -54,12 +55,15 @@ class ImuNoise:
         return self
 
 
-class ImuSample(NamedTuple):
+class ImuSample(Sample):
     """One IMU reading."""
 
-    time_us: int  # [µs] simulation time of the sample
-    accel_frd: Vec3  # [m/s²] specific force, body FRD
-    gyro_frd: Vec3  # [rad/s] angular rate, body FRD
+    _fields: ClassVar[tuple[str, ...]] = ("time_us", "accel_frd", "gyro_frd")
+
+    def __init__(self, time_us: int, accel_frd: Vec3, gyro_frd: Vec3) -> None:
+        self.time_us = time_us  # [µs] simulation time of the sample
+        self.accel_frd = accel_frd  # [m/s²] specific force, body FRD
+        self.gyro_frd = gyro_frd  # [rad/s] angular rate, body FRD
 
 
 class Imu:

@@ -6,12 +6,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import ClassVar
 
 import numpy as np
 from mypy_extensions import mypyc_attr
 
 from simulator.normals import NormalStream
+from simulator.record import Sample
 from simulator.rotation import Quat, Vec3, dcm_from_quat, rotate_transposed
 from simulator.sensors.noise import Vec3Noise, check_noise_fields
 
@@ -38,11 +39,14 @@ class MagNoise:
         return self
 
 
-class MagSample(NamedTuple):
+class MagSample(Sample):
     """One magnetometer reading."""
 
-    time_us: int  # [µs] simulation time of the sample
-    field_frd_gauss: Vec3  # [gauss] magnetic field, body FRD
+    _fields: ClassVar[tuple[str, ...]] = ("time_us", "field_frd_gauss")
+
+    def __init__(self, time_us: int, field_frd_gauss: Vec3) -> None:
+        self.time_us = time_us  # [µs] simulation time of the sample
+        self.field_frd_gauss = field_frd_gauss  # [gauss] magnetic field, body FRD
 
 
 class Magnetometer:
