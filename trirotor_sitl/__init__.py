@@ -10,3 +10,6 @@
 * :mod:`trirotor_sitl.launcher` — the ``trirotor-sitl`` console script: both processes over UDP.
 * :mod:`trirotor_sitl.logs` — readers for the simulator's truth log and the autopilot's flight log.
 """
+from trirotor_native.guard import check as _check_compiled
+
+_check_compiled(__name__, __path__[0])  # the compiled in-process loop only while it matches its source
