@@ -20,6 +20,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 import mavwire
 from autopilot.control.model import VehicleModel
+from autopilot.core.rotation import finite
 from autopilot.core.topics import ActuatorCommand, BaroSample, BatteryState, GpsSample, ImuSample, MagSample
 
 ACCEL: Final = 0b111
@@ -48,11 +49,6 @@ RECEIVED = mavwire.specs(mavlink2.MAVLink_hil_sensor_message, mavlink2.MAVLink_h
                          mavlink2.MAVLink_heartbeat_message, mavlink2.MAVLink_command_ack_message)
 
 
-def _finite(vals: tuple[float, ...]) -> bool:
-    """Every value finite (NaN and ±inf survive a sum; float32 wire values cannot overflow it)."""
-    return math.isfinite(sum(vals))
-
-
 class HilDecoder:
     """Validating HIL decoder. ``drops`` counts refused messages by reason; ``first_drops`` lists reasons seen
     for the first time since the caller last read it (so the caller logs the first of each kind)."""
@@ -72,8 +68,8 @@ class HilDecoder:
                                                                      BaroSample | None]:
         """("ok" | "reset" | "duplicate" | "dropped", imu, mag, baro) from a HIL_SENSOR (a pymavlink message or a
         mavwire view: the same field names)."""
-        bits = m.fields_updated
-        t = m.time_usec
+        bits: int = m.fields_updated  # typed locals: compiled, the checks below run on C integers and doubles
+        t: int = m.time_usec
         if getattr(m, "id", 0) != 0:
             self._drop("sensor_id")
             return "dropped", None, None, None
@@ -89,7 +85,7 @@ class HilDecoder:
             return "dropped", None, None, None
         acc_frd: tuple[float, float, float] = (m.xacc, m.yacc, m.zacc)  # typed: compiled, read as C doubles
         gyr_frd: tuple[float, float, float] = (m.xgyro, m.ygyro, m.zgyro)
-        if not math.isfinite(acc_frd[0] + acc_frd[1] + acc_frd[2] + gyr_frd[0] + gyr_frd[1] + gyr_frd[2]):
+        if not finite(acc_frd[0] + acc_frd[1] + acc_frd[2] + gyr_frd[0] + gyr_frd[1] + gyr_frd[2]):
             self._drop("imu_not_finite")  # NaN and ±inf survive a sum; float32 wire values cannot overflow it
             return "dropped", None, None, None
         if (abs(acc_frd[0]) > MAX_ACCEL or abs(acc_frd[1]) > MAX_ACCEL or abs(acc_frd[2]) > MAX_ACCEL
@@ -98,14 +94,16 @@ class HilDecoder:
             return "dropped", None, None, None
         mag = baro = None
         if (bits & MAG) == MAG:
-            f = (m.xmag, m.ymag, m.zmag)
-            if _finite(f) and max(f) <= MAX_MAG_GAUSS and min(f) >= -MAX_MAG_GAUSS:
+            f: tuple[float, float, float] = (m.xmag, m.ymag, m.zmag)
+            if (finite(f[0] + f[1] + f[2]) and -MAX_MAG_GAUSS <= f[0] <= MAX_MAG_GAUSS
+                    and -MAX_MAG_GAUSS <= f[1] <= MAX_MAG_GAUSS and -MAX_MAG_GAUSS <= f[2] <= MAX_MAG_GAUSS):
                 mag = MagSample(t, f)
             else:
                 self._drop("mag_invalid")
         if (bits & BARO) == BARO:
-            p, temp = m.abs_pressure, m.temperature
-            if (_finite((p, temp)) and PRESSURE_MIN_HPA <= p <= PRESSURE_MAX_HPA
+            p: float = m.abs_pressure
+            temp: float = m.temperature
+            if (finite(p + temp) and PRESSURE_MIN_HPA <= p <= PRESSURE_MAX_HPA
                     and TEMPERATURE_MIN_DEGC <= temp <= TEMPERATURE_MAX_DEGC):
                 baro = BaroSample(t, p * 100.0, temp)
             else:
