@@ -122,9 +122,10 @@ class NdoPid(AttitudeController):
         if ndo is not None:
             ndo.check_rule(pid.omega_n, model.tau_motor)
         super().__init__(model, ndo)
-        self._int = [0.0, 0.0, 0.0]
+        self._int: Vec3 = ZERO  # [rad s] ∫e
         self._err: Vec3 = ZERO
-        self._ref_f: list[float] | None = None  # [rad] low-pass part of the shaped reference
+        self._ref_f: Vec3 = ZERO  # [rad] low-pass part of the shaped reference (once _ref_on)
+        self._ref_on = False
         self.set_gains(pid)
 
     def set_gains(self, pid: PidGains) -> None:
@@ -133,12 +134,14 @@ class NdoPid(AttitudeController):
         self._kp, self._ki, self._kd = pid.kp, pid.ki, pid.kd
         self._b, self._tau = pid.ref_weight, pid.ref_tau_s
         self._i_lim = pid.i_limit / pid.ki if pid.ki > 0.0 else 0.0  # limit on ∫e itself
-        self._int = [clamp_abs(v, self._i_lim) for v in self._int]
+        i, lim = self._int, self._i_lim
+        self._int = (clamp_abs(i[0], lim), clamp_abs(i[1], lim), clamp_abs(i[2], lim))
 
     def _reset_law(self) -> None:
-        self._int = [0.0, 0.0, 0.0]
+        self._int = ZERO
         self._err = ZERO
-        self._ref_f = None
+        self._ref_f = ZERO
+        self._ref_on = False
 
     def _error(self, eta_ref: Vec3, eta: Vec3, dt_s: float) -> Vec3:
         """η_r − η (ψ wrapped), or from the shaped reference when the gains ask for it."""
@@ -146,14 +149,15 @@ class NdoPid(AttitudeController):
         b = self._b
         if b >= 1.0:
             return e
-        f = self._ref_f
-        if f is None:
-            f = self._ref_f = list(eta_ref)
+        if not self._ref_on:
+            self._ref_f, self._ref_on = eta_ref, True
+        f0, f1, f2 = self._ref_f
         a = min(dt_s / self._tau, 1.0)
-        f[0] += (eta_ref[0] - f[0]) * a
-        f[1] += (eta_ref[1] - f[1]) * a
-        f[2] = wrap_pi(f[2] + self._yaw_rate_ref * dt_s + wrap_pi(eta_ref[2] - f[2]) * a)
-        ef = (f[0] - eta[0], f[1] - eta[1], wrap_pi(f[2] - eta[2]))
+        f0 += (eta_ref[0] - f0) * a
+        f1 += (eta_ref[1] - f1) * a
+        f2 = wrap_pi(f2 + self._yaw_rate_ref * dt_s + wrap_pi(eta_ref[2] - f2) * a)
+        self._ref_f = (f0, f1, f2)
+        ef = (f0 - eta[0], f1 - eta[1], wrap_pi(f2 - eta[2]))
         bt = b if self._direct_tilt else 1.0
         return (bt * e[0] + (1.0 - bt) * ef[0], bt * e[1] + (1.0 - bt) * ef[1], b * e[2] + (1.0 - b) * ef[2])
 
@@ -168,8 +172,8 @@ class NdoPid(AttitudeController):
 
     def _integrate(self, dt_s: float) -> None:
         lim, e, i = self._i_lim, self._err, self._int
-        for k in range(3):
-            i[k] = clamp_abs(i[k] + e[k] * dt_s, lim)
+        self._int = (clamp_abs(i[0] + e[0] * dt_s, lim), clamp_abs(i[1] + e[1] * dt_s, lim),
+                     clamp_abs(i[2] + e[2] * dt_s, lim))
 
 
 class Pid(NdoPid):
@@ -212,7 +216,7 @@ class Cascade(AttitudeController):
 
     def __init__(self, model: VehicleModel, gains: CascadeGains = CascadeGains()) -> None:
         super().__init__(model, None)
-        self._int = [0.0, 0.0, 0.0]
+        self._int: Vec3 = ZERO  # [rad] ∫(ω_sp − ω)
         self._rate_err: Vec3 = ZERO
         self.set_gains(gains)
 
@@ -220,10 +224,11 @@ class Cascade(AttitudeController):
         """New cascade gains, in flight too: the rate integral carries over (limited to the new clamp)."""
         self.gains = gains
         self._i_lim = gains.i_limit / gains.ki_rate if gains.ki_rate > 0.0 else 0.0
-        self._int = [clamp_abs(v, self._i_lim) for v in self._int]
+        i, lim = self._int, self._i_lim
+        self._int = (clamp_abs(i[0], lim), clamp_abs(i[1], lim), clamp_abs(i[2], lim))
 
     def _reset_law(self) -> None:
-        self._int = [0.0, 0.0, 0.0]
+        self._int = ZERO
         self._rate_err = ZERO
 
     def _law(self, eta_ref: Vec3, q: Quat, eta: Vec3, omega_frd: Vec3, dt_s: float) -> Vec3:
@@ -246,5 +251,5 @@ class Cascade(AttitudeController):
 
     def _integrate(self, dt_s: float) -> None:
         lim, e, i = self._i_lim, self._rate_err, self._int
-        for k in range(3):
-            i[k] = clamp_abs(i[k] + e[k] * dt_s, lim)
+        self._int = (clamp_abs(i[0] + e[0] * dt_s, lim), clamp_abs(i[1] + e[1] * dt_s, lim),
+                     clamp_abs(i[2] + e[2] * dt_s, lim))
