@@ -372,6 +372,7 @@ class Vehicle(Requests):
     def _failsafe_inputs(self, t_us: int, est: VehicleEstimate, gcs_age_s: float | None) -> FailsafeInputs:
         cmdr = self._commander
         roll, pitch, _ = euler_from_quat(est.q_ned_frd)
+        w = est.omega_frd
         b = self._battery
         airborne = cmdr.armed and not self._landed.landed
         self._fence_reason = self._fence_check(est) if airborne else ""
@@ -380,7 +381,7 @@ class Vehicle(Requests):
             t_s=t_us * 1e-6, armed=cmdr.armed, airborne=airborne,
             position_ok=est.health.position_ok, estimator_ok=est.health.attitude_ok and est.health.height_ok,
             gcs_age_s=gcs_age_s, battery_remaining=b.remaining if b is not None else None,
-            tilt_rad=max(abs(roll), abs(pitch)), rate_rad_s=math.sqrt(sum(w * w for w in est.omega_frd)),
+            tilt_rad=max(abs(roll), abs(pitch)), rate_rad_s=math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]),
             fence=self._fence_reason, manual_lost=manual_lost)
 
     def _fence_check(self, est: VehicleEstimate) -> str:

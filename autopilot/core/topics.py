@@ -156,26 +156,6 @@ class FailsafeAction(IntEnum):
     TERMINATE = 5
 
 
-class FailsafeInputs(NamedTuple):
-    t_s: float  # [s] vehicle time
-    armed: bool
-    airborne: bool
-    position_ok: bool  # horizontal position valid (GPS)
-    estimator_ok: bool  # attitude and height valid
-    gcs_age_s: float | None  # [s] wall time since the last GCS heartbeat; None = never connected (no failsafe)
-    battery_remaining: float | None  # [-] 0..1; None = unknown
-    tilt_rad: float  # [rad] max(|roll|, |pitch|)
-    rate_rad_s: float  # [rad/s] |ω| of the body
-    fence: str = ""  # a geofence breach, predicted (stopping from here would cross it) or actual: its reason
-    manual_lost: bool = False  # in a manual mode, the sticks have been silent for COM_RC_LOSS_T
-
-
-class FailsafeDecision(NamedTuple):
-    action: FailsafeAction
-    reasons: tuple[str, ...] = ()  # the conditions behind the action, most severe first
-    events: tuple[str, ...] = ()  # new conditions (and clearings) since the last update
-
-
 # ---------------------------------------------------------------------------------------------------- control
 class ActuatorLimits(NamedTuple):
     """The ranges that normalise actuator telemetry (SERVO_OUTPUT_RAW, ATTITUDE_TARGET thrust, logs)."""
@@ -266,9 +246,10 @@ class VehicleSnapshot(NamedTuple):
 
 
 # The per-cycle records (ImuSample, MagSample, BaroSample, EstimatorHealth, VehicleEstimate, FlightSetpoint,
-# AllocationResult, FlightOutput, ActuatorCommand, VehicleInputs, StepResult) are declared in core/cycle.py as compiled plain classes; they are
-# topics like the others and are imported from here.
+# AllocationResult, FlightOutput, ActuatorCommand, VehicleInputs, StepResult, FailsafeInputs, FailsafeDecision) are
+# declared in core/cycle.py as compiled plain classes; they are topics like the others and are imported from here.
 from autopilot.core.cycle import BaroSample, ImuSample, MagSample  # noqa: E402, F401 (re-exported)
 from autopilot.core.cycle import HEALTH_ALL_OK, EstimatorHealth, FlightSetpoint, VehicleEstimate  # noqa: E402, F401
 from autopilot.core.cycle import ActuatorCommand, AllocationResult, FlightOutput  # noqa: E402, F401 (re-export)
 from autopilot.core.cycle import StepResult, VehicleInputs  # noqa: E402, F401 (re-exported)
+from autopilot.core.cycle import FailsafeDecision, FailsafeInputs  # noqa: E402, F401 (re-exported)
