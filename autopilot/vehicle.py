@@ -53,6 +53,7 @@ from autopilot.vehicle_requests import Requests
 FAILSAFE_DECIMATION: Final = 5  # failsafe monitor every 5th 250 Hz control step (50 Hz): +20 ms worst-case latency
 ESTIMATOR: Final = "complementary"  # the estimator flown (autopilot.estimation.registry)
 FENCE_MARGIN_M: Final = 1.0  # [m] the geofence acts when stopping from here would come closer than this to it
+_OFFBOARD: Final = Mode.OFFBOARD  # compared every cycle: a static, not a lookup on the enum class (§7.1)
 ZERO3 = (0.0, 0.0, 0.0)
 
 
@@ -358,7 +359,7 @@ class Vehicle(Requests):
     def _offboard_fallback(self) -> tuple[Mode, str] | None:
         """OFFBOARD with the stream silent for COM_OF_LOSS_T → COM_OBL_RC_ACT (manual fallbacks need sticks,
         else Hold, as PX4 degrades them)."""
-        if self._commander.mode is not Mode.OFFBOARD or self._offboard_fresh():
+        if self._commander.mode is not _OFFBOARD or self._offboard_fresh():
             return None
         act = int(self._params["COM_OBL_RC_ACT"])
         mode = {0: Mode.POSCTL, 1: Mode.ALTCTL, 2: Mode.STABILIZED, 3: Mode.RTL, 4: Mode.LAND, 5: Mode.HOLD}.get(act)

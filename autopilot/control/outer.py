@@ -25,9 +25,15 @@ class AltitudePd:
         self._int = 0.0  # [m/s²] K_iz ∫e_v dt
         self.set_gains(gains)
 
+    @property
+    def gains(self) -> AltitudeGains:
+        return self._gains
+
     def set_gains(self, gains: AltitudeGains) -> None:
-        """New gains, in flight too: the integral carries over (limited)."""
-        self.gains = gains
+        """New gains, in flight too: the integral carries over (limited). Kept as floats too: compiled, read
+        natively every step (the gains dataclass is a Python object)."""
+        self._gains = gains
+        self._kp_kd, self._kd, self._ki = gains.kp / gains.kd, gains.kd, gains.ki
         self._a_lim = gains.accel_limit_g * self._g
         self._int = _sat(self._int, self._a_lim) if gains.ki > 0.0 else 0.0
 
@@ -38,14 +44,14 @@ class AltitudePd:
                h_ddot_ref: float = 0.0, dt_s: float = 0.0) -> float:
         """Collective thrust T [N] for altitude reference h_ref [m] (NaN: none), altitude h = −z [m], climb rate ḣ
         [m/s], climb-rate and climb-acceleration feed-forward ḣ_r [m/s], ḧ_r [m/s²], over a step of dt_s [s]."""
-        g = self.gains
+        ki = self._ki
         e_v = h_dot_ref - h_dot
         if h_ref == h_ref:  # NaN: climb-rate control
-            e_v += (g.kp / g.kd) * (h_ref - h)
-        raw = g.kd * e_v + self._int + h_ddot_ref
+            e_v += self._kp_kd * (h_ref - h)
+        raw = self._kd * e_v + self._int + h_ddot_ref
         a_up = _sat(raw, self._a_lim)
-        if g.ki > 0.0 and dt_s > 0.0 and (raw == a_up or (raw > a_up) != (e_v > 0.0)):
-            self._int = _sat(self._int + g.ki * e_v * dt_s, self._a_lim)  # held while saturated (unless unwinding)
+        if ki > 0.0 and dt_s > 0.0 and (raw == a_up or (raw > a_up) != (e_v > 0.0)):
+            self._int = _sat(self._int + ki * e_v * dt_s, self._a_lim)  # held while saturated (unless unwinding)
         tilt = max(math.cos(pitch) * math.cos(roll + self._beta), 0.5)
         return self._mass * (self._g + a_up) * self._cb / tilt
 

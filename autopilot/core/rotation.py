@@ -8,6 +8,12 @@ laws and displays. The simulator keeps its own copy of these formulas (the two p
 from __future__ import annotations
 
 import math
+from typing import Final
+
+# math functions mypyc has no native form for, as module constants: compiled, a Final is a C static, where
+# ``math.atan2`` would be an attribute lookup on the module every call (docs/architecture.md §7.1)
+_atan2: Final = math.atan2
+_asin: Final = math.asin
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -45,14 +51,14 @@ def euler_from_quat(q: Quat) -> Vec3:
     w, x, y, z = q
     s = 2.0 * (w * y - z * x)
     s = 1.0 if s > 1.0 else (-1.0 if s < -1.0 else s)
-    return (math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)), math.asin(s),
-            math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+    return (_atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)), _asin(s),
+            _atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
 
 
 def yaw_from_quat(q: Quat) -> float:
     """Heading ψ [rad] of q_ned_frd (the third ZYX Euler angle)."""
     w, x, y, z = q
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return _atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def quat_from_euler(roll: float, pitch: float, yaw: float) -> Quat:

@@ -22,6 +22,11 @@ from autopilot.navigation.tasks.rtl import RtlTask
 
 NAV_RALLY_POINT: Final = 5100
 FOLLOW_TIMEOUT_S: Final = 5.0  # [s] a follow-me target silent this long is lost: hold
+# the modes the per-cycle path compares with, as module constants: compiled, ``Mode.X`` is a lookup on the enum
+# class (~400 instructions), a Final a static (docs/architecture.md §7.1)
+_FOLLOW: Final = Mode.FOLLOW
+_MISSION: Final = Mode.MISSION
+_TAKEOFF: Final = Mode.TAKEOFF
 
 
 class NavOutput(Record):
@@ -108,7 +113,7 @@ class Navigator:
         if not self._armed or mode is not self._task_mode or self._task is None:
             self._armed = True
             self._start(ctx, mode)
-        if mode is Mode.FOLLOW:
+        if mode is _FOLLOW:
             out: TaskOutput = self._task.update(ctx, *self._predicted_target(ctx.now_us))
         else:
             out = self._task.update(ctx)
@@ -159,10 +164,10 @@ class Navigator:
                 self._task.reposition(ctx, target, cruise or self.cruise, yaw)
 
     def _next_mode(self, ctx: TaskContext, mode: Mode, out: TaskOutput) -> tuple[Mode, str] | None:
-        if mode is Mode.TAKEOFF and out.done:
+        if mode is _TAKEOFF and out.done:
             self._hold_point = self._task.target
             return Mode.HOLD, "takeoff complete"
-        if mode is Mode.MISSION and self.mission is not None and self._task is self.mission:
+        if mode is _MISSION and self.mission is not None and self._task is self.mission:
             if self.mission.rtl_requested:
                 self.mission.rtl_requested = False
                 self.mission.finished = True
