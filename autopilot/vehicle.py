@@ -382,7 +382,8 @@ class Vehicle(Requests):
             t_s=t_us * 1e-6, armed=cmdr.armed, airborne=airborne,
             position_ok=est.health.position_ok, estimator_ok=est.health.attitude_ok and est.health.height_ok,
             gcs_age_s=gcs_age_s, battery_remaining=b.remaining if b is not None else None,
-            tilt_rad=max(abs(roll), abs(pitch)), rate_rad_s=math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]),
+            tilt_rad=max(abs(roll), abs(pitch)),
+            rate_rad_s=math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]),
             fence=self._fence_reason, manual_lost=manual_lost)
 
     def _fence_check(self, est: VehicleEstimate) -> str:

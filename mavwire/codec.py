@@ -66,8 +66,8 @@ class Spec:
         self._scalar_only: bool = all(n == 1 for _, n in self._unpack_plan)
         perm = [s for s, _ in self._unpack_plan]
         wire_index = [i for i, _ in self._pack_plan]  # per wire field: its declared index
-        # C-level reorderings (declared <-> wire order) for messages of two or more scalar fields, the common case;
-        # itemgetter returns a tuple only for two or more indices
+        # C-level reorderings (declared <-> wire order) for messages of two or more scalar fields, the common
+        # case; itemgetter returns a tuple only for two or more indices
         self._reorder: bool = self._scalar_only and len(names) >= 2
         self._to_wire: Any = operator.itemgetter(*wire_index) if self._reorder else None
         self._to_view: Any = operator.itemgetter(*perm) if self._reorder else None

@@ -61,7 +61,8 @@ class TruthState(NamedTuple):
 
 
 # the 14 state rates _rates returns (states 3..16), as a fixed-length tuple
-Rates = tuple[float, float, float, float, float, float, float, float, float, float, float, float, float, float]
+Rates = tuple[float, float, float, float, float, float, float, float, float, float, float, float, float,
+              float]
 
 
 class Trirotor:
@@ -129,8 +130,8 @@ class Trirotor:
                q: float, r: float, w1: float, w2: float, w3: float, al: float, cmd: tuple[float, float, float, float],
                t_s: float) -> Rates:
         """The derivative of states 3..16 (the position rate is the velocity) as scalars: the model equations of
-        the module docstring, written once, for the RK4 hot path without lists (``derivative`` is the vector form).
-        A fixed-length tuple, which the compiled build keeps unboxed (docs/architecture.md §7.1)."""
+        the module docstring, written once, for the RK4 hot path without lists (``derivative`` is the vector
+        form). A fixed-length tuple, which the compiled build keeps unboxed (docs/architecture.md §7.1)."""
         kt, l, c, s, inv_m, g, kd = self._k
         f1, f2, f3 = kt * w1 * abs(w1), kt * w2 * abs(w2), kt * w3 * abs(w3)
         fx, fy = f1 * math.cos(al), f1 * math.sin(al)

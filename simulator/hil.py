@@ -146,7 +146,8 @@ def decode_actuators(msg, airframe: Airframe) -> tuple[bool, tuple[float, float,
     u3: float = c[2]
     s: float = c[3]
     om = airframe.omega_max
-    return True, (_unit(u1, 0.0) * om, _unit(u2, 0.0) * om, _unit(u3, 0.0) * om, _unit(s, -1.0) * airframe.tilt_max)
+    return True, (_unit(u1, 0.0) * om, _unit(u2, 0.0) * om, _unit(u3, 0.0) * om,
+                  _unit(s, -1.0) * airframe.tilt_max)
 
 
 def decode_inject_failure(msg) -> tuple[int, int, int] | None:

@@ -1,10 +1,12 @@
-"""``Sample``: value semantics (equality, hash, repr, copy) for the simulator's per-step records, on a plain class.
+"""``Sample``: value semantics (equality, hash, repr, copy) for the simulator's per-step records, on a
+plain class.
 
-A NamedTuple is built through an interpreted ``__new__`` (~300 ns even from compiled code); a plain class compiled
-by mypyc is built and read natively (~35 ns, docs/architecture.md §7.1). The records built every step (the IMU,
-magnetometer and barometer samples and the ``SensorFrame`` holding them) subclass this. Each lists its fields in
-``_fields``, in ``__init__`` order, and assigns each once in ``__init__``: they are values, never changed after.
-(The autopilot has the same idea in its own ``core/record.py``: the two processes share no code, only the wire.)
+A NamedTuple is built through an interpreted ``__new__`` (~300 ns even from compiled code); a plain class
+compiled by mypyc is built and read natively (~35 ns, docs/architecture.md §7.1). The records built every
+step (the IMU, magnetometer and barometer samples and the ``SensorFrame`` holding them) subclass this. Each
+lists its fields in ``_fields``, in ``__init__`` order, and assigns each once in ``__init__``: they are
+values, never changed after. (The autopilot has the same idea in its own ``core/record.py``: the two
+processes share no code, only the wire.)
 """
 from __future__ import annotations
 
@@ -35,4 +37,5 @@ class Sample:
         return type(self), self._values()
 
     def __repr__(self) -> str:
-        return f"{type(self).__name__}(" + ", ".join([f"{f}={getattr(self, f)!r}" for f in self._fields]) + ")"
+        inner = ", ".join([f"{f}={getattr(self, f)!r}" for f in self._fields])
+        return f"{type(self).__name__}({inner})"

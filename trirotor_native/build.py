@@ -2,9 +2,9 @@
 
 The same Python source runs either way, bit for bit (a test flies both and compares the truth); compiling only
 removes the interpreter's per-operation overhead from the 4 ms step (docs/architecture.md §7). Each package
-(``autopilot``, ``simulator``, ``mavwire``, and ``trirotor_sitl`` for the in-process loop) is one mypyc build of its
-own, so none calls into another natively, and :mod:`trirotor_native.guard` drops a package's build as a whole
-when one of its sources has changed since.
+(``autopilot``, ``simulator``, ``mavwire``, and ``trirotor_sitl`` for the in-process loop) is one mypyc build
+of its own, so none calls into another natively, and :mod:`trirotor_native.guard` drops a package's build as a
+whole when one of its sources has changed since.
 
 Needs ``pip install -e '.[native]'`` (mypy, which brings mypyc) and a C compiler with Python's headers. Without
 them, or if a build fails, nothing is left half built and the code runs as pure Python; ``build`` says why and,
@@ -52,7 +52,7 @@ MODULES: dict[str, tuple[str, ...]] = {
         "sensors.baro", "sensors.gps", "sensors.imu", "sensors.mag", "sensors.noise",
     ),
     "mavwire": ("codec", "parser", "transport"),
-    "trirotor_sitl": ("inprocess",),  # the in-process SITL's step loop (campaigns), not the launchers or tools
+    "trirotor_sitl": ("inprocess",),  # the in-process step loop (campaigns), not the launchers or tools
 }
 EXT_SUFFIX = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
 

@@ -1,12 +1,13 @@
 """Use the compiled (mypyc) modules of a package only while they match their sources (docs/architecture.md §7).
 
 ``trirotor-native build`` compiles the per-step modules of ``autopilot``, ``simulator``, ``mavwire`` and
-``trirotor_sitl`` in place and writes a manifest beside each package, ``_compiled.json``: every compiled module's
-name and the SHA-256 of the source it was compiled from. CPython imports an extension module before a ``.py`` of the same name, so a
-compiled module would silently outlive an edit of its source. Each package's ``__init__`` therefore calls
-:func:`check` before any of its modules is imported: when any listed source has changed since the build (or the
-environment sets ``TRIROTOR_SITL_PURE=1``), every module of that package's build is imported from its ``.py``
-instead. A package's modules were compiled together, calling each other natively, so it is all or none.
+``trirotor_sitl`` in place and writes a manifest beside each package, ``_compiled.json``: every compiled
+module's name and the SHA-256 of the source it was compiled from. CPython imports an extension module before a
+``.py`` of the same name, so a compiled module would silently outlive an edit of its source. Each package's
+``__init__`` therefore calls :func:`check` before any of its modules is imported: when any listed source has
+changed since the build (or the environment sets ``TRIROTOR_SITL_PURE=1``), every module of that package's
+build is imported from its ``.py`` instead. A package's modules were compiled together, calling each other
+natively, so it is all or none.
 
 No dependencies beyond the standard library: this runs on every import of the four packages.
 """

@@ -26,9 +26,20 @@ from autopilot.core.rotation import Quat, Vec3, clamp_abs, finite, quat_from_eul
 ZERO: Vec3 = (0.0, 0.0, 0.0)
 
 
+def _integrate3(i: Vec3, e: Vec3, dt_s: float, lim: float) -> Vec3:
+    """The integral i + e dt_s per axis, each held to [−lim, lim]."""
+    return (clamp_abs(i[0] + e[0] * dt_s, lim), clamp_abs(i[1] + e[1] * dt_s, lim),
+            clamp_abs(i[2] + e[2] * dt_s, lim))
+
+
+def _clamp3(v: Vec3, lim: float) -> Vec3:
+    """v per axis held to [−lim, lim] (an integral under a new limit)."""
+    return (clamp_abs(v[0], lim), clamp_abs(v[1], lim), clamp_abs(v[2], lim))
+
+
 def _finite3(v: Vec3) -> bool:
-    """True when every component is finite: NaN and ±inf survive a sum (inf − inf is NaN); only a sum of finite
-    values near 1e308 could overflow, and refusing that is the safe side."""
+    """True when every component is finite: NaN and ±inf survive a sum (inf − inf is NaN); only a sum of
+    finite values near 1e308 could overflow, and refusing that is the safe side."""
     return finite(v[0] + v[1] + v[2])
 
 
@@ -63,8 +74,9 @@ class AttitudeController:
         """Body moment demand [N m, FRD] for reference eta_ref [rad] (and a heading-rate feed-forward ψ̇_r [rad/s],
         0 in the paper) from attitude q / eta and rate omega_frd. ``direct_tilt``: roll and pitch come straight
         from a pilot or an offboard attitude setpoint (steps), not from the position loop (NdoPid shapes them)."""
-        if not (finite(eta_ref[0] + eta_ref[1] + eta_ref[2] + q[0] + q[1] + q[2] + q[3] + eta[0] + eta[1] + eta[2]
-                       + omega_frd[0] + omega_frd[1] + omega_frd[2] + dt_s + yaw_rate_ref) and dt_s > 0.0):
+        if not (finite(eta_ref[0] + eta_ref[1] + eta_ref[2] + q[0] + q[1] + q[2] + q[3] + eta[0] + eta[1]
+                       + eta[2] + omega_frd[0] + omega_frd[1] + omega_frd[2] + dt_s + yaw_rate_ref)
+                and dt_s > 0.0):
             self.faults += 1
             self._valid = False
             return self.last_moment
@@ -134,8 +146,7 @@ class NdoPid(AttitudeController):
         self._kp, self._ki, self._kd = pid.kp, pid.ki, pid.kd
         self._b, self._tau = pid.ref_weight, pid.ref_tau_s
         self._i_lim = pid.i_limit / pid.ki if pid.ki > 0.0 else 0.0  # limit on ∫e itself
-        i, lim = self._int, self._i_lim
-        self._int = (clamp_abs(i[0], lim), clamp_abs(i[1], lim), clamp_abs(i[2], lim))
+        self._int = _clamp3(self._int, self._i_lim)
 
     def _reset_law(self) -> None:
         self._int = ZERO
@@ -171,9 +182,7 @@ class NdoPid(AttitudeController):
         return self._invert(v)
 
     def _integrate(self, dt_s: float) -> None:
-        lim, e, i = self._i_lim, self._err, self._int
-        self._int = (clamp_abs(i[0] + e[0] * dt_s, lim), clamp_abs(i[1] + e[1] * dt_s, lim),
-                     clamp_abs(i[2] + e[2] * dt_s, lim))
+        self._int = _integrate3(self._int, self._err, dt_s, self._i_lim)
 
 
 class Pid(NdoPid):
@@ -224,8 +233,7 @@ class Cascade(AttitudeController):
         """New cascade gains, in flight too: the rate integral carries over (limited to the new clamp)."""
         self.gains = gains
         self._i_lim = gains.i_limit / gains.ki_rate if gains.ki_rate > 0.0 else 0.0
-        i, lim = self._int, self._i_lim
-        self._int = (clamp_abs(i[0], lim), clamp_abs(i[1], lim), clamp_abs(i[2], lim))
+        self._int = _clamp3(self._int, self._i_lim)
 
     def _reset_law(self) -> None:
         self._int = ZERO
@@ -250,6 +258,4 @@ class Cascade(AttitudeController):
         return (m.ixx * (kr * err[0] + ki * i[0]), m.iyy * (kr * err[1] + ki * i[1]), m.izz * (kr * err[2] + ki * i[2]))
 
     def _integrate(self, dt_s: float) -> None:
-        lim, e, i = self._i_lim, self._rate_err, self._int
-        self._int = (clamp_abs(i[0] + e[0] * dt_s, lim), clamp_abs(i[1] + e[1] * dt_s, lim),
-                     clamp_abs(i[2] + e[2] * dt_s, lim))
+        self._int = _integrate3(self._int, self._rate_err, dt_s, self._i_lim)

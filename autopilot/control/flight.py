@@ -50,8 +50,8 @@ class FlightController:
         """One control step of dt_s [s] from the estimate toward the setpoint (local NED)."""
         p, v, q, w = est.pos_ned, est.vel_ned, est.q_ned_frd, est.omega_frd
         sv, sa, sp_pos = sp.vel_ned, sp.accel_ned, sp.pos_ned
-        total = (p[0] + p[1] + p[2] + v[0] + v[1] + v[2] + q[0] + q[1] + q[2] + q[3] + w[0] + w[1] + w[2] + sp.yaw
-                 + sv[0] + sv[1] + sv[2] + sa[0] + sa[1] + sa[2] + sp.yaw_rate + dt_s)
+        total = (p[0] + p[1] + p[2] + v[0] + v[1] + v[2] + q[0] + q[1] + q[2] + q[3] + w[0] + w[1] + w[2]
+                 + sp.yaw + sv[0] + sv[1] + sv[2] + sa[0] + sa[1] + sa[2] + sp.yaw_rate + dt_s)
         if not finite(total) or dt_s <= 0.0 or math.isinf(sp_pos[0] + sp_pos[1] + sp_pos[2]) or \
                 (sp.tilt is not None and not finite(sp.tilt[0] + sp.tilt[1])) or math.isinf(sp.thrust):
             self.faults += 1  # NaN or ±inf anywhere survives the sum (a NaN position is an uncontrolled axis)

@@ -27,7 +27,7 @@ class DisturbanceObserver:
 
     def __init__(self, gains: NdoGains) -> None:
         self.gains = gains
-        self._l: Vec3 = gains.l  # [rad/s] L's diagonal, read every step (fixed-length tuples stay unboxed compiled)
+        self._l: Vec3 = gains.l  # [rad/s] L's diagonal, read every step (a fixed-length tuple: unboxed)
         self._z: Vec3 = (0.0, 0.0, 0.0)
         self._initialised = False
         self._x2: Vec3 = (0.0, 0.0, 0.0)  # [rad/s] the last η̇ seen
@@ -41,7 +41,8 @@ class DisturbanceObserver:
         last η̇ (a rebuilt observer would restart from d̂ = 0, the loop would lose its disturbance rejection)."""
         if self._initialised:
             lo, ln, x2, z = self._l, gains.l, self._x2, self._z
-            self._z = (z[0] + (lo[0] - ln[0]) * x2[0], z[1] + (lo[1] - ln[1]) * x2[1], z[2] + (lo[2] - ln[2]) * x2[2])
+            self._z = (z[0] + (lo[0] - ln[0]) * x2[0], z[1] + (lo[1] - ln[1]) * x2[1],
+                       z[2] + (lo[2] - ln[2]) * x2[2])
         self.gains = gains
         self._l = gains.l
 

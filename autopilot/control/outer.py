@@ -51,7 +51,8 @@ class AltitudePd:
         raw = self._kd * e_v + self._int + h_ddot_ref
         a_up = _sat(raw, self._a_lim)
         if ki > 0.0 and dt_s > 0.0 and (raw == a_up or (raw > a_up) != (e_v > 0.0)):
-            self._int = _sat(self._int + ki * e_v * dt_s, self._a_lim)  # held while saturated (unless unwinding)
+            # held while saturated (unless unwinding)
+            self._int = _sat(self._int + ki * e_v * dt_s, self._a_lim)
         tilt = max(math.cos(pitch) * math.cos(roll + self._beta), 0.5)
         return self._mass * (self._g + a_up) * self._cb / tilt
 

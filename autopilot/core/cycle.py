@@ -192,8 +192,9 @@ class StepResult(Record):
 class FailsafeInputs(Record):
     """What the failsafe monitor judges, every failsafe cycle (commander/failsafe.py)."""
 
-    _fields: ClassVar[tuple[str, ...]] = ("t_s", "armed", "airborne", "position_ok", "estimator_ok", "gcs_age_s",
-                                          "battery_remaining", "tilt_rad", "rate_rad_s", "fence", "manual_lost")
+    _fields: ClassVar[tuple[str, ...]] = ("t_s", "armed", "airborne", "position_ok", "estimator_ok",
+                                          "gcs_age_s", "battery_remaining", "tilt_rad", "rate_rad_s", "fence",
+                                          "manual_lost")
 
     def __init__(self, t_s: float, armed: bool, airborne: bool, position_ok: bool, estimator_ok: bool,
                  gcs_age_s: float | None, battery_remaining: float | None, tilt_rad: float, rate_rad_s: float,
@@ -203,18 +204,21 @@ class FailsafeInputs(Record):
         self.airborne = airborne
         self.position_ok = position_ok  # horizontal position valid (GPS)
         self.estimator_ok = estimator_ok  # attitude and height valid
-        self.gcs_age_s = gcs_age_s  # [s] wall time since the last GCS heartbeat; None = never connected (no failsafe)
+        # [s] wall time since the last GCS heartbeat; None = never connected (no failsafe)
+        self.gcs_age_s = gcs_age_s
         self.battery_remaining = battery_remaining  # [-] 0..1; None = unknown
         self.tilt_rad = tilt_rad  # [rad] max(|roll|, |pitch|)
         self.rate_rad_s = rate_rad_s  # [rad/s] |ω| of the body
-        self.fence = fence  # a geofence breach, predicted (stopping from here would cross it) or actual: its reason
+        # a geofence breach, predicted (stopping from here would cross it) or actual: its reason
+        self.fence = fence
         self.manual_lost = manual_lost  # in a manual mode, the sticks have been silent for COM_RC_LOSS_T
 
 
 class FailsafeDecision(Record):
     _fields: ClassVar[tuple[str, ...]] = ("action", "reasons", "events")
 
-    def __init__(self, action: FailsafeAction, reasons: tuple[str, ...] = (), events: tuple[str, ...] = ()) -> None:
+    def __init__(self, action: FailsafeAction, reasons: tuple[str, ...] = (),
+                 events: tuple[str, ...] = ()) -> None:
         self.action = action
         self.reasons = reasons  # the conditions behind the action, most severe first
         self.events = events  # new conditions (and clearings) since the last update

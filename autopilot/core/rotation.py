@@ -20,8 +20,9 @@ Quat = tuple[float, float, float, float]
 
 
 def finite(x: float) -> bool:
-    """True unless x is NaN or ±inf (x − x is NaN for both). ``math.isfinite`` does the same, but compiled it is a
-    module attribute lookup and a generic call; this is two float operations (docs/architecture.md §7.1)."""
+    """True unless x is NaN or ±inf (x − x is NaN for both). ``math.isfinite`` does the same, but compiled
+    it is a module attribute lookup and a generic call; this is two float operations (docs/architecture.md
+    §7.1)."""
     return x - x == 0.0
 
 

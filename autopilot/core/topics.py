@@ -246,8 +246,9 @@ class VehicleSnapshot(NamedTuple):
 
 
 # The per-cycle records (ImuSample, MagSample, BaroSample, EstimatorHealth, VehicleEstimate, FlightSetpoint,
-# AllocationResult, FlightOutput, ActuatorCommand, VehicleInputs, StepResult, FailsafeInputs, FailsafeDecision) are
-# declared in core/cycle.py as compiled plain classes; they are topics like the others and are imported from here.
+# AllocationResult, FlightOutput, ActuatorCommand, VehicleInputs, StepResult, FailsafeInputs,
+# FailsafeDecision) are declared in core/cycle.py as compiled plain classes; they are topics like the others
+# and are imported from here.
 from autopilot.core.cycle import BaroSample, ImuSample, MagSample  # noqa: E402, F401 (re-exported)
 from autopilot.core.cycle import HEALTH_ALL_OK, EstimatorHealth, FlightSetpoint, VehicleEstimate  # noqa: E402, F401
 from autopilot.core.cycle import ActuatorCommand, AllocationResult, FlightOutput  # noqa: E402, F401 (re-export)

@@ -20,7 +20,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 import mavwire
 from autopilot.control.model import VehicleModel
-from autopilot.core.rotation import finite
+from autopilot.core.rotation import clamp, finite
 from autopilot.core.topics import ActuatorCommand, BaroSample, BatteryState, GpsSample, ImuSample, MagSample
 
 ACCEL: Final = 0b111
@@ -28,7 +28,8 @@ GYRO: Final = 0b111000
 MAG: Final = 0b111000000
 BARO: Final = 0b1101000000000
 RESET: Final = 1 << 31
-# HIL_ACTUATOR_CONTROLS.mode: MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MAV_MODE_FLAG_SAFETY_ARMED (tests/contract checks them)
+# HIL_ACTUATOR_CONTROLS.mode: MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MAV_MODE_FLAG_SAFETY_ARMED (tests/contract
+# checks them)
 MODE_CUSTOM: Final = 1
 MODE_ARMED: Final = 128
 ZERO_CONTROLS = (0.0,) * 12  # controls[4:16], unused
@@ -155,16 +156,11 @@ def actuator_fields(cmd: ActuatorCommand, lockstep: bool, model: VehicleModel) -
     if cmd.armed:
         w = cmd.rotor_speed_cmd
         om, tm = model.omega_max, model.tilt_max
-        controls = [_clamp(w[0] / om, 0.0, 1.0), _clamp(w[1] / om, 0.0, 1.0), _clamp(w[2] / om, 0.0, 1.0),
-                    _clamp(cmd.tilt_cmd / tm, -1.0, 1.0), *ZERO_CONTROLS]
+        controls = [clamp(w[0] / om, 0.0, 1.0), clamp(w[1] / om, 0.0, 1.0), clamp(w[2] / om, 0.0, 1.0),
+                    clamp(cmd.tilt_cmd / tm, -1.0, 1.0), *ZERO_CONTROLS]
         mode = MODE_CUSTOM | MODE_ARMED
     else:
         controls = [0.0] * 16
         mode = MODE_CUSTOM
     return (cmd.time_us, controls, mode, 1 if lockstep else 0)
 
-
-def _clamp(v: float, lo: float, hi: float) -> float:
-    """min(max(v, lo), hi), as the builtins order it (NaN passes through max and min unchanged)."""
-    v = v if not v < lo else lo
-    return v if not v > hi else hi

@@ -22,8 +22,8 @@ from autopilot.navigation.tasks.rtl import RtlTask
 
 NAV_RALLY_POINT: Final = 5100
 FOLLOW_TIMEOUT_S: Final = 5.0  # [s] a follow-me target silent this long is lost: hold
-# the modes the per-cycle path compares with, as module constants: compiled, ``Mode.X`` is a lookup on the enum
-# class (~400 instructions), a Final a static (docs/architecture.md §7.1)
+# the modes the per-cycle path compares with, as module constants: compiled, ``Mode.X`` is a lookup on the
+# enum class (~400 instructions), a Final a static (docs/architecture.md §7.1)
 _FOLLOW: Final = Mode.FOLLOW
 _MISSION: Final = Mode.MISSION
 _TAKEOFF: Final = Mode.TAKEOFF

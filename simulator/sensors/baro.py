@@ -53,11 +53,13 @@ class BaroSample(Sample):
 
     _fields: ClassVar[tuple[str, ...]] = ("time_us", "pressure_hpa", "temperature_degc", "pressure_alt_m")
 
-    def __init__(self, time_us: int, pressure_hpa: float, temperature_degc: float, pressure_alt_m: float) -> None:
+    def __init__(self, time_us: int, pressure_hpa: float, temperature_degc: float,
+                 pressure_alt_m: float) -> None:
         self.time_us = time_us  # [µs] simulation time of the sample
         self.pressure_hpa = pressure_hpa  # [hPa] static (absolute) pressure
         self.temperature_degc = temperature_degc  # [°C] static temperature
-        self.pressure_alt_m = pressure_alt_m  # [m] ISA pressure altitude AMSL of the measured (noisy) pressure
+        # [m] ISA pressure altitude AMSL of the measured (noisy) pressure
+        self.pressure_alt_m = pressure_alt_m
 
 
 class Barometer:

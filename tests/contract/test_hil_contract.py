@@ -115,7 +115,8 @@ def test_actuator_channel_map_round_trips(armed):
         assert cmd == (0.0, 0.0, 0.0, 0.0)
     # AND the mode flags are MAVLink's, on both ends
     mode = _to_simulator(data).mode
-    assert mode == mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink2.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
+    armed_flag = mavlink2.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0
+    assert mode == mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | armed_flag
     assert sim_hil.MODE_ARMED == ap_hil.MODE_ARMED == mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
 
 

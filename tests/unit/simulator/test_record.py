@@ -1,4 +1,5 @@
-"""The simulator's per-step samples keep a NamedTuple's value semantics on a plain class (GIVEN / WHEN / THEN)."""
+"""The simulator's per-step samples keep a NamedTuple's value semantics on a plain class
+(GIVEN / WHEN / THEN)."""
 from __future__ import annotations
 
 import copy
