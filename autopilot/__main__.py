@@ -1,7 +1,7 @@
 """``trirotor-autopilot`` / ``python -m autopilot``: the autopilot process."""
 from __future__ import annotations
 
-from autopilot.app import main
+from autopilot.app.cli import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

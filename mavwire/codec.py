@@ -16,6 +16,7 @@ array) fields are refused when a Spec is built: they are not per-step traffic, a
 
 Both processes use it the way both use pymavlink: it is a MAVLink library, not code of either side.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import inspect

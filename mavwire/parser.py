@@ -5,6 +5,7 @@ byte stream with one persistent parser (frames may span reads). With ``fast`` (m
 made only of clean frames of those types is decoded by :class:`mavwire.codec.Reader` in one pass; any other
 datagram goes to pymavlink's robust parser exactly as without it.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import logging

@@ -11,6 +11,7 @@ With ``rx_timestamps=True`` every chunk read is dated in ``last_rx_ns`` [ns, CLO
 reader runs late this still says when the datagram came, and ``kernel_timestamps`` becomes True), elsewhere
 by the time of the read. Without it nothing is dated (no clock read per datagram) and ``last_rx_ns`` stays 0.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import errno

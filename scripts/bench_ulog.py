@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Benchmark of ULog logging: µs to pack one record (ulogio.format.Topic.data_message) for a few layouts, to
-build the autopilot's fast and slow record sets from a real snapshot (autopilot.ulog_topics.records), and the
+build the autopilot's fast and slow record sets from a real snapshot (autopilot.logger.ulog_topics.records), and the
 process CPU per 250 Hz control step of FlightRecorder.on_snapshot / on_step (writer thread included: it shares
 the GIL), against the same flight without a recorder. Best of several repeats; machines are noisy.
 
@@ -13,8 +13,8 @@ import json
 import tempfile
 import time
 
-from autopilot import ulog_topics as ut
-from autopilot.ulog_recorder import FlightRecorder, params_for_log
+from autopilot.logger import ulog_topics as ut
+from autopilot.logger.ulog_recorder import FlightRecorder, params_for_log
 from trirotor_sitl.inprocess import InProcessSitl
 from ulogio.format import Topic
 

@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
-"""Write docs/parameters.md from the parameter declarations (autopilot/parameters.py)."""
+"""Write docs/parameters.md from the parameter declarations (autopilot/vehicle/parameters.py)."""
 from __future__ import annotations
 
 from pathlib import Path
 
-from autopilot.parameters import all_params, markdown
+from autopilot.vehicle.parameters import all_params, markdown
 
 DOC_PATH = Path(__file__).resolve().parents[1] / "docs" / "parameters.md"
 

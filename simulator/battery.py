@@ -4,6 +4,7 @@ The load current follows the rotor thrusts as I = I_avionics + I_hover · Σ (f_
 theory: rotor power ∝ thrust^1.5), scaled so that hover draws ``hover_current_a``: the Table 1 rotor constants are
 not physical, so the current is anchored to a typical 0.8 kg tricopter (≈ 8 A on 3S) instead. Pure.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

@@ -6,6 +6,7 @@ barometer on their own rates, the GPS on its rate with its latency. All noise co
 one seed, one per noise source, so a seed reproduces a run bit for bit and switching one sensor off does not change
 the noise of the others.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 from collections.abc import Callable

@@ -29,6 +29,7 @@ Ground contact is a discrete mode, not a stiff spring: resting on the ground (z 
 ends below the ground is a touchdown, with a crash flag when the vertical speed exceeds ``crash_speed`` or the tilt
 exceeds ``tip_angle``.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

@@ -2,6 +2,7 @@
 
 Pure: wind gusts draw from an injected ``numpy.random.Generator``; nothing reads a clock.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import dataclasses

@@ -18,6 +18,7 @@ by MAV_CMD_INJECT_FAILURE, which the autopilot forwards over the HIL link (gated
 | mavlink_signal (105) | intermittent | 10 % of HIL datagrams are dropped (both ways) |
 | any | ok | clears the unit's faults |
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 from dataclasses import dataclass, field

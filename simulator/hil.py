@@ -18,6 +18,7 @@ Autopilot → simulator: HIL_ACTUATOR_CONTROLS (the channel map, documented here
 * ``controls[3]`` tail tilt servo in [−1, 1], mapped linearly onto [−tilt_max, +tilt_max].
 * all outputs are zero unless ``mode & 128`` (MAV_MODE_FLAG_SAFETY_ARMED); ``flags & 1`` = lockstep.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

@@ -6,6 +6,7 @@ n values once or for one value n times, so a source reading its own stream this 
 would have drawn one call at a time (tests/unit/simulator/test_sensors.py checks it): a seed still reproduces a
 run bit for bit.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import numpy as np

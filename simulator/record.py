@@ -8,6 +8,7 @@ lists its fields in ``_fields``, in ``__init__`` order, and assigns each once in
 values, never changed after. (The autopilot has the same idea in its own ``core/record.py``: the two
 processes share no code, only the wire.)
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 from typing import Any, ClassVar, Iterator

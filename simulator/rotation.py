@@ -3,6 +3,7 @@
 Quaternions are Hamilton, scalar first ``q = (w, x, y, z)``, and rotate body FRD to world NED:
 ``v_ned = R_ned_frd(q) @ v_frd``. Euler angles are ZYX (yaw ψ, pitch θ, roll φ), used for set-up and logs only.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

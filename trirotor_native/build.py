@@ -28,32 +28,24 @@ from trirotor_native.guard import MANIFEST, module_source, outdated, sha256
 log = logging.getLogger("trirotor-native")
 ROOT = Path(__file__).resolve().parent.parent  # the checkout: autopilot/, simulator/ beside this package
 
-# The modules on the 4 ms step, the loops and links included (docs/architecture.md §7.1), per package. The MAVLink
-# protocol machines, the loggers and the mission, RTL, orbit and offboard tasks stay interpreted: they are off a
-# hover's per-step path, and mypy does not accept all of them yet.
-MODULES: dict[str, tuple[str, ...]] = {
-    "autopilot": (
-        "commander.checks", "commander.commander", "commander.failsafe", "commander.land_detector",
-        "commander.modes", "commander.offboard_script", "commander.script", "commander.sticks",
-        "control.allocation", "control.attitude", "control.attitude_model", "control.flight", "control.gains",
-        "control.model", "control.ndo", "control.outer",
-        "core.rotation",
-        "estimation.attitude", "estimation.battery", "estimation.core", "estimation.estimator",
-        "estimation.fuse_baro", "estimation.fuse_gps", "estimation.fuse_imu", "estimation.fuse_mag",
-        "estimation.geomag", "estimation.health", "estimation.position", "estimation.vibration",
-        "mavlink.hil_codec", "navigation.navigator", "navigation.tasks.auto", "navigation.tasks.base",
-        "navigation.tasks.manual", "navigation.trajectory", "vehicle",
-        "app", "core.geo", "core.params", "core.record", "core.cycle", "commander.service", "mavlink.gcs",
-        "mavlink.peer", "mavlink.telemetry",
-    ),
-    "simulator": (
-        "app", "link", "battery", "core", "dynamics", "environment", "faults", "hil", "normals", "record",
-        "rotation",
-        "sensors.baro", "sensors.gps", "sensors.imu", "sensors.mag", "sensors.noise",
-    ),
-    "mavwire": ("codec", "parser", "transport"),
-    "trirotor_sitl": ("inprocess",),  # the in-process step loop (campaigns), not the launchers or tools
-}
+PACKAGES = ("autopilot", "simulator", "mavwire", "trirotor_sitl")
+# A module on the 4 ms step (the loops and links included, docs/performance.md) says so itself with this line
+# after its docstring; the MAVLink protocol machines, the loggers and the mission, RTL, orbit and offboard tasks
+# carry none: they are off a hover's per-step path, and mypy does not accept all of them yet.
+MARKER = "# trirotor-native: compile"
+
+
+def marked_modules(package_dir: Path, package: str) -> tuple[str, ...]:
+    """The dotted names of the modules of ``package`` that carry the marker line, sorted."""
+    out = []
+    for f in sorted(package_dir.rglob("*.py")):
+        if any(line.startswith(MARKER) for line in f.read_text(encoding="utf-8").splitlines()):
+            rel = f.relative_to(package_dir).with_suffix("")
+            out.append(".".join(rel.parts))
+    return tuple(out)
+
+
+MODULES: dict[str, tuple[str, ...]] = {pkg: marked_modules(ROOT / pkg, pkg) for pkg in PACKAGES}
 EXT_SUFFIX = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
 
 

@@ -91,8 +91,8 @@ def check(package: str, package_dir: str) -> str:
                         "`trirotor-native build` is run again", package, len(changed), ", ".join(changed[:3]))
         elif state == "none":
             state = "compiled"
-        if state != "compiled" and sources:
-            sys.meta_path.insert(0, _SourceFirst(sources))
+        if state != "compiled" and sources:  # (a module whose source is gone is no longer imported by anyone)
+            sys.meta_path.insert(0, _SourceFirst({m: s for m, s in sources.items() if s.is_file()}))
     _STATE[package] = state
     return state
 

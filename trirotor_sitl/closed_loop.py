@@ -16,7 +16,8 @@ import numpy as np
 
 from autopilot.control import model as ap_model
 from autopilot.control.registry import default_values, make_flight_controller
-from autopilot.core.topics import HEALTH_ALL_OK, NAN, ZERO3, FlightSetpoint, VehicleEstimate
+from autopilot.core.cycle import HEALTH_ALL_OK, FlightSetpoint, VehicleEstimate
+from autopilot.core.types import NAN, ZERO3
 from simulator import airframe as sim_airframe
 from simulator.dynamics import Trirotor
 from simulator.environment import DisturbanceMode, Environment, disturbance_torque_frd

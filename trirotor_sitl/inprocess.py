@@ -12,6 +12,7 @@ float32 rounding and integer widths, exactly what the receiver would decode), wi
 which only cost time inside one process. ``wire=True`` exchanges real MAVLink frames instead; a test holds that
 both give the same flight bit for bit (tests/integration/test_inprocess_exchange.py).
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import dataclasses
@@ -22,12 +23,13 @@ from pymavlink.dialects.v20 import common as mavlink2
 import mavwire
 from autopilot.commander.script import FlightScript
 from autopilot.control.model import by_name as model_by_name
+from autopilot.core.cycle import StepResult, VehicleInputs
 from autopilot.core.params import ParamStore
-from autopilot.core.topics import Event, StepResult, VehicleInputs
+from autopilot.core.types import Event
 from autopilot.mavlink.hil_codec import HIL_ACTUATOR_CONTROLS, HilDecoder, actuator_fields
 from autopilot.mavlink.hil_codec import RECEIVED as AP_RECEIVED
-from autopilot.parameters import all_params
 from autopilot.vehicle import Vehicle
+from autopilot.vehicle.parameters import all_params
 from simulator.airframe import by_name as airframe_by_name
 from simulator.airframe import with_errors
 from simulator.core import SensorConfig, SimCore

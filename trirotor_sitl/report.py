@@ -1,11 +1,11 @@
 """``trirotor-report LOG``: a flight report like PX4's Flight Review, from this project's ULog files.
 
-Reads the autopilot's flight log (``<data>/log/YYYY-MM-DD/HH_MM_SS.ulg``, topics in ``autopilot/ulog_topics.py``)
+Reads the autopilot's flight log (``<data>/log/YYYY-MM-DD/HH_MM_SS.ulg``, topics in ``autopilot/logger/ulog_topics.py``)
 and, when it can find one, the simulator's ground truth (``truth.ulg``, topics in ``simulator/truth_topics.py``),
 and writes PNG plots (``trirotor_sitl/report_plots.py``) and one self-contained ``report.html`` (the PNGs embedded
 as base64 ``data:`` URIs, no external references) with the flight summary: duration, altitude, distance flown,
 modes with durations, events (the logged STATUSTEXT messages), parameters that differ from their defaults
-(``autopilot.parameters.all_params()``) and battery used.
+(``autopilot.vehicle.parameters.all_params()``) and battery used.
 
 Time: every plot's time axis is seconds since the flight log's start (its ULog header timestamp). The truth log's
 timestamps are simulator time, which in this SITL is the autopilot's clock (HIL_SENSOR time in lockstep), so the
@@ -256,7 +256,7 @@ def mode_durations(fd: FlightData) -> list[tuple[str, float]]:
 
 def changed_params(fd: FlightData) -> list[tuple[str, float, float | None]]:
     """(name, value at the log's start, default or None for an undeclared parameter) where they differ."""
-    from autopilot.parameters import all_params
+    from autopilot.vehicle.parameters import all_params
     defaults = {p.name: p.default for p in all_params()}
     out = []
     for name, value in sorted(fd.ulog.initial_parameters.items()):

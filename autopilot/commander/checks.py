@@ -1,7 +1,9 @@
 """Pre-arm checks (pure): each failed check gives a reason a pilot can act on (PX4 HealthAndArmingChecks style)."""
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
-from autopilot.core.topics import BatteryState, VehicleEstimate
+from autopilot.core.cycle import VehicleEstimate
+from autopilot.core.topics import BatteryState
 
 
 def prearm_failures(est: VehicleEstimate | None, battery: BatteryState | None, now_us: int, *, bat_min: float,

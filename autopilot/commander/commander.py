@@ -7,6 +7,7 @@ for HOLD, a mission's return item for RTL); every change goes through the mode r
 (``commander/modes.py``). The setpoints of each mode are the navigator's (``autopilot/navigation``); whether the
 vehicle is on the ground is the land detector's. Events for people collect in ``events`` as (severity, text).
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -14,7 +15,9 @@ from dataclasses import dataclass
 from mypy_extensions import mypyc_attr
 
 from autopilot.commander.modes import ModeInputs, refusal
-from autopilot.core.topics import FailsafeAction, FailsafeDecision, Mode, Severity
+from autopilot.core.cycle import FailsafeDecision
+from autopilot.core.topics import Mode
+from autopilot.core.types import FailsafeAction, Severity
 
 FAILSAFE_MODES = {FailsafeAction.HOLD: Mode.HOLD, FailsafeAction.RTL: Mode.RTL, FailsafeAction.LAND: Mode.LAND}
 

@@ -6,13 +6,14 @@ or a loss of control has been reached it does not clear on noise (battery hyster
 parameters (``FAILSAFE_PARAMS``); times are seconds of whichever clock the input comes from: vehicle time for
 the vehicle's own signals, wall time for the link to people (the caller computes the GCS heartbeat age).
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math
 
+from autopilot.core.cycle import FailsafeDecision, FailsafeInputs
 from autopilot.core.params import INT32, ParamDef
-from autopilot.core.topics import FailsafeAction as Action
-from autopilot.core.topics import FailsafeDecision, FailsafeInputs
+from autopilot.core.types import FailsafeAction as Action
 
 
 # PX4's enums → action: NAV_DLL_ACT / NAV_RCL_ACT (1 hold, 2 return, 3 land, 5 terminate) and GF_ACTION

@@ -1,11 +1,12 @@
 """Land detector (pure; PX4's land_detector module): the vehicle is landed while it is low and slow for
 LNDMC_TRIG_TIME and the flight task does not want to be in the air; it is airborne again once it has climbed
 clear of the ground while the task wants to fly."""
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 from typing import NamedTuple
 
-from autopilot.core.topics import VehicleEstimate
+from autopilot.core.cycle import VehicleEstimate
 
 
 class LandDetectorParams(NamedTuple):

@@ -1,5 +1,6 @@
 """Flight modes: what each one needs before it may be entered, as a table, and the pure check (PX4's mode
 requirements). A refused request returns the reason, which goes to COMMAND_ACK and STATUSTEXT."""
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 from typing import ClassVar

@@ -17,13 +17,15 @@ hold). An entry sets any combination of ``pos_ned`` [m], ``vel_ned`` [m/s] and `
 as SET_POSITION_TARGET_LOCAL_NED), with ``yaw_deg`` or ``yaw_rate_deg_s``; what it leaves out is not controlled
 (NaN), as in PX4's offboard mode.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import bisect
 import math
 from typing import Any, Final, NamedTuple
 
-from autopilot.core.topics import OffboardSetpoint, Vec3
+from autopilot.core.topics import OffboardSetpoint
+from autopilot.core.types import Vec3
 
 NAN = math.nan
 THEN = ("land", "rtl", "hold")

@@ -6,6 +6,7 @@ This is how the two-process tests and campaigns fly without a ground station (``
 the requests it makes are the ones a ground station would send, timed on the autopilot's clock, so a scripted
 flight in lockstep is deterministic at any speed factor.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 from collections.abc import Callable

@@ -14,15 +14,16 @@ them from MAV_CMD_DO_MOTOR_TEST, MAV_CMD_DO_SET_ACTUATOR and MAV_CMD_PREFLIGHT_C
 
 Events use PX4's "[cal] …" wording, which QGroundControl parses. No I/O, no clock: times come from the samples.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
 from typing import Final, NamedTuple
 
+from autopilot.core.cycle import ImuSample
 from autopilot.core.params import ParamDef
 from autopilot.core.rotation import Vec3
-from autopilot.core.topics import ImuSample
 
 PARAMS = [
     ParamDef("SENS_BOARD_X_OFF", 0.0, -45.0, 45.0, "deg", "Board roll offset: the roll the sensors are mounted at, "

@@ -21,14 +21,15 @@ limits and the *achieved* wrench recomputed from the clipped commands (the NDO i
 
 Plain float arithmetic on scalars: the unsaturated path runs every 2 ms and numpy's per-call overhead would dominate.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math
 from typing import Final
 
 from autopilot.control.model import VehicleModel
+from autopilot.core.cycle import AllocationResult
 from autopilot.core.rotation import finite
-from autopilot.core.topics import AllocationResult
 
 Vec3 = tuple[float, float, float]
 

@@ -13,6 +13,7 @@ Each step: ``moment = ctrl.update(eta_ref, q, eta, omega_frd, dt_s)``, then afte
 ``ctrl.feedback(achieved_moment, saturated, dt_s)`` feeds the NDO the achieved moment and freezes integrators on
 saturation. Non-finite inputs never reach the output: the controller holds its last output and counts a fault.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

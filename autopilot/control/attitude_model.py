@@ -7,6 +7,7 @@ With η = (φ, θ, ψ) (ZYX), x1 = η and x2 = η̇ = E(η) ω::
 Near hover f ≈ ((I_y − I_z)/I_x q r, …) and g ≈ diag(1/I_x, 1/I_y, 1/I_z), the paper's form once corrected
 (docs/model.md §8, #8, #9). Valid for |θ| < 90° (E invertible). Plain floats: this runs every control step.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

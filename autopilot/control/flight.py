@@ -4,6 +4,7 @@ One rate for everything (the paper's scenario uses 500 Hz with zero-order hold).
 estimate, setpoint and dt; the caller owns time. Outputs are always finite and within the actuator limits: a
 step with non-finite input repeats the last safe output (docs/model.md, "Control laws").
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math
@@ -13,8 +14,8 @@ from autopilot.control.attitude import AttitudeController
 from autopilot.control.gains import AltitudeGains, PositionGains
 from autopilot.control.model import VehicleModel
 from autopilot.control.outer import AltitudePd, PositionLoop
+from autopilot.core.cycle import FlightOutput, FlightSetpoint, VehicleEstimate
 from autopilot.core.rotation import euler_from_quat, finite
-from autopilot.core.topics import FlightOutput, FlightSetpoint, VehicleEstimate
 
 
 class FlightController:

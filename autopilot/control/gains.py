@@ -2,6 +2,7 @@
 
 A gain set that the formulas say is unstable is refused with :class:`GainError` naming the parameter and bound.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

@@ -5,6 +5,7 @@ body x, thrust direction (0, sin α, −cos α); rotor 2 (front-left) at (l/2, �
 at (l/2, +(√3/2) l, 0). Rotor 1 spins CW, rotors 2 and 3 CCW. Thrust f = K_t ω|ω|, reaction torque c·f with
 c = K_τ/K_t.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import dataclasses

@@ -13,6 +13,7 @@ bounded input; the cascade is ISS (valid for |θ| < 90° and no actuator saturat
 
 Feed ``u`` = the achieved (post-saturation) commanded moment of the same step. Discretised by forward Euler.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 from autopilot.control.gains import NdoGains

@@ -1,6 +1,7 @@
 """Outer loops: altitude PD with gravity and tilt feed-forward (docs/model.md §6.3) and the position →
 attitude-reference loop with trim-roll feed-forward (docs/model.md §6.2, the paper's eqs. 32–33 corrected:
 docs/model.md §8, #11, #15, #22, #23)."""
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

@@ -1,17 +1,17 @@
-"""The records every control cycle builds on its way from the estimator to the actuators (part of the topics:
-import them from ``autopilot.core.topics``). Plain classes on ``Record`` rather than NamedTuples, because the compiled
+"""The records every control cycle builds on its way from the estimator to the actuators (topics like those of
+``core/topics.py``, which this module never imports). Plain classes on ``Record`` rather than NamedTuples, because the compiled
 build builds and reads them natively (autopilot/core/record.py); their meaning and fields are those they had as
 NamedTuples. Units and frames as everywhere: in the name or the comment.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, ClassVar
+from typing import ClassVar
 
 from autopilot.core.record import Record
 
-if TYPE_CHECKING:  # the sample types live in topics, which imports this module at its end
-    from autopilot.core.topics import Event, FailsafeAction, Quat, Vec3
+from autopilot.core.types import Event, FailsafeAction, Quat, Vec3
 
 _ZERO3 = (0.0, 0.0, 0.0)
 

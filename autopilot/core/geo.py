@@ -1,6 +1,7 @@
 """Geodetic helpers of the autopilot (pure): a flat-earth map between WGS84 latitude/longitude and local
 north/east metres around an origin. The simulator keeps its own copy (simulator/environment.py), checked against
 this one in tests/contract."""
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

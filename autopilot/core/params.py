@@ -1,8 +1,9 @@
 """Parameters: declared once (name ≤ 16 chars, default, min, max, unit, description), validated on set,
 persisted to a JSON file, served over the MAVLink parameter protocol. A name is never reused or renamed.
 
-Pure: persistence is the I/O shell's (``autopilot/paramfile.py``), which listens to changes.
+Pure: persistence is the I/O shell's (``autopilot/storage/paramfile.py``), which listens to changes.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import logging

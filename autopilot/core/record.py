@@ -8,6 +8,7 @@ assigns each exactly once in ``__init__``; nothing assigns a field afterwards (t
 and ``_replace`` makes a changed copy. Equality, hashing, iteration and repr go by the fields in order; a
 record is not a tuple (it never equals one, and it has no indexing).
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 from typing import Any, ClassVar, Iterator

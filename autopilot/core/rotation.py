@@ -5,6 +5,7 @@ Quaternions are Hamilton, scalar first ``[w, x, y, z]``, and ``q_ned_frd`` rotat
 laws and displays. The simulator keeps its own copy of these formulas (the two processes share only the wire);
 ``tests/contract`` checks that both agree.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

@@ -1,26 +1,25 @@
-"""Topics: every record that crosses a module boundary inside the autopilot, declared once (PX4's ``msg/*.msg``).
+"""Topics: the records that cross a module boundary inside the autopilot, declared once (PX4's ``msg/*.msg``).
 
-Records are immutable NamedTuples, except the few built every control cycle, which are plain classes with the
-same value semantics (``core/cycle.py``, ``core/record.py``: compiled, they cost a tenth of a NamedTuple). Every field carries its unit and frame in
-its name or its comment; times are integer microseconds of the autopilot clock, which in lockstep is HIL_SENSOR
-``time_usec``. No module imports another module's internals to get a type: it imports it from here.
+Three modules hold them, and they never import each other: this one (immutable NamedTuples: GPS and battery
+readings, modes, plans, mission progress, pilot and offboard input, command results), ``core/cycle.py`` (the
+records built every control cycle, from the IMU sample to the actuator command: plain classes on
+``core/record.py``'s ``Record``, which the compiled build builds natively) and ``core/types.py`` (the vocabulary
+both use: vector aliases, MAV_SEVERITY, MAV_RESULT, the failsafe action scale, ``Event``). The snapshot that
+telemetry and logging read is the vehicle's (``autopilot/vehicle/snapshot.py``). Every field carries its unit and
+frame in its name or its comment; times are integer microseconds of the autopilot clock, which in lockstep is
+HIL_SENSOR ``time_usec``.
 
-Flow per control cycle (docs/architecture.md):
-``mavlink.hil`` → ImuSample / MagSample / BaroSample / GpsSample / BatterySample → ``estimation`` → VehicleEstimate →
-``commander`` (FailsafeInputs → FailsafeDecision) → CommanderOutput (with a FlightSetpoint) → ``control`` →
-FlightOutput → ActuatorCommand → ``mavlink.hil``. ``Vehicle.step`` takes VehicleInputs and returns a StepResult;
-``Vehicle.snapshot`` gives a VehicleSnapshot, which is all that telemetry and logging read.
+Flow per control cycle (docs/architecture.md §3.1): HIL codec → ImuSample / MagSample / BaroSample, GpsSample,
+BatteryState → estimator → VehicleEstimate → failsafe monitor (FailsafeInputs → FailsafeDecision) and commander
+→ navigator (a FlightSetpoint) → flight controller → FlightOutput → ActuatorCommand → HIL codec.
+``Vehicle.step`` takes VehicleInputs and returns a StepResult.
 """
 from __future__ import annotations
 
-import math
-from enum import Enum, IntEnum
+from enum import Enum
 from typing import NamedTuple
 
-Vec3 = tuple[float, float, float]
-Quat = tuple[float, float, float, float]
-ZERO3: Vec3 = (0.0, 0.0, 0.0)
-NAN = math.nan
+from autopilot.core.types import NAN, Event, Quat, Vec3
 
 
 # ---------------------------------------------------------------------------------------------------- sensors
@@ -136,26 +135,6 @@ class OffboardSetpoint(NamedTuple):
     thrust: float = NAN  # [0, 1] collective thrust of an attitude or rate setpoint
 
 
-class CommanderOutput(NamedTuple):
-    armed: bool
-    mode: Mode
-    landed: bool  # the land detector's verdict
-    setpoint: FlightSetpoint
-    on_ground: bool  # the controller should hold its integrators / observer at zero
-    idle: bool  # armed on the ground: spin at idle, no control
-
-
-class FailsafeAction(IntEnum):
-    """Failsafe actions, least to most severe (the most severe active one wins)."""
-
-    NONE = 0
-    WARN = 1
-    HOLD = 2
-    RTL = 3
-    LAND = 4
-    TERMINATE = 5
-
-
 # ---------------------------------------------------------------------------------------------------- control
 class ActuatorLimits(NamedTuple):
     """The ranges that normalise actuator telemetry (SERVO_OUTPUT_RAW, ATTITUDE_TARGET thrust, logs)."""
@@ -166,38 +145,6 @@ class ActuatorLimits(NamedTuple):
 
 
 # ---------------------------------------------------------------------------------------------------- vehicle
-class Severity(IntEnum):
-    """MAV_SEVERITY (common.xml)."""
-
-    EMERGENCY = 0
-    ALERT = 1
-    CRITICAL = 2
-    ERROR = 3
-    WARNING = 4
-    NOTICE = 5
-    INFO = 6
-    DEBUG = 7
-
-
-class Result(IntEnum):
-    """MAV_RESULT (common.xml), the codes MAVSDK can take (0-6). Rule: a refusal that may succeed later (checks,
-    state) is TEMPORARILY_REJECTED; bad parameters are DENIED; an unknown request is UNSUPPORTED."""
-
-    ACCEPTED = 0
-    TEMPORARILY_REJECTED = 1
-    DENIED = 2
-    UNSUPPORTED = 3
-    FAILED = 4
-    IN_PROGRESS = 5
-    CANCELLED = 6
-
-
-class Event(NamedTuple):
-    """Something a person should be told (STATUSTEXT, flight-log event)."""
-
-    time_us: int  # [µs] vehicle time
-    severity: int  # MAV_SEVERITY: 0 emergency … 2 critical, 4 warning, 5 notice, 6 info
-    text: str
 
 
 class CommandResult(NamedTuple):
@@ -207,50 +154,3 @@ class CommandResult(NamedTuple):
     reason: str = ""  # for a refusal: what the person can do about it
     events: tuple[Event, ...] = ()
     heartbeat_due: bool = False
-
-
-class VehicleSnapshot(NamedTuple):
-    """Everything telemetry and logging read about the vehicle at one instant (immutable)."""
-
-    time_us: int  # [µs] of the last control cycle (−1 before the first)
-    estimate: VehicleEstimate | None
-    armed: bool
-    mode: Mode
-    landed: bool
-    crashed: bool  # flight terminated: a reboot is required
-    home: tuple[float, float, float] | None  # (lat [deg], lon [deg], alt AMSL [m])
-    battery: BatteryState | None
-    gps: GpsSample | None  # last GPS sample received
-    setpoint: FlightSetpoint | None
-    flight: FlightOutput | None  # last flight-controller output (None on the ground or disarmed)
-    controller: str  # registered name of the attitude law flying
-    controller_faults: int  # steps the flight controller refused for non-finite input
-    prearm_failures: tuple[str, ...]
-    failsafe: FailsafeAction  # the action in force
-    mission: MissionStatus | None = None
-    manual: ManualInput | None = None  # the last sticks received
-    home_ned: Vec3 = ZERO3  # [m] home in the local frame
-    fence_enabled: bool = False
-    fence_breach: str = ""  # the geofence reason in force ("" = none)
-    maybe_landed: bool = False  # low and slow: a landing is being confirmed
-    wants_air: bool = False  # the flight task wants to be (or get) in the air
-    imu: ImuSample | None = None  # the last raw samples (HIGHRES_IMU, SCALED_PRESSURE, logs)
-    mag: MagSample | None = None
-    baro: BaroSample | None = None
-    vibration: Vec3 = ZERO3  # [m/s²] accelerometer vibration per body axis (estimation/vibration.py)
-    clipping: tuple[int, int, int] = (0, 0, 0)  # accelerometer samples at the range limit, per axis
-    wind_ned: Vec3 | None = None  # [m/s] wind estimate (from the velocity loop's integral; None when unknown)
-    limits: "ActuatorLimits | None" = None  # the airframe's actuator ranges (for normalised telemetry)
-    battery_est: object = None  # the onboard battery estimate (estimation.battery.BatteryEstimate) or None
-    battery_cells: int = 3  # BAT1_N_CELLS
-
-
-# The per-cycle records (ImuSample, MagSample, BaroSample, EstimatorHealth, VehicleEstimate, FlightSetpoint,
-# AllocationResult, FlightOutput, ActuatorCommand, VehicleInputs, StepResult, FailsafeInputs,
-# FailsafeDecision) are declared in core/cycle.py as compiled plain classes; they are topics like the others
-# and are imported from here.
-from autopilot.core.cycle import BaroSample, ImuSample, MagSample  # noqa: E402, F401 (re-exported)
-from autopilot.core.cycle import HEALTH_ALL_OK, EstimatorHealth, FlightSetpoint, VehicleEstimate  # noqa: E402, F401
-from autopilot.core.cycle import ActuatorCommand, AllocationResult, FlightOutput  # noqa: E402, F401 (re-export)
-from autopilot.core.cycle import StepResult, VehicleInputs  # noqa: E402, F401 (re-exported)
-from autopilot.core.cycle import FailsafeDecision, FailsafeInputs  # noqa: E402, F401 (re-exported)

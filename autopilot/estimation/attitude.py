@@ -33,6 +33,7 @@ accelerometer direction departs from gravity during every manoeuvre the a_ned in
 closed loop with a position controller k_p,acc = 1 let the tilt error and the controller's oscillation feed each
 other (1.4° RMS roll error in a 10 s hover), while 0.3 keeps it at ~0.2°.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

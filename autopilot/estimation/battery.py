@@ -23,6 +23,7 @@ minus 1) latches: it only gets worse until ``reset()`` (a new pack or flight), s
 Rejected samples (non-finite or absurd voltage or current, non-increasing time) are counted in ``rejected`` and
 change nothing. Pure: no I/O, no clock, no globals.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

@@ -15,6 +15,7 @@ averages taken before initialisation, and the few facts one sensor's model hands
 
 Everything else a model keeps (sample times, reject timers, residuals) is its own. Pure: no I/O, no clock, no globals.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

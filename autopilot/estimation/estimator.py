@@ -20,11 +20,13 @@ whose innovations stay rejected for reject_reset_s, or whose aiding resumes afte
 measurement (counted in :attr:`Estimator.resets`). Samples with non-increasing time or non-finite values are
 ignored and counted. Pure: no I/O, no clock (the caller passes times), no globals.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math
 
-from autopilot.core.topics import BaroSample, GpsSample, ImuSample, MagSample, VehicleEstimate
+from autopilot.core.cycle import BaroSample, ImuSample, MagSample, VehicleEstimate
+from autopilot.core.topics import GpsSample
 from autopilot.estimation.core import EstimatorCore
 from autopilot.estimation.fuse_baro import BaroFusion
 from autopilot.estimation.fuse_gps import GpsFusion

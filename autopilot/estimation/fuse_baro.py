@@ -11,12 +11,13 @@ Innovations beyond gate_sigma · baro_sigma_m are rejected and counted; after re
 rejection, or when samples resume after more than baro_timeout_us, the height jumps to the measurement (a reset,
 counted). Pure: no I/O, no clock, no globals.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 from typing import Final
 
+from autopilot.core.cycle import BaroSample
 from autopilot.core.rotation import finite
-from autopilot.core.topics import BaroSample
 from autopilot.estimation.core import EstimatorCore
 from autopilot.estimation.health import fresh
 

@@ -20,6 +20,7 @@ error the IMU model corrects while GPS velocity is fresh. Comparing at the measu
 latest (late) GPS acceleration, a 30° bank held for a second tilted the estimate by 6°. Pure: no I/O, no clock,
 no globals.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

@@ -22,12 +22,13 @@ Before the attitude is initialised the samples only feed the still-vehicle avera
 the initial bias; :mod:`~autopilot.estimation.fuse_mag` initialises). An IMU gap longer than imu_timeout_us is
 integrated over the timeout only. Pure: no I/O, no clock, no globals.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math
 
+from autopilot.core.cycle import ImuSample
 from autopilot.core.rotation import Quat, Vec3, finite, rotate_frd_to_ned, rotate_ned_to_frd
-from autopilot.core.topics import ImuSample
 from autopilot.estimation.core import EstimatorCore, norm3
 from autopilot.estimation.health import fresh
 

@@ -14,12 +14,13 @@ roll and pitch from the averaged accelerometer, yaw from the tilt-compensated av
 declination, the bias from the mean gyro over the same still period. If the vehicle was not still (|f| not within
 the accelerometer gate of g) or the field is unusable, averaging starts again. Pure: no I/O, no clock, no globals.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math
 
+from autopilot.core.cycle import MagSample
 from autopilot.core.rotation import Quat, Vec3, finite, quat_from_euler, rotate_frd_to_ned, wrap_pi
-from autopilot.core.topics import MagSample
 from autopilot.estimation.core import EstimatorCore, norm3
 from autopilot.estimation.health import fresh
 

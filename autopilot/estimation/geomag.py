@@ -5,6 +5,7 @@ Computed in vector form, B = (a/r)³ [3 (m·r̂) r̂ − m] with the dipole mome
 Earth-centred coordinates, then rotated to NED; the simulator computes its field from the Gauss-coefficient
 formulas, and tests/contract checks the two agree.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

@@ -11,9 +11,10 @@
 
 Pure: no I/O, no clock (the caller passes times), no globals.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
-from autopilot.core.topics import EstimatorHealth
+from autopilot.core.cycle import EstimatorHealth
 
 
 def fresh(t_us: int | None, now_us: int, timeout_us: int) -> bool:

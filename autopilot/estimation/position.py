@@ -26,6 +26,7 @@ The measurement models that compute these innovations are :mod:`~autopilot.estim
 :mod:`~autopilot.estimation.fuse_baro`; :class:`~autopilot.core.geo.FlatEarth` maps GPS fixes to the local frame. Frames: world NED,
 local origin chosen by the caller. Units SI.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 from collections import deque

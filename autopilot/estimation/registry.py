@@ -10,7 +10,8 @@ from __future__ import annotations
 from types import MappingProxyType
 from typing import Callable, Mapping, NamedTuple, Protocol, runtime_checkable
 
-from autopilot.core.topics import BaroSample, GpsSample, ImuSample, MagSample, VehicleEstimate
+from autopilot.core.cycle import BaroSample, ImuSample, MagSample, VehicleEstimate
+from autopilot.core.topics import GpsSample
 from autopilot.estimation.estimator import Estimator
 from autopilot.estimation.params import EstimatorParams
 

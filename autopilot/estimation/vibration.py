@@ -6,6 +6,7 @@ of what remains [m/s², FRD]. PX4 sends VIBRATION with its own metric; the units
 below ~30 m/s² fine) are the same. A clip is a sample with an axis at or beyond the accelerometer's range; the
 counts only grow (uint32 on the wire).
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

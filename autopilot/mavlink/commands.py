@@ -20,7 +20,8 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import development as m
 
 from autopilot.core.geo import FlatEarth
-from autopilot.core.topics import CommandResult, Event, Mode, Result, Severity
+from autopilot.core.topics import CommandResult, Mode
+from autopilot.core.types import Event, Result, Severity
 from autopilot.mavlink import commands_maint as maint
 from autopilot.mavlink import modes
 from autopilot.vehicle import Vehicle

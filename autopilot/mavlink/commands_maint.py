@@ -7,7 +7,8 @@ import math
 
 from pymavlink.dialects.v20 import development as m
 
-from autopilot.core.topics import CommandResult, Result
+from autopilot.core.topics import CommandResult
+from autopilot.core.types import Result
 
 FORCE_MAGIC = 21196  # the force value MAVLink uses for ARM_DISARM; here also param6 of a forced reboot
 

@@ -10,6 +10,7 @@ Encoding HIL_ACTUATOR_CONTROLS (the channel map of simulator/hil.py, checked by 
 rotors 1 (tail), 2 (front-left), 3 (front-right) as ω/ω_max in [0, 1]; controls[3] = tail tilt α/tilt_max in
 [−1, 1]; mode = 1 | 128 when armed (outputs zero when disarmed); flags = 1 in lockstep.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math
@@ -20,8 +21,9 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 import mavwire
 from autopilot.control.model import VehicleModel
+from autopilot.core.cycle import ActuatorCommand, BaroSample, ImuSample, MagSample
 from autopilot.core.rotation import clamp, finite
-from autopilot.core.topics import ActuatorCommand, BaroSample, BatteryState, GpsSample, ImuSample, MagSample
+from autopilot.core.topics import BatteryState, GpsSample
 
 ACCEL: Final = 0b111
 GYRO: Final = 0b111000

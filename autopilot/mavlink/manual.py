@@ -18,7 +18,8 @@ from typing import NamedTuple
 
 from pymavlink.dialects.v20 import development as m
 
-from autopilot.core.topics import Event, ManualInput, Severity
+from autopilot.core.topics import ManualInput
+from autopilot.core.types import Event, Severity
 
 INT16_MAX = 32767  # MANUAL_CONTROL: axis invalid
 AXIS_MAX = 1000

@@ -36,7 +36,8 @@ from typing import NamedTuple
 
 from pymavlink.dialects.v20 import development as m
 
-from autopilot.core.topics import Mode, Result
+from autopilot.core.topics import Mode
+from autopilot.core.types import Result
 
 # PX4 custom main modes and sub-modes (px4_custom_mode.h)
 MAIN_MANUAL, MAIN_ALTCTL, MAIN_POSCTL, MAIN_AUTO, MAIN_ACRO, MAIN_OFFBOARD, MAIN_STABILIZED = 1, 2, 3, 4, 5, 6, 7

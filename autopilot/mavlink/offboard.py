@@ -51,9 +51,11 @@ from typing import NamedTuple
 
 from pymavlink.dialects.v20 import development as m
 
+from autopilot.core.cycle import FlightSetpoint
 from autopilot.core.geo import FlatEarth
 from autopilot.core.rotation import wrap_pi
-from autopilot.core.topics import FlightSetpoint, OffboardSetpoint, Quat, Vec3
+from autopilot.core.topics import OffboardSetpoint
+from autopilot.core.types import Quat, Vec3
 
 NAN = math.nan
 NAN3: Vec3 = (NAN, NAN, NAN)
@@ -289,7 +291,7 @@ class OffboardDecoded(NamedTuple):
 def decode_local_ned(msg) -> OffboardDecoded:
     """Legacy adapter for the current shell: LOCAL_NED position and/or velocity (± yaw) as a ``FlightSetpoint``.
 
-    Deprecated: call ``decode(msg, ctx)``, which takes every frame and form. Kept only so that ``autopilot/app.py``
+    Deprecated: call ``decode(msg, ctx)``, which takes every frame and form. Kept only so that ``autopilot/app/process.py``
     keeps working until it moves over.
     """
     if msg.coordinate_frame != FRAME_LOCAL_NED:

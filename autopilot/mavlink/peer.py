@@ -4,6 +4,7 @@ The first sender of a HIL_SENSOR or a HEARTBEAT on the simulator link is locked 
 (sysid, compid); HIL traffic from anyone else is dropped and counted. The lock is released when the locked
 simulator has been silent for ``relock_s`` of wall time (a restarted simulator comes back from a new port).
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 from pymavlink.dialects.v20 import common as m

@@ -6,8 +6,8 @@ import math
 
 from pymavlink.dialects.v20 import development as m
 
-from autopilot.core.topics import VehicleSnapshot
 from autopilot.mavlink import modes
+from autopilot.vehicle.snapshot import VehicleSnapshot
 
 NO_TOTAL = 65535  # MISSION_CURRENT.total when there is no mission
 REACHED_REPEATS = 10  # PX4 repeats MISSION_ITEM_REACHED at its 1 s tick up to 10 more times

@@ -20,8 +20,8 @@ from typing import Any, Callable
 from pymavlink.dialects.v20 import development as m
 
 from autopilot.core.rotation import quat_from_euler, rotate_ned_to_frd, yaw_from_quat
-from autopilot.core.topics import VehicleSnapshot
 from autopilot.mavlink.manual import rc_channels as rc_channels_of
+from autopilot.vehicle.snapshot import VehicleSnapshot
 
 NAN = math.nan
 PWM_DISARMED = 900  # [µs] PX4's PWM_MAIN_DIS default

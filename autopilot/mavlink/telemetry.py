@@ -5,6 +5,7 @@ SYS_STATUS bits come from the estimator's real health and the pre-arm checks, ne
 one ``VehicleSnapshot`` (the vehicle's only view for telemetry) and returns a message, or None when there is
 nothing to say yet.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math
@@ -13,11 +14,12 @@ from pymavlink.dialects.v20 import development as m
 
 from typing import NamedTuple
 
-from autopilot.core.rotation import euler_from_quat
-from autopilot.core.topics import Mode, VehicleSnapshot
 from autopilot.core.geo import FlatEarth
+from autopilot.core.rotation import euler_from_quat
+from autopilot.core.topics import Mode
 from autopilot.mavlink import modes
 from autopilot.mavlink import streams_nav, streams_sensors
+from autopilot.vehicle.snapshot import VehicleSnapshot
 
 
 class LinkIdentity(NamedTuple):

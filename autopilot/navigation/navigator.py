@@ -6,12 +6,15 @@ off, the mode it asks for next (a takeoff that is complete → HOLD at the takeo
 RTL; a mission complete in the air → HOLD) and events for people. Tasks are created when their mode is entered
 and when the vehicle is armed (a task never "flies" while disarmed).
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 from typing import Any, ClassVar, Final, NamedTuple
 
+from autopilot.core.cycle import FlightSetpoint
 from autopilot.core.record import Record
-from autopilot.core.topics import FlightSetpoint, MissionStatus, Mode, Plan, Vec3
+from autopilot.core.topics import MissionStatus, Mode, Plan
+from autopilot.core.types import Vec3
 from autopilot.navigation.tasks.auto import HoldTask, LandTask, TakeoffTask
 from autopilot.navigation.tasks.base import TaskContext, TaskOutput
 from autopilot.navigation.tasks.manual import AltctlTask, PosctlTask, StabilizedTask

@@ -32,13 +32,15 @@ end of the braking plan, where the state is snapped to (x_t, 0, 0): it then stay
 
 Inputs are finite numbers: a NaN (or infinite) state, limit, target or dt raises ValueError; dt ≤ 0 is a no-op.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math
 from typing import Final, NamedTuple, Sequence
 
 from autopilot.core.rotation import wrap_pi
-from autopilot.core.topics import ZERO3, TrajectoryPoint, Vec3
+from autopilot.core.topics import TrajectoryPoint
+from autopilot.core.types import ZERO3, Vec3
 
 EPS_X: Final = 1e-9  # [m] a state this close to the braking surface is on it (rounding is ~1e-13 m)
 SNAP_X, SNAP_V, SNAP_A = 1e-6, 1e-9, 1e-9  # [m, m/s, m/s²] at rest this close to the target: snap onto it

@@ -4,6 +4,7 @@
 1 Pa RMS white noise and an optional linear drift. ``pressure_alt_m`` is the ISA altitude of the noisy
 pressure, so it carries the noise as well (as the plugin's does).
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

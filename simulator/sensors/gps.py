@@ -5,6 +5,7 @@ on a fixed grid (t = 0, 1/rate, 2/rate, ...), queued, and handed out once its la
 error is white noise plus a first-order Gauss–Markov bias (stationary from the first fix), both in NED metres,
 then mapped to geodetic coordinates with the flat-earth :func:`simulator.environment.ned_to_geodetic`.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import dataclasses

@@ -4,6 +4,7 @@ Per axis and sample: ``meas = true + turn_on_bias + bias + (ND/√dt)·n`` where
 (:func:`simulator.sensors.noise.gauss_markov_step`) and the turn-on bias is drawn once when the IMU is built.
 Body frame FRD. Pure: randomness comes only from the injected ``numpy.random.Generator``.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

@@ -3,6 +3,7 @@
 ``field_frd = R_ned_frdᵀ · field_ned + bias + (ND/√dt)·n`` with the same Gauss–Markov bias as the IMU
 (``gazebo_magnetometer_plugin.cpp`` uses the IMU plugin's formulas; docs/model.md §7). Gauss, body FRD.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 from dataclasses import dataclass

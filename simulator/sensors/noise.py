@@ -4,6 +4,7 @@ Pure arithmetic on floats: the caller draws the standard normals from its inject
 The bias functions use ``math`` only on their scalar parameters, so ``bias`` and ``n`` may also be numpy
 arrays (the tests run whole ensembles that way).
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import dataclasses

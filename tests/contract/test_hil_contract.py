@@ -11,15 +11,15 @@ from pymavlink.dialects.v20 import common as mavlink2
 from autopilot.control.model import table1 as ap_table1
 from autopilot.estimation.geomag import field_ned_gauss
 import mavwire
-from autopilot.mavlink.hil_codec import RECEIVED as AP_RECEIVED
-from autopilot.core.topics import ActuatorCommand
+from autopilot.core.cycle import ActuatorCommand
 from autopilot.mavlink import hil_codec as ap_hil
+from autopilot.mavlink.hil_codec import RECEIVED as AP_RECEIVED
 from autopilot.mavlink.hil_codec import HilDecoder, encode_actuators
 from mavwire import FrameParser
+from simulator import hil as sim_hil
 from simulator.airframe import table1 as sim_table1
 from simulator.core import SimCore
 from simulator.environment import magnetic_field_ned_gauss
-from simulator import hil as sim_hil
 from simulator.hil import RECEIVED as SIM_RECEIVED
 from simulator.hil import SensorEncoder, decode_actuators, encode_gps
 

@@ -26,7 +26,7 @@ import hashlib, json
 from autopilot.commander.script import FlightScript
 from simulator.environment import Environment, Wind
 from trirotor_sitl.inprocess import InProcessSitl
-import autopilot.vehicle, simulator.dynamics
+import autopilot.vehicle.vehicle, simulator.dynamics
 from trirotor_native.guard import states
 env = Environment(wind=Wind(steady_ned=(1.0, 0.5, 0.0), gust_sigma=(0.4, 0.4, 0.2)))
 s = InProcessSitl(seed=11, env=env, script=FlightScript(takeoff_alt_m=1.0, land_after_s=6.0))
@@ -36,7 +36,7 @@ for _ in range(4500):  # 18 s: takeoff, 6 s hover, landing, auto-disarm
     t = s.core.truth()
     h.update(repr(t).encode())
     top_m = max(top_m, -t.pos_ned[2])
-print(json.dumps({"states": states(), "files": [autopilot.vehicle.__file__, simulator.dynamics.__file__],
+print(json.dumps({"states": states(), "files": [autopilot.vehicle.vehicle.__file__, simulator.dynamics.__file__],
                   "truth": h.hexdigest(), "max_alt_m": top_m,
                   "events": [e.text for e in s.events], "armed": s.vehicle.snapshot().armed}))
 """

@@ -9,7 +9,9 @@ import socket
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.app import Autopilot, build_parser
+from autopilot.app.process import Autopilot
+
+from autopilot.app.cli import build_parser
 
 pytestmark = pytest.mark.sitl
 

@@ -9,7 +9,7 @@ import socket
 import pytest
 
 from autopilot.core.params import INT32
-from autopilot.parameters import all_params
+from autopilot.vehicle.parameters import all_params
 from ground.common import connect
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]

@@ -21,14 +21,12 @@ FORBIDDEN_IMPORTS = {
     "mavwire": {"autopilot", "simulator", "trirotor_sitl", "ground"},
     "ulogio": {"autopilot", "simulator", "trirotor_sitl", "ground"},
 }
-# the thin I/O shells: the only modules of the three packages allowed to touch sockets, clocks, files, processes
-IO_SHELLS = {
-    "autopilot/__main__.py", "autopilot/app.py", "autopilot/flightlog.py", "autopilot/paramfile.py",
-    "autopilot/planfile.py", "autopilot/ftpfs.py", "autopilot/logstore.py", "autopilot/tlog.py",
-    "autopilot/mavlink/gcs.py", "autopilot/ulog_recorder.py",
-    "simulator/__main__.py", "simulator/app.py", "simulator/link.py", "simulator/truthlog.py",
-    "mavwire/transport.py", "ulogio/writer.py",
-}
+# the thin I/O shells: the only places of the four packages allowed to touch sockets, clocks, files, processes.
+# In the two processes they are folders (the process shell, its files and its logs), in the two libraries a file.
+IO_SHELL_FOLDERS = ("autopilot/app/", "autopilot/storage/", "autopilot/logger/", "simulator/app/")
+IO_SHELL_FILES = {"mavwire/transport.py", "ulogio/writer.py"}
+# pure modules that live beside the shell that uses them (PX4's logger keeps its topic list with it)
+PURE_IN_SHELL_FOLDERS = {"autopilot/logger/ulog_topics.py"}
 IMPURE_MODULES = {"socket", "select", "selectors", "time", "datetime", "os", "subprocess", "threading",
                   "multiprocessing", "termios", "tty", "signal", "asyncio", "shutil", "tempfile"}
 
@@ -74,15 +72,29 @@ def test_pure_modules_do_no_io_and_read_no_clock(package):
     found = {}
     for p in _sources(package):
         rel = str(p.relative_to(ROOT))
-        if rel not in IO_SHELLS:
+        if not is_shell(rel):
             what = impurities(ast.parse(p.read_text()))
             if what:
                 found[rel] = what
     assert found == {}
 
 
-def test_the_io_shell_list_names_real_files():
-    assert all((ROOT / f).is_file() for f in IO_SHELLS)
+def is_shell(rel: str) -> bool:
+    """An I/O shell: a module of a shell folder (but the pure ones kept there) or a shell file."""
+    return rel in IO_SHELL_FILES or (rel.startswith(IO_SHELL_FOLDERS) and rel not in PURE_IN_SHELL_FOLDERS)
+
+
+def test_the_io_shell_lists_name_real_files_and_folders():
+    assert all((ROOT / f).is_file() for f in IO_SHELL_FILES | PURE_IN_SHELL_FOLDERS)
+    assert all((ROOT / d).is_dir() for d in IO_SHELL_FOLDERS)
+
+
+def test_only_the_shell_folders_hold_io_in_the_two_processes():
+    # GIVEN every module of the autopilot and the simulator; THEN those that do I/O are all in a shell folder
+    # (a shell outside one would have to be listed by name, which the layout no longer needs)
+    loose = [str(p.relative_to(ROOT)) for pkg in ("autopilot", "simulator") for p in _sources(pkg)
+             if not is_shell(str(p.relative_to(ROOT))) and impurities(ast.parse(p.read_text()))]
+    assert loose == []
 
 
 @pytest.mark.parametrize("source,package", [

@@ -1,10 +1,12 @@
 """The basic auto tasks: fly a straight leg, take off, hold (with goto / reposition), land (PX4's AutoLineSmoothVel,
 takeoff, loiter and land flight tasks). Heights are above home; positions local NED."""
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math
 
-from autopilot.core.topics import FlightSetpoint, Vec3
+from autopilot.core.cycle import FlightSetpoint
+from autopilot.core.types import Vec3
 from autopilot.navigation.tasks.base import (NAN, TaskContext, TaskOutput, YawSlew, auto_limits, heading_to,
                                              hold_setpoint, point_setpoint)
 from autopilot.navigation.trajectory import BrakeTrajectory, LineTrajectory

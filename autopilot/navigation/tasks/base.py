@@ -1,12 +1,15 @@
 """What every flight task reads and returns, and the helpers they share (heading slew, auto-mode limits)."""
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math
 from typing import ClassVar
 
+from autopilot.core.cycle import FlightSetpoint, VehicleEstimate
 from autopilot.core.record import Record
 from autopilot.core.rotation import wrap_pi, yaw_from_quat
-from autopilot.core.topics import FlightSetpoint, ManualInput, OffboardSetpoint, TrajectoryPoint, Vec3, VehicleEstimate
+from autopilot.core.topics import ManualInput, OffboardSetpoint, TrajectoryPoint
+from autopilot.core.types import Vec3
 from autopilot.navigation.params import NavParams
 from autopilot.navigation.trajectory import Limits
 

@@ -9,14 +9,17 @@
 On the ground a throttle above 62.5 % of its travel takes off (POSCTL, ALTCTL); in STABILIZED the thrust itself
 does. The tilt of these modes is about the trim roll φ* (this vehicle hovers rolled): a centred stick hovers.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math
 from typing import Final
 
-from autopilot.commander import sticks
+from autopilot.core.cycle import FlightSetpoint
 from autopilot.core.rotation import wrap_pi
-from autopilot.core.topics import NAN, FlightSetpoint, ManualInput
+from autopilot.core.topics import ManualInput
+from autopilot.core.types import NAN
+from autopilot.navigation.tasks import sticks
 from autopilot.navigation.tasks.base import TaskContext, TaskOutput
 from autopilot.navigation.trajectory import BrakeTrajectory, Limits, VelocityTrajectory
 

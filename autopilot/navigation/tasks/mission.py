@@ -13,8 +13,10 @@ from __future__ import annotations
 import math
 from typing import Callable
 
+from autopilot.core.cycle import FlightSetpoint
 from autopilot.core.rotation import wrap_pi
-from autopilot.core.topics import FlightSetpoint, MissionItem, MissionStatus, Vec3
+from autopilot.core.topics import MissionItem, MissionStatus
+from autopilot.core.types import Vec3
 from autopilot.navigation.tasks.auto import LandTask, Leg
 from autopilot.navigation.tasks.base import NAN, TaskContext, TaskOutput, YawSlew, heading_to
 

@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import math
 
+from autopilot.core.cycle import FlightSetpoint
 from autopilot.core.rotation import euler_from_quat, wrap_pi
-from autopilot.core.topics import NAN, FlightSetpoint, OffboardSetpoint
+from autopilot.core.topics import OffboardSetpoint
+from autopilot.core.types import NAN
 from autopilot.navigation.tasks.base import TaskContext, TaskOutput
 
 LIFTOFF_MARGIN_M = 0.1  # [m] a position setpoint this far above the vehicle asks for a takeoff

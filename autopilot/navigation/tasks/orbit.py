@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import math
 
-from autopilot.core.topics import FlightSetpoint, Vec3
+from autopilot.core.cycle import FlightSetpoint
+from autopilot.core.types import Vec3
 from autopilot.navigation.tasks.auto import Leg
 from autopilot.navigation.tasks.base import TaskContext, TaskOutput, YawSlew, auto_limits, point_setpoint
 from autopilot.navigation.trajectory import CircleTrajectory

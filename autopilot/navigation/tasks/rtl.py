@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import math
 
-from autopilot.core.topics import FlightSetpoint, Vec3
+from autopilot.core.cycle import FlightSetpoint
+from autopilot.core.types import Vec3
 from autopilot.navigation.tasks.auto import LandTask, Leg
 from autopilot.navigation.tasks.base import TaskContext, TaskOutput, YawSlew
 

@@ -7,7 +7,9 @@ import pytest
 from autopilot.commander.commander import Commander, CommanderParams
 from autopilot.commander.land_detector import LandDetector
 from autopilot.commander.modes import ModeInputs, refusal
-from autopilot.core.topics import EstimatorHealth, FailsafeAction, FailsafeDecision, Mode, VehicleEstimate
+from autopilot.core.cycle import EstimatorHealth, FailsafeDecision, VehicleEstimate
+from autopilot.core.topics import Mode
+from autopilot.core.types import FailsafeAction
 
 OK = EstimatorHealth(True, True, True, True, True, True, True)
 READY = ModeInputs(armed=True, landed=False, attitude_ok=True, height_ok=True, position_ok=True, home=True,

@@ -11,8 +11,8 @@ from autopilot.core.params import ParamStore
 from autopilot.core.topics import BatteryState, Mode
 from autopilot.mavlink.commands import Command, CommandHandler
 from autopilot.mavlink.telemetry import StreamScheduler
-from autopilot.parameters import all_params
 from autopilot.vehicle import Vehicle
+from autopilot.vehicle.parameters import all_params
 from trirotor_sitl.inprocess import InProcessSitl
 
 NAN = math.nan

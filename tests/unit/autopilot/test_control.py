@@ -9,13 +9,13 @@ from scipy.linalg import expm
 
 from autopilot.control.attitude import NdoPid, Pid
 from autopilot.control.attitude_model import EulerModel
-from autopilot.control.registry import NAMES as CONTROLLERS
-from autopilot.control.registry import make_attitude_controller, make_flight_controller
-from autopilot.core.rotation import wrap_pi
-from autopilot.core.topics import HEALTH_ALL_OK, FlightSetpoint, VehicleEstimate
 from autopilot.control.gains import AltitudeGains, BksGains, CascadeGains, GainError, NdoGains, PidGains, PositionGains
 from autopilot.control.model import table1
 from autopilot.control.ndo import DisturbanceObserver
+from autopilot.control.registry import NAMES as CONTROLLERS
+from autopilot.control.registry import make_attitude_controller, make_flight_controller
+from autopilot.core.cycle import HEALTH_ALL_OK, FlightSetpoint, VehicleEstimate
+from autopilot.core.rotation import wrap_pi
 
 
 def test_ndo_converges_to_constant_disturbance_at_its_gain_rate():

@@ -5,9 +5,9 @@ import math
 import pytest
 
 from autopilot.commander.failsafe import FAILSAFE_PARAMS, FailsafeMonitor
-from autopilot.core.topics import FailsafeAction as Action
-from autopilot.core.topics import FailsafeInputs
 from autopilot.commander.params import PARAMS as COMMANDER_PARAMS
+from autopilot.core.cycle import FailsafeInputs
+from autopilot.core.types import FailsafeAction as Action
 
 
 def replace(i: FailsafeInputs, **change) -> FailsafeInputs:

@@ -2,7 +2,7 @@
 project's reader; a reopened file is appended to."""
 from __future__ import annotations
 
-from autopilot.flightlog import COLUMNS, FlightLog
+from autopilot.logger.csvlog import COLUMNS, FlightLog
 from trirotor_sitl.inprocess import InProcessSitl
 from trirotor_sitl.logs import read_csv
 

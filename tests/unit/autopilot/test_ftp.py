@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import development as m
 
-from autopilot.ftpfs import RootedFileStore
 from autopilot.mavlink.ftp import BURST_BYTES, MAX_DATA, Err, FtpError, FtpServer, Op, Payload, crc32_mavlink
+from autopilot.storage.ftproot import RootedFileStore
 
 SECRET = b"TOP SECRET: outside the FTP root"
 

@@ -5,7 +5,7 @@ import socket
 
 from pymavlink.dialects.v20 import common as M
 
-from autopilot.mavlink.gcs import GcsLink
+from autopilot.app.gcs_link import GcsLink
 
 
 def test_sequence_number_advances_per_message_and_wraps():

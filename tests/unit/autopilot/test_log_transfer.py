@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import development as m
 
-from autopilot.logstore import DirectoryLogStore
 from autopilot.mavlink.log_transfer import DATA_LEN, LogTransfer
+from autopilot.storage.logstore import DirectoryLogStore
 
 CHUNK = 128 * DATA_LEN  # [bytes] what MAVSDK asks per LOG_REQUEST_DATA
 VEHICLE = (1, 1)

@@ -121,7 +121,7 @@ def test_servo_test_holds_the_tail_servo_and_is_refused_when_armed(ground):
 
 def test_a_reboot_binds_the_free_port_it_got_again():
     # GIVEN an autopilot started on a free HIL port (udpin:...:0) that got port 40123
-    from autopilot.app import _same_port
+    from autopilot.app.cli import _same_port
     argv = ["--sim", "udpin:127.0.0.1:0", "--gcs", "none"]
     # THEN its reboot asks for that port, and a fixed port or another argument is left alone
     assert _same_port(argv, "udpin:127.0.0.1:0", ("127.0.0.1", 40123)) == ["--sim", "udpin:127.0.0.1:40123",

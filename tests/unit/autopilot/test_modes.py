@@ -8,7 +8,8 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import development as m
 
-from autopilot.core.topics import Mode, Result
+from autopilot.core.topics import Mode
+from autopilot.core.types import Result
 from autopilot.mavlink import modes
 from autopilot.mavlink.modes import custom_mode, mode_from_custom, split_custom_mode
 

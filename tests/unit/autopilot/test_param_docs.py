@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from autopilot.parameters import all_params, markdown
+from autopilot.vehicle.parameters import all_params, markdown
 
 DOC_PATH = Path(__file__).resolve().parents[3] / "docs" / "parameters.md"
 

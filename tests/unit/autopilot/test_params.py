@@ -10,9 +10,9 @@ from pymavlink.dialects.v20 import common as m
 from autopilot.control.model import table1
 from autopilot.core.params import INT32, ParamDef, ParamError, ParamStore
 from autopilot.mavlink.param_protocol import ParamProtocol
-from autopilot.paramfile import ParamFile
-from autopilot.parameters import all_params as vehicle_params
+from autopilot.storage.paramfile import ParamFile
 from autopilot.vehicle import Vehicle
+from autopilot.vehicle.parameters import all_params as vehicle_params
 
 
 def test_every_declared_parameter_is_valid_and_unique():

@@ -8,11 +8,11 @@ import struct
 
 import pytest
 
-from autopilot import planfile
+from autopilot.storage import planfile
 from autopilot.core.topics import Plan
 from autopilot.mavlink.mission_protocol import MissionProtocol
 from autopilot.navigation import plan as pl
-from autopilot.planfile import PlanFile
+from autopilot.storage.planfile import PlanFile
 from tests.unit.autopilot.test_mission_protocol import VEHICLE, FakeVehicle, Gcs, bits, same
 from tests.unit.autopilot.test_plan import item, mavsdk_geofence, mavsdk_mission, mavsdk_rally
 

@@ -7,9 +7,10 @@ import pickle
 import pytest
 
 from autopilot.commander.modes import ModeInputs
+from autopilot.core.cycle import (ActuatorCommand, AllocationResult, FlightOutput, FlightSetpoint, ImuSample,
+                                  StepResult, VehicleInputs)
 from autopilot.core.record import Record
-from autopilot.core.topics import (ActuatorCommand, AllocationResult, Event, FlightOutput, FlightSetpoint, ImuSample,
-                                   StepResult, VehicleInputs)
+from autopilot.core.types import Event
 from autopilot.navigation.navigator import NavOutput
 from autopilot.navigation.tasks.base import TaskOutput
 

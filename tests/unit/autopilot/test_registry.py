@@ -11,7 +11,7 @@ from autopilot.control import params as ctlparams
 from autopilot.control import registry
 from autopilot.control.attitude import AttitudeController
 from autopilot.control.model import table1
-from autopilot.parameters import all_params
+from autopilot.vehicle.parameters import all_params
 from simulator.environment import Environment
 from trirotor_sitl.closed_loop import Scenario, run
 from trirotor_sitl.inprocess import InProcessSitl

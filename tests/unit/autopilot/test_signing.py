@@ -77,7 +77,8 @@ def test_a_forged_far_future_timestamp_does_not_lock_out_the_real_gcs():
 
 def test_the_autopilot_refuses_unsigned_commands_on_a_signed_link(tmp_path):
     # GIVEN an autopilot whose GCS link requires signing (the key from a file)
-    from autopilot.app import Autopilot, build_parser
+    from autopilot.app.process import Autopilot
+    from autopilot.app.cli import build_parser
     (tmp_path / "key").write_text(KEY.hex())
     gcs_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     gcs_sock.bind(("127.0.0.1", 0))  # a free port

@@ -6,10 +6,10 @@ import math
 
 import pytest
 
-from autopilot.commander import sticks
-from autopilot.commander.sticks import PX4_STICKS, deadzone, expo, expo_deadzone
 from autopilot.core.rotation import quat_from_euler, rotate_frd_to_ned
 from autopilot.core.topics import ManualInput
+from autopilot.navigation.tasks import sticks
+from autopilot.navigation.tasks.sticks import PX4_STICKS, deadzone, expo, expo_deadzone
 
 
 def sticks_in(pitch=0.0, roll=0.0, throttle=0.5, yaw=0.0) -> ManualInput:

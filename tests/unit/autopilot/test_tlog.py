@@ -4,7 +4,7 @@ from __future__ import annotations
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as m
 
-from autopilot.tlog import TlogWriter
+from autopilot.logger.tlog import TlogWriter
 
 
 def test_frames_written_are_read_back_by_pymavlink_with_their_times(tmp_path):

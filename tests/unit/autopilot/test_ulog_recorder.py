@@ -1,4 +1,4 @@
-"""The PX4-style flight recorder (autopilot/ulog_recorder.py) fed by the in-process stack and read back with
+"""The PX4-style flight recorder (autopilot/logger/ulog_recorder.py) fed by the in-process stack and read back with
 pyulog (GIVEN / WHEN / THEN)."""
 from __future__ import annotations
 
@@ -10,10 +10,11 @@ import pytest
 from pyulog import ULog
 
 import ulogio.writer as writer_module
-from autopilot import ulog_topics as ut
-from autopilot.core.topics import Mode, VehicleSnapshot
-from autopilot.ulog_recorder import (SDLOG_ARMED, SDLOG_BOOT_UNTIL_DISARM, SDLOG_BOOT_UNTIL_SHUTDOWN,
+from autopilot.logger import ulog_topics as ut
+from autopilot.core.topics import Mode
+from autopilot.logger.ulog_recorder import (SDLOG_ARMED, SDLOG_BOOT_UNTIL_DISARM, SDLOG_BOOT_UNTIL_SHUTDOWN,
                                      FlightRecorder, params_for_log)
+from autopilot.vehicle.snapshot import VehicleSnapshot
 from tests.unit.ulogio.test_writer import FillingFile
 from trirotor_sitl.inprocess import InProcessSitl
 

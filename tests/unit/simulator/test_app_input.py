@@ -6,7 +6,9 @@ import socket
 
 from pymavlink.dialects.v20 import common as M
 
-from simulator.app import Simulation, build_parser
+from simulator.app.simulation import Simulation
+
+from simulator.app.cli import build_parser
 
 
 def _sim_and_peer() -> tuple[Simulation, socket.socket]:

@@ -8,7 +8,7 @@ import time
 import pytest
 
 from mavwire import LinkError
-from simulator.link import SimLink
+from simulator.app.link import SimLink
 
 
 def _free_port() -> int:

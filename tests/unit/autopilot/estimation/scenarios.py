@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import math
 
-from autopilot.core.topics import BaroSample, GpsSample, ImuSample, MagSample, VehicleEstimate
+from autopilot.core.cycle import BaroSample, ImuSample, MagSample, VehicleEstimate
+from autopilot.core.topics import GpsSample
 from autopilot.estimation import Estimator, EstimatorParams
 from simulator.core import SensorFrame
 from simulator.environment import Environment, isa_pressure_pa, magnetic_field_ned_gauss, ned_to_geodetic

@@ -7,7 +7,8 @@ import math
 
 import pytest
 
-from autopilot.core.topics import BaroSample, GpsSample, ImuSample, MagSample
+from autopilot.core.cycle import BaroSample, ImuSample, MagSample
+from autopilot.core.topics import GpsSample
 from autopilot.estimation import Estimator, EstimatorParams
 from tests.unit.autopilot.estimation.scenarios import G, IMU_DT_US, Synthetic, is_finite, run_synthetic
 

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from autopilot.core.topics import BaroSample
+from autopilot.core.cycle import BaroSample
 from autopilot.estimation.fuse_baro import BaroFusion, baro_altitude_m
 from tests.unit.autopilot.estimation.support import initialised_core, make_core
 

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
+from autopilot.core.cycle import ImuSample
 from autopilot.core.rotation import euler_from_quat, quat_from_euler
-from autopilot.core.topics import ImuSample
 from autopilot.estimation.fuse_imu import ImuFusion, accel_error_frd
 from tests.unit.autopilot.estimation.support import G, IMU_DT_US, initialised_core, make_core
 

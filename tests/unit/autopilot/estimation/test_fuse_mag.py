@@ -6,8 +6,8 @@ import math
 
 import pytest
 
+from autopilot.core.cycle import MagSample
 from autopilot.core.rotation import euler_from_quat, quat_from_euler
-from autopilot.core.topics import MagSample
 from autopilot.estimation.fuse_mag import MagFusion, attitude_from_accel_mag, heading_error_rad
 from tests.unit.autopilot.estimation.support import (G, initialised_core, make_core, rotate_ned_to_frd,
                                                      same_rotation, specific_force_frd)

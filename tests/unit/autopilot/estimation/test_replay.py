@@ -24,7 +24,8 @@ import struct
 from pathlib import Path
 from typing import Any, Callable, Iterator, NamedTuple
 
-from autopilot.core.topics import BaroSample, GpsSample, ImuSample, MagSample, VehicleEstimate
+from autopilot.core.cycle import BaroSample, ImuSample, MagSample, VehicleEstimate
+from autopilot.core.topics import GpsSample
 from autopilot.estimation import Estimator, EstimatorParams
 from simulator.core import SensorFrame, SimCore
 from simulator.environment import magnetic_field_ned_gauss

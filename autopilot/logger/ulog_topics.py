@@ -26,11 +26,14 @@ from __future__ import annotations
 import math
 from typing import Any, NamedTuple
 
+from autopilot.core.cycle import ImuSample, VehicleEstimate
 from autopilot.core.geo import FlatEarth
-from autopilot.core.rotation import quat_from_euler, yaw_from_quat
-from autopilot.core.topics import FailsafeAction, ImuSample, Mode, VehicleEstimate, VehicleSnapshot
-from ulogio.format import Topic
 from autopilot.core.params import INT32, ParamDef
+from autopilot.core.rotation import quat_from_euler, yaw_from_quat
+from autopilot.core.topics import Mode
+from autopilot.core.types import FailsafeAction
+from autopilot.vehicle.snapshot import VehicleSnapshot
+from ulogio.format import Topic
 
 PARAMS = [
     ParamDef("SDLOG_MODE", 0, -1, 2, "", "Flight log (ULog) span, PX4's numbering: 0 from arming to disarming (one "

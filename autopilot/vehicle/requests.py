@@ -10,7 +10,8 @@ from __future__ import annotations
 import math
 
 from autopilot.core.rotation import euler_from_quat, wrap_pi
-from autopilot.core.topics import CommandResult, Event, MissionItem, Mode, Plan, Result, Severity, Vec3
+from autopilot.core.topics import CommandResult, MissionItem, Mode, Plan
+from autopilot.core.types import Event, Result, Severity, Vec3
 from autopilot.navigation.geofence import Geofence
 from autopilot.navigation.navigator import OrbitRequest
 from autopilot.navigation.plan import item_position, validate_plan

@@ -13,6 +13,7 @@ on a zero-centred throttle ``2·throttle − 1``.
 * STABILIZED: tilt as ALTCTL; throttle → collective thrust on PX4's MPC_THR_CURVE 0 curve: piecewise linear through
   (0, MPC_MANTHR_MIN), (0.5, MPC_THR_HOVER), (1, MPC_THR_MAX), with 0 instead of MPC_MANTHR_MIN when landed.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math

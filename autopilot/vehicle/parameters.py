@@ -10,8 +10,8 @@ from autopilot.control import params as control_params
 from autopilot.control import registry
 from autopilot.core.params import ParamDef
 from autopilot.estimation.battery import PARAMS as BATTERY_PARAMS
+from autopilot.logger.ulog_topics import PARAMS as LOG_PARAMS
 from autopilot.mavlink.identity import PARAMS as LINK_PARAMS
-from autopilot.ulog_topics import PARAMS as LOG_PARAMS
 from autopilot.navigation import params as nav_params
 
 GROUPS = (("Attitude controller selection", "autopilot/control/registry.py", registry.PARAMS),
@@ -23,7 +23,7 @@ GROUPS = (("Attitude controller selection", "autopilot/control/registry.py", reg
           ("Battery estimator", "autopilot/estimation/battery.py", BATTERY_PARAMS),
           ("Sensor board mounting (level calibration)", "autopilot/commander/service.py", SERVICE_PARAMS),
           ("MAVLink identity", "autopilot/mavlink/identity.py", LINK_PARAMS),
-          ("Flight log", "autopilot/ulog_topics.py", LOG_PARAMS))
+          ("Flight log", "autopilot/logger/ulog_topics.py", LOG_PARAMS))
 
 
 def all_params() -> list[ParamDef]:

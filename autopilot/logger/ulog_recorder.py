@@ -31,9 +31,10 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from autopilot import ulog_topics as ut
+from autopilot.logger import ulog_topics as ut
+from autopilot.core.cycle import ImuSample
 from autopilot.core.params import INT32, ParamStore
-from autopilot.core.topics import ImuSample, VehicleSnapshot
+from autopilot.vehicle.snapshot import VehicleSnapshot
 from ulogio import format as fmt
 from ulogio.writer import ULogWriter
 

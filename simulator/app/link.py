@@ -6,6 +6,7 @@ pty).
 What it adds to the transport: ``recv()`` returns the chunks' bytes only, and ``udpin`` answers whoever sent
 last (the simulator serves one autopilot and does not vet its peer).
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 from mavwire.transport import Transport, open_transport

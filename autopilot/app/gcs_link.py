@@ -5,6 +5,7 @@ its own socket and answers whoever talks to it there. Every datagram is parsed w
 and unknown messages are counted, never acted on; at most ``budget`` datagrams are read per call so a flood cannot
 starve the control loop.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import logging
@@ -14,14 +15,14 @@ from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from mavwire import FrameParser, open_transport
 from autopilot.mavlink.signing import setup_outgoing, signing_time
 from autopilot.mavlink.telemetry import StreamScheduler
+from mavwire import FrameParser, open_transport
 
 if TYPE_CHECKING:
     from autopilot.mavlink.ftp import FtpServer
     from autopilot.mavlink.log_transfer import LogTransfer
-    from autopilot.tlog import TlogWriter
+    from autopilot.logger.tlog import TlogWriter
 
 log = logging.getLogger(__name__)
 
@@ -32,7 +33,7 @@ class GcsLink:
         self.url = url
         self.profile = profile
         self.scheduler = StreamScheduler(profile)  # this link's stream rates (PX4: per MAVLink instance)
-        self.tlog: TlogWriter | None = None  # records every frame in and out (autopilot/tlog.py)
+        self.tlog: TlogWriter | None = None  # records every frame in and out (autopilot/logger/tlog.py)
         self.ftp: FtpServer | None = None  # this link's MAVLink FTP server, when the vehicle has a data folder
         self.logs: LogTransfer | None = None  # this link's log-download server (mavlink/log_transfer.py)
         self.transport = open_transport(url)

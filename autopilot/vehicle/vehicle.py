@@ -15,6 +15,7 @@ Per cycle (docs/architecture.md §3.1): estimator → failsafe monitor (every 5t
 failsafe decision, the mode a task asked for, auto-disarm) → navigator (the mode's flight task) → land detector →
 flight controller → actuator command.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math
@@ -31,13 +32,14 @@ from autopilot.commander.service import GroundService
 from autopilot.control import params as ctlparams
 from autopilot.control import registry
 from autopilot.control.model import VehicleModel
+from autopilot.core.cycle import (ActuatorCommand, BaroSample, FailsafeInputs, FlightOutput, FlightSetpoint,
+                                  ImuSample, MagSample, StepResult, VehicleEstimate, VehicleInputs)
 from autopilot.core.geo import FlatEarth
 from autopilot.core.params import ParamError, ParamStore
 from autopilot.core.rotation import euler_from_quat, finite, quat_from_euler, rotate_frd_to_ned
-from autopilot.core.topics import (ActuatorCommand, ActuatorLimits, BaroSample, BatteryState, Event, FailsafeInputs,
-                                   FlightOutput, FlightSetpoint, GpsSample, ImuSample, MagSample, ManualInput, Mode,
-                                   OffboardSetpoint, Plan, Severity, StepResult, Vec3, VehicleEstimate, VehicleInputs,
-                                   VehicleSnapshot)
+from autopilot.core.topics import (ActuatorLimits, BatteryState, GpsSample, ManualInput, Mode,
+                                   OffboardSetpoint, Plan)
+from autopilot.core.types import Event, Severity, Vec3
 from autopilot.estimation import EstimatorParams
 from autopilot.estimation.battery import NO_ESTIMATE, BatteryEstimator, battery_params, check_values
 from autopilot.estimation.geomag import declination_deg
@@ -48,7 +50,8 @@ from autopilot.navigation.navigator import Navigator
 from autopilot.navigation.params import nav_params
 from autopilot.navigation.tasks.base import TaskContext
 from autopilot.navigation.trajectory import stopping_distance
-from autopilot.vehicle_requests import Requests
+from autopilot.vehicle.requests import Requests
+from autopilot.vehicle.snapshot import VehicleSnapshot
 
 FAILSAFE_DECIMATION: Final = 5  # failsafe monitor every 5th 250 Hz control step (50 Hz): +20 ms worst-case latency
 ESTIMATOR: Final = "complementary"  # the estimator flown (autopilot.estimation.registry)

@@ -8,18 +8,15 @@ HIL_SENSOR is answered at once with the HIL_ACTUATOR_CONTROLS for that timestamp
 simulator resending after a lost reply) is answered from the cache without running the loop again. Links to people
 (telemetry rates, heartbeats, the duplicate-command window, the GCS-loss age) run on the wall clock.
 """
+# trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import argparse
 import collections
-import gc
 import json
 import logging
 import math
-import os
 import select
-import signal
-import sys
 import time
 from collections import Counter
 from pathlib import Path
@@ -28,19 +25,25 @@ from typing import Final
 from pymavlink.dialects.v20 import development as mavlink2
 
 import mavwire
+from autopilot.app.gcs_link import GcsLink
 from autopilot.commander.offboard_script import OffboardScript
 from autopilot.commander.script import FlightScript
 from autopilot.control.model import ModelError, by_name
-from autopilot.core.params import ParamError, ParamStore
+from autopilot.core.cycle import StepResult, VehicleInputs
 from autopilot.core.geo import FlatEarth
+from autopilot.core.params import ParamError, ParamStore
 from autopilot.core.rotation import yaw_from_quat
-from autopilot.core.topics import Event, Plan, Severity, StepResult, VehicleInputs
-from autopilot.flightlog import FlightLog
+from autopilot.core.topics import Plan
+from autopilot.core.types import Event, Severity
+from autopilot.logger.csvlog import FlightLog
+from autopilot.logger.tlog import TlogWriter
+from autopilot.logger.ulog_recorder import FlightRecorder, params_for_log
 from autopilot.mavlink import streams_sensors, telemetry
 from autopilot.mavlink.commands import (Command, CommandHandler, from_command_int, from_command_long, from_set_mode,
                                        guided_waypoint)
-from autopilot.mavlink.gcs import GcsLink
+from autopilot.mavlink.ftp import FtpServer
 from autopilot.mavlink.hil_codec import RECEIVED, HilDecoder, encode_actuators
+from autopilot.mavlink.log_transfer import LogTransfer
 from autopilot.mavlink.manual import ManualArbiter, decode_manual_control
 from autopilot.mavlink.mission_protocol import MissionProtocol
 from autopilot.mavlink.offboard import FrameContext
@@ -52,17 +55,13 @@ from autopilot.mavlink.statustext import StatusTextEncoder
 from autopilot.mavlink.streams_nav import MissionReporter
 from autopilot.navigation.plan import make_plan
 from autopilot.navigation.qgc_plan import PlanFileError, parse_plan
-from autopilot.paramfile import ParamFile
-from autopilot.ftpfs import RootedFileStore
-from autopilot.logstore import DirectoryLogStore
-from autopilot.mavlink.ftp import FtpServer
-from autopilot.mavlink.log_transfer import LogTransfer
-from autopilot.ulog_recorder import FlightRecorder, params_for_log
-from autopilot.tlog import TlogWriter
-from autopilot.planfile import PlanFile
-from autopilot.parameters import all_params
+from autopilot.storage.ftproot import RootedFileStore
+from autopilot.storage.logstore import DirectoryLogStore
+from autopilot.storage.paramfile import ParamFile
+from autopilot.storage.planfile import PlanFile
 from autopilot.vehicle import Vehicle
-from mavwire import FrameParser, LinkError, open_transport
+from autopilot.vehicle.parameters import all_params
+from mavwire import FrameParser, open_transport
 
 log = logging.getLogger("autopilot")
 M = mavlink2
@@ -79,41 +78,6 @@ SERVICE_PERIOD_S: Final = 0.002  # [s] wall time between telemetry / file-transf
 FORWARD_TIMEOUT_S: Final = 1.0  # [s] wall time the simulator has to answer a forwarded INJECT_FAILURE
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="trirotor-autopilot", description="Trirotor NDO-PID autopilot (HIL MAVLink)")
-    p.add_argument("--sim", default="udpin:127.0.0.1:14560", help="link to the simulator (connection string)")
-    p.add_argument("--gcs", action="append", default=None,
-                   help="ground-station link with PX4's 'normal' stream rates (repeatable); default "
-                        "udpout:127.0.0.1:14550 like PX4 SITL; 'none' for no ground-station link")
-    p.add_argument("--onboard", action="append", default=None,
-                   help="API / companion link with PX4's 'onboard' stream rates (repeatable); default "
-                        "udpout:127.0.0.1:14540 like PX4 SITL unless --gcs is given; 'none' for no such link")
-    p.add_argument("--airframe", default="table1", help="vehicle model the controller assumes")
-    p.add_argument("--params-file", default="", help="persist parameters here (JSON); empty = not persisted")
-    p.add_argument("--plans-dir", default="", help="persist the mission, fence and rally plans in this folder; "
-                   "empty = next to --params-file, or not persisted")
-    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="set a parameter at start")
-    p.add_argument("--auto-takeoff", type=float, default=0.0, help="arm and take off to this altitude [m] once healthy")
-    p.add_argument("--auto-land-after", type=float, default=0.0, help="land this many seconds after the takeoff")
-    p.add_argument("--mission", default="", metavar="FILE.plan",
-                   help="load this QGroundControl .plan file (mission, geofence, rally points) at start, as if "
-                        "uploaded: it replaces the stored plans")
-    p.add_argument("--offboard-script", default="", metavar="FILE.json",
-                   help="with --auto-takeoff: once the takeoff is complete, fly these offboard setpoints on vehicle "
-                        "time, then land, RTL or hold (autopilot/commander/offboard_script.py)")
-    p.add_argument("--auto-mission", action="store_true",
-                   help="arm and start the mission (from its first item) once healthy: a scripted mission flight")
-    p.add_argument("--log-dir", default="", help="write flight.csv here")
-    p.add_argument("--data-dir", default="", help="the vehicle's data folder: flight logs (log/, PX4's layout, served "
-                   "by LOG_REQUEST_*), and the root MAVLink FTP serves; default: the --params-file folder")
-    p.add_argument("--stats-file", default="", help="write loop statistics as JSON here at exit")
-    p.add_argument("--signing-key-file", default="",
-                   help="file with a 32-byte MAVLink 2 signing key as 64 hex digits: GCS links then require signed "
-                        "packets (RADIO_STATUS excepted) and sign their own; never logged, never a parameter")
-    p.add_argument("--cpu", type=int, default=-1)
-    p.add_argument("--ready-file", default="", help="write the opened links (the HIL port actually bound) as JSON "
-                   "here once ready")
-    return p
 
 
 def _load_params(args: argparse.Namespace) -> tuple[ParamStore, ParamFile | None]:
@@ -629,30 +593,8 @@ class Autopilot:
             link.close()
 
 
-def _same_port(argv: list[str], sim_url: str, bound: tuple[str, int] | None) -> list[str]:
-    """``argv`` for a reboot: a HIL link that bound a free port (``udpin:HOST:0``) binds the same port again, so
-    the simulator, which keeps running, still reaches the vehicle."""
-    if bound is None or not sim_url.startswith(("udpin:", "udp:")) or not sim_url.endswith(":0"):
-        return list(argv)
-    fixed = f"{sim_url[:-2]}:{bound[1]}"
-    out = list(argv)
-    for i, a in enumerate(out):
-        if a == sim_url and i > 0 and out[i - 1] == "--sim":
-            out[i] = fixed
-        elif a == f"--sim={sim_url}":
-            out[i] = f"--sim={fixed}"
-    return out
 
 
-def _write_ready(path: Path, ap: Autopilot) -> None:
-    """Once every link is open: the actual HIL endpoint (port 0 binds a free one) and the ground links, as JSON
-    written atomically, for a launcher that waits for it (``--ready-file``)."""
-    host, port = ap.sim.local_address if hasattr(ap.sim, "local_address") else ("", 0)
-    info = {"pid": os.getpid(), "sim": f"udpin:{host}:{port}" if port else ap.args.sim, "hil_port": port,
-            "gcs": [l.url for l in ap.gcs], "sysid": ap.sysid}
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(info))
-    os.replace(tmp, path)
 
 
 def _load_offboard_script(args: argparse.Namespace) -> OffboardScript | None:
@@ -666,40 +608,3 @@ def _load_offboard_script(args: argparse.Namespace) -> OffboardScript | None:
         raise SystemExit(f"--offboard-script {args.offboard_script}: {e}") from None
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    args = build_parser().parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s autopilot %(levelname)s %(message)s")
-    if args.cpu >= 0:
-        os.sched_setaffinity(0, {args.cpu})
-    try:
-        ap = Autopilot(args)
-    except LinkError as e:  # a port in use, a serial device missing: say so, start nothing
-        log.error("autopilot not started: %s", e)
-        return 3
-    if args.ready_file:
-        _write_ready(Path(args.ready_file), ap)
-
-    def _stop(signum, frame) -> None:  # noqa: ARG001
-        ap.stop = True
-
-    signal.signal(signal.SIGTERM, _stop)
-    signal.signal(signal.SIGINT, _stop)
-    # Keep the garbage collector out of the loop's deadlines: freeze what start-up allocated and collect rarely
-    # (the loop allocates few cyclic objects; young-generation passes every 700 allocations cost ~0.1-1 ms).
-    gc.collect()
-    gc.freeze()
-    gc.set_threshold(50_000, 50, 100)
-    log.info("autopilot: model %s, controller %s, sysid %d, simulator link %s, GCS links %s", args.airframe,
-             ap.vehicle.snapshot().controller, ap.sysid, args.sim, [l.url for l in ap.gcs] or "none")
-    bound = ap.sim.local_address if hasattr(ap.sim, "local_address") else None
-    try:
-        ap.run()
-    finally:
-        ap.close()
-    log.info("autopilot stopped: %s drops %s", dict(ap.counts), dict(ap.decoder.drops))
-    if ap.exit_action == "reboot":  # PREFLIGHT_REBOOT_SHUTDOWN: start again, same process (the launcher keeps it)
-        log.info("rebooting: parameters and plans are on disk, the simulator keeps running")
-        logging.shutdown()
-        os.execv(sys.executable, [sys.executable, "-m", "autopilot", *_same_port(argv, args.sim, bound)])
-    return 0

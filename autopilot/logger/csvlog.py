@@ -2,15 +2,16 @@
 FLUSH_ROWS rows (0.5 s of flight at 50 Hz) and at each event, so a crash or a kill loses at most that. Rows are
 built from the vehicle's snapshot only. An existing file is appended to (a reboot continues the run's log, it
 never truncates it). The ULog flight log
-(``autopilot/ulog_recorder.py``) is the one the drone ecosystem reads; this CSV serves this project's tests and
+(``autopilot/logger/ulog_recorder.py``) is the one the drone ecosystem reads; this CSV serves this project's tests and
 scripts."""
 from __future__ import annotations
 
 import math
 from pathlib import Path
 
+from autopilot.core.cycle import ActuatorCommand
 from autopilot.core.rotation import euler_from_quat
-from autopilot.core.topics import ActuatorCommand, VehicleSnapshot
+from autopilot.vehicle.snapshot import VehicleSnapshot
 
 COLUMNS = ("time_us,pos_n,pos_e,pos_d,vel_n,vel_e,vel_d,q_w,q_x,q_y,q_z,roll,pitch,yaw,sp_n,sp_e,sp_d,sp_yaw,"
            "roll_ref,pitch_ref,rotor1,rotor2,rotor3,tilt,thrust,d_hat_x,d_hat_y,d_hat_z,armed,mode,health_ok")

@@ -1,0 +1,1 @@
+"""The autopilot process (I/O shell): command line, links, the loop."""
