@@ -25,10 +25,14 @@ class Requests:
 
     _home: tuple[float, float, float] | None  # (lat [deg], lon [deg], alt AMSL [m]); the Vehicle sets these
     _fence: Geofence | None
+    _in_cycle: bool  # inside step(): requests leave their events and state change to the cycle's result
 
     # ------------------------------------------------------------------ helpers
     def _result(self, why: str, refused: int = Result.TEMPORARILY_REJECTED) -> CommandResult:
-        return CommandResult(refused if why else Result.ACCEPTED, why, self._take_events(), self._state_changed())
+        code = refused if why else Result.ACCEPTED
+        if self._in_cycle:  # asked by the cycle itself (a script, a mission item): its events and the state
+            return CommandResult(code, why)  # change belong to the cycle's StepResult, which takes them
+        return CommandResult(code, why, self._take_events(), self._state_changed())
 
     def _to_ned(self, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> Vec3:
         """A WGS84 point in the local frame (NaN components stay NaN)."""

@@ -37,7 +37,7 @@ from autopilot.core.cycle import (ActuatorCommand, BaroSample, FailsafeInputs, F
 from autopilot.core.geo import FlatEarth
 from autopilot.core.params import ParamError, ParamStore
 from autopilot.core.rotation import euler_from_quat, finite, quat_from_euler, rotate_frd_to_ned
-from autopilot.core.topics import (ActuatorLimits, BatteryState, GpsSample, ManualInput, Mode,
+from autopilot.core.topics import (ActuatorLimits, BatteryState, CommandResult, GpsSample, ManualInput, Mode,
                                    OffboardSetpoint, Plan)
 from autopilot.core.types import Event, Severity, Vec3
 from autopilot.estimation import EstimatorParams
@@ -99,6 +99,8 @@ class Vehicle(Requests):
         self._task_request: tuple[Mode, str] | None = None
         self._wants_air = False
         self._state = (False, self._commander.mode)  # (armed, mode) last reported
+        self._in_cycle = False
+        self._script_refusal = ""  # the last refusal of a scripted request said (not repeated)
         self._apply_params()
         params.on_change(self._param_changed)
 
@@ -240,6 +242,13 @@ class Vehicle(Requests):
     # ------------------------------------------------------------------ the control cycle
     def step(self, inp: VehicleInputs) -> StepResult:
         """One control cycle at inp.imu.time_us."""
+        self._in_cycle = True
+        try:
+            return self._cycle(inp)
+        finally:
+            self._in_cycle = False
+
+    def _cycle(self, inp: VehicleInputs) -> StepResult:
         t_us = inp.imu.time_us
         self._time_us = t_us
         e = self._estimator
@@ -410,14 +419,24 @@ class Vehicle(Requests):
         if sp is not None:  # streamed every step, as a ground station's offboard script would (before the switch too)
             self.offboard_setpoint(sp, needs_position=True)
         if req is ScriptRequest.ARM_AND_TAKEOFF:
-            ok = self.arm(False).result == 0 and self.takeoff(s.takeoff_alt_m).result == 0
-            s.done(req, t_us, ok)
+            r = self.arm(False)
+            if r.result == 0:
+                r = self.takeoff(s.takeoff_alt_m)
+            s.done(req, t_us, self._script_said(r))
         elif req is ScriptRequest.ARM_AND_MISSION:
-            s.done(req, t_us, self.mission_start(0).result == 0)
+            s.done(req, t_us, self._script_said(self.mission_start(0)))
         elif req in (ScriptRequest.LAND, ScriptRequest.RTL, ScriptRequest.HOLD, ScriptRequest.OFFBOARD):
             mode = {ScriptRequest.LAND: Mode.LAND, ScriptRequest.RTL: Mode.RTL, ScriptRequest.HOLD: Mode.HOLD,
                     ScriptRequest.OFFBOARD: Mode.OFFBOARD}[req]
-            s.done(req, t_us, self.set_mode(mode).result == 0)
+            s.done(req, t_us, self._script_said(self.set_mode(mode)))
+
+    def _script_said(self, r: CommandResult) -> bool:
+        """Whether the scripted flight's request was accepted; a refusal is said (once while it repeats), as a
+        ground station would be told."""
+        if r.result != 0 and r.reason and r.reason != self._script_refusal:
+            self._events.append(Event(max(self._time_us, 0), Severity.WARNING, f"scripted flight: {r.reason}"))
+        self._script_refusal = r.reason if r.result != 0 else ""
+        return r.result == 0
 
     def sensors_silent(self, age_s: float) -> StepResult | None:
         """HIL_SENSOR (the loop's clock) has been silent for age_s [s] of wall time: after COM_SENS_LOSS_T while

@@ -1,0 +1,58 @@
+"""Requests the control cycle makes itself — a scripted flight's arm, takeoff and land, a mission's DO_SET_HOME —
+are told to people like a ground station's (GIVEN / WHEN / THEN): their events and the arming / mode change reach
+the cycle's StepResult (STATUSTEXT, the flight log, an immediate HEARTBEAT) instead of vanishing inside the cycle."""
+from __future__ import annotations
+
+import math
+
+from autopilot.commander.script import FlightScript
+from autopilot.core.geo import FlatEarth
+from autopilot.core.topics import MissionItem
+from autopilot.navigation.plan import make_plan
+from trirotor_sitl.inprocess import InProcessSitl
+
+NAN = math.nan
+
+
+def _texts(s: InProcessSitl) -> list[str]:
+    return [e.text for e in s.events]
+
+
+def test_a_scripted_takeoff_and_landing_say_what_they_did_and_announce_the_state_changes():
+    # GIVEN a scripted flight: arm and take off to 1 m once the checks pass, land 2 s after the takeoff
+    s = InProcessSitl(seed=5, script=FlightScript(takeoff_alt_m=1.0, land_after_s=2.0))
+    heartbeats = 0
+    # WHEN it flies until it has landed and disarmed
+    while s.time_us < 40e6 and not (s.time_us > 5e6 and not s.vehicle.snapshot().armed and
+                                    "auto-disarmed after landing" in _texts(s)):
+        r = s.step()
+        heartbeats += bool(r is not None and r.heartbeat_due)
+    texts = _texts(s)
+    # THEN the arming, the takeoff and the landing are told in the order they happened, as a GCS's would be
+    armed = texts.index("armed in hold")
+    takeoff = next(i for i, t in enumerate(texts) if t.startswith("mode hold -> takeoff"))
+    land = next(i for i, t in enumerate(texts) if t.startswith("mode ") and t.endswith("-> land"))
+    assert armed < takeoff < land < texts.index("auto-disarmed after landing"), texts
+    # AND each cycle that changed the state (armed and taking off, holding, landing, disarmed) asked for an
+    # immediate heartbeat (the scripted ones were lost before: 2)
+    assert heartbeats >= 4, heartbeats
+
+
+def test_a_missions_do_set_home_says_where_home_now_is():
+    # GIVEN a mission: take off to 3 m, DO_SET_HOME at the current position, land
+    s = InProcessSitl(seed=3)
+    assert s.run_until(lambda s: s.vehicle.time_us > 0 and not s.vehicle.prearm_failures(), 30.0)
+    v = s.vehicle
+    home = v.snapshot().home
+    lat, lon = FlatEarth(home[0], home[1]).to_geodetic(0.0, 0.0)
+
+    def item(seq, cmd, p1=NAN, alt=0.0, frame=6):
+        return MissionItem(seq, frame, cmd, int(seq == 0), 1, p1, NAN, NAN, NAN, round(lat * 1e7), round(lon * 1e7),
+                           alt, 0)
+
+    plan = [item(0, 22, alt=3.0), item(1, 179, 1.0, frame=2), item(2, 21)]
+    assert v.commit_plan(make_plan(0, plan)) == "" and v.mission_start(0).result == 0
+    # WHEN it flies the DO_SET_HOME item
+    assert s.run_until(lambda s: "mission: home set" in _texts(s), 60.0), _texts(s)
+    # THEN the vehicle also says where home now is (the event of the request itself, not only the mission's)
+    assert any(t.startswith("home set to ") for t in _texts(s)), _texts(s)
