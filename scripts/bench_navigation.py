@@ -47,8 +47,8 @@ def fly(seed: int, side: float, alt: float, speed: float, wind: float, gust: flo
     if not s.run_until(lambda s: s.vehicle.time_us > 0 and not s.vehicle.prearm_failures(), 60.0):
         raise RuntimeError("the vehicle never became ready to arm")
     v = s.vehicle
-    why = v.commit_plan(make_plan(0, mission(v.snapshot().home, side, alt)))
-    if why or v.mission_start(0).result:
+    _, why = v.requests.commit_plan(make_plan(0, mission(v.snapshot().home, side, alt)))
+    if why or v.requests.mission_start(0).result:
         raise RuntimeError(f"mission refused: {why}")
     model = v.model
     trim_roll = v._fc.trim_roll

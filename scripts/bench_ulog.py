@@ -32,8 +32,8 @@ def per_call_us(fn, n: int, repeats: int = 5) -> float:
 def flying() -> InProcessSitl:
     s = InProcessSitl(seed=3)
     s.run_until(lambda s: s.vehicle.time_us > 0 and not s.vehicle.prearm_failures(), 30.0)
-    s.vehicle.arm(False)
-    s.vehicle.takeoff(5.0)
+    s.vehicle.requests.arm(False)
+    s.vehicle.requests.takeoff(5.0)
     s.run(8.0)
     return s
 

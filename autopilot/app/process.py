@@ -144,19 +144,19 @@ class Autopilot:
         self.gcs = [GcsLink(u, sysid, compid, self.verifier, key, link_id=i, profile=prof)
                     for i, (u, prof) in enumerate((u, prof) for u, prof in gcs_urls if u != "none")]
         self.commands = CommandHandler(self.vehicle, telemetry.StreamScheduler(), px4_identity=self.ident.px4)
-        self.mission = MissionProtocol(sysid, compid, self.vehicle.plan, self._commit_plan,
-                                       lambda seq: self.vehicle.set_mission_current(seq).reason)
+        self.mission = MissionProtocol(sysid, compid, self.vehicle.requests.plan, self._commit_plan,
+                                       lambda seq: self.vehicle.requests.set_mission_current(seq).reason)
         self.reporter = MissionReporter()
         self.arbiter = ManualArbiter()
         plans_dir = args.plans_dir or (str(Path(args.params_file).parent) if args.params_file else "")
         self.plan_file = PlanFile(Path(plans_dir)) if plans_dir else None
         for plan in self._load_plans():
-            why = self.vehicle.commit_plan(plan)
+            _, why = self.vehicle.requests.commit_plan(plan)
             if why:
                 log.warning("stored %s plan not applied: %s", ("mission", "fence", "rally")[plan.mission_type], why)
         if args.mission:
             self._load_plan_file(Path(args.mission))
-        if args.auto_mission and not self.vehicle.plan(0).items:
+        if args.auto_mission and not self.vehicle.requests.plan(0).items:
             raise SystemExit("--auto-mission: no mission to fly (give --mission FILE.plan, or upload one first)")
         self.param_proto = ParamProtocol(self.params, self.vehicle.check_param)
         data_dir = args.data_dir or (str(Path(args.params_file).parent) if args.params_file else "")
@@ -213,7 +213,7 @@ class Autopilot:
             raise SystemExit(f"--mission {path}: {e}") from None
         for mtype, items in by_type.items():
             plan = make_plan(mtype, items)
-            why = self.vehicle.commit_plan(plan)
+            _, why = self.vehicle.requests.commit_plan(plan)
             if why:
                 raise SystemExit(f"--mission {path}: {('mission', 'geofence', 'rally points')[mtype]} refused: {why}")
             if self.plan_file is not None:
@@ -223,15 +223,16 @@ class Autopilot:
                     log.warning("--mission %s: plan not saved: %s", path, e)
         log.info("--mission %s: %d mission items, %d fence items, %d rally points", path, *map(len, by_type.values()))
 
-    def _commit_plan(self, plan: Plan) -> str:
-        """A complete upload: the vehicle takes it (or says why not), then it is persisted."""
-        why = self.vehicle.commit_plan(plan)
-        if not why and self.plan_file is not None:
+    def _commit_plan(self, plan: Plan) -> tuple[int, str]:
+        """A complete upload: the vehicle takes it (or says why not: MAV_MISSION_RESULT, reason), then it is
+        persisted."""
+        code, why = self.vehicle.requests.commit_plan(plan)
+        if code == 0 and self.plan_file is not None:
             try:
                 self.plan_file.save(plan)
             except OSError as e:
-                self.publish((Event(max(self.vehicle.time_us, 0), 4, f"plan not saved: {e}"),))
-        return why
+                self.publish((Event(max(self.vehicle.time_us, 0), Severity.WARNING, f"plan not saved: {e}"),))
+        return code, why
 
     # ------------------------------------------------------------------ the loop
     def poll(self, timeout_s: float) -> None:
@@ -443,7 +444,7 @@ class Autopilot:
     def _mission_events(self) -> None:
         if self.mission.events:
             t = max(self.vehicle.time_us, 0)
-            self.publish(tuple(Event(t, 4, text) for text in self.mission.events))
+            self.publish(tuple(Event(t, Severity.WARNING, text) for text in self.mission.events))
             self.mission.events.clear()
 
     def _manual(self, link: GcsLink, msg) -> None:
@@ -486,7 +487,7 @@ class Autopilot:
             for target in (self.gcs if broadcast else [link]):
                 target.send(m)
         if why:
-            self.publish((Event(max(self.vehicle.time_us, 0), 4, why),))
+            self.publish((Event(max(self.vehicle.time_us, 0), Severity.WARNING, why),))
 
     def _offboard(self, link: GcsLink, msg) -> None:
         s = self.vehicle.snapshot()
@@ -509,7 +510,7 @@ class Autopilot:
         """A refusal of a streamed message (20 Hz): said once per kind."""
         if reason not in self._offboard_refusals:
             self._offboard_refusals.add(reason)
-            self.publish((Event(max(self.vehicle.time_us, 0), 4, reason),))
+            self.publish((Event(max(self.vehicle.time_us, 0), Severity.WARNING, reason),))
 
     # ------------------------------------------------------------------ output to people
     def publish(self, events: tuple[Event, ...], heartbeat_due: bool = False) -> None:

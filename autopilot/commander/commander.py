@@ -5,7 +5,9 @@ The mode is what the pilot or a ground station asked for (PX4's user intention),
 (``request_mode``), by the failsafe monitor's decisions and by the flight tasks (a takeoff that is complete asks
 for HOLD, a mission's return item for RTL); every change goes through the mode requirements
 (``commander/modes.py``). The setpoints of each mode are the navigator's (``autopilot/navigation``); whether the
-vehicle is on the ground is the land detector's. Events for people collect in ``events`` as (severity, text).
+vehicle is on the ground is the land detector's. What it has to tell people goes to the vehicle's event queue
+(``core/events.py``), in order with everything else the vehicle says. Nothing outside assigns its fields: the
+vehicle changes it only through the named calls below.
 """
 # trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
@@ -15,6 +17,7 @@ from dataclasses import dataclass
 from mypy_extensions import mypyc_attr
 
 from autopilot.commander.modes import ModeInputs, refusal
+from autopilot.core.events import EventQueue
 from autopilot.core.cycle import FailsafeDecision
 from autopilot.core.topics import Mode
 from autopilot.core.types import FailsafeAction, Severity
@@ -31,12 +34,13 @@ class CommanderParams:
 
 
 class Commander:
-    def __init__(self, params: CommanderParams = CommanderParams()) -> None:
+    def __init__(self, params: CommanderParams = CommanderParams(), events: EventQueue | None = None) -> None:
+        """events: the vehicle's queue of texts for people (a queue of its own if none is given)."""
         self.p = params
         self.armed = False
         self.mode = Mode.HOLD  # PX4 starts in Hold when no RC selects a mode
         self.terminated = False  # flight termination happened: final until a reboot
-        self.events: list[tuple[int, str]] = []  # (MAV_SEVERITY, text) since the vehicle last took them
+        self.events = events if events is not None else EventQueue()
         self._failsafe = FailsafeAction.NONE  # the action applied for the current failsafe condition
         self._armed_at_us = 0
         self._flew = False  # airborne since arming
@@ -46,7 +50,22 @@ class Commander:
         return self._failsafe
 
     def _event(self, text: str, severity: int = Severity.INFO) -> None:
-        self.events.append((severity, text))
+        self.events.say(text, severity)
+
+    def configure(self, params: CommanderParams) -> None:
+        """New parameter values (COM_DISARM_*, COM_IDLE_FRAC), in force from the next cycle."""
+        self.p = params
+
+    def reset(self) -> None:
+        """The world was reset under the vehicle (the simulator's reset): disarmed, in HOLD, without a word (the
+        vehicle says what happened)."""
+        self.armed = False
+        self.mode = Mode.HOLD
+
+    def cut_motors(self) -> None:
+        """Disarm at once, whatever the state (the sensor stream that clocks the loop is lost; the vehicle says
+        so)."""
+        self.armed = False
 
     # --------------------------------------------------------------- requests (return "" or a refusal reason)
     def arm(self, now_us: int, checks_failed: list[str], force: bool = False) -> str:

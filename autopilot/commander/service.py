@@ -22,8 +22,10 @@ from dataclasses import dataclass, field
 from typing import Final, NamedTuple
 
 from autopilot.core.cycle import ImuSample
+from autopilot.core.events import EventQueue
 from autopilot.core.params import ParamDef
 from autopilot.core.rotation import Vec3
+from autopilot.core.types import Severity
 
 PARAMS = [
     ParamDef("SENS_BOARD_X_OFF", 0.0, -45.0, 45.0, "deg", "Board roll offset: the roll the sensors are mounted at, "
@@ -62,14 +64,20 @@ class _Calibration:
 
 
 class GroundService:
-    """The disarmed-only tests and calibrations (module doc). ``events`` collects (severity, text) to report."""
+    """The disarmed-only tests and calibrations (module doc); what it has to say goes to the vehicle's event
+    queue."""
 
-    def __init__(self) -> None:
+    def __init__(self, events: EventQueue | None = None) -> None:
         self._motor: tuple[int, float, int] | None = None  # (rotor index 0..2, fraction, end time µs)
         self._servo = math.nan
         self._cal: _Calibration | None = None
-        self.result: CalibrationResult | None = None  # the last finished calibration, taken by the vehicle
-        self.events: list[tuple[int, str]] = []
+        self._result: CalibrationResult | None = None  # the last finished calibration, until the vehicle takes it
+        self.events = events if events is not None else EventQueue()
+
+    def take_result(self) -> CalibrationResult | None:
+        """The calibration finished since the last call (None: none); the vehicle applies it."""
+        r, self._result = self._result, None
+        return r
 
     @property
     def busy(self) -> str:
@@ -88,7 +96,7 @@ class GroundService:
             return f"motor test: timeout {timeout_s:g} s must be > 0"
         t = min(timeout_s, MAX_TEST_S)
         self._motor = (rotor - 1, fraction, now_us + round(t * 1e6))
-        self.events.append((6, f"motor test: motor {rotor} at {fraction * 100:.0f} % for {t:g} s"))
+        self.events.say(f"motor test: motor {rotor} at {fraction * 100:.0f} % for {t:g} s", Severity.INFO)
         return ""
 
     def set_servo(self, value: float) -> str:
@@ -105,13 +113,13 @@ class GroundService:
         if kind not in ("gyro", "level"):
             return f"calibration {kind!r} not supported"
         self._cal = _Calibration(kind, now_us)
-        self.events.append((6, f"[cal] calibration started: 2 {kind}"))
+        self.events.say(f"[cal] calibration started: 2 {kind}", Severity.INFO)
         return ""
 
     def cancel(self) -> None:
         """Arming (or a reset) ends every test; a calibration in progress fails."""
         if self._cal is not None:
-            self.events.append((3, f"[cal] calibration failed: {self._cal.kind} (cancelled)"))
+            self.events.say(f"[cal] calibration failed: {self._cal.kind} (cancelled)", Severity.ERROR)
         self._cal, self._motor, self._servo = None, None, math.nan
 
     def on_imu(self, s: ImuSample) -> None:
@@ -119,7 +127,7 @@ class GroundService:
         if c is None:
             return
         if s.time_us - c.started_us > CAL_TIMEOUT_S * 1e6:
-            self.events.append((3, f"[cal] calibration failed: {c.kind} (the vehicle kept moving)"))
+            self.events.say(f"[cal] calibration failed: {c.kind} (the vehicle kept moving)", Severity.ERROR)
             self._cal = None
             return
         c.samples.append(s.gyro_frd)
@@ -135,15 +143,15 @@ class GroundService:
             return
         a = [x / c.n for x in c.accel]
         roll, pitch = math.atan2(-a[1], -a[2]), math.atan2(a[0], math.hypot(a[1], a[2]))
-        self.result = CalibrationResult(c.kind, (mean[0], mean[1], mean[2]), (roll, pitch))
-        self.events.append((6, f"[cal] calibration done: {c.kind}"))
+        self._result = CalibrationResult(c.kind, (mean[0], mean[1], mean[2]), (roll, pitch))
+        self.events.say(f"[cal] calibration done: {c.kind}", Severity.INFO)
         self._cal = None
 
     def output(self, now_us: int) -> ServiceOutput | None:
         """The actuator values to send now, or None when nothing is being tested."""
         m = self._motor
         if m is not None and now_us >= m[2]:
-            self.events.append((6, f"motor test: motor {m[0] + 1} stopped"))
+            self.events.say(f"motor test: motor {m[0] + 1} stopped", Severity.INFO)
             self._motor = m = None
         if m is None and math.isnan(self._servo):
             return None

@@ -119,6 +119,14 @@ class ManualInput(NamedTuple):
     source: tuple[int, int]  # (sysid, compid) of the sender
 
 
+class FollowTarget(NamedTuple):
+    """The follow-me target's last report (FOLLOW_TARGET), resolved to local NED by the vehicle."""
+
+    pos_ned: Vec3  # [m]
+    vel_ned: Vec3  # [m/s]
+    time_us: int  # [µs] vehicle time of arrival
+
+
 class OffboardSetpoint(NamedTuple):
     """One offboard setpoint, decoded and already resolved to local NED by the vehicle (PX4 semantics: NaN = not
     controlled). Either a trajectory (position / velocity / acceleration, any combination that PX4 accepts) or an

@@ -106,8 +106,8 @@ class CommandHandler:
         self.counts = {"commands": 0, "duplicates": 0}
         self._table = {
             m.MAV_CMD_COMPONENT_ARM_DISARM: self._arm, m.MAV_CMD_NAV_TAKEOFF: self._takeoff,
-            m.MAV_CMD_NAV_LAND: lambda c: _outcome(self.v.set_mode(Mode.LAND)),
-            m.MAV_CMD_NAV_RETURN_TO_LAUNCH: lambda c: _outcome(self.v.set_mode(Mode.RTL)),
+            m.MAV_CMD_NAV_LAND: lambda c: _outcome(self.v.requests.set_mode(Mode.LAND)),
+            m.MAV_CMD_NAV_RETURN_TO_LAUNCH: lambda c: _outcome(self.v.requests.set_mode(Mode.RTL)),
             m.MAV_CMD_DO_SET_MODE: self._set_mode, m.MAV_CMD_DO_SET_STANDARD_MODE: self._set_standard_mode,
             m.MAV_CMD_REQUEST_MESSAGE: self._request_message,
             m.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: self._request_message,
@@ -161,12 +161,12 @@ class CommandHandler:
         if p[0] not in (0.0, 1.0):
             return self._deny(f"ARM_DISARM param1 = {p[0]} must be 0 (disarm) or 1 (arm)")
         force = p[1] == FORCE_MAGIC
-        return _outcome(self.v.arm(force) if p[0] == 1.0 else self.v.disarm(force))
+        return _outcome(self.v.requests.arm(force) if p[0] == 1.0 else self.v.requests.disarm(force))
 
     def _takeoff(self, c: Command) -> CommandOutcome:
         alt = c.params[6]
         if math.isnan(alt):
-            return _outcome(self.v.takeoff(None))
+            return _outcome(self.v.requests.takeoff(None))
         relative = (c.frame in (m.MAV_FRAME_GLOBAL_RELATIVE_ALT, m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
                     if c.is_int else not self.px4)
         if c.is_int and c.frame not in (m.MAV_FRAME_GLOBAL, m.MAV_FRAME_GLOBAL_INT, m.MAV_FRAME_GLOBAL_RELATIVE_ALT,
@@ -174,20 +174,13 @@ class CommandHandler:
             return CommandOutcome(UNSUPPORTED, f"takeoff: frame {c.frame} not supported")
         if not math.isfinite(alt):
             return self._deny(f"takeoff: altitude {alt} is not a number")
-        note: tuple[Event, ...] = ()
-        if not relative:
-            home = self.v.snapshot().home
-            if home is None:
-                return CommandOutcome(Result.TEMPORARILY_REJECTED, "takeoff refused: no home position yet")
-            alt -= home[2]
-            low = self.v.params["MIS_TAKEOFF_ALT"]
-            if alt < low:  # PX4: a requested altitude below home + MIS_TAKEOFF_ALT is raised to it, with a word
-                note = (Event(max(self.v.time_us, 0), Severity.WARNING, f"takeoff: {c.params[6]:g} m AMSL is below "
-                              f"home + MIS_TAKEOFF_ALT, using the minimum takeoff altitude {low:g} m"),)
-                alt = low
-        out = _outcome(self.v.takeoff(alt))
-        out.events = (*note, *out.events)
-        return out
+        if relative:
+            return _outcome(self.v.requests.takeoff(alt))
+        home = self.v.snapshot().home
+        if home is None:
+            return CommandOutcome(Result.TEMPORARILY_REJECTED, "takeoff refused: no home position yet")
+        # PX4: an AMSL altitude below home + MIS_TAKEOFF_ALT is raised to it (the vehicle says so)
+        return _outcome(self.v.requests.takeoff(alt - home[2], at_least_minimum=True))
 
     def _set_mode(self, c: Command) -> CommandOutcome:
         p = c.params
@@ -208,19 +201,19 @@ class CommandHandler:
             mode = Mode.HOLD
         if not self.px4 and mode is Mode.ORBIT:
             nan = math.nan
-            return _outcome(self.v.orbit(CIRCLE_RADIUS_M, nan, nan, nan, nan, nan))
-        return _outcome(self.v.set_mode(mode))
+            return _outcome(self.v.requests.orbit(CIRCLE_RADIUS_M, nan, nan, nan, nan, nan))
+        return _outcome(self.v.requests.set_mode(mode))
 
     def _set_standard_mode(self, c: Command) -> CommandOutcome:
         r = modes.decode_set_standard_mode(c.params[0])
         if r.mode is None:
             return CommandOutcome(int(r.result), r.reason)
-        return _outcome(self.v.set_mode(r.mode))
+        return _outcome(self.v.requests.set_mode(r.mode))
 
     def _terminate(self, c: Command) -> CommandOutcome:
         if not (c.params[0] > 0.5):
             return self._deny("DO_FLIGHTTERMINATION: param1 must be > 0.5 to terminate")
-        return _outcome(self.v.terminate())
+        return _outcome(self.v.requests.terminate())
 
     # ------------------------------------------------------------------ messages
     def _request_message(self, c: Command) -> CommandOutcome:
@@ -257,11 +250,11 @@ class CommandHandler:
     def _set_home(self, c: Command) -> CommandOutcome:
         p = c.params
         if p[0] == 1.0:
-            return _outcome(self.v.set_home_here())
+            return _outcome(self.v.requests.set_home_here())
         lat, lon, alt = p[4], p[5], p[6]
         if not all(math.isfinite(x) for x in (lat, lon, alt)) or not (-90 <= lat <= 90 and -180 <= lon <= 180):
             return self._deny(f"DO_SET_HOME: location ({lat}, {lon}, {alt}) is not valid")
-        return _outcome(self.v.set_home(lat, lon, alt))
+        return _outcome(self.v.requests.set_home(lat, lon, alt))
 
     def _inject(self, c: Command) -> CommandOutcome:
         p = c.params
@@ -306,9 +299,9 @@ class CommandHandler:
         if far:
             return self._deny(f"DO_REPOSITION refused: {far}")
         if all(math.isnan(x) for x in (yaw, lat, lon, alt)):  # QGroundControl's Pause: brake and hold here
-            return _outcome(self.v.pause())
+            return _outcome(self.v.requests.pause())
         change_mode = math.isfinite(flags) and int(flags) & m.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE
-        return _outcome(self.v.reposition(lat, lon, alt, speed if math.isfinite(speed) else -1.0, yaw,
+        return _outcome(self.v.requests.reposition(lat, lon, alt, speed if math.isfinite(speed) else -1.0, yaw,
                                           bool(change_mode)))
 
     def _orbit(self, c: Command) -> CommandOutcome:
@@ -323,7 +316,7 @@ class CommandHandler:
         far = self._too_far(lat, lon)
         if far:
             return self._deny(f"DO_ORBIT refused: {far}")
-        return _outcome(self.v.orbit(radius, speed, yaw_b, lat, lon, alt))
+        return _outcome(self.v.requests.orbit(radius, speed, yaw_b, lat, lon, alt))
 
     def _change_speed(self, c: Command) -> CommandOutcome:
         speed = c.params[1]
@@ -331,13 +324,13 @@ class CommandHandler:
             return self._deny(f"DO_CHANGE_SPEED: speed {speed} is not a number")
         if speed > 20.0:
             return self._deny(f"DO_CHANGE_SPEED: {speed:g} m/s is above MPC_XY_VEL_MAX's range (20 m/s)")
-        return _outcome(self.v.set_speed(speed))
+        return _outcome(self.v.requests.set_speed(speed))
 
     def _mission_start(self, c: Command) -> CommandOutcome:
         first = -1.0 if math.isnan(c.params[0]) else c.params[0]
         if not (math.isfinite(first) and first == int(first) and first >= -1):
             return self._deny(f"MISSION_START: first item {c.params[0]} is not an item number")
-        return _outcome(self.v.mission_start(int(first)))
+        return _outcome(self.v.requests.mission_start(int(first)))
 
     def _set_current(self, c: Command) -> CommandOutcome:
         seq, reset = c.params[0], c.params[1]
@@ -345,17 +338,17 @@ class CommandHandler:
             return self._deny(f"DO_SET_MISSION_CURRENT: item {seq} / reset {reset} not valid")
         if seq == -1:
             seq = self.v.snapshot().mission.current_seq if self.v.snapshot().mission else 0
-        return _outcome(self.v.set_mission_current(int(seq), reset == 1))
+        return _outcome(self.v.requests.set_mission_current(int(seq), reset == 1))
 
     def _pause_continue(self, c: Command) -> CommandOutcome:
         p = c.params[0]
         if p not in (0.0, 1.0):
             return self._deny(f"DO_PAUSE_CONTINUE: param1 = {p} must be 0 (pause) or 1 (continue)")
-        return _outcome(self.v.set_mode(Mode.HOLD if p == 0.0 else Mode.MISSION))
+        return _outcome(self.v.requests.set_mode(Mode.HOLD if p == 0.0 else Mode.MISSION))
 
     def _condition_yaw(self, c: Command) -> CommandOutcome:
         angle, rate, direction, relative = c.params[:4]
         if not (math.isfinite(angle) and 0.0 <= angle <= 360.0) or (math.isfinite(direction) and
                                                                       direction not in (-1.0, 0.0, 1.0)):
             return self._deny(f"CONDITION_YAW: angle {angle} (0..360 deg) / direction {direction} not valid")
-        return _outcome(self.v.condition_yaw(math.radians(angle), direction, bool(relative == 1.0)))
+        return _outcome(self.v.requests.condition_yaw(math.radians(angle), direction, bool(relative == 1.0)))

@@ -23,7 +23,7 @@ def reboot(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]:
         return Result.DENIED, f"reboot: param1 = {what:g} must be 0, 1 (reboot), 2 (shutdown) or 3", ""
     if what == 3.0:
         return Result.UNSUPPORTED, "reboot to bootloader: there is no bootloader in SITL", ""
-    why = v.reboot_refusal(p[5] == FORCE_MAGIC)
+    why = v.requests.reboot_refusal(p[5] == FORCE_MAGIC)
     if why:
         return Result.DENIED, why, ""
     return Result.ACCEPTED, "rebooting" if what == 1.0 else "shutting down", "reboot" if what == 1.0 else "shutdown"
@@ -35,9 +35,9 @@ def calibration(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]
     it has no RC, ESCs or airspeed sensor) and are UNSUPPORTED with that reason. All zero: nothing (ACCEPTED)."""
     vals = [0.0 if math.isnan(x) else x for x in p]
     if vals[0] == 1.0 and not any(vals[1:]):
-        return v.calibrate("gyro"), "", ""
+        return v.requests.calibrate("gyro"), "", ""
     if vals[4] == 2.0 and not any(vals[:4]) and not any(vals[5:]):
-        return v.calibrate("level"), "", ""
+        return v.requests.calibrate("level"), "", ""
     if not any(vals):
         return Result.ACCEPTED, "", ""
     names = ("gyro", "magnetometer", "ground pressure", "RC", "accelerometer", "compass-motor / airspeed",
@@ -61,7 +61,7 @@ def motor_test(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]:
         frac = (value - 1000.0) / 1000.0
     else:
         return Result.UNSUPPORTED, f"motor test: throttle type {kind:g} not supported (0 percent, 1 PWM)", ""
-    return v.motor_test(int(motor), frac, timeout), "", ""
+    return v.requests.motor_test(int(motor), frac, timeout), "", ""
 
 
 def set_actuator(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]:
@@ -69,4 +69,4 @@ def set_actuator(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str
     drive nothing on this vehicle and must be NaN or 0."""
     if any(math.isfinite(x) and x != 0.0 for x in p[1:6]):
         return Result.UNSUPPORTED, "actuator set: only set 1 (the tail servo) exists on this vehicle", ""
-    return v.set_actuator(p[0]), "", ""
+    return v.requests.set_actuator(p[0]), "", ""

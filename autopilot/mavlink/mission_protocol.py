@@ -5,9 +5,10 @@ One transfer at a time, with one partner (link, sysid, compid):
 * **Upload.** MISSION_COUNT → MISSION_REQUEST_INT seq 0 (MISSION_REQUEST in float mode), re-sent every
   :data:`RETRY_S` until the item arrives; each MISSION_ITEM_INT / MISSION_ITEM in sequence is validated
   (``navigation.plan.validate_item``; a failure is answered with its MISSION_ACK code and ends the transfer); an item
-  out of sequence is dropped (the retry asks again). After the last one the whole plan is validated and handed to
-  ``commit``; MISSION_ACK ACCEPTED follows (with the plan id where the dialect has ``opaque_id``), or ERROR with the
-  vehicle's reason. COUNT 0 clears; COUNT above the type's capacity is NO_SPACE; a COUNT from anyone else during a
+  out of sequence is dropped (the retry asks again). After the last one the whole plan goes to ``commit``, which
+  validates it (once, in the vehicle: the same check for an upload, a stored plan and a plan file); MISSION_ACK
+  ACCEPTED follows (with the plan id where the dialect has ``opaque_id``), or the vehicle's MAV_MISSION_RESULT and
+  reason. COUNT 0 clears; COUNT above the type's capacity is NO_SPACE; a COUNT from anyone else during a
   transfer is ERROR (the transfer goes on). :data:`TIMEOUT_S` without a message from the partner, a cancel
   (MISSION_ACK from the partner) or any error ends the transfer and the committed plan is never touched.
 * **Download.** MISSION_REQUEST_LIST → MISSION_COUNT; each MISSION_REQUEST_INT / MISSION_REQUEST for the next seq or
@@ -119,12 +120,14 @@ def item_msg(item: MissionItem, target: tuple[int, int], is_int: bool):
 class MissionProtocol:
     """The mission microservice of one vehicle, over any number of links.
 
-    ``get_plan(mission_type)`` returns the committed plan; ``commit(plan)`` makes a new one the vehicle's and
-    returns "" or a refusal reason (→ MISSION_ACK ERROR); ``set_current(seq)`` returns "" or a refusal reason.
+    ``get_plan(mission_type)`` returns the committed plan; ``commit(plan)`` validates a new one and makes it the
+    vehicle's, returning (MAV_MISSION_RESULT, reason): ACCEPTED, or the code and the reason of its refusal (→
+    MISSION_ACK); ``set_current(seq)`` returns "" or a refusal reason.
     :meth:`handle` and :meth:`tick` return the messages to send; :attr:`events` collects texts for people
     (timeouts, refusals), which the caller drains (e.g. into STATUSTEXT)."""
 
-    def __init__(self, sysid: int, compid: int, get_plan: Callable[[int], Plan], commit: Callable[[Plan], str],
+    def __init__(self, sysid: int, compid: int, get_plan: Callable[[int], Plan],
+                 commit: Callable[[Plan], tuple[int, str]],
                  set_current: Callable[[int], str]) -> None:
         self.sysid, self.compid = sysid, compid
         self.get_plan, self.commit, self.set_current = get_plan, commit, set_current
@@ -244,20 +247,16 @@ class MissionProtocol:
         u.items.append(item)
         if u.next_seq < u.count:
             return [self._request(u, now_s)]
-        plan = pl.make_plan(u.mission_type, u.items)
-        code, why = pl.validate_plan(plan)
-        if code != pl.ACCEPTED:
-            return self._abort(u, code, f"upload refused: {why}")
         self._upload = None
-        return self._commit(p, plan)
+        return self._commit(p, pl.make_plan(u.mission_type, u.items))
 
     def _commit(self, p: _Partner, plan: Plan) -> list[Outgoing]:
         """Make ``plan`` the vehicle's (unless it is the one it has, as PX4 compares plan ids) and ACK."""
         t, name = plan.mission_type, pl.TYPE_NAMES[plan.mission_type]
         if not plan.items or self.get_plan(t).opaque_id != plan.opaque_id:
-            reason = self.commit(plan)
-            if reason:
-                return self._refuse(p, pl.ERROR, t, f"{name} refused by the vehicle: {reason}")
+            code, reason = self.commit(plan)
+            if code != pl.ACCEPTED:
+                return self._refuse(p, code, t, f"{name} upload refused: {reason}; the old {name} plan is kept")
         if plan.items:
             self._done = (p, t, len(plan.items) - 1, plan.opaque_id)
         return [self._ack(p, pl.ACCEPTED, t, plan.opaque_id)]
@@ -322,8 +321,8 @@ class MissionProtocol:
         types = tuple(pl.MAX_ITEMS) if t == m.MAV_MISSION_TYPE_ALL else (t,) if t in pl.MAX_ITEMS else ()
         if not types:
             return self._refuse(p, pl.INVALID, t, f"plan clear refused: unknown mission type {t}")
-        refusals = [f"{pl.TYPE_NAMES[k]} clear refused: {r}" for k in types for r in [self.commit(pl.make_plan(k, ()))]
-                    if r]
+        refusals = [f"{pl.TYPE_NAMES[k]} clear refused: {r}" for k in types
+                    for code, r in [self.commit(pl.make_plan(k, ()))] if code != pl.ACCEPTED]
         if self._done is not None and self._done[1] in types:
             self._done = None
         if refusals:

@@ -14,7 +14,8 @@ The format (QGC's ``fileType: "Plan"``, mission version 2):
 - ``rallyPoints.points``: ``[lat, lon, alt]`` → NAV_RALLY_POINT (5100), altitude relative to home (frame 3).
 
 Every problem raises :class:`PlanFileError` naming the item; nothing here validates what the vehicle can fly
-(that is the upload's check, ``autopilot.navigation.plan.validate_plan``).
+(the vehicle validates the plans when they are committed, as it validates an upload:
+``autopilot/vehicle/plans.py``).
 """
 from __future__ import annotations
 

@@ -2,8 +2,9 @@
 
 One JSON file per plan type in a directory (``mission.json``, ``fence.json``, ``rally.json``), holding the items
 field by field exactly as uploaded. Written atomically (a temp file, fsync, rename), so a crash leaves the old file
-or the new one, never a torn one. A missing file is an empty plan; an unreadable or invalid one is reported and
-loaded as an empty plan: a bad file never stops the vehicle.
+or the new one, never a torn one. A missing file is an empty plan; an unreadable one is reported and loaded as an
+empty plan: a bad file never stops the vehicle. Whether the vehicle can fly a stored plan is not this file's
+question: the vehicle validates it when the plan is committed, as it validates an upload.
 
 Floats are JSON numbers (Python's repr, which round-trips a double exactly); NaN and the infinities, which JSON
 has no number for, are the strings "NaN", "Infinity" and "-Infinity", and a NaN whose float32 bit pattern is not
@@ -19,7 +20,7 @@ import struct
 from pathlib import Path
 
 from autopilot.core.topics import MissionItem, Plan
-from autopilot.navigation.plan import MAX_ITEMS, TYPE_NAMES, make_plan, validate_plan
+from autopilot.navigation.plan import MAX_ITEMS, TYPE_NAMES, make_plan
 
 log = logging.getLogger(__name__)
 FORMAT = 1  # file format version
@@ -105,9 +106,6 @@ class PlanFile:
             plan = make_plan(mission_type, (_decode_item(d) for d in data["items"]))
         except (OSError, ValueError, TypeError) as e:
             return empty, f"{path}: unreadable ({e}); empty {TYPE_NAMES[mission_type]} plan used"
-        code, why = validate_plan(plan)
-        if code != 0:
-            return empty, f"{path}: invalid plan ({why}); empty {TYPE_NAMES[mission_type]} plan used"
         return plan, ""
 
     def save(self, plan: Plan) -> None:

@@ -1,19 +1,20 @@
 """The vehicle (pure composition): estimator, commander, failsafe monitor, navigator, land detector, flight
-controller, plans and home. No I/O and no clock.
+controller, home, plans and the requests they answer. No I/O and no clock.
 
-The I/O shell (``autopilot.app``) drives it through three kinds of entry points, and reads it only through
+The I/O shell (``autopilot/app``) drives it through three kinds of entry points, and reads it only through
 ``snapshot()``:
 
 * the control cycle: ``step(VehicleInputs) -> StepResult`` once per HIL_SENSOR; ``sensors_silent(age_s)`` when
   HIL_SENSOR stops;
 * inputs that arrive between cycles: ``on_gps``, ``on_battery``, ``on_simulator_reset``, ``offboard_setpoint``,
   ``manual_input``, ``follow_target``;
-* requests, each answered at once with a ``CommandResult`` (MAV_RESULT and the reason): see ``requests.py``'s
-  mixin (arm, takeoff, modes, goto, orbit, plans, home, …).
+* requests, each answered at once with a ``CommandResult`` (MAV_RESULT and the reason): ``vehicle.requests``
+  (``requests.py``: arm, takeoff, modes, goto, orbit, plans, home, …).
 
-Per cycle (docs/architecture.md §3.1): estimator → failsafe monitor (every 5th cycle, 50 Hz) → commander (once:
-failsafe decision, the mode a task asked for, auto-disarm) → navigator (the mode's flight task) → land detector →
-flight controller → actuator command.
+Per cycle (docs/architecture.md §3.1): estimator → home → scripted flight → failsafe monitor (every 5th cycle,
+50 Hz) → commander (once: failsafe decision, the mode a task asked for, auto-disarm) → navigator (the mode's
+flight task, and the requests it makes, applied before it goes on) → land detector → flight controller →
+actuator command. Everything it has to say goes through one event queue, in the order it happened.
 """
 # trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
@@ -34,33 +35,35 @@ from autopilot.control import registry
 from autopilot.control.model import VehicleModel
 from autopilot.core.cycle import (ActuatorCommand, BaroSample, FailsafeInputs, FlightOutput, FlightSetpoint,
                                   ImuSample, MagSample, StepResult, VehicleEstimate, VehicleInputs)
-from autopilot.core.geo import FlatEarth
+from autopilot.core.events import EventQueue
 from autopilot.core.params import ParamError, ParamStore
-from autopilot.core.rotation import euler_from_quat, finite, quat_from_euler, rotate_frd_to_ned
-from autopilot.core.topics import (ActuatorLimits, BatteryState, CommandResult, GpsSample, ManualInput, Mode,
-                                   OffboardSetpoint, Plan)
+from autopilot.core.rotation import euler_from_quat, quat_from_euler, rotate_frd_to_ned
+from autopilot.core.topics import (ActuatorLimits, BatteryState, CommandResult, FollowTarget, GpsSample,
+                                   ManualInput, Mode, OffboardSetpoint)
 from autopilot.core.types import Event, Severity, Vec3
 from autopilot.estimation import EstimatorParams
 from autopilot.estimation.battery import NO_ESTIMATE, BatteryEstimator, battery_params, check_values
 from autopilot.estimation.geomag import declination_deg
 from autopilot.estimation.registry import StateEstimator, make_estimator
 from autopilot.estimation.vibration import VibrationMonitor
-from autopilot.navigation.geofence import Geofence
-from autopilot.navigation.navigator import Navigator
-from autopilot.navigation.params import nav_params
-from autopilot.navigation.tasks.base import TaskContext
+from autopilot.navigation.navigator import NavOutput, Navigator
+from autopilot.navigation.params import NavParams, nav_params
+from autopilot.navigation.tasks.base import SetHome, TaskContext, TaskRequest
 from autopilot.navigation.trajectory import stopping_distance
-from autopilot.vehicle.requests import Requests
+from autopilot.vehicle.home import HomeFrame
+from autopilot.vehicle.plans import PlanBook
+from autopilot.vehicle.requests import VehicleRequests
 from autopilot.vehicle.snapshot import VehicleSnapshot
 
 FAILSAFE_DECIMATION: Final = 5  # failsafe monitor every 5th 250 Hz control step (50 Hz): +20 ms worst-case latency
 ESTIMATOR: Final = "complementary"  # the estimator flown (autopilot.estimation.registry)
 FENCE_MARGIN_M: Final = 1.0  # [m] the geofence acts when stopping from here would come closer than this to it
+MAX_TASK_PASSES: Final = 16  # a task's requests applied and the task updated again at most this often a cycle
 _OFFBOARD: Final = Mode.OFFBOARD  # compared every cycle: a static, not a lookup on the enum class (§7.1)
 ZERO3 = (0.0, 0.0, 0.0)
 
 
-class Vehicle(Requests):
+class Vehicle:
     def __init__(self, model: VehicleModel, params: ParamStore, script: FlightScript | None = None) -> None:
         self.model = model
         self._params = params
@@ -68,26 +71,26 @@ class Vehicle(Requests):
         self._est: VehicleEstimate | None = None
         self._battery: BatteryState | None = None
         self._gps: GpsSample | None = None
-        self._home: tuple[float, float, float] | None = None  # (lat [deg], lon [deg], alt AMSL [m])
-        self._origin: FlatEarth | None = None
-        self._commander = Commander()
+        self._events = EventQueue()  # everything the vehicle will tell people, in order
+        self._home = HomeFrame()
+        self._commander = Commander(events=self._events)
         self._landed = LandDetector()
         self._controller = registry.entry(int(params["ATT_CTRL"])).name
         self._fc = registry.make_flight_controller(self._controller, model, params.values)
         self._navigator = Navigator(self._fc.trim_roll, self._fc.allocator.t_max0, params["MPC_XY_VEL_MAX"])
-        self._plans: dict[int, Plan] = {0: Plan(0), 1: Plan(1), 2: Plan(2)}
-        self._fence: Geofence | None = None
+        self._plans = PlanBook(self._home, self._navigator, params, self._events)
         self._fence_reason = ""
         self._setpoint: FlightSetpoint | None = None
         self._flight: FlightOutput | None = None
         self._offboard: OffboardSetpoint | None = None
         self._offboard_needs_position = False
         self._manual: ManualInput | None = None
+        self._follow: FollowTarget | None = None
         self._imu: ImuSample | None = None
         self._mag: MagSample | None = None
         self._baro: BaroSample | None = None
         self._vibration = VibrationMonitor()
-        self._service = GroundService()
+        self._service = GroundService(events=self._events)
         self._battery_est = BatteryEstimator(battery_params(params.values))
         self.battery_estimate = NO_ESTIMATE
         self._limits = ActuatorLimits(model.omega_max, model.tilt_max, self._fc.allocator.t_max0)
@@ -95,12 +98,15 @@ class Vehicle(Requests):
         self._failsafe = FailsafeMonitor(params.values)
         self._script = script
         self._n_steps = 0
-        self._events: list[Event] = []
         self._task_request: tuple[Mode, str] | None = None
         self._wants_air = False
         self._state = (False, self._commander.mode)  # (armed, mode) last reported
         self._in_cycle = False
         self._script_refusal = ""  # the last refusal of a scripted request said (not repeated)
+        self._nav: NavParams = nav_params(params.values)
+        self.requests = VehicleRequests(self, commander=self._commander, navigator=self._navigator,
+                                        landed=self._landed, service=self._service, params=params, home=self._home,
+                                        plans=self._plans, events=self._events)
         self._apply_params()
         params.on_change(self._param_changed)
 
@@ -114,32 +120,40 @@ class Vehicle(Requests):
     def params(self) -> ParamStore:
         return self._params
 
+    @property
+    def in_cycle(self) -> bool:
+        """Inside ``step``: a request made now is the cycle's own."""
+        return self._in_cycle
+
+    @property
+    def nav(self) -> NavParams:
+        """The navigation parameters in force (MIS_*, MPC_*, NAV_*, RTL_*, …)."""
+        return self._nav
+
     def prearm_failures(self) -> list[str]:
         v = self._params.values
         out = prearm_failures(self._est, self._battery, self._time_us, bat_min=v["COM_ARM_BAT_MIN"],
                               require_gps=not v["COM_ARM_WO_GPS"], crashed=self._commander.terminated)
-        if self._fence is not None and self._fence.enabled and self._est is not None:
-            ok, why = self._fence.home_inside()
+        fence = self._plans.fence
+        if fence is not None and fence.enabled and self._est is not None:
+            ok, why = fence.home_inside()
             if not ok:
                 out.append(f"home is outside the geofence ({why})")
         return out
 
     def home_ned(self) -> Vec3:
         """[m] home in the local frame (the origin until home is known)."""
-        if self._home is None or self._origin is None or self._est is None:
-            return ZERO3
-        n, e = self._origin.to_ne(self._home[0], self._home[1])
-        return (n, e, -(self._home[2] - self._est.origin_alt_m))
+        return self._home.home_ned()
 
     def snapshot(self) -> VehicleSnapshot:
-        c, clip = self._commander, self._vibration.clipping
+        c, clip, fence = self._commander, self._vibration.clipping, self._plans.fence
         return VehicleSnapshot(
             time_us=self._time_us, estimate=self._est, armed=c.armed, mode=c.mode, landed=self._landed.landed,
-            crashed=c.terminated, home=self._home, battery=self._battery, gps=self._gps, setpoint=self._setpoint,
-            flight=self._flight if c.armed else None, controller=self._controller, controller_faults=self._fc.faults,
-            prearm_failures=tuple(self.prearm_failures()), failsafe=c.failsafe,
+            crashed=c.terminated, home=self._home.home, battery=self._battery, gps=self._gps,
+            setpoint=self._setpoint, flight=self._flight if c.armed else None, controller=self._controller,
+            controller_faults=self._fc.faults, prearm_failures=tuple(self.prearm_failures()), failsafe=c.failsafe,
             mission=self._navigator.mission_status(c.mode), manual=self._manual, home_ned=self.home_ned(),
-            fence_enabled=self._fence is not None and self._fence.enabled, fence_breach=self._fence_reason,
+            fence_enabled=fence is not None and fence.enabled, fence_breach=self._fence_reason,
             maybe_landed=self._landed.maybe_landed, wants_air=self._wants_air, imu=self._imu, mag=self._mag,
             baro=self._baro, vibration=self._vibration.levels, clipping=(clip[0], clip[1], clip[2]),
             wind_ned=self._wind_ned(), limits=self._limits, battery_est=self.battery_estimate,
@@ -154,6 +168,12 @@ class Vehicle(Requests):
             return None
         a = self._fc.position.integral_ned
         return (e.vel_ned[0] - a[0] / k, e.vel_ned[1] - a[1] / k, 0.0)
+
+    def take_state_change(self) -> bool:
+        """Whether arming or the mode changed since the last call (a HEARTBEAT is then due at once)."""
+        now = (self._commander.armed, self._commander.mode)
+        changed, self._state = now != self._state, now
+        return changed
 
     # ------------------------------------------------------------------ parameters
     def check_param(self, name: str, value: float) -> float:
@@ -175,11 +195,11 @@ class Vehicle(Requests):
     def _apply_params(self) -> None:
         v = self._params.values
         self._battery_est.configure(battery_params(v))
-        self._commander.p = cparams.commander_params(v)
+        self._commander.configure(cparams.commander_params(v))
         self._landed.p = LandDetectorParams(z_vel_max=v["LNDMC_Z_VEL_MAX"], trig_time_s=v["LNDMC_TRIG_TIME"])
         self._failsafe.p = dict(v)
         self._nav = nav_params(v)
-        self._navigator.v_xy_max = v["MPC_XY_VEL_MAX"]
+        self._navigator.set_limits(v["MPC_XY_VEL_MAX"])
 
     def _param_changed(self, name: str, value: float) -> None:
         self._apply_params()
@@ -189,7 +209,7 @@ class Vehicle(Requests):
         elif name in ctlparams.NAMES:
             registry.retune(self._fc, self._controller, self._params.values)  # in flight: state carries over
         if name.startswith("GF_"):
-            self._rebuild_fence()
+            self._plans.rebuild_fence()
 
     # ------------------------------------------------------------------ inputs between cycles
     def on_gps(self, s: GpsSample) -> tuple[Event, ...]:
@@ -217,11 +237,10 @@ class Vehicle(Requests):
         estimator healthy again."""
         if self._estimator is not None:
             self._estimator.reset()
-        self._est, self._home, self._origin, self._fence = None, None, None, None
-        c = self._commander
-        c.armed = False
-        c.mode = Mode.HOLD
-        c.events.clear()
+        self._est = None
+        self._home.reset()
+        self._plans.reset()
+        self._commander.reset()
         self._landed.reset()
         self._battery_est.reset()
         return (Event(max(self._time_us, 0), Severity.WARNING, "simulator reset: estimator restarted, disarmed"),)
@@ -235,6 +254,14 @@ class Vehicle(Requests):
     def manual_input(self, inp: ManualInput) -> None:
         """The pilot's sticks (already arbitrated between senders)."""
         self._manual = inp
+
+    def follow_target(self, lat_deg: float, lon_deg: float, alt_amsl_m: float, vel_ned: Vec3) -> None:
+        """A FOLLOW_TARGET report (position [deg, deg, m AMSL] and velocity [m/s] NED of the target); one with no
+        position is ignored, a NaN velocity is taken as 0."""
+        p = self._home.to_ned(lat_deg, lon_deg, alt_amsl_m)
+        if all(math.isfinite(x) for x in p):
+            v = tuple(x if math.isfinite(x) else 0.0 for x in vel_ned)
+            self._follow = FollowTarget(p, (v[0], v[1], v[2]), max(self._time_us, 0))
 
     def _fresh(self, t_us: int | None, timeout_s: float) -> bool:
         return t_us is not None and self._time_us - t_us <= timeout_s * 1e6
@@ -253,9 +280,10 @@ class Vehicle(Requests):
         self._time_us = t_us
         e = self._estimator
         if e is None:
-            return StepResult(ActuatorCommand(t_us, ZERO3, 0.0, False), self._take_events(), self._state_changed())
+            return StepResult(ActuatorCommand(t_us, ZERO3, 0.0, False), self._events.take(t_us),
+                              self.take_state_change())
         self._service.on_imu(inp.imu)  # calibrations average the raw sensor
-        self._take_service_result()
+        self._apply_calibration()
         imu, mag = self._on_board(inp.imu, inp.mag)
         e.push_imu(imu)
         self._imu = imu
@@ -267,11 +295,8 @@ class Vehicle(Requests):
             e.push_baro(inp.baro)
             self._baro = inp.baro
         est = self._est = e.estimate(t_us)
-        if self._origin is None and finite(est.origin_lat_deg):
-            self._origin = FlatEarth(est.origin_lat_deg, est.origin_lon_deg)  # fixed from the first good fix
-        if self._home is None and est.health.position_ok and finite(est.origin_lat_deg):
-            self._home = (est.origin_lat_deg, est.origin_lon_deg, est.origin_alt_m)
-            self._on_home_changed()
+        if self._home.update(est):
+            self._plans.on_home_changed()
         self._run_script(t_us)
         cmdr = self._commander
         self._n_steps += 1
@@ -285,18 +310,40 @@ class Vehicle(Requests):
         ctx = TaskContext(t_us, max(inp.dt_s, 1e-4), est, self._landed.landed, home, self._nav,
                           self._manual if self._fresh(self._manual and self._manual.time_us,
                                                       self._params["COM_RC_LOSS_T"]) else None,
-                          self._offboard if self._offboard_fresh() else None)
-        nav = self._navigator.update(ctx, cmdr.mode, cmdr.armed)
+                          self._offboard if self._offboard_fresh() else None, self._follow)
+        nav = self._fly_task(ctx)
         self._task_request = nav.next_mode
         for text in nav.events:
-            cmdr.events.append((Severity.INFO, text))
+            self._events.say(text)
         self._wants_air = nav.wants_air
         verdict = self._landed.update(t_us, est, home[2] - est.pos_ned[2], nav.wants_air and cmdr.armed)
         if verdict:
-            cmdr.events.append((Severity.INFO, verdict))
-        self._setpoint = nav.setpoint
-        act = self._control(t_us, est, nav.setpoint, nav.wants_air, inp.dt_s)
-        return StepResult(act, self._take_events(), self._state_changed())
+            self._events.say(verdict)
+        sp = nav.setpoint if nav.setpoint is not None else FlightSetpoint(pos_ned=est.pos_ned, yaw=ctx.yaw)
+        self._setpoint = sp
+        act = self._control(t_us, est, sp, nav.wants_air, inp.dt_s)
+        return StepResult(act, self._events.take(t_us), self.take_state_change())
+
+    def _fly_task(self, ctx: TaskContext) -> NavOutput:
+        """The navigator's cycle; a task's requests are applied and the task updated again, in this cycle."""
+        cmdr = self._commander
+        nav = self._navigator.update(ctx, cmdr.mode, cmdr.armed)
+        passes = 1
+        while nav.requests and passes < MAX_TASK_PASSES:
+            for text in nav.events:
+                self._events.say(text)
+            for r in nav.requests:
+                self._apply_task_request(r)
+            nav = self._navigator.update(ctx, cmdr.mode, cmdr.armed)
+            passes += 1
+        if nav.requests:  # a task that only asks: held here this cycle, said once a cycle
+            self._events.say("navigation: a flight task keeps asking without flying; holding", Severity.WARNING)
+        return nav
+
+    def _apply_task_request(self, r: TaskRequest) -> None:
+        if isinstance(r, SetHome):
+            res = self.requests.set_home_from_item(r.item)
+            self._events.say("mission: home set" if res.result == 0 else f"mission: {res.reason}")
 
     def _on_board(self, imu: ImuSample, mag: MagSample | None) -> tuple[ImuSample, MagSample | None]:
         """Take the board's mounting (SENS_BOARD_X_OFF / _Y_OFF) out of the IMU and magnetometer samples."""
@@ -310,24 +357,20 @@ class Vehicle(Requests):
             mag = MagSample(mag.time_us, rotate_frd_to_ned(q, mag.field_frd_gauss))
         return imu, mag
 
-    def _take_service_result(self) -> None:
-        s = self._service
-        for sev, text in s.events:
-            self._commander.events.append((Severity(sev), text))
-        s.events.clear()
-        r, s.result = s.result, None
+    def _apply_calibration(self) -> None:
+        """A calibration the ground service finished: the gyro bias to the estimator, the level offsets to the
+        board parameters."""
+        r = self._service.take_result()
         if r is None:
             return
         if r.kind == "gyro" and self._estimator is not None:
             self._estimator.set_gyro_bias(r.gyro_bias_frd)
-            self._commander.events.append((Severity.INFO, "[cal] gyro bias {:+.4f} {:+.4f} {:+.4f} rad/s".format(
-                *r.gyro_bias_frd)))
+            self._events.say("[cal] gyro bias {:+.4f} {:+.4f} {:+.4f} rad/s".format(*r.gyro_bias_frd))
         elif r.kind == "level":
             roll, pitch = (math.degrees(a) for a in r.board_roll_pitch)
             self._params.set("SENS_BOARD_X_OFF", max(-45.0, min(45.0, roll)))
             self._params.set("SENS_BOARD_Y_OFF", max(-45.0, min(45.0, pitch)))
-            self._commander.events.append((Severity.INFO, f"[cal] level: board offsets roll {roll:+.2f} deg, "
-                                                          f"pitch {pitch:+.2f} deg"))
+            self._events.say(f"[cal] level: board offsets roll {roll:+.2f} deg, pitch {pitch:+.2f} deg")
 
     def _control(self, t_us: int, est: VehicleEstimate, sp: FlightSetpoint, wants_air: bool,
                  dt_s: float) -> ActuatorCommand:
@@ -336,7 +379,6 @@ class Vehicle(Requests):
             self._fc.reset()
             self._flight = None
             out = self._service.output(t_us)
-            self._take_service_result()
             if out is not None:  # a motor or servo test: outputs live, the vehicle stays disarmed
                 f0, f1, f2 = (0.0 if math.isnan(f) else f * self.model.omega_max for f in out.rotor_fraction)
                 return ActuatorCommand(t_us, (f0, f1, f2), out.servo * self.model.tilt_max, True)
@@ -358,10 +400,10 @@ class Vehicle(Requests):
         h = e.health if e is not None else None
         return ModeInputs(
             armed=self._commander.armed, landed=self._landed.landed, attitude_ok=bool(h and h.attitude_ok),
-            height_ok=bool(h and h.height_ok), position_ok=bool(h and h.position_ok), home=self._home is not None,
-            mission=bool(self._plans[0].items), offboard=self._offboard_fresh(),
-            offboard_position=self._offboard_needs_position, manual=self._fresh(
-                self._manual and self._manual.time_us, self._params["COM_RC_LOSS_T"]),
+            height_ok=bool(h and h.height_ok), position_ok=bool(h and h.position_ok),
+            home=self._home.home is not None, mission=bool(self._plans.plan(0).items),
+            offboard=self._offboard_fresh(), offboard_position=self._offboard_needs_position,
+            manual=self._fresh(self._manual and self._manual.time_us, self._params["COM_RC_LOSS_T"]),
             terminated=self._commander.terminated)
 
     def _offboard_fresh(self) -> bool:
@@ -400,7 +442,7 @@ class Vehicle(Requests):
 
     def _fence_check(self, est: VehicleEstimate) -> str:
         """The geofence reason when stopping from here (with the auto limits) would cross it; "" otherwise."""
-        f = self._fence
+        f = self._plans.fence
         if f is None or not f.enabled:
             return ""
         home = self.home_ned()
@@ -418,23 +460,24 @@ class Vehicle(Requests):
         sp = s.offboard_setpoint(t_us) if s.offboard is not None else None
         if sp is not None:  # streamed every step, as a ground station's offboard script would (before the switch too)
             self.offboard_setpoint(sp, needs_position=True)
+        rq = self.requests
         if req is ScriptRequest.ARM_AND_TAKEOFF:
-            r = self.arm(False)
+            r = rq.arm(False)
             if r.result == 0:
-                r = self.takeoff(s.takeoff_alt_m)
+                r = rq.takeoff(s.takeoff_alt_m)
             s.done(req, t_us, self._script_said(r))
         elif req is ScriptRequest.ARM_AND_MISSION:
-            s.done(req, t_us, self._script_said(self.mission_start(0)))
+            s.done(req, t_us, self._script_said(rq.mission_start(0)))
         elif req in (ScriptRequest.LAND, ScriptRequest.RTL, ScriptRequest.HOLD, ScriptRequest.OFFBOARD):
             mode = {ScriptRequest.LAND: Mode.LAND, ScriptRequest.RTL: Mode.RTL, ScriptRequest.HOLD: Mode.HOLD,
                     ScriptRequest.OFFBOARD: Mode.OFFBOARD}[req]
-            s.done(req, t_us, self._script_said(self.set_mode(mode)))
+            s.done(req, t_us, self._script_said(rq.set_mode(mode)))
 
     def _script_said(self, r: CommandResult) -> bool:
         """Whether the scripted flight's request was accepted; a refusal is said (once while it repeats), as a
         ground station would be told."""
         if r.result != 0 and r.reason and r.reason != self._script_refusal:
-            self._events.append(Event(max(self._time_us, 0), Severity.WARNING, f"scripted flight: {r.reason}"))
+            self._events.say(f"scripted flight: {r.reason}", Severity.WARNING)
         self._script_refusal = r.reason if r.result != 0 else ""
         return r.result == 0
 
@@ -444,22 +487,7 @@ class Vehicle(Requests):
         c = self._commander
         if not c.armed or age_s < self._params["COM_SENS_LOSS_T"]:
             return None
-        c.armed = False
+        c.cut_motors()
+        self._events.say("failsafe: sensor stream lost, motors cut", Severity.CRITICAL)
         t = max(self._time_us, 0)
-        self._events.append(Event(t, Severity.CRITICAL, "failsafe: sensor stream lost, motors cut"))
-        return StepResult(ActuatorCommand(t, ZERO3, 0.0, False), self._take_events(), self._state_changed())
-
-    def _take_events(self) -> tuple[Event, ...]:
-        """The events since the last call (the commander's stamped with vehicle time)."""
-        c = self._commander
-        t = max(self._time_us, 0)
-        if c.events:
-            self._events.extend(Event(t, sev, text) for sev, text in c.events)
-            c.events.clear()
-        out, self._events = tuple(self._events), []
-        return out
-
-    def _state_changed(self) -> bool:
-        now = (self._commander.armed, self._commander.mode)
-        changed, self._state = now != self._state, now
-        return changed
+        return StepResult(ActuatorCommand(t, ZERO3, 0.0, False), self._events.take(t), self.take_state_change())

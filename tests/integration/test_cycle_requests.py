@@ -51,7 +51,7 @@ def test_a_missions_do_set_home_says_where_home_now_is():
                            alt, 0)
 
     plan = [item(0, 22, alt=3.0), item(1, 179, 1.0, frame=2), item(2, 21)]
-    assert v.commit_plan(make_plan(0, plan)) == "" and v.mission_start(0).result == 0
+    assert v.requests.commit_plan(make_plan(0, plan)) == (0, "") and v.requests.mission_start(0).result == 0
     # WHEN it flies the DO_SET_HOME item
     assert s.run_until(lambda s: "mission: home set" in _texts(s), 60.0), _texts(s)
     # THEN the vehicle also says where home now is (the event of the request itself, not only the mission's)

@@ -45,7 +45,7 @@ def test_loiter_time_and_a_do_jump_repeat_are_flown_as_planned():
     plan = [item(0, TAKEOFF, alt=5.0), item(1, LOITER_TIME, 3.0, lat=n10[0], lon=n10[1], alt=5.0),
             item(2, WAYPOINT, 0.0, 1.0, lat=at(s, 0, 0)[0], lon=at(s, 0, 0)[1], alt=5.0),
             item(3, DO_JUMP, 1, 1, frame=2), item(4, LAND, lat=at(s, 0, 0)[0], lon=at(s, 0, 0)[1])]
-    assert v.commit_plan(make_plan(0, plan)) == "" and v.mission_start(0).result == 0
+    assert v.requests.commit_plan(make_plan(0, plan)) == (0, "") and v.requests.mission_start(0).result == 0
     reached: list[tuple[int, float]] = []
     last = 0
     north_t = []
@@ -73,7 +73,7 @@ def test_condition_yaw_and_do_change_speed_act_before_the_next_leg():
     far = at(s, 30.0, 0.0)
     plan = [item(0, TAKEOFF, alt=4.0), item(1, CONDITION_YAW, 90.0, 30.0, 1, 0, frame=2),
             item(2, DO_CHANGE_SPEED, 1, 2.0, -1, 0, frame=2), item(3, WAYPOINT, 0.0, 1.0, lat=far[0], lon=far[1], alt=4.0)]
-    assert v.commit_plan(make_plan(0, plan)) == "" and v.mission_start(0).result == 0
+    assert v.requests.commit_plan(make_plan(0, plan)) == (0, "") and v.requests.mission_start(0).result == 0
     speeds, yaw_at_leg = [], None
     while s.time_us < 120e6:
         s.step()
@@ -98,14 +98,14 @@ def test_rtl_goes_to_the_nearest_rally_point_and_a_new_home():
     s = ready(RTL_RETURN_ALT=5.0, RTL_DESCEND_ALT=5.0)
     v = s.vehicle
     r = at(s, 0.0, 30.0)
-    assert v.commit_plan(make_plan(2, [item(0, RALLY, lat=r[0], lon=r[1], alt=5.0, frame=3, mtype=2)])) == ""
-    assert v.arm(False).result == 0 and v.takeoff(5.0).result == 0
+    assert v.requests.commit_plan(make_plan(2, [item(0, RALLY, lat=r[0], lon=r[1], alt=5.0, frame=3, mtype=2)])) == (0, "")
+    assert v.requests.arm(False).result == 0 and v.requests.takeoff(5.0).result == 0
     assert s.run_until(lambda s: s.vehicle.snapshot().mode is Mode.HOLD, 30.0)
     t = at(s, 0.0, 25.0)
-    assert v.reposition(t[0], t[1], v.snapshot().home[2] + 5.0, -1.0, NAN, True).result == 0
+    assert v.requests.reposition(t[0], t[1], v.snapshot().home[2] + 5.0, -1.0, NAN, True).result == 0
     s.run(15.0)
     # WHEN it returns THEN it lands at the rally point (within 1 m), not at home
-    assert v.set_mode(Mode.RTL).result == 0
+    assert v.requests.set_mode(Mode.RTL).result == 0
     assert s.run_until(lambda s: not s.vehicle.snapshot().armed, 120.0)
     p = s.core.truth().pos_ned
     assert math.hypot(p[0], p[1] - 30.0) < 1.0, p
@@ -115,11 +115,11 @@ def test_rtl_goes_to_the_nearest_rally_point_and_a_new_home():
 def test_do_set_home_moves_the_return_destination():
     s = ready(RTL_RETURN_ALT=5.0, RTL_DESCEND_ALT=5.0)
     v = s.vehicle
-    assert v.arm(False).result == 0 and v.takeoff(5.0).result == 0
+    assert v.requests.arm(False).result == 0 and v.requests.takeoff(5.0).result == 0
     assert s.run_until(lambda s: s.vehicle.snapshot().mode is Mode.HOLD, 30.0)
     h = at(s, -12.0, 6.0)
-    assert v.set_home(h[0], h[1], v.snapshot().home[2]).result == 0
-    assert v.set_mode(Mode.RTL).result == 0
+    assert v.requests.set_home(h[0], h[1], v.snapshot().home[2]).result == 0
+    assert v.requests.set_mode(Mode.RTL).result == 0
     assert s.run_until(lambda s: not s.vehicle.snapshot().armed, 120.0)
     p = s.core.truth().pos_ned
     assert math.hypot(p[0] + 12.0, p[1] - 6.0) < 1.0, p
@@ -129,11 +129,11 @@ def test_follow_me_keeps_its_distance_behind_a_moving_target():
     # GIVEN a target walking north at 1.5 m/s, FLW_TGT_DST 8 m behind (180°) and FLW_TGT_HT 8 m
     s = ready()
     v = s.vehicle
-    assert v.arm(False).result == 0 and v.takeoff(8.0).result == 0
+    assert v.requests.arm(False).result == 0 and v.requests.takeoff(8.0).result == 0
     assert s.run_until(lambda s: s.vehicle.snapshot().mode is Mode.HOLD, 30.0)
     home = v.snapshot().home
     fe = FlatEarth(home[0], home[1])
-    assert v.set_mode(Mode.FOLLOW).result == 0
+    assert v.requests.set_mode(Mode.FOLLOW).result == 0
     errs = []
     for k in range(250 * 40):
         t = k * 0.004
@@ -161,10 +161,10 @@ def test_items_the_vehicle_cannot_fly_are_refused_and_the_old_plan_kept(bad, cod
     s = ready()
     v = s.vehicle
     good = [item(0, TAKEOFF, alt=5.0)]
-    assert v.commit_plan(make_plan(0, good)) == ""
+    assert v.requests.commit_plan(make_plan(0, good)) == (0, "")
     assert validate_item(bad)[0] == code
-    assert v.commit_plan(make_plan(0, [bad])) != ""
-    assert v.plan(0).items == tuple(good)
+    assert v.requests.commit_plan(make_plan(0, [bad]))[0] != 0
+    assert v.requests.plan(0).items == tuple(good)
 
 
 def test_fly_through_corners_follow_the_lines_between_the_waypoints():
@@ -176,7 +176,7 @@ def test_fly_through_corners_follow_the_lines_between_the_waypoints():
         lat, lon = at(s, n, e)
         plan.append(item(k, WAYPOINT, 0.0, 2.0, lat=lat, lon=lon, alt=5.0))
     plan.append(item(len(plan), RTL))
-    assert s.vehicle.commit_plan(make_plan(0, plan)) == "" and s.vehicle.mission_start(0).result == 0
+    assert s.vehicle.requests.commit_plan(make_plan(0, plan)) == (0, "") and s.vehicle.requests.mission_start(0).result == 0
     # WHEN it flies the mission (estimate: the vehicle's own frame, in which the plan was placed)
     track = []
     for _ in range(round(40.0 / 0.004)):

@@ -18,7 +18,7 @@ def _hover(**params) -> InProcessSitl:
     s = InProcessSitl(seed=5, params=params)
     assert s.run_until(lambda s: s.vehicle.time_us > 0 and not s.vehicle.prearm_failures(), 30.0)
     v = s.vehicle
-    assert v.arm(False).result == 0 and v.takeoff(5.0).result == 0
+    assert v.requests.arm(False).result == 0 and v.requests.takeoff(5.0).result == 0
     assert s.run_until(lambda s: v.snapshot().mode is Mode.HOLD and s.time_us > 25e6, 40.0)
     return s
 
@@ -35,7 +35,7 @@ def _roll_step(s: InProcessSitl, seconds: float) -> tuple[np.ndarray, np.ndarray
         v.offboard_setpoint(OffboardSetpoint(time_us=v.time_us, q_ned_frd=q, thrust=thrust), needs_position=False)
 
     send()
-    assert v.set_mode(Mode.OFFBOARD).result == 0
+    assert v.requests.set_mode(Mode.OFFBOARD).result == 0
     truth, est = [], []
     t_end = s.time_us + seconds * 1e6
     while s.time_us < t_end:

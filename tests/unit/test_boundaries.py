@@ -2,8 +2,12 @@
 
 * the autopilot never imports the simulator or the harness, and the simulator never imports the autopilot or the
   harness; ``mavwire`` (the shared MAVLink library) imports neither process;
-* pure modules (everything but the listed I/O shells) import no socket, clock, process, thread or terminal module,
-  call no ``open()`` and declare no ``global``.
+* pure modules (everything but the I/O shell folders and files) import no socket, clock, process, thread or
+  terminal module, call no ``open()`` and declare no ``global``;
+* ``core/cycle.py`` and ``core/topics.py`` never import each other (both take their vocabulary from
+  ``core/types.py``), so that imports run one way;
+* nothing outside ``autopilot/commander/`` and ``autopilot/navigation/`` assigns a field of the commander or the
+  navigator, or calls a method of one of their fields: requests flow down through their named calls.
 
 Each rule is also run against a small bad example, so the checker itself is shown to fail when a rule is broken.
 """
@@ -110,3 +114,84 @@ def test_the_boundary_checker_catches_a_crossing(source, package):
                                     "def f():\n    global X\n    X = 1"])
 def test_the_purity_checker_catches_io_clocks_and_globals(source):
     assert impurities(ast.parse(source))
+
+
+def test_cycle_and_topics_never_import_each_other():
+    for name, other in (("cycle", "topics"), ("topics", "cycle")):
+        tree = ast.parse((ROOT / "autopilot" / "core" / f"{name}.py").read_text())
+        mods = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+        mods |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+        assert f"autopilot.core.{other}" not in mods, f"core/{name}.py imports core/{other}.py"
+
+
+OWNED = {"commander", "_commander", "navigator", "_navigator"}  # the objects only their own packages change
+OWNERS = ("autopilot/commander/", "autopilot/navigation/")
+
+
+def _chain(node: ast.AST) -> list[str]:
+    """The names along an attribute chain, outermost last: ``self._nav.mission.cruise`` → [self, _nav, mission,
+    cruise]; [] for anything that is not a plain chain."""
+    out: list[str] = []
+    while isinstance(node, ast.Attribute):
+        out.append(node.attr)
+        node = node.value
+    if isinstance(node, ast.Name):
+        out.append(node.id)
+        return out[::-1]
+    return []
+
+
+def field_writes(tree: ast.AST) -> list[str]:
+    """Assignments to a field of the commander or navigator (directly, through a local alias, or deeper), and
+    calls of a method of one of their fields (``commander.events.append``), each as "line: chain"."""
+    found = []
+    for fn in [n for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Module))]:
+        aliases = set(OWNED)
+        for node in ast.walk(fn):
+            if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
+                ch = _chain(node.value)
+                if ch and ch[-1] in aliases:
+                    aliases.add(node.targets[0].id)
+        for node in ast.walk(fn):
+            targets = (node.targets if isinstance(node, ast.Assign) else [node.target]
+                       if isinstance(node, (ast.AugAssign, ast.AnnAssign)) else [])
+            for tgt in [e for t in targets for e in (t.elts if isinstance(t, ast.Tuple) else [t])]:
+                ch = _chain(tgt)
+                if any(name in aliases for name in ch[:-1]):
+                    found.append(f"{node.lineno}: {'.'.join(ch)} =")
+            if isinstance(node, ast.Call):
+                ch = _chain(node.func)  # a method of a field: the owned object is at least two names before it
+                if any(name in aliases for name in ch[:-2]):
+                    found.append(f"{node.lineno}: {'.'.join(ch)}()")
+    return sorted(set(found))
+
+
+def test_nothing_outside_writes_into_the_commander_or_the_navigator():
+    bad = {}
+    for p in _sources("autopilot"):
+        rel = str(p.relative_to(ROOT))
+        if not rel.startswith(OWNERS):
+            w = field_writes(ast.parse(p.read_text()))
+            if w:
+                bad[rel] = w
+    assert bad == {}
+
+
+@pytest.mark.parametrize("source", [
+    "def f(self):\n    self._commander.armed = False",
+    "def f(self):\n    c = self._commander\n    c.mode = 1",
+    "def f(self):\n    self._navigator.mission.cruise = 2.0",
+    "def f(self):\n    self._commander.events.append((6, 'x'))",
+    "def f(self):\n    self._navigator.takeoff_alt, x = 1.0, 2",
+])
+def test_the_field_write_checker_catches_writes_and_field_calls(source):
+    assert field_writes(ast.parse(source))
+
+
+@pytest.mark.parametrize("source", [
+    "def f(self):\n    self._commander.arm(0, [])",
+    "def f(self):\n    n = self._navigator\n    n.request_takeoff(2.0)\n    x = n.orbit",
+    "def f(self):\n    self.armed = False",
+])
+def test_named_calls_and_reads_are_not_field_writes(source):
+    assert field_writes(ast.parse(source)) == []

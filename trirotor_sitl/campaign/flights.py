@@ -130,7 +130,7 @@ def run_inprocess(run: Run, folder: Path) -> dict:  # noqa: ARG001 - same signat
         from autopilot.navigation.plan import make_plan
         from autopilot.navigation.qgc_plan import parse_plan
         for mtype, items in parse_plan(Path(run.flight["mission"]).read_text()).items():
-            why = sitl.vehicle.commit_plan(make_plan(mtype, items))
+            _, why = sitl.vehicle.requests.commit_plan(make_plan(mtype, items))
             if why:
                 return {"status": "error", "error": f"plan refused: {why}"}
     if f["fault"]:

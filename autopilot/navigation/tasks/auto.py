@@ -4,13 +4,16 @@ takeoff, loiter and land flight tasks). Heights are above home; positions local 
 from __future__ import annotations
 
 import math
+from typing import Final
 
 from autopilot.core.cycle import FlightSetpoint
+from autopilot.core.topics import Mode
 from autopilot.core.types import Vec3
-from autopilot.navigation.tasks.base import (NAN, TaskContext, TaskOutput, YawSlew, auto_limits, heading_to,
-                                             hold_setpoint, point_setpoint)
+from autopilot.navigation.tasks.base import (NAN, SetYaw, TaskCommand, TaskContext, TaskOutput, YawSlew,
+                                             auto_limits, heading_to, hold_setpoint, point_setpoint)
 from autopilot.navigation.trajectory import BrakeTrajectory, LineTrajectory
 
+_HOLD: Final = Mode.HOLD  # compared and returned every cycle: a static (docs/performance.md)
 LAND_ALT1, LAND_ALT2 = 10.0, 5.0  # [m] PX4's MPC_LAND_ALT1/2: above ALT1 descend at the auto speed, below ALT2 slow
 
 
@@ -53,17 +56,35 @@ class HoldTask:
     """Hold position (PX4 AUTO.LOITER): brake smoothly and hold where the vehicle stops, or hold a given point;
     ``reposition`` flies a leg to a new point first (DO_REPOSITION, MAVSDK goto_location)."""
 
-    def __init__(self, ctx: TaskContext, point: Vec3 | None = None, yaw: float = NAN) -> None:
-        self.slew = YawSlew(ctx.yaw, ctx.nav.yaw_rate_max)
-        self.yaw = yaw if math.isfinite(yaw) else ctx.yaw
+    slew: YawSlew  # set by activate (so are point and yaw)
+    point: Vec3  # [m] NED
+
+    def __init__(self, point: Vec3 | None = None, yaw: float = NAN) -> None:
+        """point [m, NED]: hold exactly there (None: brake and hold where the vehicle stops); yaw [rad] (NaN: the
+        heading at activation)."""
+        self._given = point
+        self._given_yaw = yaw
+        self.yaw = yaw
         self.leg: Leg | None = None
         self.brake: BrakeTrajectory | None = None
-        if point is not None:
-            self.point = point
+
+    def activate(self, ctx: TaskContext, last: FlightSetpoint | None) -> None:
+        self.slew = YawSlew(ctx.yaw, ctx.nav.yaw_rate_max)
+        self.yaw = self._given_yaw if math.isfinite(self._given_yaw) else ctx.yaw
+        self.leg = None
+        self.brake = None
+        if self._given is not None:
+            self.point = self._given
         else:
             e = ctx.est
             self.brake = BrakeTrajectory(e.pos_ned, e.vel_ned, e.accel_ned, auto_limits(ctx.nav))
             self.point = self.brake.stop_point_ned
+
+    def apply(self, command: TaskCommand) -> bool:
+        if isinstance(command, SetYaw):
+            self.yaw = command.yaw
+            return True
+        return False
 
     def reposition(self, ctx: TaskContext, target: Vec3, cruise: float | None = None, yaw: float = NAN) -> None:
         start = self._current(ctx)
@@ -77,47 +98,77 @@ class HoldTask:
         return ctx.est.pos_ned if self.brake is None and self.leg is None else self.point
 
     def update(self, ctx: TaskContext) -> TaskOutput:
+        return TaskOutput(self.setpoint(ctx), wants_air=False)
+
+    def setpoint(self, ctx: TaskContext) -> FlightSetpoint:
+        """This cycle's setpoint: the goto leg, the braking, or the hold point."""
         if self.leg is not None:
             sp = self.leg.update(ctx)
             if self.leg.done:
                 self.leg = None
-            return TaskOutput(sp, wants_air=False)
+            return sp
         if self.brake is not None:
             p = self.brake.step(ctx.dt_s)
             yaw, rate = self.slew.update(self.yaw, ctx.dt_s)
             if p.done:
                 self.brake = None
-            return TaskOutput(point_setpoint(p, yaw, rate), wants_air=False)
+            return point_setpoint(p, yaw, rate)
         yaw, rate = self.slew.update(self.yaw, ctx.dt_s)
-        return TaskOutput(FlightSetpoint(pos_ned=self.point, yaw=yaw, yaw_rate=rate), wants_air=False)
+        return FlightSetpoint(pos_ned=self.point, yaw=yaw, yaw_rate=rate)
 
 
 class TakeoffTask:
-    """Climb vertically to ``altitude`` [m above home] at MPC_TKO_SPEED, then report done (the navigator holds the
-    takeoff point there)."""
+    """Climb vertically to ``altitude`` [m above home] at MPC_TKO_SPEED; once there, ask for HOLD at the takeoff
+    point."""
 
-    def __init__(self, ctx: TaskContext, altitude: float) -> None:
+    target: Vec3  # [m] NED, set by activate (so are traj and yaw)
+    traj: LineTrajectory
+    yaw: float
+
+    def __init__(self, altitude: float) -> None:
+        self.altitude = altitude
+
+    def activate(self, ctx: TaskContext, last: FlightSetpoint | None) -> None:
         e = ctx.est.pos_ned
-        self.target: Vec3 = (e[0], e[1], ctx.home_ned[2] - altitude)
+        self.target = (e[0], e[1], ctx.home_ned[2] - self.altitude)
         lim = auto_limits(ctx.nav)._replace(v_up=ctx.nav.takeoff_speed)
         self.traj = LineTrajectory((e[0], e[1], e[2]), self.target, lim)
         self.yaw = ctx.yaw
-        self.altitude = altitude
+
+    def apply(self, command: TaskCommand) -> bool:
+        return False
 
     def update(self, ctx: TaskContext) -> TaskOutput:
         p = self.traj.step(ctx.dt_s)
         done = p.done and abs(ctx.est.pos_ned[2] - self.target[2]) < ctx.nav.alt_rad
-        return TaskOutput(point_setpoint(p, self.yaw), wants_air=True, done=done)
+        if done:
+            return TaskOutput(point_setpoint(p, self.yaw), wants_air=True, done=True,
+                              next_mode=(_HOLD, "takeoff complete"), hold_ned=self.target)
+        return TaskOutput(point_setpoint(p, self.yaw), wants_air=True)
 
 
 class LandTask:
     """Hold the horizontal position where the landing began and descend (PX4 AUTO.LAND): at the auto descent
     speed above MPC_LAND_ALT1 (10 m), blending to MPC_LAND_SPEED below MPC_LAND_ALT2 (5 m); done once landed."""
 
-    def __init__(self, ctx: TaskContext, ne: tuple[float, float] | None = None) -> None:
-        self.hold = HoldTask(ctx) if ne is None else None
-        self.ne = ne if ne is not None else (self.hold.point[0], self.hold.point[1]) if self.hold else (0.0, 0.0)
+    def __init__(self, ne: tuple[float, float] | None = None) -> None:
+        """ne [m]: land there (None: brake, and land where the vehicle stops)."""
+        self._given = ne
+        self.hold: HoldTask | None = None
+        self.ne: tuple[float, float] = (0.0, 0.0)
+        self.yaw = 0.0
+
+    def activate(self, ctx: TaskContext, last: FlightSetpoint | None) -> None:
+        if self._given is None:
+            self.hold = HoldTask()
+            self.hold.activate(ctx, last)
+            self.ne = (self.hold.point[0], self.hold.point[1])
+        else:
+            self.ne = self._given
         self.yaw = ctx.yaw
+
+    def apply(self, command: TaskCommand) -> bool:
+        return False
 
     def descent_speed(self, ctx: TaskContext) -> float:
         nav, h = ctx.nav, ctx.height
@@ -133,7 +184,7 @@ class LandTask:
             return TaskOutput(hold_setpoint(ctx.est.pos_ned, self.yaw), wants_air=False, done=True)
         v = self.descent_speed(ctx)
         if self.hold is not None and self.hold.brake is not None:  # still braking: descend while it stops
-            sp = self.hold.update(ctx).setpoint
+            sp = self.hold.setpoint(ctx)
             return TaskOutput(sp._replace(pos_ned=(sp.pos_ned[0], sp.pos_ned[1], NAN),
                                           vel_ned=(sp.vel_ned[0], sp.vel_ned[1], v)), wants_air=False)
         return TaskOutput(FlightSetpoint(pos_ned=(self.ne[0], self.ne[1], NAN), yaw=self.yaw, vel_ned=(0.0, 0.0, v)),

@@ -1,14 +1,31 @@
-"""What every flight task reads and returns, and the helpers they share (heading slew, auto-mode limits)."""
+"""The flight-task contract (PX4's FlightTask) and what every task reads and returns, with the helpers tasks share
+(heading slew, auto-mode limits).
+
+A flight task flies one mode. The navigator makes it from the mode table (``navigator.TASKS``) when the mode is
+entered or the vehicle arms, then:
+
+* ``activate(ctx, last)`` once, with the cycle's context and the last setpoint flown (None after arming): the
+  task takes its start from the vehicle's state;
+* ``update(ctx) -> TaskOutput`` every cycle: the setpoint, whether it wants to be in the air, and what it asks
+  of the vehicle — the next mode (a takeoff complete → HOLD), where that mode should hold (``hold_ned``), and
+  requests the vehicle applies before the task goes on (``requests``: set home, …; the task returns them with no
+  setpoint, and is updated again in the same cycle once they are applied);
+* ``apply(command) -> bool`` between cycles: a command for the running task (PX4's applyCommandParameters, e.g.
+  CONDITION_YAW's new heading for HOLD); False when the task has no use for it.
+
+Everything a task reads comes in the context: the estimate, home, parameters, and the inputs of people and
+programs (sticks, offboard setpoints, the follow-me target). Tasks read no clock and call nothing above them.
+"""
 # trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
 import math
-from typing import ClassVar
+from typing import ClassVar, NamedTuple, Protocol
 
 from autopilot.core.cycle import FlightSetpoint, VehicleEstimate
 from autopilot.core.record import Record
 from autopilot.core.rotation import wrap_pi, yaw_from_quat
-from autopilot.core.topics import ManualInput, OffboardSetpoint, TrajectoryPoint
+from autopilot.core.topics import FollowTarget, ManualInput, MissionItem, Mode, OffboardSetpoint, TrajectoryPoint
 from autopilot.core.types import Vec3
 from autopilot.navigation.params import NavParams
 from autopilot.navigation.trajectory import Limits
@@ -20,10 +37,12 @@ class TaskContext(Record):
     """One control cycle's view of the vehicle for a task (local NED; heights are above home). A compiled Record
     (core/record.py), as it is built every cycle."""
 
-    _fields: ClassVar[tuple[str, ...]] = ("now_us", "dt_s", "est", "landed", "home_ned", "nav", "manual", "offboard")
+    _fields: ClassVar[tuple[str, ...]] = ("now_us", "dt_s", "est", "landed", "home_ned", "nav", "manual", "offboard",
+                                          "follow")
 
     def __init__(self, now_us: int, dt_s: float, est: VehicleEstimate, landed: bool, home_ned: Vec3, nav: NavParams,
-                 manual: ManualInput | None = None, offboard: OffboardSetpoint | None = None) -> None:
+                 manual: ManualInput | None = None, offboard: OffboardSetpoint | None = None,
+                 follow: FollowTarget | None = None) -> None:
         self.now_us = now_us  # [µs]
         self.dt_s = dt_s  # [s] since the last cycle
         self.est = est
@@ -32,6 +51,7 @@ class TaskContext(Record):
         self.nav = nav
         self.manual = manual  # fresh sticks (None: none, or stale)
         self.offboard = offboard  # the latest fresh offboard setpoint
+        self.follow = follow  # the follow-me target's last report (None: never reported)
 
     @property
     def yaw(self) -> float:
@@ -44,17 +64,51 @@ class TaskContext(Record):
         return self.home_ned[2] - self.est.pos_ned[2]
 
 
+class SetHome(NamedTuple):
+    """A task's request: make ``item``'s location home (a mission's DO_SET_HOME; param1 = 1: where the vehicle
+    is)."""
+
+    item: MissionItem
+
+
+TaskRequest = SetHome  # (a union once there is more than one kind)
+
+
+class SetYaw(NamedTuple):
+    """A command for the running task: turn to ``yaw`` [rad] and hold it (CONDITION_YAW while holding)."""
+
+    yaw: float
+
+
+TaskCommand = SetYaw
+
+
 class TaskOutput(Record):
     """A flight task's answer for one cycle (a compiled Record)."""
 
-    _fields: ClassVar[tuple[str, ...]] = ("setpoint", "wants_air", "done", "events")
+    _fields: ClassVar[tuple[str, ...]] = ("setpoint", "wants_air", "done", "events", "next_mode", "hold_ned",
+                                          "requests")
 
-    def __init__(self, setpoint: FlightSetpoint, wants_air: bool, done: bool = False,
-                 events: tuple[str, ...] = ()) -> None:
-        self.setpoint = setpoint
+    def __init__(self, setpoint: FlightSetpoint | None, wants_air: bool, done: bool = False,
+                 events: tuple[str, ...] = (), next_mode: tuple[Mode, str] | None = None,
+                 hold_ned: Vec3 | None = None, requests: tuple[TaskRequest, ...] = ()) -> None:
+        self.setpoint = setpoint  # None only together with requests: the task goes on once they are applied
         self.wants_air = wants_air  # on the ground: lift off now (False: stay at idle on the ground)
         self.done = done  # the task finished (takeoff reached, landed, mission complete, …)
         self.events = events  # for people
+        self.next_mode = next_mode  # (mode, why) the task asks the commander for
+        self.hold_ned = hold_ned  # [m] where that next mode should hold (a takeoff's target), None: where it stops
+        self.requests = requests  # for the vehicle to apply before the task goes on
+
+
+class FlightTask(Protocol):
+    """What the navigator needs of every flight task (the module docstring)."""
+
+    def activate(self, ctx: TaskContext, last: FlightSetpoint | None) -> None: ...
+
+    def update(self, ctx: TaskContext) -> TaskOutput: ...
+
+    def apply(self, command: TaskCommand) -> bool: ...
 
 
 def auto_limits(nav: NavParams, cruise: float | None = None) -> Limits:

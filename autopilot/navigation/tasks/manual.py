@@ -18,9 +18,9 @@ from typing import Final
 from autopilot.core.cycle import FlightSetpoint
 from autopilot.core.rotation import wrap_pi
 from autopilot.core.topics import ManualInput
-from autopilot.core.types import NAN
+from autopilot.core.types import NAN, Vec3
 from autopilot.navigation.tasks import sticks
-from autopilot.navigation.tasks.base import TaskContext, TaskOutput
+from autopilot.navigation.tasks.base import TaskCommand, TaskContext, TaskOutput
 from autopilot.navigation.trajectory import BrakeTrajectory, Limits, VelocityTrajectory
 
 TAKEOFF_THROTTLE: Final = 0.625  # PX4: on the ground, a throttle above 62.5 % of its travel takes off
@@ -47,15 +47,26 @@ class _Heading:
 
 
 class PosctlTask:
-    def __init__(self, ctx: TaskContext, trim_roll: float) -> None:
+    limits: Limits  # set by activate (so are vel, heading and hold_point)
+    vel: VelocityTrajectory
+    heading: _Heading
+    hold_point: Vec3
+
+    def __init__(self) -> None:  # (POSCTL flies velocities: the velocity loop finds the tilt, trim included)
+        self.hold: BrakeTrajectory | None = None
+
+    def activate(self, ctx: TaskContext, last: FlightSetpoint | None) -> None:
         n = ctx.nav
         self.limits = Limits(v_xy=n.vel_manual, v_up=n.v_up_max, v_down=n.v_down_max, a_xy=n.acc_xy,
                              a_z=min(n.acc_up, n.acc_down), j=n.jerk_manual)
         e = ctx.est
         self.vel = VelocityTrajectory(self.limits, e.pos_ned, e.vel_ned, e.accel_ned)
         self.heading = _Heading(ctx.yaw)
-        self.hold: BrakeTrajectory | None = None
+        self.hold = None
         self.hold_point = e.pos_ned
+
+    def apply(self, command: TaskCommand) -> bool:
+        return False
 
     def update(self, ctx: TaskContext) -> TaskOutput:
         inp = ctx.manual or CENTRED
@@ -86,10 +97,18 @@ class PosctlTask:
 
 
 class AltctlTask:
-    def __init__(self, ctx: TaskContext, trim_roll: float) -> None:
-        self.trim_roll = trim_roll
-        self.heading = _Heading(ctx.yaw)
+    heading: _Heading  # set by activate
+
+    def __init__(self, trim_roll: float) -> None:
+        self.trim_roll = trim_roll  # [rad] the tilt of centred sticks
         self.h_hold: float | None = None  # [m NED z] the altitude held with a centred throttle
+
+    def activate(self, ctx: TaskContext, last: FlightSetpoint | None) -> None:
+        self.heading = _Heading(ctx.yaw)
+        self.h_hold = None
+
+    def apply(self, command: TaskCommand) -> bool:
+        return False
 
     def update(self, ctx: TaskContext) -> TaskOutput:
         inp = ctx.manual or CENTRED
@@ -111,10 +130,17 @@ class AltctlTask:
 
 
 class StabilizedTask:
-    def __init__(self, ctx: TaskContext, trim_roll: float, max_thrust_n: float) -> None:
-        self.trim_roll = trim_roll
+    heading: _Heading  # set by activate
+
+    def __init__(self, trim_roll: float, max_thrust_n: float) -> None:
+        self.trim_roll = trim_roll  # [rad] the tilt of centred sticks
         self.max_thrust_n = max_thrust_n  # [N] the zero-moment maximum (thrust 1.0)
+
+    def activate(self, ctx: TaskContext, last: FlightSetpoint | None) -> None:
         self.heading = _Heading(ctx.yaw)
+
+    def apply(self, command: TaskCommand) -> bool:
+        return False
 
     def update(self, ctx: TaskContext) -> TaskOutput:
         inp = ctx.manual or CENTRED

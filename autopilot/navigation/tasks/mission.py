@@ -6,7 +6,8 @@ NAV_MC_ALT_RAD vertically, then held for param1 seconds. A waypoint with no hold
 flown through: its leg ends at cruise speed and the next leg starts inside the acceptance radius, on the line from
 the waypoint just passed to the next (as PX4): the reference turns from where it is and merges onto that line. DO_* and
 CONDITION_* items act at once. Camera, gimbal and video items are accepted (they round-trip on download) and have
-no effect: this vehicle carries neither. ``rtl_requested`` / ``land`` / ``done`` tell the navigator what comes next.
+no effect: this vehicle carries neither. The output tells the navigator what comes next: RTL at a return item, HOLD
+once complete in the air, and a DO_SET_HOME as a request the vehicle applies before the mission goes on.
 """
 from __future__ import annotations
 
@@ -15,29 +16,32 @@ from typing import Callable
 
 from autopilot.core.cycle import FlightSetpoint
 from autopilot.core.rotation import wrap_pi
-from autopilot.core.topics import MissionItem, MissionStatus
+from autopilot.core.topics import MissionItem, MissionStatus, Mode
 from autopilot.core.types import Vec3
+from autopilot.navigation.plan import (CONDITION_DELAY, CONDITION_YAW, DO_CHANGE_SPEED, DO_JUMP, DO_SET_HOME,
+                                       DO_SET_ROI_LOCATION, DO_SET_ROI_NONE, MISSION_STATE_ACTIVE,
+                                       MISSION_STATE_COMPLETE, MISSION_STATE_NONE, MISSION_STATE_NOT_STARTED,
+                                       MISSION_STATE_PAUSED, NAV_DELAY, NAV_LAND, NAV_LOITER_TIME, NAV_LOITER_UNLIM,
+                                       NAV_RETURN_TO_LAUNCH, NAV_TAKEOFF, NAV_WAYPOINT)
 from autopilot.navigation.tasks.auto import LandTask, Leg
-from autopilot.navigation.tasks.base import NAN, TaskContext, TaskOutput, YawSlew, heading_to
+from autopilot.navigation.tasks.base import (NAN, SetHome, TaskCommand, TaskContext, TaskOutput, TaskRequest, YawSlew,
+                                             heading_to)
 
-WAYPOINT, LOITER_UNLIM, LOITER_TIME, RTL, LAND, TAKEOFF, DELAY = 16, 17, 19, 20, 21, 22, 93
-CONDITION_DELAY, CONDITION_YAW, DO_JUMP, DO_CHANGE_SPEED, DO_SET_HOME = 112, 115, 177, 178, 179
-ROI_LOCATION, ROI_NONE = 195, 197
+WAYPOINT, LOITER_UNLIM, LOITER_TIME, RTL, LAND, TAKEOFF, DELAY = (NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TIME,
+                                                                   NAV_RETURN_TO_LAUNCH, NAV_LAND, NAV_TAKEOFF,
+                                                                   NAV_DELAY)  # short names in this module
 POSITIONAL = {WAYPOINT, LOITER_UNLIM, LOITER_TIME, LAND, TAKEOFF}
-STATE_NONE, STATE_NOT_STARTED, STATE_ACTIVE, STATE_PAUSED, STATE_COMPLETE = 1, 2, 3, 4, 5
 FLY_THROUGH_EXIT = 0.6  # fraction of the cruise speed kept through a fly-through waypoint
 
 
 class MissionTask:
     """The mission executor: its position in the plan survives a pause (HOLD) and a resume."""
 
-    def __init__(self, items: tuple[MissionItem, ...], to_ned: Callable[[MissionItem], Vec3],
-                 set_home: Callable[[MissionItem], str]) -> None:
-        """``to_ned``: an item's position in the local frame (NaN components: keep the current one);
-        ``set_home``: act on a DO_SET_HOME item (returns an event text)."""
+    def __init__(self, items: tuple[MissionItem, ...], to_ned: Callable[[MissionItem], Vec3]) -> None:
+        """``to_ned``: an item's position in the local frame (NaN components: keep the current one), as home is
+        when the item begins."""
         self.items = items
         self.to_ned = to_ned
-        self.set_home = set_home
         self.seq = next((i.seq for i in items if i.current), 0) if items else 0
         self.reached_seq = -1
         self.reached_count = 0
@@ -57,17 +61,20 @@ class MissionTask:
         self._climb_first: Vec3 | None = None  # the item's own target while an implicit takeoff climbs
         self._through: tuple[Vec3, Vec3] | None = None  # (the waypoint flown through, the reference there)
         self._events: list[str] = []
+        self._requests: list[TaskRequest] = []
+        self._cycle_us = -1  # the cycle the item loop's bound counts in (a cycle may update the task twice)
+        self._passes = 0
 
     # ------------------------------------------------------------------ progress
     def status(self, active: bool) -> MissionStatus:
         if not self.items:
-            state = STATE_NONE
+            state = MISSION_STATE_NONE
         elif self.finished:
-            state = STATE_COMPLETE
+            state = MISSION_STATE_COMPLETE
         elif not self.started:
-            state = STATE_NOT_STARTED
+            state = MISSION_STATE_NOT_STARTED
         else:
-            state = STATE_ACTIVE if active else STATE_PAUSED
+            state = MISSION_STATE_ACTIVE if active else MISSION_STATE_PAUSED
         return MissionStatus(self.seq, len(self.items), state, self.reached_seq, self.reached_count)
 
     def set_current(self, seq: int) -> str:
@@ -86,15 +93,28 @@ class MissionTask:
         self._item_started = False
         self._through = None
 
+    def activate(self, ctx: TaskContext, last: FlightSetpoint | None) -> None:
+        """MISSION entered (or re-armed in it): go on from the current item, from where the vehicle is."""
+        self.resume()
+
+    def apply(self, command: TaskCommand) -> bool:
+        return False
+
     # ------------------------------------------------------------------ flying
     def update(self, ctx: TaskContext) -> TaskOutput:
         self.started = True
         if self._slew is None:
             self._slew = YawSlew(ctx.yaw, ctx.nav.yaw_rate_max)
-        for _ in range(len(self.items) + 1):  # non-positional items act at once; a DO_JUMP loop is bounded
+        if ctx.now_us != self._cycle_us:
+            self._cycle_us, self._passes = ctx.now_us, 0
+        while self._passes <= len(self.items):  # non-positional items act at once; a DO_JUMP loop is bounded
+            self._passes += 1
             if self.finished or self.rtl_requested:
                 return self._hold(ctx)
             if not self._item_started and not self._start_item(ctx):
+                if self._requests:  # the vehicle applies them, then updates the mission again this cycle
+                    requests, self._requests = tuple(self._requests), []
+                    return TaskOutput(None, wants_air=False, events=self._take(), requests=requests)
                 continue  # the item completed at once: go on with the next
             return self._fly(ctx)
         self._events.append("mission: DO_JUMP loop without a positional item, holding")
@@ -174,10 +194,10 @@ class MissionTask:
         if c == DO_CHANGE_SPEED:
             self.cruise = it.param2 if it.param2 > 0.0 else None
         elif c == DO_SET_HOME:
-            self._events.append(self.set_home(it))
-        elif c == ROI_LOCATION:
+            self._requests.append(SetHome(it))
+        elif c == DO_SET_ROI_LOCATION:
             self.roi = self.to_ned(it)
-        elif c == ROI_NONE:
+        elif c == DO_SET_ROI_NONE:
             self.roi = None
         self._mark_reached()
         self._advance(ctx)
@@ -219,7 +239,7 @@ class MissionTask:
             if out.done:
                 self.finished = True
                 self._events.append("mission complete: landed")
-            return out._replace(events=self._take(), done=self.finished)
+            return out._replace(events=self._take(), done=self.finished, next_mode=self._after(ctx))
         sp = self._leg.update(ctx)
         self._hold_point = self._leg.end
         if self._climb_first is not None:  # the implicit takeoff's climb is done: now the item's own leg
@@ -240,7 +260,8 @@ class MissionTask:
             if c == LOITER_UNLIM or (self._climb_first is not None):
                 pass
             elif c == LAND and self._leg.done:
-                self._land = LandTask(ctx, (self._leg.end[0], self._leg.end[1]))
+                self._land = LandTask((self._leg.end[0], self._leg.end[1]))
+                self._land.activate(ctx, None)
             elif c != LAND and (through or self._leg.done and ctx.now_us >= self._hold_until_us):
                 self._advance(ctx)
                 if through and not self.finished:
@@ -258,8 +279,18 @@ class MissionTask:
         if self._hold_point is None:
             self._hold_point = ctx.est.pos_ned
         yaw, rate = self._slew.update(self._slew.yaw, ctx.dt_s)
+        if self.rtl_requested:  # a return item: the mission ends here, RTL takes over
+            self.rtl_requested = False
+            self.finished = True
+            after: tuple[Mode, str] | None = (Mode.RTL, "mission: return to launch")
+        else:
+            after = self._after(ctx)
         return TaskOutput(FlightSetpoint(pos_ned=self._hold_point, yaw=yaw, yaw_rate=rate), wants_air=False,
-                          done=self.finished, events=self._take())
+                          done=self.finished, events=self._take(), next_mode=after)
+
+    def _after(self, ctx: TaskContext) -> tuple[Mode, str] | None:
+        """The mode to ask for once the mission is complete: HOLD in the air (on the ground it is over)."""
+        return (Mode.HOLD, "mission complete") if self.finished and not ctx.landed else None
 
     def _take(self) -> tuple[str, ...]:
         out, self._events = tuple(self._events), []

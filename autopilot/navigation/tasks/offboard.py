@@ -17,8 +17,9 @@ import math
 from autopilot.core.cycle import FlightSetpoint
 from autopilot.core.rotation import euler_from_quat, wrap_pi
 from autopilot.core.topics import OffboardSetpoint
+from autopilot.core.types import Vec3
 from autopilot.core.types import NAN
-from autopilot.navigation.tasks.base import TaskContext, TaskOutput
+from autopilot.navigation.tasks.base import TaskCommand, TaskContext, TaskOutput
 
 LIFTOFF_MARGIN_M = 0.1  # [m] a position setpoint this far above the vehicle asks for a takeoff
 
@@ -28,12 +29,22 @@ def _f(x: float) -> bool:
 
 
 class OffboardTask:
-    def __init__(self, ctx: TaskContext, max_thrust_n: float, v_xy_max: float) -> None:
+    yaw: float  # [rad] set by activate (so is hold)
+    hold: Vec3  # [m] NED: where uncontrolled axes are held
+
+    def __init__(self, max_thrust_n: float, v_xy_max: float) -> None:
+        """max_thrust_n [N]: thrust 1.0 (the zero-moment maximum); v_xy_max [m/s]: MPC_XY_VEL_MAX."""
         self.max_thrust_n = max_thrust_n
         self.v_xy_max = v_xy_max
-        self.yaw = ctx.yaw
-        self.hold = ctx.est.pos_ned  # where uncontrolled axes are held
         self.att: list[float] | None = None  # integrated (roll, pitch, yaw) of a rate stream
+
+    def activate(self, ctx: TaskContext, last: FlightSetpoint | None) -> None:
+        self.yaw = ctx.yaw
+        self.hold = ctx.est.pos_ned
+        self.att = None
+
+    def apply(self, command: TaskCommand) -> bool:
+        return False
 
     def update(self, ctx: TaskContext) -> TaskOutput:
         sp = ctx.offboard

@@ -15,18 +15,29 @@ from __future__ import annotations
 import math
 
 from autopilot.core.cycle import FlightSetpoint
+from autopilot.core.topics import FollowTarget
 from autopilot.core.types import Vec3
 from autopilot.navigation.tasks.auto import Leg
-from autopilot.navigation.tasks.base import TaskContext, TaskOutput, YawSlew, auto_limits, point_setpoint
+from autopilot.navigation.tasks.base import TaskCommand, TaskContext, TaskOutput, YawSlew, auto_limits, point_setpoint
 from autopilot.navigation.trajectory import CircleTrajectory
 
 APPROACH_DONE_M = 0.5  # [m] the circle is joined within this of its entry point
+FOLLOW_TIMEOUT_S = 5.0  # [s] a follow-me target silent this long is lost: hold
 
 
 class OrbitTask:
-    def __init__(self, ctx: TaskContext, centre_ned: Vec3, radius_m: float, speed_mps: float, yaw_behaviour: int) -> None:
+    def __init__(self, centre_ned: Vec3, radius_m: float, speed_mps: float, yaw_behaviour: int) -> None:
+        """centre_ned [m] (its D is the orbit's altitude), radius_m [m] > 0, speed_mps [m/s] signed (> 0
+        clockwise seen from above), yaw_behaviour: ORBIT_YAW_BEHAVIOUR."""
         self.centre, self.radius, self.speed = centre_ned, radius_m, speed_mps
         self.yaw_behaviour = yaw_behaviour
+        self.leg: Leg | None = None
+
+    def apply(self, command: TaskCommand) -> bool:
+        return False
+
+    def activate(self, ctx: TaskContext, last: FlightSetpoint | None) -> None:
+        centre_ned, radius_m, speed_mps = self.centre, self.radius, self.speed
         self.slew = YawSlew(ctx.yaw, ctx.nav.yaw_rate_max)
         self.initial_yaw = ctx.yaw
         lim = auto_limits(ctx.nav)
@@ -58,14 +69,33 @@ class OrbitTask:
                           wants_air=False)
 
 
+def predicted_target(target: FollowTarget | None, now_us: int) -> tuple[Vec3 | None, Vec3]:
+    """The follow-me target where its last report and velocity put it now (it reports at 1 Hz): (position [m]
+    NED, velocity [m/s] NED); the position is None once the target has been silent for FOLLOW_TIMEOUT_S (the
+    vehicle then holds)."""
+    if target is None or now_us - target.time_us > FOLLOW_TIMEOUT_S * 1e6:
+        return None, (0.0, 0.0, 0.0)
+    p, v = target.pos_ned, target.vel_ned
+    dt = (now_us - target.time_us) * 1e-6
+    return (p[0] + v[0] * dt, p[1] + v[1] * dt, p[2] + v[2] * dt), v
+
+
 class FollowTask:
-    def __init__(self, ctx: TaskContext) -> None:
-        self.slew = YawSlew(ctx.yaw, ctx.nav.yaw_rate_max)
+    def __init__(self) -> None:
         self.filtered: list[float] | None = None  # low-passed target (n, e, d)
         self.course = 0.0  # [rad] the target's course
 
-    def update(self, ctx: TaskContext, target_ned: Vec3 | None, target_vel_ned: Vec3) -> TaskOutput:
+    def activate(self, ctx: TaskContext, last: FlightSetpoint | None) -> None:
+        self.slew = YawSlew(ctx.yaw, ctx.nav.yaw_rate_max)
+        self.filtered = None
+        self.course = 0.0
+
+    def apply(self, command: TaskCommand) -> bool:
+        return False
+
+    def update(self, ctx: TaskContext) -> TaskOutput:
         nav = ctx.nav
+        target_ned, target_vel_ned = predicted_target(ctx.follow, ctx.now_us)
         if target_ned is None:  # no target (yet, or it went silent): hold
             p = ctx.est.pos_ned if self.filtered is None else self._setpoint_point(ctx)
             return TaskOutput(FlightSetpoint(pos_ned=p, yaw=self.slew.yaw), wants_air=False)

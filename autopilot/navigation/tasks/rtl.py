@@ -13,7 +13,7 @@ import math
 from autopilot.core.cycle import FlightSetpoint
 from autopilot.core.types import Vec3
 from autopilot.navigation.tasks.auto import LandTask, Leg
-from autopilot.navigation.tasks.base import TaskContext, TaskOutput, YawSlew
+from autopilot.navigation.tasks.base import TaskCommand, TaskContext, TaskOutput, YawSlew
 
 CLIMB, RETURN, DESCEND, LOITER, LAND = "climb", "return", "descend", "loiter", "land"
 
@@ -27,8 +27,21 @@ def return_height(dist_m: float, height_m: float, return_alt: float, cone: float
 
 
 class RtlTask:
-    def __init__(self, ctx: TaskContext, destinations: list[tuple[Vec3, str]]) -> None:
-        """destinations: (point NED, name) candidates, home first; the closest horizontally is flown to."""
+    def __init__(self, destinations: list[tuple[Vec3, str]]) -> None:
+        """destinations: (point NED [m], name) candidates, home first; the closest horizontally when the return
+        begins is flown to."""
+        self.destinations = destinations
+        self.phase = CLIMB
+        self._leg: Leg | None = None
+        self._land: LandTask | None = None
+        self._loiter_until_us: int | None = None
+        self.events: list[str] = []
+
+    def apply(self, command: TaskCommand) -> bool:
+        return False
+
+    def activate(self, ctx: TaskContext, last: FlightSetpoint | None) -> None:
+        destinations = self.destinations
         p = ctx.est.pos_ned
         self.dest, self.dest_name = min(destinations, key=lambda d: math.hypot(d[0][0] - p[0], d[0][1] - p[1]))
         dist = math.hypot(self.dest[0] - p[0], self.dest[1] - p[1])
@@ -37,10 +50,10 @@ class RtlTask:
         self.cruise_h = return_height(dist, above, nav.rtl_return_alt, nav.rtl_cone, nav.rtl_min_dist)
         self.slew = YawSlew(ctx.yaw, nav.yaw_rate_max)
         self.phase = CLIMB
-        self._leg: Leg | None = None
-        self._land: LandTask | None = None
-        self._loiter_until_us: int | None = None
-        self.events: list[str] = [f"returning to {self.dest_name} at {self.cruise_h:.1f} m"]
+        self._leg = None
+        self._land = None
+        self._loiter_until_us = None
+        self.events = [f"returning to {self.dest_name} at {self.cruise_h:.1f} m"]
         self._start_phase(ctx, CLIMB)
 
     def _start_phase(self, ctx: TaskContext, phase: str) -> None:
@@ -61,7 +74,8 @@ class RtlTask:
             self._hold = (d[0], d[1], p[2])
         elif phase == LAND:
             self._leg = None
-            self._land = LandTask(ctx, (d[0], d[1]))
+            self._land = LandTask((d[0], d[1]))
+            self._land.activate(ctx, None)
             self.events.append(f"{self.dest_name} reached, landing")
 
     def update(self, ctx: TaskContext) -> TaskOutput:

@@ -23,7 +23,7 @@ def est(t_us: int, h: float = 0.0, climb: float = 0.0) -> VehicleEstimate:
 
 def texts(c: Commander) -> list[str]:
     """The commander's events for people, without their severities."""
-    return [t for _, t in c.events]
+    return [t for _, t in c.events.pending()]
 
 
 @pytest.mark.parametrize("requested,change,refused", [

@@ -50,7 +50,7 @@ def test_gyro_calibration_sets_the_bias_from_a_still_second(ground):
     out = h.handle(cmd(m.MAV_CMD_PREFLIGHT_CALIBRATION, 1, 0, 0, 0, 0, 0, 0), 0.0)
     assert out.result == m.MAV_RESULT_ACCEPTED and any("[cal] calibration started: 2 gyro" in t for t in texts(out))
     # THEN arming waits for it, and after a second of samples it is done and the bias is the true gyro bias
-    assert "calibration in progress" in v.arm(False).reason
+    assert "calibration in progress" in v.requests.arm(False).reason
     s.run(1.5)
     assert any("[cal] calibration done: gyro" in e.text for e in s.events)
     # (250 samples of 0.014 rad/s white noise average to 0.001 rad/s; the simulated turn-on bias is ~0.009 rad/s)
@@ -114,7 +114,7 @@ def test_servo_test_holds_the_tail_servo_and_is_refused_when_armed(ground):
     assert h.handle(cmd(m.MAV_CMD_DO_SET_ACTUATOR, NAN, 0.3), 2.0).result == m.MAV_RESULT_UNSUPPORTED
     h.handle(cmd(m.MAV_CMD_DO_SET_ACTUATOR, NAN), 3.0)  # released
     assert s.step().actuators.armed is False
-    assert s.vehicle.arm(False).result == 0
+    assert s.vehicle.requests.arm(False).result == 0
     out = h.handle(cmd(m.MAV_CMD_DO_SET_ACTUATOR, 0.2), 4.0)
     assert out.result == m.MAV_RESULT_TEMPORARILY_REJECTED and "armed" in out.reason
 

@@ -21,7 +21,8 @@ VEHICLE = (1, 1)
 
 
 class FakeVehicle:
-    """The vehicle's side of the callbacks: plans by type, an optional refusal, the set-current calls."""
+    """The vehicle's side of the callbacks: plans by type (validated on commit, as the vehicle's PlanBook does), an
+    optional refusal, the set-current calls."""
 
     def __init__(self) -> None:
         self.plans = {t: Plan(t) for t in (0, 1, 2)}
@@ -32,12 +33,15 @@ class FakeVehicle:
     def get_plan(self, t: int) -> Plan:
         return self.plans[t]
 
-    def commit(self, plan: Plan) -> str:
+    def commit(self, plan: Plan) -> tuple[int, str]:
+        code, why = pl.validate_plan(plan)
+        if code != pl.ACCEPTED:
+            return code, why
         if self.refusal:
-            return self.refusal
+            return pl.ERROR, self.refusal
         self.plans[plan.mission_type] = plan
         self.commits.append(plan)
-        return ""
+        return pl.ACCEPTED, ""
 
     def set_current(self, seq: int) -> str:
         self.current.append(seq)
@@ -447,7 +451,7 @@ def test_a_plan_the_vehicle_refuses_is_acked_error_with_its_reason(vehicle, prot
     vehicle.refusal = "home is outside the fence"
     acked(gcs.upload(mavsdk_geofence()), pl.ERROR, 1)
     assert vehicle.plans[1] == Plan(1)
-    assert proto.events == ["fence refused by the vehicle: home is outside the fence"]
+    assert proto.events == ["fence upload refused: home is outside the fence; the old fence plan is kept"]
 
 
 # ---------------------------------------------------------------------------------------------------- download

@@ -70,8 +70,6 @@ def _valid_doc() -> dict:
     (json.dumps({**_valid_doc(), "items": [{"seq": 0}]}), "exactly the fields"),
     (json.dumps({**_valid_doc(), "items": [{**_valid_doc()["items"][0], "param1": "x"}]}), "not a number"),
     (json.dumps({**_valid_doc(), "items": [{**_valid_doc()["items"][0], "x": 1.5}]}), "not an integer"),
-    (json.dumps({**_valid_doc(), "items": [{**_valid_doc()["items"][0], "command": 31000}]}), "invalid plan"),
-    (json.dumps({**_valid_doc(), "items": _valid_doc()["items"][::-1]}), "invalid plan"),
 ])
 def test_a_bad_file_is_reported_and_loads_as_an_empty_plan(tmp_path, content, needle):
     # GIVEN a broken mission file next to a good fence file
@@ -107,11 +105,11 @@ def test_an_uploaded_plan_downloads_the_same_after_a_restart(tmp_path):
     f = PlanFile(tmp_path)
     vehicle = FakeVehicle()
 
-    def commit(plan: Plan) -> str:
-        reason = vehicle.commit(plan)
-        if not reason:
+    def commit(plan: Plan) -> tuple[int, str]:
+        code, reason = vehicle.commit(plan)
+        if code == pl.ACCEPTED:
             f.save(plan)
-        return reason
+        return code, reason
     proto = MissionProtocol(*VEHICLE, vehicle.get_plan, commit, vehicle.set_current)
     items = mavsdk_mission() + [item(16, 6, (0.5, 1.0, 0.0, NAN), seq=16)]
     sent = [bits(Gcs(proto).item(it)) for it in items]
@@ -123,3 +121,13 @@ def test_an_uploaded_plan_downloads_the_same_after_a_restart(tmp_path):
     assert problems == []
     proto2 = MissionProtocol(*VEHICLE, restarted.get_plan, restarted.commit, restarted.set_current)
     assert [bits(g) for g in Gcs(proto2).download(0)] == sent
+
+
+def test_a_stored_plan_the_vehicle_cannot_fly_is_loaded_as_stored(tmp_path):
+    # GIVEN a mission file whose items are well-formed but not a plan the vehicle takes (out of sequence)
+    f = PlanFile(tmp_path)
+    f.path(0).write_text(json.dumps({**_valid_doc(), "items": _valid_doc()["items"][::-1]}))
+    # WHEN loaded THEN it comes back as stored, without a problem: the vehicle's one validation judges it at commit
+    # (tests/unit/autopilot/test_plans.py)
+    plans, problems = f.load()
+    assert problems == [] and [it.seq for it in plans[0].items] == [1, 0]

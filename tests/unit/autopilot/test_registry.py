@@ -92,7 +92,7 @@ def test_a_param_set_mid_air_keeps_the_ndo_estimate():
     sitl = InProcessSitl(seed=5, env=env)
     assert sitl.run_until(lambda s: s.vehicle.time_us > 0 and not s.vehicle.prearm_failures(), 30.0)
     v = sitl.vehicle
-    assert v.arm(False).result == 0 and v.takeoff(1.0).result == 0
+    assert v.requests.arm(False).result == 0 and v.requests.takeoff(1.0).result == 0
     sitl.run(6.0)
     before = v.snapshot().flight.d_hat
     # WHEN the observer gain is changed over the parameter protocol's path

@@ -18,7 +18,7 @@ def snapshots():
     first = sitl.vehicle.snapshot()
     assert sitl.run_until(lambda s: s.vehicle.time_us > 0 and not s.vehicle.prearm_failures(), 30.0)
     ground = sitl.vehicle.snapshot()
-    assert sitl.vehicle.arm(False).result == 0 and sitl.vehicle.takeoff(1.0).result == 0
+    assert sitl.vehicle.requests.arm(False).result == 0 and sitl.vehicle.requests.takeoff(1.0).result == 0
     sitl.run(3.0)
     return first, ground, sitl.vehicle.snapshot()
 

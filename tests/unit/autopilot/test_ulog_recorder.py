@@ -63,11 +63,11 @@ class Flight:
     def hop(self, alt: float = 3.0) -> None:
         """Arm, take off to alt, hold 2 s, land and wait for the auto-disarm."""
         v = self.s.vehicle
-        self.events(v.arm(False))
-        self.events(v.takeoff(alt))
+        self.events(v.requests.arm(False))
+        self.events(v.requests.takeoff(alt))
         assert self.run_until(lambda sn: sn.mode == Mode.HOLD and not sn.landed, 40.0)
         self.run(2.0)
-        self.events(v.set_mode(Mode.LAND))
+        self.events(v.requests.set_mode(Mode.LAND))
         assert self.run_until(lambda sn: not sn.armed, 60.0)
 
 
@@ -183,8 +183,8 @@ def test_a_parameter_change_in_flight_is_logged_as_a_change(tmp_path):
     # GIVEN a vehicle in the air with a file open
     f = Flight(tmp_path)
     f.ready()
-    f.events(f.s.vehicle.arm(False))
-    f.events(f.s.vehicle.takeoff(2.0))
+    f.events(f.s.vehicle.requests.arm(False))
+    f.events(f.s.vehicle.requests.takeoff(2.0))
     f.run(1.0)
     # WHEN a parameter changes in flight
     f.rec.on_param("MAV_SYS_ID", 3.0, f.snaps[-1].time_us)
@@ -221,8 +221,8 @@ def test_a_recorder_that_cannot_write_reports_once_and_the_flight_goes_on(tmp_pa
     f = Flight(blocker)
     f.ready()
     # WHEN the vehicle arms and flies
-    f.events(f.s.vehicle.arm(False))
-    f.events(f.s.vehicle.takeoff(2.0))
+    f.events(f.s.vehicle.requests.arm(False))
+    f.events(f.s.vehicle.requests.takeoff(2.0))
     f.run(3.0)
     # THEN the failure is handed over once, no file exists and the vehicle flew
     first = f.rec.pop_error()
@@ -243,7 +243,7 @@ def test_records_leave_out_missing_data_and_never_log_before_the_first_cycle():
     assert "actuator_outputs" not in names and {"vehicle_status", "vehicle_land_detected"} <= names
     # AND every record packs into its topic, those with arrays in the fast flat form
     assert s.run_until(lambda s: not s.vehicle.prearm_failures(), 30.0)
-    assert s.vehicle.arm(False).result == 0 and s.vehicle.takeoff(2.0).result == 0
+    assert s.vehicle.requests.arm(False).result == 0 and s.vehicle.requests.takeoff(2.0).result == 0
     s.run(1.0)
     recs = ut.records(s.vehicle.snapshot())
     assert "actuator_outputs" in {t.name for t, _, _ in recs}
@@ -259,8 +259,8 @@ def test_a_disk_that_fills_up_in_flight_is_reported_once_and_the_flight_goes_on(
     f.rec = FlightRecorder(tmp_path, f.values, flush_interval_s=0.01)
     f.ready()
     # WHEN the vehicle flies long enough to fill it
-    f.events(f.s.vehicle.arm(False))
-    f.events(f.s.vehicle.takeoff(2.0))
+    f.events(f.s.vehicle.requests.arm(False))
+    f.events(f.s.vehicle.requests.takeoff(2.0))
     f.run(6.0)
     wait_until = time.monotonic() + 5.0
     while f.rec.error is None and time.monotonic() < wait_until:

@@ -1,0 +1,94 @@
+"""The vehicle's three plans (pure): the mission, the geofence and the rally points, each as uploaded (never partly
+replaced), and what they become in the local frame — the mission task the navigator flies, the ``Geofence`` the
+failsafes and gotos respect, the rally points RTL may return to.
+
+A plan is validated here, once, whoever brings it (a MAVLink upload, a stored plan, a QGroundControl file given
+at start): ``commit`` answers with a MAV_MISSION_RESULT and the reason, and a refused plan leaves the old one in
+force. The fence and the rally points are rebuilt when home moves or a GF_* parameter changes.
+"""
+from __future__ import annotations
+
+import math
+
+from autopilot.core.events import EventQueue
+from autopilot.core.params import ParamStore
+from autopilot.core.topics import Plan
+from autopilot.core.types import Severity
+from autopilot.navigation import plan as pl
+from autopilot.navigation.geofence import Geofence
+from autopilot.navigation.navigator import Navigator
+from autopilot.navigation.tasks.mission import MissionTask
+from autopilot.vehicle.home import HomeFrame
+
+
+class PlanBook:
+    def __init__(self, home: HomeFrame, navigator: Navigator, params: ParamStore, events: EventQueue) -> None:
+        self._home = home
+        self._navigator = navigator
+        self._params = params
+        self._events = events
+        self._plans: dict[int, Plan] = {pl.MISSION: Plan(pl.MISSION), pl.FENCE: Plan(pl.FENCE),
+                                        pl.RALLY: Plan(pl.RALLY)}
+        self.fence: Geofence | None = None  # the fence in force (None: no origin yet, or none applies)
+
+    def plan(self, mission_type: int) -> Plan:
+        return self._plans[mission_type]
+
+    def validate(self, plan: Plan) -> tuple[int, str]:
+        """(MAV_MISSION_RESULT, reason) for ``plan``: ACCEPTED and "" when the vehicle can take it."""
+        code, why = pl.validate_plan(plan)
+        if code != pl.ACCEPTED:
+            return code, why
+        if plan.mission_type == pl.FENCE and self._home.origin is not None:
+            try:
+                Geofence(plan, self._home.origin)
+            except ValueError as e:
+                return pl.ERROR, f"fence refused: {e}"
+        return pl.ACCEPTED, ""
+
+    def commit(self, plan: Plan) -> tuple[int, str]:
+        """Make ``plan`` the vehicle's if it is valid (a complete upload, or a clear); (MAV_MISSION_RESULT,
+        reason). Refused, the old plan stays."""
+        code, why = self.validate(plan)
+        if code != pl.ACCEPTED:
+            return code, why
+        self._plans[plan.mission_type] = plan
+        if plan.mission_type == pl.MISSION:
+            self._navigator.set_mission(plan, MissionTask(plan.items, self._home.item_ned) if plan.items else None)
+        elif plan.mission_type == pl.FENCE:
+            self.rebuild_fence()
+        else:
+            self.rebuild_rally()
+        return pl.ACCEPTED, ""
+
+    def on_home_changed(self) -> None:
+        self.rebuild_fence()
+        self.rebuild_rally()
+
+    def reset(self) -> None:
+        """The local frame is gone (the simulator's reset): no fence until the next home."""
+        self.fence = None
+
+    def rebuild_fence(self) -> None:
+        """The fence plan with home and GF_MAX_*_DIST as they are now (none without an origin yet)."""
+        origin = self._home.origin
+        if origin is None:
+            return
+        home = self._home.home_ned()
+        try:
+            self.fence = Geofence(self._plans[pl.FENCE], origin, (home[0], home[1]), self._home.home_alt(),
+                                  self._params["GF_MAX_HOR_DIST"], self._params["GF_MAX_VER_DIST"])
+        except ValueError as e:
+            self.fence = None
+            self._events.say(f"geofence not applied: {e}", Severity.WARNING)
+
+    def rebuild_rally(self) -> None:
+        if self._home.origin is None:
+            return
+        pts = []
+        for it in self._plans[pl.RALLY].items:
+            if it.command == pl.NAV_RALLY_POINT:
+                p = self._home.item_ned(it)
+                if all(math.isfinite(x) for x in p):
+                    pts.append(p)
+        self._navigator.set_rally(tuple(pts))
