@@ -190,28 +190,29 @@ class StepResult(Record):
 
 
 class FailsafeInputs(Record):
-    """What the failsafe monitor judges, every failsafe cycle (commander/failsafe.py)."""
+    """What the failsafe policy judges, every failsafe cycle (commander/failsafe_policy.py): the vehicle's state and
+    measurements, and flags of one polarity — each False (or "") when all is well, as PX4's FailsafeFlags."""
 
-    _fields: ClassVar[tuple[str, ...]] = ("t_s", "armed", "airborne", "position_ok", "estimator_ok",
-                                          "gcs_age_s", "battery_remaining", "tilt_rad", "rate_rad_s", "fence",
-                                          "manual_lost")
+    _fields: ClassVar[tuple[str, ...]] = ("t_s", "armed", "airborne", "position_invalid", "estimator_invalid",
+                                          "gcs_age_s", "battery_remaining", "tilt_rad", "rate_rad_s",
+                                          "geofence_breach", "manual_control_lost")
 
-    def __init__(self, t_s: float, armed: bool, airborne: bool, position_ok: bool, estimator_ok: bool,
+    def __init__(self, t_s: float, armed: bool, airborne: bool, position_invalid: bool, estimator_invalid: bool,
                  gcs_age_s: float | None, battery_remaining: float | None, tilt_rad: float, rate_rad_s: float,
-                 fence: str = "", manual_lost: bool = False) -> None:
+                 geofence_breach: str = "", manual_control_lost: bool = False) -> None:
         self.t_s = t_s  # [s] vehicle time
         self.armed = armed
         self.airborne = airborne
-        self.position_ok = position_ok  # horizontal position valid (GPS)
-        self.estimator_ok = estimator_ok  # attitude and height valid
+        self.position_invalid = position_invalid  # no valid horizontal position (GPS)
+        self.estimator_invalid = estimator_invalid  # no valid attitude or height
         # [s] wall time since the last GCS heartbeat; None = never connected (no failsafe)
         self.gcs_age_s = gcs_age_s
         self.battery_remaining = battery_remaining  # [-] 0..1; None = unknown
         self.tilt_rad = tilt_rad  # [rad] max(|roll|, |pitch|)
         self.rate_rad_s = rate_rad_s  # [rad/s] |ω| of the body
-        # a geofence breach, predicted (stopping from here would cross it) or actual: its reason
-        self.fence = fence
-        self.manual_lost = manual_lost  # in a manual mode, the sticks have been silent for COM_RC_LOSS_T
+        # a geofence breach, predicted (stopping from here would cross it) or actual: its reason ("" = none)
+        self.geofence_breach = geofence_breach
+        self.manual_control_lost = manual_control_lost  # in a manual mode, no sticks for COM_RC_LOSS_T
 
 
 class FailsafeDecision(Record):

@@ -28,7 +28,7 @@ from autopilot.vehicle import Vehicle
 
 ACCEPTED, DENIED, UNSUPPORTED = Result.ACCEPTED, Result.DENIED, Result.UNSUPPORTED
 INJECTABLE_UNITS = {0, 1, 2, 3, 4, 100, 101, 102, 105}  # see simulator/faults.py
-FORCE_MAGIC = 21196  # ARM_DISARM param2 for force (PX4, ArduPilot)
+FORCE_MAGIC = maint.FORCE_MAGIC  # ARM_DISARM param2 for force (PX4, ArduPilot)
 DUPLICATE_WINDOW_S = 1.0
 INT32_MAX, INT32_MIN = 2 ** 31 - 1, -2 ** 31
 CIRCLE_RADIUS_M = 10.0  # [m] ArduCopter CIRCLE_RADIUS default (GENERIC identity's CIRCLE, mavlink/modes.py)

@@ -18,12 +18,15 @@ from typing import Sequence
 
 from autopilot.core.geo import FlatEarth
 from autopilot.core.topics import MissionItem, Plan
+from autopilot.navigation import plan as pl
 
-FENCE_RETURN_POINT = 5000  # MAV_CMD_NAV_FENCE_RETURN_POINT (accepted, not part of the region)
-POLYGON_INCLUSION, POLYGON_EXCLUSION = 5001, 5002  # MAV_CMD_NAV_FENCE_POLYGON_VERTEX_*: param1 = vertex count
-CIRCLE_INCLUSION, CIRCLE_EXCLUSION = 5003, 5004  # MAV_CMD_NAV_FENCE_CIRCLE_*: param1 = radius [m]
-GLOBAL_FRAMES = frozenset({0, 3, 5, 6})  # GLOBAL, GLOBAL_RELATIVE_ALT, GLOBAL_INT, GLOBAL_RELATIVE_ALT_INT
-MISSION_TYPE_FENCE = 1
+# short names of the plan module's numbers: the return point is accepted but is not part of the region; a
+# polygon vertex's param1 is the polygon's vertex count, a circle's its radius [m]
+FENCE_RETURN_POINT = pl.NAV_FENCE_RETURN_POINT
+POLYGON_INCLUSION, POLYGON_EXCLUSION = pl.FENCE_POLYGON_INCLUSION, pl.FENCE_POLYGON_EXCLUSION
+CIRCLE_INCLUSION, CIRCLE_EXCLUSION = pl.FENCE_CIRCLE_INCLUSION, pl.FENCE_CIRCLE_EXCLUSION
+GLOBAL_FRAMES = pl.GLOBAL_FRAMES
+MISSION_TYPE_FENCE = pl.FENCE
 MIN_POLYGON_AREA_M2 = 1.0  # [m²] smaller polygons are refused as zero-area (degE7 rounding is ~1 cm)
 ON_EDGE_M = 1e-9  # [m] a point this close to an edge is on it
 EPS_M = 1e-6  # [m] slack of the start-in-the-margin rule (clip_segment, predict_breach)

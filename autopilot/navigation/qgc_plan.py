@@ -24,10 +24,14 @@ import math
 from typing import Any
 
 from autopilot.core.topics import MissionItem
+from autopilot.navigation import plan as pl
 
-FENCE_POLY_INCL, FENCE_POLY_EXCL, FENCE_CIRCLE_INCL, FENCE_CIRCLE_EXCL, RALLY_POINT = 5001, 5002, 5003, 5004, 5100
-FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT = 0, 3
-_GLOBAL_FRAMES = {0, 3, 5, 6, 10, 11}  # frames whose param5/6 are latitude/longitude (sent as degE7)
+FENCE_POLY_INCL, FENCE_POLY_EXCL = pl.FENCE_POLYGON_INCLUSION, pl.FENCE_POLYGON_EXCLUSION
+FENCE_CIRCLE_INCL, FENCE_CIRCLE_EXCL = pl.FENCE_CIRCLE_INCLUSION, pl.FENCE_CIRCLE_EXCLUSION
+RALLY_POINT = pl.NAV_RALLY_POINT
+FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT = pl.FRAME_GLOBAL, pl.FRAME_GLOBAL_RELATIVE_ALT
+# frames whose param5/6 are latitude/longitude (sent as degE7): the global ones and the terrain-relative ones
+_GLOBAL_FRAMES = pl.GLOBAL_FRAMES | {pl.FRAME_GLOBAL_TERRAIN_ALT, pl.FRAME_GLOBAL_TERRAIN_ALT_INT}
 
 
 class PlanFileError(ValueError):

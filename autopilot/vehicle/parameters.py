@@ -4,7 +4,7 @@ module that uses it; ``docs/parameters.md`` is generated from this list (``pytho
 from __future__ import annotations
 
 from autopilot.commander import params as commander_params
-from autopilot.commander.failsafe import FAILSAFE_PARAMS
+from autopilot.commander.failsafe_policy import FAILSAFE_PARAMS
 from autopilot.commander.service import PARAMS as SERVICE_PARAMS
 from autopilot.control import params as control_params
 from autopilot.control import registry
@@ -19,7 +19,7 @@ GROUPS = (("Attitude controller selection", "autopilot/control/registry.py", reg
           ("Commander: arming, landing, offboard loss", "autopilot/commander/params.py", commander_params.PARAMS),
           ("Navigation: auto modes, manual modes, RTL, orbit, follow-me", "autopilot/navigation/params.py",
            nav_params.PARAMS),
-          ("Failsafes", "autopilot/commander/failsafe.py", FAILSAFE_PARAMS),
+          ("Failsafes", "autopilot/commander/failsafe_policy.py", FAILSAFE_PARAMS),
           ("Battery estimator", "autopilot/estimation/battery.py", BATTERY_PARAMS),
           ("Sensor board mounting (level calibration)", "autopilot/commander/service.py", SERVICE_PARAMS),
           ("MAVLink identity", "autopilot/mavlink/identity.py", LINK_PARAMS),

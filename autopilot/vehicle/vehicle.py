@@ -26,6 +26,7 @@ from autopilot.commander import params as cparams
 from autopilot.commander.checks import prearm_failures
 from autopilot.commander.commander import Commander
 from autopilot.commander.failsafe import FailsafeMonitor
+from autopilot.commander.failsafe_policy import offboard_loss_mode
 from autopilot.commander.land_detector import LandDetector, LandDetectorParams
 from autopilot.commander.modes import MANUAL_MODES, ModeInputs
 from autopilot.commander.script import FlightScript, ScriptRequest
@@ -197,7 +198,7 @@ class Vehicle:
         self._battery_est.configure(battery_params(v))
         self._commander.configure(cparams.commander_params(v))
         self._landed.p = LandDetectorParams(z_vel_max=v["LNDMC_Z_VEL_MAX"], trig_time_s=v["LNDMC_TRIG_TIME"])
-        self._failsafe.p = dict(v)
+        self._failsafe.configure(v)
         self._nav = nav_params(v)
         self._navigator.set_limits(v["MPC_XY_VEL_MAX"])
 
@@ -415,14 +416,11 @@ class Vehicle:
         else Hold, as PX4 degrades them)."""
         if self._commander.mode is not _OFFBOARD or self._offboard_fresh():
             return None
-        act = int(self._params["COM_OBL_RC_ACT"])
-        mode = {0: Mode.POSCTL, 1: Mode.ALTCTL, 2: Mode.STABILIZED, 3: Mode.RTL, 4: Mode.LAND, 5: Mode.HOLD}.get(act)
-        if act == 6:
+        mode = offboard_loss_mode(int(self._params["COM_OBL_RC_ACT"]), self.mode_inputs().manual)
+        if mode is None:
             self._commander.terminate("offboard lost")
             return None
-        if mode in MANUAL_MODES and not self.mode_inputs().manual:
-            mode = Mode.HOLD
-        return (mode or Mode.HOLD), "offboard setpoints lost"
+        return mode, "offboard setpoints lost"
 
     def _failsafe_inputs(self, t_us: int, est: VehicleEstimate, gcs_age_s: float | None) -> FailsafeInputs:
         cmdr = self._commander
@@ -432,13 +430,13 @@ class Vehicle:
         airborne = cmdr.armed and not self._landed.landed
         self._fence_reason = self._fence_check(est) if airborne else ""
         manual_lost = cmdr.mode in MANUAL_MODES and not self.mode_inputs().manual
+        h = est.health
         return FailsafeInputs(
-            t_s=t_us * 1e-6, armed=cmdr.armed, airborne=airborne,
-            position_ok=est.health.position_ok, estimator_ok=est.health.attitude_ok and est.health.height_ok,
-            gcs_age_s=gcs_age_s, battery_remaining=b.remaining if b is not None else None,
-            tilt_rad=max(abs(roll), abs(pitch)),
-            rate_rad_s=math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]),
-            fence=self._fence_reason, manual_lost=manual_lost)
+            t_s=t_us * 1e-6, armed=cmdr.armed, airborne=airborne, position_invalid=not h.position_ok,
+            estimator_invalid=not (h.attitude_ok and h.height_ok), gcs_age_s=gcs_age_s,
+            battery_remaining=b.remaining if b is not None else None, tilt_rad=max(abs(roll), abs(pitch)),
+            rate_rad_s=math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]), geofence_breach=self._fence_reason,
+            manual_control_lost=manual_lost)
 
     def _fence_check(self, est: VehicleEstimate) -> str:
         """The geofence reason when stopping from here (with the auto limits) would cross it; "" otherwise."""

@@ -4,7 +4,8 @@ from __future__ import annotations
 import math
 import pytest
 
-from autopilot.commander.failsafe import FAILSAFE_PARAMS, FailsafeMonitor
+from autopilot.commander.failsafe import FailsafeMonitor
+from autopilot.commander.failsafe_policy import FAILSAFE_PARAMS
 from autopilot.commander.params import PARAMS as COMMANDER_PARAMS
 from autopilot.core.cycle import FailsafeInputs
 from autopilot.core.types import FailsafeAction as Action
@@ -15,7 +16,7 @@ def replace(i: FailsafeInputs, **change) -> FailsafeInputs:
 
 
 DEFAULTS = {d.name: d.default for d in FAILSAFE_PARAMS + COMMANDER_PARAMS}
-FLYING = FailsafeInputs(t_s=0.0, armed=True, airborne=True, position_ok=True, estimator_ok=True, gcs_age_s=0.5,
+FLYING = FailsafeInputs(t_s=0.0, armed=True, airborne=True, position_invalid=False, estimator_invalid=False, gcs_age_s=0.5,
                         battery_remaining=0.8, tilt_rad=0.1, rate_rad_s=0.2)
 
 
@@ -84,15 +85,15 @@ def test_a_short_excursion_does_not_terminate():
 
 
 @pytest.mark.parametrize("change,over,expected,reason", [
-    ({"position_ok": False}, {}, Action.LAND, "position lost (no GPS)"),
-    ({"estimator_ok": False}, {}, Action.LAND, "estimator unhealthy"),
-    ({"fence": "approaching inclusion polygon 0"}, {}, Action.HOLD, "geofence: approaching inclusion polygon 0"),
-    ({"fence": "above GF_MAX_VER_DIST 10 m"}, {"GF_ACTION": 3}, Action.RTL, "geofence: above GF_MAX_VER_DIST 10 m"),
-    ({"fence": "beyond GF_MAX_HOR_DIST 20 m"}, {"GF_ACTION": 4}, Action.TERMINATE,
+    ({"position_invalid": True}, {}, Action.LAND, "position lost (no GPS)"),
+    ({"estimator_invalid": True}, {}, Action.LAND, "estimator unhealthy"),
+    ({"geofence_breach": "approaching inclusion polygon 0"}, {}, Action.HOLD, "geofence: approaching inclusion polygon 0"),
+    ({"geofence_breach": "above GF_MAX_VER_DIST 10 m"}, {"GF_ACTION": 3}, Action.RTL, "geofence: above GF_MAX_VER_DIST 10 m"),
+    ({"geofence_breach": "beyond GF_MAX_HOR_DIST 20 m"}, {"GF_ACTION": 4}, Action.TERMINATE,
      "geofence: beyond GF_MAX_HOR_DIST 20 m"),
-    ({"fence": "beyond GF_MAX_HOR_DIST 20 m"}, {"GF_ACTION": 5}, Action.LAND, "geofence: beyond GF_MAX_HOR_DIST 20 m"),
-    ({"manual_lost": True}, {}, Action.RTL, "manual control lost"),
-    ({"manual_lost": True}, {"NAV_RCL_ACT": 3}, Action.LAND, "manual control lost"),
+    ({"geofence_breach": "beyond GF_MAX_HOR_DIST 20 m"}, {"GF_ACTION": 5}, Action.LAND, "geofence: beyond GF_MAX_HOR_DIST 20 m"),
+    ({"manual_control_lost": True}, {}, Action.RTL, "manual control lost"),
+    ({"manual_control_lost": True}, {"NAV_RCL_ACT": 3}, Action.LAND, "manual control lost"),
 ])
 def test_other_conditions(change, over, expected, reason):
     # GIVEN PX4's enums (GF_ACTION 2 hold, 3 return, 4 terminate, 5 land; NAV_RCL_ACT 2 return, 3 land)
@@ -101,16 +102,59 @@ def test_other_conditions(change, over, expected, reason):
 
 
 def test_gf_action_none_ignores_the_fence():
-    assert monitor(GF_ACTION=0).update(replace(FLYING, fence="outside inclusion polygon 0")).action is Action.NONE
+    assert monitor(GF_ACTION=0).update(replace(FLYING, geofence_breach="outside inclusion polygon 0")).action is Action.NONE
 
 
 def test_most_severe_wins():
     d = monitor(NAV_DLL_ACT=1, COM_DL_LOSS_T=5.0).update(
-        replace(FLYING, gcs_age_s=9.0, fence="beyond GF_MAX_HOR_DIST 20 m", position_ok=False))
+        replace(FLYING, gcs_age_s=9.0, geofence_breach="beyond GF_MAX_HOR_DIST 20 m", position_invalid=True))
     assert d.action is Action.LAND and d.reasons[0] == "position lost (no GPS)"
 
 
 def test_on_the_ground_only_the_battery_warns():
-    ground = replace(FLYING, airborne=False, gcs_age_s=60.0, position_ok=False, battery_remaining=0.06)
+    ground = replace(FLYING, airborne=False, gcs_age_s=60.0, position_invalid=True, battery_remaining=0.06)
     d = monitor(NAV_DLL_ACT=3).update(ground)
     assert d.action is Action.WARN and d.reasons == ("battery critical",)
+
+
+# ------------------------------------------------------------------------------------ policy tables, engine
+from autopilot.commander.failsafe import FailsafeEngine  # noqa: E402
+from autopilot.commander.failsafe_policy import (DLL_ACTIONS, GF_ACTIONS, POS_FS_ACTIONS, RCL_ACTIONS,  # noqa: E402
+                                                 DllAct, GfAction, OblRcAct, PosFsAct, RclAct, offboard_loss_mode)
+from autopilot.core.topics import Mode  # noqa: E402
+
+
+@pytest.mark.parametrize("enum,table", [(DllAct, DLL_ACTIONS), (RclAct, RCL_ACTIONS), (GfAction, GF_ACTIONS),
+                                        (PosFsAct, POS_FS_ACTIONS)])
+def test_every_value_of_a_failsafe_parameter_has_an_action_by_name(enum, table):
+    # GIVEN each parameter's enum (PX4's numbers); THEN its table names an action for every member, and the
+    # parameter's declared range holds exactly these values plus at most the unused ones
+    assert set(table) == set(enum)
+    name = {DllAct: "NAV_DLL_ACT", RclAct: "NAV_RCL_ACT", GfAction: "GF_ACTION", PosFsAct: "COM_POS_FS_ACT"}[enum]
+    d = next(p for p in FAILSAFE_PARAMS if p.name == name)
+    assert {int(v) for v in enum} <= set(range(int(d.min), int(d.max) + 1))
+
+
+def test_an_unused_value_in_range_takes_the_stated_fallback():
+    # GIVEN NAV_DLL_ACT = 4 (in the range, unused by PX4 too) WHEN the GCS link is lost THEN it warns
+    d = monitor(NAV_DLL_ACT=4, COM_DL_LOSS_T=5.0).update(replace(FLYING, gcs_age_s=6.0))
+    assert d.action is Action.WARN and d.reasons == ("GCS link lost",)
+
+
+@pytest.mark.parametrize("act,manual,expected", [
+    (OblRcAct.POSITION, True, Mode.POSCTL), (OblRcAct.POSITION, False, Mode.HOLD),
+    (OblRcAct.ALTITUDE, True, Mode.ALTCTL), (OblRcAct.MANUAL, False, Mode.HOLD), (OblRcAct.RETURN, False, Mode.RTL),
+    (OblRcAct.LAND, False, Mode.LAND), (OblRcAct.HOLD, True, Mode.HOLD), (OblRcAct.TERMINATE, True, None)])
+def test_offboard_loss_gives_the_mode_of_com_obl_rc_act(act, manual, expected):
+    assert offboard_loss_mode(int(act), manual) is expected
+
+
+def test_the_engine_ranks_and_announces_begin_and_end_once():
+    # GIVEN the engine alone, fed proposals
+    e = FailsafeEngine()
+    d = e.decide([(Action.WARN, "battery low"), (Action.LAND, "estimator unhealthy")])
+    # THEN the most severe wins, reasons are ranked, and both beginnings are announced once
+    assert d.action is Action.LAND and d.reasons == ("estimator unhealthy", "battery low")
+    assert d.events == ("failsafe: battery low", "failsafe: estimator unhealthy")
+    assert e.decide([(Action.WARN, "battery low")]).events == ("failsafe cleared: estimator unhealthy",)
+    assert e.decide([(Action.WARN, "battery low")]).events == ()
