@@ -3,7 +3,7 @@
 
 Lockstep mode (default): a 30 s simulated takeoff and hover as fast as possible; prints the real-time factor
 (simulated s per wall s), per-step wall time of each process (p50/p99) and lost HIL exchanges, for both
-processes on one core and on two cores, side by side (docs/architecture.md §7: cross-core wake-ups
+processes on one core and on two cores, side by side (docs/performance.md §4: cross-core wake-ups
 cost ~100 µs here).
 ``--realtime``: free-running at 250 Hz for 60 s: sensor-to-actuator latency p50/p99 and deadline misses.
 ``--json``: the last line is a JSON object with at least ``real_time_factor`` (the median over ``--repeats`` runs

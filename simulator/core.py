@@ -62,7 +62,7 @@ def _scaled(noise, k: float):  # noqa: ANN001 (any of the noise dataclasses)
 
 class SensorFrame(Sample):
     """What the sensors produced at the end of one step; None where a sensor had no new sample. A plain class, not
-    a NamedTuple: it is built every step, and compiled a plain class costs a tenth (docs/architecture.md §7.1)."""
+    a NamedTuple: it is built every step, and compiled a plain class costs a tenth (docs/performance.md §2)."""
 
     _fields: ClassVar[tuple[str, ...]] = ("imu", "mag", "baro", "gps")
 

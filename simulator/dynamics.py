@@ -132,7 +132,7 @@ class Trirotor:
                t_s: float) -> Rates:
         """The derivative of states 3..16 (the position rate is the velocity) as scalars: the model equations of
         the module docstring, written once, for the RK4 hot path without lists (``derivative`` is the vector
-        form). A fixed-length tuple, which the compiled build keeps unboxed (docs/architecture.md §7.1)."""
+        form). A fixed-length tuple, which the compiled build keeps unboxed (docs/performance.md §2)."""
         kt, l, c, s, inv_m, g, kd = self._k
         f1, f2, f3 = kt * w1 * abs(w1), kt * w2 * abs(w2), kt * w3 * abs(w3)
         fx, fy = f1 * math.cos(al), f1 * math.sin(al)

@@ -2,7 +2,7 @@
 plain class.
 
 A NamedTuple is built through an interpreted ``__new__`` (~300 ns even from compiled code); a plain class
-compiled by mypyc is built and read natively (~35 ns, docs/architecture.md §7.1). The records built every
+compiled by mypyc is built and read natively (~35 ns, docs/performance.md §2). The records built every
 step (the IMU, magnetometer and barometer samples and the ``SensorFrame`` holding them) subclass this. Each
 lists its fields in ``_fields``, in ``__init__`` order, and assigns each once in ``__init__``: they are
 values, never changed after. (The autopilot has the same idea in its own ``core/record.py``: the two

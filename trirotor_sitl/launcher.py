@@ -83,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-lockstep", action="store_true")
     p.add_argument("--cpu-placement", choices=["same", "split", "none"], default="same",
                    help="pin both processes to one core (default: a lockstep hand-off across cores costs ~100 µs "
-                        "here, docs/architecture.md §7), to two cores, or not at all")
+                        "here, docs/performance.md §4), to two cores, or not at all")
     p.add_argument("--gcs-port", type=int, default=None, help="UDP port ground stations listen on (default 14550)")
     p.add_argument("--api-port", type=int, default=None, help="UDP port MAVSDK / API clients listen on "
                    "(default 14540+N)")

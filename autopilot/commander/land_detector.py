@@ -44,6 +44,10 @@ class LandDetector:
             return "airborne"
         return ""
 
+    def configure(self, p: LandDetectorParams) -> None:
+        """New thresholds (LNDMC_*), in force from the next update."""
+        self.p = p
+
     def reset(self) -> None:
         """On the ground again (a simulator reset)."""
         self.landed, self.touchdown_us, self._low_since_us = True, None, None

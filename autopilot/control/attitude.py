@@ -7,7 +7,7 @@
 * ``cascade``: PX4-style quaternion P attitude → PI body rate, no NDO, no inversion (docs/model.md §6.7 c).
 
 They are registered, with their parameter-table index and the gains they read, in ``autopilot.control.registry``
-(the one place that lists them; docs/architecture.md says how to add one).
+(the one place that lists them; autopilot/control/README.md says how to add one).
 
 Each step: ``moment = ctrl.update(eta_ref, q, eta, omega_frd, dt_s)``, then after allocation
 ``ctrl.feedback(achieved_moment, saturated, dt_s)`` feeds the NDO the achieved moment and freezes integrators on

@@ -6,7 +6,7 @@ description), the paper reproduction, the SITL and the tests all read this table
 test_registry.py`` sweeps every entry for its interface and for its behaviour on the paper's scenario.
 
 To add a controller: write the law as a subclass of ``AttitudeController`` in ``attitude.py`` (or its own module),
-declare any new gains in ``params.py``, and append an entry here (docs/architecture.md, "Adding a controller").
+declare any new gains in ``params.py``, and append an entry here (autopilot/control/README.md).
 Re-tuning in flight keeps the state (integrators, the observer's estimate): gains are values, not a rebuild.
 """
 from __future__ import annotations

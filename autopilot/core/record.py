@@ -2,7 +2,7 @@
 
 A NamedTuple is built through ``type.__call__`` → ``__new__`` (interpreted) → ``tuple.__new__``, ~300 ns even from
 compiled code, and its fields are read through descriptors; a plain class compiled by mypyc is built and read
-natively (~35 ns; docs/architecture.md §7.1). The per-cycle records (``autopilot/core/cycle.py`` and the task and
+natively (~35 ns; docs/performance.md §2). The per-cycle records (``autopilot/core/cycle.py`` and the task and
 mode records) subclass this instead. Each subclass lists its fields once in ``_fields``, in ``__init__`` order, and
 assigns each exactly once in ``__init__``; nothing assigns a field afterwards (they are values, as NamedTuples were),
 and ``_replace`` makes a changed copy. Equality, hashing, iteration and repr go by the fields in order; a

@@ -12,7 +12,7 @@ import math
 from typing import Final
 
 # math functions mypyc has no native form for, as module constants: compiled, a Final is a C static, where
-# ``math.atan2`` would be an attribute lookup on the module every call (docs/architecture.md §7.1)
+# ``math.atan2`` would be an attribute lookup on the module every call (docs/performance.md §2)
 _atan2: Final = math.atan2
 _asin: Final = math.asin
 
@@ -22,8 +22,8 @@ Quat = tuple[float, float, float, float]
 
 def finite(x: float) -> bool:
     """True unless x is NaN or ±inf (x − x is NaN for both). ``math.isfinite`` does the same, but compiled
-    it is a module attribute lookup and a generic call; this is two float operations (docs/architecture.md
-    §7.1)."""
+    it is a module attribute lookup and a generic call; this is two float operations (docs/performance.md
+    §2)."""
     return x - x == 0.0
 
 

@@ -1,8 +1,9 @@
 """State estimation: a Mahony complementary attitude filter with gyro-bias estimation and per-axis third-order
 complementary position filters aided by delay-compensated GPS and the barometer.
 
-:class:`Estimator` takes the typed samples of :mod:`autopilot.core.topics` (``push_imu``, ``push_mag``,
-``push_baro``, ``push_gps``) and produces a :class:`~autopilot.core.topics.VehicleEstimate` with health flags;
+:class:`Estimator` takes the typed samples of :mod:`autopilot.core.cycle` and :mod:`autopilot.core.topics`
+(``push_imu``, ``push_mag``, ``push_baro``, ``push_gps``) and produces a
+:class:`~autopilot.core.cycle.VehicleEstimate` with health flags;
 :class:`EstimatorParams` holds every gain, gate and timeout. Frames: world NED (local origin at the first good
 GPS fix horizontally, at the start-up barometric height vertically), body FRD, quaternion [w, x, y, z] FRD → NED.
 Pure code: no I/O, no clock, no globals; never imports ``simulator``.

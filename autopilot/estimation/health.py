@@ -1,5 +1,5 @@
 """Health of the estimate: freshness, attitude convergence, and the flags of
-:class:`~autopilot.core.topics.EstimatorHealth`.
+:class:`~autopilot.core.cycle.EstimatorHealth`.
 
 * A sensor is fresh while its last sample (or last accepted measurement) is at most its timeout old.
 * The attitude has converged after att_converge_s of accelerometer corrections with a low-passed tilt residual and

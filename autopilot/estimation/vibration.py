@@ -35,7 +35,7 @@ class VibrationMonitor:
     def update(self, accel_frd: Vec3, dt_s: float) -> None:
         """One accelerometer sample [m/s², FRD] after dt_s [s]; non-finite samples and dt_s ≤ 0 are ignored.
 
-        Written per axis on scalars: the compiled build keeps them unboxed (docs/architecture.md §7.1)."""
+        Written per axis on scalars: the compiled build keeps them unboxed (docs/performance.md §2)."""
         ax, ay, az = accel_frd
         if not (dt_s > 0.0 and finite(ax + ay + az)):
             return

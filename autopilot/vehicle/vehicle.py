@@ -60,7 +60,7 @@ FAILSAFE_DECIMATION: Final = 5  # failsafe monitor every 5th 250 Hz control step
 ESTIMATOR: Final = "complementary"  # the estimator flown (autopilot.estimation.registry)
 FENCE_MARGIN_M: Final = 1.0  # [m] the geofence acts when stopping from here would come closer than this to it
 MAX_TASK_PASSES: Final = 16  # a task's requests applied and the task updated again at most this often a cycle
-_OFFBOARD: Final = Mode.OFFBOARD  # compared every cycle: a static, not a lookup on the enum class (§7.1)
+_OFFBOARD: Final = Mode.OFFBOARD  # compared every cycle: a static, no enum lookup (docs/performance.md §2)
 ZERO3 = (0.0, 0.0, 0.0)
 
 
@@ -197,7 +197,7 @@ class Vehicle:
         v = self._params.values
         self._battery_est.configure(battery_params(v))
         self._commander.configure(cparams.commander_params(v))
-        self._landed.p = LandDetectorParams(z_vel_max=v["LNDMC_Z_VEL_MAX"], trig_time_s=v["LNDMC_TRIG_TIME"])
+        self._landed.configure(LandDetectorParams(z_vel_max=v["LNDMC_Z_VEL_MAX"], trig_time_s=v["LNDMC_TRIG_TIME"]))
         self._failsafe.configure(v)
         self._nav = nav_params(v)
         self._navigator.set_limits(v["MPC_XY_VEL_MAX"])

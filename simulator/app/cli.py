@@ -50,7 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stats-file", default="", help="write exchange statistics as JSON here at exit")
     p.add_argument("--lockstep-timeout-ms", type=float, default=20.0)
     p.add_argument("--max-resends", type=int, default=5)
-    p.add_argument("--cpu", type=int, default=-1, help="pin to this CPU (docs/architecture.md §7)")
+    p.add_argument("--cpu", type=int, default=-1, help="pin to this CPU (docs/performance.md §4)")
     p.add_argument("--clock-file", default="", help="keep the simulated time [µs, int64 little-endian] in this "
                    "8-byte file, updated every step (memory-mapped: tests wait on simulated time)")
     return p

@@ -1,4 +1,4 @@
-"""Architecture boundaries, checked on the source (docs/architecture.md, "Boundaries"):
+"""Architecture boundaries, checked on the source (docs/architecture.md §2):
 
 * the autopilot never imports the simulator or the harness, and the simulator never imports the autopilot or the
   harness; ``mavwire`` (the shared MAVLink library) imports neither process;
@@ -6,8 +6,9 @@
   terminal module, call no ``open()`` and declare no ``global``;
 * ``core/cycle.py`` and ``core/topics.py`` never import each other (both take their vocabulary from
   ``core/types.py``), so that imports run one way;
-* nothing outside ``autopilot/commander/`` and ``autopilot/navigation/`` assigns a field of the commander or the
-  navigator, or calls a method of one of their fields: requests flow down through their named calls.
+* nothing outside ``autopilot/commander/`` and ``autopilot/navigation/`` assigns a field of the commander (or
+  its land detector, failsafe monitor, ground service) or the navigator, or calls a method of one of their
+  fields: requests flow down through their named calls.
 
 Each rule is also run against a small bad example, so the checker itself is shown to fail when a rule is broken.
 """
@@ -124,7 +125,9 @@ def test_cycle_and_topics_never_import_each_other():
         assert f"autopilot.core.{other}" not in mods, f"core/{name}.py imports core/{other}.py"
 
 
-OWNED = {"commander", "_commander", "navigator", "_navigator"}  # the objects only their own packages change
+# the objects only their own packages change: the commander and its land detector, failsafe monitor and ground
+# service, and the navigator
+OWNED = {"commander", "_commander", "navigator", "_navigator", "_landed", "_failsafe", "_service"}
 OWNERS = ("autopilot/commander/", "autopilot/navigation/")
 
 
