@@ -75,16 +75,16 @@ class OblRcAct(IntEnum):
     TERMINATE = 6
 
 
-DLL_ACTIONS: Final = {DllAct.DISABLED: Action.WARN, DllAct.HOLD: Action.HOLD, DllAct.RETURN: Action.RTL,
+DLL_ACTIONS: Final[dict[int, Action]] = {DllAct.DISABLED: Action.WARN, DllAct.HOLD: Action.HOLD, DllAct.RETURN: Action.RTL,
                       DllAct.LAND: Action.LAND, DllAct.TERMINATE: Action.TERMINATE}  # disabled still warns
-RCL_ACTIONS: Final = {RclAct.HOLD: Action.HOLD, RclAct.RETURN: Action.RTL, RclAct.LAND: Action.LAND,
+RCL_ACTIONS: Final[dict[int, Action]] = {RclAct.HOLD: Action.HOLD, RclAct.RETURN: Action.RTL, RclAct.LAND: Action.LAND,
                       RclAct.TERMINATE: Action.TERMINATE}
-GF_ACTIONS: Final = {GfAction.NONE: Action.NONE, GfAction.WARNING: Action.WARN, GfAction.HOLD: Action.HOLD,
+GF_ACTIONS: Final[dict[int, Action]] = {GfAction.NONE: Action.NONE, GfAction.WARNING: Action.WARN, GfAction.HOLD: Action.HOLD,
                      GfAction.RETURN: Action.RTL, GfAction.TERMINATE: Action.TERMINATE, GfAction.LAND: Action.LAND}
-POS_FS_ACTIONS: Final = {PosFsAct.HOLD: Action.HOLD, PosFsAct.RETURN: Action.RTL, PosFsAct.LAND: Action.LAND,
+POS_FS_ACTIONS: Final[dict[int, Action]] = {PosFsAct.HOLD: Action.HOLD, PosFsAct.RETURN: Action.RTL, PosFsAct.LAND: Action.LAND,
                          PosFsAct.TERMINATE: Action.TERMINATE}
 # the mode of each COM_OBL_RC_ACT (TERMINATE has none: the flight is terminated)
-OBL_RC_MODES: Final = {OblRcAct.POSITION: Mode.POSCTL, OblRcAct.ALTITUDE: Mode.ALTCTL,
+OBL_RC_MODES: Final[dict[int, Mode]] = {OblRcAct.POSITION: Mode.POSCTL, OblRcAct.ALTITUDE: Mode.ALTCTL,
                        OblRcAct.MANUAL: Mode.STABILIZED, OblRcAct.RETURN: Mode.RTL, OblRcAct.LAND: Mode.LAND,
                        OblRcAct.HOLD: Mode.HOLD}
 _MANUAL_MODES: Final = frozenset({Mode.POSCTL, Mode.ALTCTL, Mode.STABILIZED})
