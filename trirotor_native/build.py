@@ -1,14 +1,19 @@
 """``trirotor-native build | clean | status``: compile the per-step modules with mypyc, in place, or undo it.
 
 The same Python source runs either way, bit for bit (a test flies both and compares the truth); compiling only
-removes the interpreter's per-operation overhead from the 4 ms step (docs/architecture.md §7). Each package
+removes the interpreter's per-operation overhead from the 4 ms step (docs/performance.md §1). Each package
 (``autopilot``, ``simulator``, ``mavwire``, and ``trirotor_sitl`` for the in-process loop) is one mypyc build
 of its own, so none calls into another natively, and :mod:`trirotor_native.guard` drops a package's build as a
 whole when one of its sources has changed since.
 
-Needs ``pip install -e '.[native]'`` (mypy, which brings mypyc) and a C compiler with Python's headers. Without
-them, or if a build fails, nothing is left half built and the code runs as pure Python; ``build`` says why and,
-unless ``--strict``, exits 0 so that an install script can always call it.
+In a checkout (``pip install -e '.[native]'``: mypy, which brings mypyc; and a C compiler with Python's
+headers) ``build`` compiles in place. If it cannot, nothing is left half built, the code runs as pure Python,
+and ``build`` says why and exits 1 (``--allow-pure``: 0, for scripts that want a build when one is possible).
+
+An installed package (``pip install .`` or from an sdist, not ``-e``) got its compiled modules when its wheel
+was built (``setup.py``, :mod:`trirotor_native.wheel`); ``build`` there compiles nothing in site-packages,
+says whether the install is compiled and, if not, how to reinstall it compiled (exit 1 unless
+``--allow-pure``).
 """
 from __future__ import annotations
 
@@ -16,6 +21,7 @@ import argparse
 import importlib.util
 import json
 import logging
+import os
 import shutil
 import subprocess
 import sys
@@ -26,13 +32,33 @@ from pathlib import Path
 from trirotor_native.guard import MANIFEST, module_source, outdated, sha256
 
 log = logging.getLogger("trirotor-native")
-ROOT = Path(__file__).resolve().parent.parent  # the checkout: autopilot/, simulator/ beside this package
 
 PACKAGES = ("autopilot", "simulator", "mavwire", "trirotor_sitl")
 # A module on the 4 ms step (the loops and links included, docs/performance.md) says so itself with this line
 # after its docstring; the MAVLink protocol machines, the loggers and the mission, RTL, orbit and offboard tasks
 # carry none: they are off a hover's per-step path, and mypy does not accept all of them yet.
 MARKER = "# trirotor-native: compile"
+# What a wheel build decided, written into the wheel beside this module (trirotor_native/_wheel_build.json):
+# {"python": cache tag, "compiled": [package, ...], "pure": {package: why it was not compiled}}.
+WHEEL_RECORD = "_wheel_build.json"
+DIST_NAME = "trirotor-sitl"
+REINSTALL = f"{sys.executable} -m pip install --force-reinstall --no-deps --no-cache-dir -v {DIST_NAME}"
+
+
+def packages_root() -> Path:
+    """The folder that holds ``autopilot/``, ``simulator/``, ...: where Python finds them (the checkout for an
+    editable install or a ``PYTHONPATH`` tree, site-packages for an installed one), found without importing
+    them; beside this package if they cannot be found."""
+    try:
+        spec = importlib.util.find_spec(PACKAGES[0])
+    except (ImportError, ValueError):
+        spec = None
+    if spec is not None and spec.origin and Path(spec.origin).name == "__init__.py":
+        return Path(spec.origin).resolve().parent.parent
+    return Path(__file__).resolve().parent.parent
+
+
+ROOT = packages_root()
 
 
 def marked_modules(package_dir: Path, package: str) -> tuple[str, ...]:
@@ -49,15 +75,39 @@ MODULES: dict[str, tuple[str, ...]] = {pkg: marked_modules(ROOT / pkg, pkg) for 
 EXT_SUFFIX = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
 
 
-def compiled_files(package: str) -> list[Path]:
-    """Every extension module file of ``package`` in the checkout (what ``clean`` removes)."""
-    return sorted((ROOT / package).rglob(f"*{EXT_SUFFIX}"))
+def installed(root: Path | None = None) -> bool:
+    """Whether ``root`` (default :data:`ROOT`) is an installed copy of the project (site-packages, with the
+    distribution's ``.dist-info`` beside the packages) rather than a checkout or a tree to build in place.
+    An editable install leaves its ``.dist-info`` in site-packages and its packages in the checkout."""
+    root = ROOT if root is None else root
+    if any(root.glob(f"{DIST_NAME.replace('-', '_')}-*.dist-info")):
+        return True
+    site_dirs = {sysconfig.get_paths()[k] for k in ("purelib", "platlib")}
+    return any(root.resolve() == Path(d).resolve() for d in site_dirs if Path(d).is_dir())
 
 
-def clean(package: str) -> int:
+def wheel_record(root: Path | None = None) -> dict | None:
+    """What the wheel build of an installed copy recorded (see :data:`WHEEL_RECORD`); None if there is none
+    (a checkout, or a wheel built without this bookkeeping) or it cannot be read."""
+    path = (ROOT if root is None else root) / "trirotor_native" / WHEEL_RECORD
+    try:
+        record = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return record if isinstance(record, dict) else None
+
+
+def compiled_files(package: str, root: Path | None = None) -> list[Path]:
+    """Every extension module file of ``package`` under ``root`` (default the checkout; what ``clean``
+    removes)."""
+    return sorted(((ROOT if root is None else root) / package).rglob(f"*{EXT_SUFFIX}"))
+
+
+def clean(package: str, root: Path | None = None) -> int:
     """Remove a package's compiled modules and manifest; the number of files removed."""
-    files = compiled_files(package)
-    manifest = ROOT / package / MANIFEST
+    root = ROOT if root is None else root
+    files = compiled_files(package, root)
+    manifest = root / package / MANIFEST
     if manifest.exists():
         files.append(manifest)
     for f in files:
@@ -65,8 +115,10 @@ def clean(package: str) -> int:
     return len(files)
 
 
-def _setup_script(package: str, files: list[Path], tmp: Path) -> str:
+def _setup_script(package: str, files: list[Path], tmp: Path, cache_dir: Path | None = None) -> str:
     args = [str(f) for f in files] + ["--ignore-missing-imports", "--follow-imports=silent"]
+    if cache_dir is not None:  # (a wheel build: mypy's cache stays out of the tree that becomes the wheel)
+        args.append(f"--cache-dir={cache_dir}")
     return ("from mypyc.build import mypycify\nfrom setuptools import setup\n"
             f"ext = mypycify({args!r}, opt_level='3', group_name='{package}._native', "
             f"target_dir={str(tmp / 'c')!r})\n"
@@ -74,29 +126,47 @@ def _setup_script(package: str, files: list[Path], tmp: Path) -> str:
             f"'--build-temp', {str(tmp / 't')!r}, '--build-lib', {str(tmp / 'l')!r}])\n")
 
 
-def build(package: str) -> tuple[bool, str]:
-    """Compile one package's per-step modules in place; (ok, a line saying what happened). On failure the
-    package is left without compiled modules."""
-    clean(package)
-    modules = [f"{package}.{m}" for m in MODULES[package]]
-    files = [module_source(ROOT / package, package, m) for m in modules]
+def build(package: str, root: Path | None = None, private_cache: bool = False) -> tuple[bool, str]:
+    """Compile one package's per-step modules in place under ``root`` (default the checkout); (ok, a line
+    saying what happened). On failure the package is left without compiled modules. ``private_cache``: mypy
+    keeps its cache in a temporary folder instead of ``root/.mypy_cache`` (a wheel build; builds running side
+    by side)."""
+    if root is None:
+        root, names = ROOT, MODULES[package]
+    else:
+        root = root.resolve()  # (mypy names each module from its file's absolute path)
+        names = marked_modules(root / package, package)
+    clean(package, root)
+    modules = [f"{package}.{m}" for m in names]
+    files = [module_source(root / package, package, m) for m in modules]
     with tempfile.TemporaryDirectory(prefix=f"native-{package}-") as d:
-        r = subprocess.run([sys.executable, "-c", _setup_script(package, files, Path(d))], cwd=ROOT,
-                           capture_output=True, text=True)
+        script = _setup_script(package, files, Path(d), Path(d) / "mypy" if private_cache else None)
+        r = subprocess.run([sys.executable, "-c", script], cwd=root, capture_output=True, text=True)
     if r.returncode != 0:
-        clean(package)
+        clean(package, root)
         tail = "\n".join((r.stdout + r.stderr).strip().splitlines()[-15:])
         return False, f"{package}: build failed, running pure Python:\n{tail}"
-    (ROOT / package / MANIFEST).write_text(json.dumps(
+    (root / package / MANIFEST).write_text(json.dumps(
         {"python": sys.implementation.cache_tag, "modules": {m: sha256(f) for m, f in zip(modules, files)}},
         indent=1) + "\n")
     return True, f"{package}: {len(modules)} modules compiled"
+
+
+def _not_compiled(package: str) -> str:
+    """Why an installed package has no compiled modules, from its wheel build's record."""
+    record = wheel_record()
+    if record is None:
+        return "its wheel was built without them (no build record)"
+    why = record.get("pure", {}).get(package) if isinstance(record.get("pure"), dict) else None
+    return str(why) if why else "its wheel was built without them"
 
 
 def status(package: str) -> str:
     """One line: is the package compiled, and do its sources still match?"""
     manifest = ROOT / package / MANIFEST
     if not manifest.is_file():
+        if installed():
+            return f"{package}: installed without compiled modules: {_not_compiled(package)}"
         return f"{package}: pure Python (not built)"
     modules = json.loads(manifest.read_text())["modules"]
     changed = outdated(modules, {m: module_source(ROOT / package, package, m) for m in modules})
@@ -107,49 +177,89 @@ def status(package: str) -> str:
 
 
 def summary() -> str:
-    """One phrase for benchmark and campaign summaries: what this checkout runs."""
+    """One phrase for benchmark and campaign summaries: what this checkout (or installed copy) runs."""
     lines = {pkg: status(pkg) for pkg in MODULES}
     current = [pkg for pkg, line in lines.items() if line.endswith("compiled and current")]
+    inst = installed()
     if len(current) == len(lines):
-        return "compiled (trirotor-native build)"
+        return "compiled (installed wheel)" if inst else "compiled (trirotor-native build)"
     if not current:
+        if inst:
+            if any(": stale," in line for line in lines.values()):
+                return "pure Python (the installed build is stale: reinstall)"
+            return f"pure Python (installed without compiled modules: {_not_compiled(next(iter(lines)))})"
         return "pure Python" + ("" if all("not built" in line for line in lines.values()) else
                                 " (the build is stale: run trirotor-native build)")
     return "partly compiled: " + ", ".join(current)
+
+
+def _installed_build(allow_pure: bool) -> int:
+    """``build`` in an installed copy: nothing is compiled in site-packages; say what the wheel build gave."""
+    log.info("trirotor-native: %s is an installed %s, not a checkout: its compiled modules come from the "
+             "build of its wheel (pip install compiles them where a C compiler and Python's headers are); "
+             "nothing is compiled here", ROOT, DIST_NAME)
+    lines = [status(pkg) for pkg in MODULES]
+    for line in lines:
+        log.info(line)
+    if all(line.endswith("compiled and current") for line in lines):
+        return 0
+    why = missing_tools()
+    lacks = f"This machine still lacks what the compile needs: {why}. " if why else ""
+    log.error("trirotor-native: this install runs pure Python (the same results, 2-4x slower). %sTo get the "
+              "compiled modules, reinstall it (pip's -v shows the compile): %s  (or the folder or sdist you "
+              "installed from in place of %s)", lacks, REINSTALL, DIST_NAME)
+    return 0 if allow_pure else 1
 
 
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     p = argparse.ArgumentParser(prog="trirotor-native", description=__doc__.splitlines()[0])
     p.add_argument("action", choices=("build", "clean", "status"))
-    p.add_argument("--strict", action="store_true", help="build: exit 1 when a package could not be compiled")
+    p.add_argument("--allow-pure", action="store_true",
+                   help="build: exit 0 even when a package could not be compiled (it then runs pure Python)")
+    p.add_argument("--strict", action="store_true", help=argparse.SUPPRESS)  # (the default now; old callers)
     args = p.parse_args(argv)
     packages = list(MODULES)
-    if args.action == "clean":
-        log.info("removed %d files", sum(clean(pkg) for pkg in packages))
-        return 0
+    inst = installed()
     if args.action == "status":
+        if inst:
+            log.info("installed %s in %s (its compiled modules come from the wheel build)", DIST_NAME, ROOT)
         for pkg in packages:
             log.info(status(pkg))
         return 0
+    if args.action == "clean":
+        if inst:
+            log.error("trirotor-native: %s is an installed %s: clean removes builds from a checkout only; "
+                      "TRIROTOR_SITL_PURE=1 runs it pure Python", ROOT, DIST_NAME)
+            return 1
+        log.info("removed %d files", sum(clean(pkg) for pkg in packages))
+        return 0
+    if inst:
+        return _installed_build(args.allow_pure)
     why = missing_tools()
     if why:
-        log.warning("trirotor-native: %s; running pure Python", why)
-        return 1 if args.strict else 0
-    ok = True
+        (log.warning if args.allow_pure else log.error)("trirotor-native: %s; running pure Python", why)
+        return 0 if args.allow_pure else 1
+    failed = []
     for pkg in packages:
         done, line = build(pkg)
-        ok &= done
+        if not done:
+            failed.append(pkg)
         (log.info if done else log.warning)(line)
-    return 0 if ok or not args.strict else 1
+    if failed and not args.allow_pure:
+        log.error("trirotor-native: not compiled: %s (they run pure Python); --allow-pure accepts that",
+                  ", ".join(failed))
+        return 1
+    return 0
 
 
-def missing_tools() -> str:
-    """What a build would lack here ("" if nothing): mypyc and setuptools, a C compiler, Python's headers."""
+def missing_tools(get: str = "pip install -e '.[native]'") -> str:
+    """What a build would lack here ("" if nothing): mypyc and setuptools (``get``: how to install them), a C
+    compiler, Python's headers."""
     missing = [m for m in ("mypyc", "setuptools") if importlib.util.find_spec(m) is None]
     if missing:
-        return f"{' and '.join(missing)} not installed (pip install -e '.[native]')"
-    cc = (sysconfig.get_config_var("CC") or "cc").split()[0]
+        return f"{' and '.join(missing)} not installed ({get})"
+    cc = (os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc").split()[0]  # (setuptools' choice)
     if shutil.which(cc) is None:
         return f"no C compiler ({cc})"
     if not (Path(sysconfig.get_paths()["include"]) / "Python.h").is_file():

@@ -1,4 +1,4 @@
-"""Use the compiled (mypyc) modules of a package only while they match their sources (docs/architecture.md §7).
+"""Use the compiled (mypyc) modules of a package only while they match their sources (docs/performance.md §1).
 
 ``trirotor-native build`` compiles the per-step modules of ``autopilot``, ``simulator``, ``mavwire`` and
 ``trirotor_sitl`` in place and writes a manifest beside each package, ``_compiled.json``: every compiled

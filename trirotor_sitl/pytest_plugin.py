@@ -202,6 +202,12 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     g.addoption("--sitl-airframe", default=None, help="airframe of every SITL")
 
 
+def pytest_report_header(config: pytest.Config) -> str:
+    """One header line: what the SITL processes of this session run (compiled or pure Python, and why)."""
+    from trirotor_native.build import summary
+    return f"trirotor-sitl: {summary()}"
+
+
 def pytest_configure(config: pytest.Config) -> None:
     os.environ[SESSION_ENV] = uuid.uuid4().hex  # this process's tag (an xdist worker has its own)
     config.addinivalue_line("markers", "sitl: starts real processes and talks MAVLink over UDP on 127.0.0.1")
