@@ -27,6 +27,7 @@ import errno
 import fcntl
 import json
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -35,6 +36,18 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from trirotor_sitl.options import (
+    Parser,
+    airframes,
+    check_combination,
+    existing_file,
+    fault,
+    number,
+    param,
+    plan_file,
+    wind_ned,
+)
 
 MAX_INSTANCE = 249  # MAV_SYS_ID = N + 1 <= 250
 HIL_BASE, API_BASE, GCS_PORT = 14560, 14540, 14550
@@ -46,51 +59,95 @@ class LaunchError(Exception):
     """Something that stops the launch before a vehicle flies; its text is for the user."""
 
 
+def help_text(doc: str) -> tuple[str, str]:
+    """(description, epilog) for argparse from a module docstring: its first paragraph and the rest, without
+    the reST markup a terminal would show literally."""
+    text = doc.replace("``", "")
+    first, _, rest = text.strip().partition("\n\n")
+    return " ".join(first.split()), rest
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="trirotor-sitl", description=__doc__.splitlines()[0])
-    p.add_argument("--speed-factor", type=float, default=1.0, help="sim seconds per wall second; 0 = max")
-    p.add_argument("--seed", type=int, default=0, help="noise seed (instance N of --count gets seed + N - first)")
-    p.add_argument("--disturbance", default="off", choices=["off", "torque", "accel"])
-    p.add_argument("--airframe", default="table1")
-    p.add_argument("-i", "--instance", type=int, default=0, help=f"first instance number (0..{MAX_INSTANCE}): ports "
-                   "and MAV_SYS_ID as PX4 SITL's")
-    p.add_argument("--count", type=int, default=1, help="vehicles to start (instances N..N+count-1)")
-    p.add_argument("--auto-ports", action="store_true", help="free ports chosen at start (printed, ports.json)")
-    p.add_argument("--ports-file", default="", help="also write the chosen ports and folders as JSON here")
-    p.add_argument("--logs-root", default="logs", help="root of the data and dated run folders")
-    p.add_argument("--log-dir", default="", help="the run folder (truth, flight.csv, tlog); default dated")
-    p.add_argument("--port", type=int, default=None, help="UDP port of the HIL link on 127.0.0.1 (default 14560+N)")
-    p.add_argument("--wind", default="0.5,0.3,0", help="steady wind N,E,D [m/s] (light by default)")
-    p.add_argument("--gust", type=float, default=0.2, help="gust standard deviation [m/s]")
-    p.add_argument("--duration", type=float, default=0.0, help="simulated seconds; 0 = until stopped")
-    p.add_argument("--end-after-landed", type=float, default=0.0, metavar="S",
-                   help="end the run S simulated seconds after the vehicle has landed and disarmed; 0 = off")
-    p.add_argument("--auto-takeoff", type=float, default=0.0, help="autopilot arms and takes off to this [m]")
-    p.add_argument("--auto-land-after", type=float, default=0.0)
-    p.add_argument("--mission", default="", metavar="FILE.plan",
-                   help="autopilot: load this QGroundControl .plan file (mission, geofence, rally) at start")
-    p.add_argument("--auto-mission", action="store_true",
-                   help="autopilot arms and flies the mission once healthy (a scripted mission flight)")
-    p.add_argument("--offboard-script", default="", metavar="FILE.json",
-                   help="autopilot: with --auto-takeoff, fly these offboard setpoints on vehicle time once airborne")
-    p.add_argument("--no-noise", action="store_true")
-    p.add_argument("--noise-scale", type=float, default=1.0, help="simulator: every sensor noise magnitude times this")
-    p.add_argument("--mass-scale", type=float, default=1.0, help="simulator: the plant's mass times this")
-    p.add_argument("--inertia-scale", type=float, default=1.0, help="simulator: the plant's inertias times this")
-    p.add_argument("--battery-soc", type=float, default=1.0, help="initial battery state of charge (0..1)")
-    p.add_argument("--fault", action="append", default=[], metavar="UNIT:TYPE[:N]@T", help="simulator fault (repeatable)")
-    p.add_argument("--hil-loss", type=float, default=0.0, help="share of HIL datagrams the simulator drops")
-    p.add_argument("--no-lockstep", action="store_true")
-    p.add_argument("--cpu-placement", choices=["same", "split", "none"], default="same",
-                   help="pin both processes to one core (default: a lockstep hand-off across cores costs ~100 µs "
-                        "here, docs/performance.md §4), to two cores, or not at all")
-    p.add_argument("--gcs-port", type=int, default=None, help="UDP port ground stations listen on (default 14550)")
-    p.add_argument("--api-port", type=int, default=None, help="UDP port MAVSDK / API clients listen on "
-                   "(default 14540+N)")
-    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="autopilot parameter at start")
-    p.add_argument("--params-file", default="", help="autopilot parameter file (default: in the data folder)")
-    p.add_argument("--quiet", action="store_true")
+    description, epilog = help_text(__doc__)
+    p = Parser(prog="trirotor-sitl", description=description, epilog=epilog,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    add = p.add_argument
+    add("--speed-factor", type=number(0.0), default=1.0, metavar="X",
+        help="Simulated seconds per wall second; 0 runs as fast as the processes can (default: 1).")
+    add("--seed", type=int, default=0, help="Seed of every noise source; instance N of --count gets seed + N - "
+        "first, so a seed reproduces a run (default: 0).")
+    add("--disturbance", default="off", choices=["off", "torque", "accel"],
+        help="The paper's eq. 34 disturbance: off, as a body torque, or as an acceleration (default: off).")
+    add("--airframe", default="table1", choices=airframes(),
+        help="Vehicle model, the same in both processes: table1 is the paper's Table 1, realistic_c the same with "
+        "a realistic rotor torque ratio (default: table1).")
+    add("-i", "--instance", type=int, default=0, help=f"First instance number, 0..{MAX_INSTANCE}: its ports and "
+        "MAV_SYS_ID as PX4 SITL's (default: 0).")
+    add("--count", type=int, default=1, help="Vehicles to start, instances N..N+count-1 (default: 1).")
+    add("--auto-ports", action="store_true", help="Choose free ports at start; they are printed and written to "
+        "ports.json (default: PX4's fixed ports).")
+    add("--ports-file", default="", metavar="FILE", help="Also write the chosen ports, folders and pids as JSON "
+        "here (default: only ports.json in the run folder).")
+    add("--logs-root", default="logs", metavar="DIR",
+        help="Root of the data folder and the dated run folders (default: logs).")
+    add("--log-dir", default="", metavar="DIR", help="The run folder (truth, flight.csv, tlog); its parent is the "
+        "data folder (default: a dated folder under --logs-root).")
+    add("--port", type=int, default=None, help="UDP port of the HIL link on 127.0.0.1 (default: 14560 + N).")
+    add("--wind", type=wind_ned, default="0.5,0.3,0", metavar="N,E,D",
+        help="Steady wind north,east,down in m/s (default: 0.5,0.3,0, a light breeze).")
+    add("--gust", type=number(0.0), default=0.2, metavar="M/S",
+        help="Gust standard deviation in m/s, horizontal; half of it vertical (default: 0.2).")
+    add("--duration", type=number(0.0), default=0.0, metavar="S",
+        help="Simulated seconds to run; 0 runs until stopped (default: 0).")
+    add("--end-after-landed", type=number(0.0), default=0.0, metavar="S",
+        help="End the run S simulated seconds after the vehicle has landed and disarmed; 0 is off (default: 0).")
+    add("--auto-takeoff", type=number(0.0), default=0.0, metavar="M",
+        help="The autopilot arms and takes off to this altitude in m once healthy; 0 is off (default: 0).")
+    add("--auto-land-after", type=number(0.0), default=0.0, metavar="S",
+        help="With --auto-takeoff, land after hovering S simulated seconds; 0 hovers until told (default: 0).")
+    add("--mission", type=plan_file, default="", metavar="FILE.plan",
+        help="Load this QGroundControl .plan file (mission, geofence, rally points) into the autopilot at start.")
+    add("--auto-mission", action="store_true",
+        help="The autopilot arms and flies the --mission once healthy (a scripted mission flight).")
+    add("--offboard-script", type=existing_file, default="", metavar="FILE.json",
+        help="With --auto-takeoff, fly these offboard setpoints on vehicle time once airborne.")
+    add("--no-noise", action="store_true", help="Perfect sensors: no noise and no bias (default: noisy).")
+    add("--noise-scale", type=number(0.0), default=1.0, metavar="X",
+        help="Every sensor noise and bias magnitude times this (default: 1).")
+    add("--mass-scale", type=number(0.0, lo_open=True), default=1.0, metavar="X",
+        help="The plant's mass times this, a model error the controller does not know of (default: 1).")
+    add("--inertia-scale", type=number(0.0, lo_open=True), default=1.0, metavar="X",
+        help="The plant's principal inertias times this, a model error (default: 1).")
+    add("--battery-soc", type=number(0.0, 1.0), default=1.0, metavar="SOC",
+        help="Initial battery state of charge, 0..1 (default: 1, full).")
+    add("--fault", type=fault, action="append", default=[], metavar="UNIT:TYPE[:N]@T",
+        help="Inject a simulator fault at simulated time T in s, e.g. motor:off:1@12; repeatable "
+        "(simulator/faults.py lists the units and types).")
+    add("--hil-loss", type=number(0.0, 1.0, hi_open=True), default=0.0, metavar="P",
+        help="Share of HIL datagrams the simulator drops, 0..1 (default: 0).")
+    add("--no-lockstep", action="store_true", help="Free-running: the simulator does not wait for the "
+        "autopilot's actuator message each step (default: lockstep, as PX4 SITL).")
+    add("--cpu-placement", choices=["same", "split", "none"], default="same",
+        help="Pin both processes to one core (a lockstep hand-off across cores costs about 100 µs, "
+        "docs/performance.md §4), to two cores, or not at all (default: same).")
+    add("--gcs-port", type=int, default=None, help="UDP port ground stations listen on (default: 14550).")
+    add("--api-port", type=int, default=None, help="UDP port MAVSDK and other API clients listen on "
+        "(default: 14540 + N, 14549 from N = 9 on).")
+    add("--param", type=param, action="append", default=[], metavar="NAME=VALUE",
+        help="Set an autopilot parameter for this run only, not persisted; repeatable.")
+    add("--params-file", default="", metavar="FILE",
+        help="The autopilot's persisted parameter file (default: params.json in the data folder).")
+    add("--quiet", action="store_true", help="Send the children's log lines to autopilot.log and simulator.log "
+        "in the run folder instead of the terminal (default: on the terminal).")
     return p
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    """The command line, every value checked (argparse exits 2 with the option's name on a bad one)."""
+    p = build_parser()
+    a = p.parse_args(argv)
+    check_combination(p, a)
+    return a
 
 
 @dataclass
@@ -330,6 +387,7 @@ def start(a: argparse.Namespace, insts: list[Instance]) -> None:
         with open(inst.run_dir / f"{name}.log", "wb") as f:  # the child holds its own copy
             return subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, preexec_fn=die_with_parent)
 
+    created = sorted({p for i in insts for d in (i.data_dir, i.run_dir) for p in _missing(d)})
     try:
         for inst in insts:
             _lock(inst)
@@ -353,11 +411,43 @@ def start(a: argparse.Namespace, insts: list[Instance]) -> None:
             inst.sim = spawn(sim_cmd, inst, "simulator")
     except BaseException:
         _stop_all(insts)
+        _remove_created(insts, created)
         raise
 
 
+def _missing(d: Path) -> list[Path]:
+    """d and those of its parents that do not exist yet (what ``mkdir(parents=True)`` creates), deepest first."""
+    out = []
+    while not d.exists() and d != d.parent:
+        out.append(d)
+        d = d.parent
+    return out
+
+
+def _remove_created(insts: list[Instance], created: list[Path]) -> None:
+    """Undo a failed start: the lock files it took and the folders it created, so that nothing of a start that
+    failed is left behind (the error already quoted the children's last log lines). A run folder is this
+    start's alone and goes with its content; a folder above it (a date folder, the data folder) goes only if it
+    is empty, since a launcher started beside this one may be using it."""
+    for inst in insts:
+        if inst.lock is not None:
+            inst.lock.close()
+            inst.lock = None
+            if inst.data_dir in created:
+                (inst.data_dir / ".trirotor-sitl.lock").unlink(missing_ok=True)
+    runs = {i.run_dir for i in insts}
+    for d in sorted(created, key=lambda p: len(p.parts), reverse=True):
+        try:
+            if d in runs:
+                shutil.rmtree(d)
+            else:
+                d.rmdir()
+        except OSError:
+            pass
+
+
 def main(argv: list[str] | None = None) -> int:
-    a = build_parser().parse_args(argv)
+    a = parse_args(argv)
     try:
         insts = plan_instances(a)
         start(a, insts)
@@ -379,7 +469,7 @@ def main(argv: list[str] | None = None) -> int:
         os.replace(tmp, path)
     stopping = False
 
-    def _stop(signum, frame) -> None:  # noqa: ARG001
+    def _stop(signum, frame) -> None:
         nonlocal stopping
         stopping = True
 

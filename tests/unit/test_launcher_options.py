@@ -1,0 +1,85 @@
+"""trirotor-sitl's command line: every bad value is refused by name before anything exists, and a start that
+fails leaves nothing behind (no run folder, no moved ``latest``)."""
+from __future__ import annotations
+
+import json
+import socket
+
+import pytest
+
+from trirotor_sitl import launcher
+
+BAD = [
+    (["--wind", "5"], "--wind"),
+    (["--airframe", "tabel1"], "table1"),  # the choices are listed
+    (["--param", "FOO=1"], "FOO"),
+    (["--param", "MPC_XY_CRUISE=1e9"], "MPC_XY_CRUISE"),
+    (["--fault", "bogus"], "--fault"),
+    (["--hil-loss", "1"], "--hil-loss"),
+    (["--speed-factor", "-1"], "--speed-factor"),
+    (["--battery-soc", "nan"], "--battery-soc"),
+    (["--auto-mission"], "--mission"),
+    (["--mission", "/etc/hostname"], "--mission"),
+    (["--mission", "no-such.plan"], "--mission"),
+    (["--auto-land-after", "5"], "--auto-takeoff"),
+]
+
+
+@pytest.mark.parametrize("argv,named", BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_a_bad_option_exits_2_with_one_line_naming_it_and_creates_nothing(argv, named, tmp_path, monkeypatch,
+                                                                          capsys):
+    # GIVEN an empty working folder
+    monkeypatch.chdir(tmp_path)
+    # WHEN the launcher is started with one bad value
+    with pytest.raises(SystemExit) as e:
+        launcher.main(argv)
+    # THEN it exits 2 with one line that names the option (or its choices), and nothing was created
+    err = capsys.readouterr().err
+    assert e.value.code == 2
+    assert len(err.strip().splitlines()) == 1, err
+    assert named in err and "trirotor-sitl: error:" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_start_that_fails_leaves_no_run_folder_and_does_not_move_latest(tmp_path, monkeypatch, capsys):
+    # GIVEN a logs root with an earlier flight linked as latest, and the HIL port held by someone else
+    monkeypatch.chdir(tmp_path)
+    earlier = tmp_path / "logs" / "2026-12-23" / "10_00_00_i0"
+    earlier.mkdir(parents=True)
+    (tmp_path / "logs" / "latest").symlink_to(earlier.relative_to(tmp_path / "logs"))
+    before = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
+    holder = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    holder.bind(("127.0.0.1", 0))
+    port = holder.getsockname()[1]
+    try:
+        # WHEN the launcher starts on that port
+        rc = launcher.main(["--port", str(port), "--quiet"])
+    finally:
+        holder.close()
+    # THEN it refuses with the reason, and the tree is as it was (latest still the earlier flight)
+    assert rc == 2
+    assert f"HIL port {port}" in capsys.readouterr().err
+    # (the data folder's lock file may stay: unlinking a lock another launcher may be taking is a race)
+    after = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*") if p.name != ".trirotor-sitl.lock")
+    assert after == before
+    assert (tmp_path / "logs" / "latest").resolve() == earlier.resolve()
+
+
+def test_help_has_whole_sentences_and_a_default_for_every_option(capsys):
+    # WHEN the help is printed
+    with pytest.raises(SystemExit):
+        launcher.main(["--help"])
+    out = capsys.readouterr().out
+    # THEN no reST markup shows, and every option with a value says its default
+    assert "``" not in out
+    parser = launcher.build_parser()
+    for action in parser._actions:
+        if action.help in (None, "show this help message and exit"):
+            assert action.dest == "help", f"{action.option_strings} has no help"
+            continue
+        assert action.help.rstrip().endswith((".", ")")), action.option_strings
+        takes_value = action.nargs != 0
+        if takes_value and action.dest not in ("mission", "offboard_script", "fault", "param"):
+            assert "(default:" in action.help, action.option_strings
+    assert json.dumps(parser.description)  # a description exists
+    assert parser.description.endswith("."), parser.description
