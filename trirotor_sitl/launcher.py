@@ -42,6 +42,7 @@ from trirotor_sitl.options import (
     airframes,
     check_combination,
     existing_file,
+    help_text,
     fault,
     number,
     param,
@@ -59,18 +60,10 @@ class LaunchError(Exception):
     """Something that stops the launch before a vehicle flies; its text is for the user."""
 
 
-def help_text(doc: str) -> tuple[str, str]:
-    """(description, epilog) for argparse from a module docstring: its first paragraph and the rest, without
-    the reST markup a terminal would show literally."""
-    text = doc.replace("``", "")
-    first, _, rest = text.strip().partition("\n\n")
-    return " ".join(first.split()), rest
-
-
 def build_parser() -> argparse.ArgumentParser:
     description, epilog = help_text(__doc__)
     p = Parser(prog="trirotor-sitl", description=description, epilog=epilog,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+               formatter_class=argparse.RawDescriptionHelpFormatter)
     add = p.add_argument
     add("--speed-factor", type=number(0.0), default=1.0, metavar="X",
         help="Simulated seconds per wall second; 0 runs as fast as the processes can (default: 1).")

@@ -23,6 +23,14 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} ({self.prog} --help lists every option)\n")
 
 
+def help_text(doc: str) -> tuple[str, str]:
+    """(description, epilog) for argparse from a module docstring: its first paragraph and the rest, without
+    the reST markup a terminal would show literally."""
+    text = doc.replace("``", "")
+    first, _, rest = text.strip().partition("\n\n")
+    return " ".join(first.split()), rest
+
+
 def airframes() -> list[str]:
     """Airframes both processes know (the simulator's plant and the autopilot's model of it)."""
     from autopilot.control.model import MODELS

@@ -13,6 +13,8 @@ two align directly; truth outside the flight log's span is left out.
 
 Finding ``truth.ulg`` when ``--truth`` is not given (the first rule that finds a file wins):
 
+0. ``truth.ulg`` in the run folder the flight log names (its ``run_dir`` info entry, written by the autopilot
+   when it runs with ``--log-dir``, as the launcher starts it): the flight's own truth, whatever ran since;
 1. ``truth.ulg`` in the log's own folder, then in each of its parents up to 3 levels up (nearest first);
 2. ``*/truth.ulg`` in the run folders next to it: the sub-folders of those same folders (nearest folder first).
 
@@ -128,8 +130,11 @@ def euler_deg(q: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------------------- loading
-def find_truth(log_path: Path) -> Path | None:
-    """The truth log for a flight log by the rule in the module docstring (None when there is none)."""
+def find_truth(log_path: Path, run_dir: str = "") -> Path | None:
+    """The truth log for a flight log by the rules in the module docstring (None when there is none);
+    ``run_dir``: the log's ``run_dir`` info entry ('' if it has none)."""
+    if run_dir and (Path(run_dir) / TRUTH_NAME).is_file():
+        return Path(run_dir) / TRUTH_NAME
     log_path = Path(log_path).resolve()
     folders = [log_path.parent, *list(log_path.parent.parents)[:SEARCH_LEVELS]]
     try:
@@ -188,7 +193,7 @@ def _load_truth(u: Any, log_path: Path, truth_path: Path | None, search: bool) -
     """(truth ULog or None, its path, why there is none) for the flight log ``u``."""
     searched = truth_path is None and search
     if searched:
-        truth_path = find_truth(log_path)
+        truth_path = find_truth(log_path, str(u.msg_info_dict.get("run_dir", "")))
     if truth_path is None:
         return None, None, (f"no {TRUTH_NAME} found next to {log_path.name} (searched {SEARCH_LEVELS} levels up)"
                             if searched else "no truth log given")
@@ -363,16 +368,20 @@ def render_html(fd: FlightData, plots: list[tuple[str, Path | None, str]]) -> st
 
 # ---------------------------------------------------------------------------------------------- CLI
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="trirotor-report", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-                                description=__doc__.splitlines()[0].split(": ", 1)[1],
-                                epilog="truth.ulg is searched in the log's folder and up to 3 parents, then in "
-                                       "their sub-folders (run folders next to it).")
-    p.add_argument("log", type=Path, help="the autopilot's flight log (.ulg)")
-    p.add_argument("--truth", type=Path, default=None, help="the simulator's truth.ulg (default: searched for)")
-    p.add_argument("--no-truth", action="store_true", help="do not look for a truth log")
-    p.add_argument("--out", type=Path, default=None, help="output folder (default: out/report/<log stem>/)")
-    p.add_argument("--no-html", action="store_true", help="write the PNGs only")
-    p.add_argument("-v", "--verbose", action="store_true", help="log progress")
+    from trirotor_sitl.options import Parser, help_text
+    description, _ = help_text(__doc__)
+    description = description.split(": ", 1)[1]
+    p = Parser(prog="trirotor-report", description=description[0].upper() + description[1:],
+               epilog="truth.ulg: the run folder the log names, then the log's folder and up to 3 parents, then "
+                      "their sub-folders (run folders next to it).")
+    p.add_argument("log", type=Path, help="The autopilot's flight log (.ulg).")
+    p.add_argument("--truth", type=Path, default=None, metavar="FILE",
+                   help="The simulator's truth.ulg (default: the flight's own, searched for as the epilog says).")
+    p.add_argument("--no-truth", action="store_true", help="Do not look for a truth log; plot the estimate only.")
+    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="Output folder (default: out/report/<log stem>/).")
+    p.add_argument("--no-html", action="store_true", help="Write the PNGs only (default: PNGs and report.html).")
+    p.add_argument("-v", "--verbose", action="store_true", help="Log progress (default: warnings only).")
     return p
 
 

@@ -170,7 +170,10 @@ class Autopilot:
                 link.logs = LogTransfer(logs, target=(sysid, compid))
         self.recorder: FlightRecorder | None = None
         if self.data_dir is not None and int(self.params["SDLOG_MODE"]) >= 0:
-            self.recorder = FlightRecorder(self.data_dir / "log", params_for_log(self.params),
+            # the run folder (the simulator's truth.ulg beside flight.csv) goes into the file, so that a report
+            # finds this flight's truth by its run, not by a "latest" link that a later run has moved
+            run = {"run_dir": str(Path(args.log_dir).resolve())} if args.log_dir else None
+            self.recorder = FlightRecorder(self.data_dir / "log", params_for_log(self.params), run,
                                            mode=int(self.params["SDLOG_MODE"]), airframe=self.model.name)
             rec = self.recorder
             self.params.on_change(lambda n, val: rec.on_param(n, val, max(self.vehicle.time_us, 0)))

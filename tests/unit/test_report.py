@@ -35,6 +35,21 @@ def test_truth_in_a_sibling_run_folder_closest_in_time_is_found(tmp_path):
     assert find_truth(flight) == near.resolve()
 
 
+def test_the_run_folder_the_log_names_wins_over_a_moved_latest_link(tmp_path):
+    # GIVEN the default layout with two runs: the flight's own (an earlier one) and a later one that "latest"
+    # points at and whose truth was written closer in time to the flight log
+    flight = _touch(tmp_path / "logs" / "log" / "2026-12-23" / "15_16_08.ulg", 1_000_000.0)
+    own = _touch(tmp_path / "logs" / "2026-12-23" / "15_16_07_i0" / "truth.ulg", 900_000.0)
+    later = _touch(tmp_path / "logs" / "2026-12-23" / "15_20_00_i0" / "truth.ulg", 1_000_001.0)
+    (tmp_path / "logs" / "latest").symlink_to(later.parent)
+    # WHEN searched without and with the run folder the log's run_dir entry names
+    # THEN without it the search lands on the later run; with it, on the flight's own truth
+    assert find_truth(flight).resolve() == later.resolve()
+    assert find_truth(flight, str(own.parent)) == own
+    # AND a run folder that has no truth (deleted, moved) falls back to the search
+    assert find_truth(flight, str(tmp_path / "gone")) == find_truth(flight)
+
+
 def test_no_truth_anywhere_is_none(tmp_path):
     # GIVEN a log deep enough that the search (its folder, 3 parents, their sub-folders) stays inside tmp_path
     assert find_truth(_touch(tmp_path / "a" / "b" / "c" / "d" / "x.ulg")) is None
