@@ -36,11 +36,13 @@ def test_mavsdk_takeoff_hover_land(sitl_factory, identity):
     assert s.takeoff_reached_s <= 8.0
     # AND the hover error in telemetry is small
     assert abs(s.hover_mean_err_m) <= 0.03 and s.hover_max_err_m <= 0.10, (s.hover_mean_err_m, s.hover_max_err_m)
-    # AND against truth over the same window (lockstep at speed 1: sim time tracks wall time from the takeoff)
+    # AND against truth over the same window: the summary is on the vehicle's clock (the logs' time base)
+    assert s.clock == "vehicle" and s.takeoff_time_us > 0, (s.clock, s.takeoff_time_us)
     truth, _ = read_csv(sitl.log_dir / "truth.csv")
     _, events = read_csv(sitl.log_dir / "flight.csv")
-    t_takeoff = [t for t, text in events if "-> takeoff" in text][0]
-    w = (truth["time_us"] >= t_takeoff + s.hover_window[0] * 1e6) & (truth["time_us"] <= t_takeoff + s.hover_window[1] * 1e6)
+    t_takeoff = s.takeoff_time_us
+    w = ((truth["time_us"] >= t_takeoff + s.hover_window[0] * 1e6)
+         & (truth["time_us"] <= t_takeoff + s.hover_window[1] * 1e6))
     h = -truth["pos_d"][w]
     assert w.sum() > 300
     assert abs(h.mean() - 1.0) <= 0.03 and np.abs(h - 1.0).max() <= 0.10, (h.mean(), np.abs(h - 1.0).max())
