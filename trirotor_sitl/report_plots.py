@@ -56,6 +56,23 @@ def _line(ax, t, y, label: str, style: dict) -> None:
         ax.plot(tt, yy, label=label, **style)
 
 
+def _robust_ylim(ax, series: list[np.ndarray], q: float = 0.1) -> int:
+    """Scale ``ax`` to the q..100-q percentiles of ``series`` (plus a margin), so that a few samples far out (a
+    touchdown, where the ground contact stops the body in one step) do not flatten the rest of the flight;
+    the number of samples left outside (0: nothing clipped, the axis is matplotlib's own)."""
+    y = np.concatenate([np.asarray(v, dtype=float).ravel() for v in series]) if series else np.empty(0)
+    y = y[np.isfinite(y)]
+    if len(y) < 100:
+        return 0
+    lo, hi = np.percentile(y, [q, 100.0 - q])
+    margin = 0.25 * max(hi - lo, 1e-9)
+    lo, hi = lo - margin, hi + margin
+    outside = int(np.count_nonzero((y < lo) | (y > hi)))
+    if outside:
+        ax.set_ylim(lo, hi)
+    return outside
+
+
 def _time_fig(fd: "FlightData", rows: int, title: str, ncols: int = 1, row_h: float = 2.2,
               truth_used: bool = True) -> tuple[Figure, np.ndarray]:
     fig, axes = plt.subplots(rows, ncols, sharex=True, squeeze=False, layout="constrained",
@@ -139,17 +156,25 @@ def rates(fd: "FlightData") -> tuple[Figure | None, str]:
     tr, sp = fd.truth_topic("vehicle_angular_velocity_groundtruth"), fd.topic("vehicle_rates_setpoint")
     fig, axes = _time_fig(fd, 3, "Body rates (FRD): estimate vs truth [deg/s]")
     est = np.degrees(vec(av, "xyz", 3))
+    clipped = 0
     for i, (name, spk) in enumerate((("roll rate p", "roll"), ("pitch rate q", "pitch"), ("yaw rate r", "yaw"))):
         ax = axes[i, 0]
+        shown = [est[i]]
         _line(ax, av["t"], est[i], "estimate", EST)
         if sp is not None:
-            _line(ax, sp["t"], np.degrees(sp[spk].astype(float)), "setpoint", SP)
+            shown.append(np.degrees(sp[spk].astype(float)))
+            _line(ax, sp["t"], shown[-1], "setpoint", SP)
         if tr is not None:
-            _line(ax, tr["t"], np.degrees(tr[f"xyz[{i}]"].astype(float)), "truth", TRUTH)
+            shown.append(np.degrees(tr[f"xyz[{i}]"].astype(float)))
+            _line(ax, tr["t"], shown[-1], "truth", TRUTH)
+        clipped += _robust_ylim(ax, shown)
         ax.set_ylabel(f"{name} [deg/s]")
     _finish_time(fig, axes, fd)
     no_sp = sp is None or not np.isfinite(sp["roll"]).any()
-    return fig, "This attitude law makes no rate setpoint (logged as NaN)." if no_sp else ""
+    notes = ["This attitude law makes no rate setpoint (logged as NaN)."] if no_sp else []
+    if clipped:
+        notes.append(f"{clipped} samples beyond the 0.1-99.9 % range are off the axes (short spikes).")
+    return fig, " ".join(notes)
 
 
 def local_position(fd: "FlightData") -> tuple[Figure | None, str]:

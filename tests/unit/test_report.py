@@ -76,3 +76,24 @@ def test_euler_angles_from_hamilton_quaternions(roll, pitch, yaw):
                   [math.cos(r) * math.cos(p) * math.sin(y) - math.sin(r) * math.sin(p) * math.cos(y)]])
     # THEN the report reads the same angles back [deg]
     assert euler_deg(q)[:, 0] == pytest.approx([roll, pitch, yaw], abs=1e-9)
+
+
+def test_a_short_spike_does_not_flatten_the_rate_axis():
+    # GIVEN a 10 deg/s rate trace over 2,000 samples with one 1,850 deg/s sample (a touchdown step)
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from trirotor_sitl.report_plots import _robust_ylim
+    y = 10.0 * np.sin(np.linspace(0.0, 20.0, 2000))
+    y[1500] = 1850.0
+    fig, ax = plt.subplots()
+    ax.plot(y)
+    # WHEN the axis is scaled robustly
+    outside = _robust_ylim(ax, [y])
+    lo, hi = ax.get_ylim()
+    plt.close(fig)
+    # THEN the spike is the one sample off the axes, and the trace fills them (within the 25 % margin)
+    assert outside == 1
+    assert -15.0 <= lo <= -10.0 and 10.0 <= hi <= 15.0, (lo, hi)
