@@ -24,11 +24,17 @@ class Parser(argparse.ArgumentParser):
 
 
 def help_text(doc: str) -> tuple[str, str]:
-    """(description, epilog) for argparse from a module docstring: its first paragraph and the rest, without
-    the reST markup a terminal would show literally."""
+    """(description, epilog) for argparse from a module docstring: its first paragraph as a sentence (without
+    a leading "command-name: ", which the usage line already shows) and the rest, without the reST markup a
+    terminal would show literally."""
     text = doc.replace("``", "")
     first, _, rest = text.strip().partition("\n\n")
-    return " ".join(first.split()), rest
+    first = " ".join(first.split())
+    name, sep, tail = first.partition(": ")
+    command, *args = name.split()
+    if sep and "-" in command and all(a.isupper() for a in args):  # "trirotor-report LOG: a flight report ..."
+        first = tail[0].upper() + tail[1:]
+    return first, rest
 
 
 def airframes() -> list[str]:

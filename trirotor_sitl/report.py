@@ -370,8 +370,7 @@ def render_html(fd: FlightData, plots: list[tuple[str, Path | None, str]]) -> st
 def build_parser() -> argparse.ArgumentParser:
     from trirotor_sitl.options import Parser, help_text
     description, _ = help_text(__doc__)
-    description = description.split(": ", 1)[1]
-    p = Parser(prog="trirotor-report", description=description[0].upper() + description[1:],
+    p = Parser(prog="trirotor-report", description=description,
                epilog="truth.ulg: the run folder the log names, then the log's folder and up to 3 parents, then "
                       "their sub-folders (run folders next to it).")
     p.add_argument("log", type=Path, help="The autopilot's flight log (.ulg).")

@@ -17,39 +17,52 @@ log = logging.getLogger("autopilot")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="trirotor-autopilot", description="Trirotor NDO-PID autopilot (HIL MAVLink)")
-    p.add_argument("--sim", default="udpin:127.0.0.1:14560", help="link to the simulator (connection string)")
-    p.add_argument("--gcs", action="append", default=None,
-                   help="ground-station link with PX4's 'normal' stream rates (repeatable); default "
-                        "udpout:127.0.0.1:14550 like PX4 SITL; 'none' for no ground-station link")
-    p.add_argument("--onboard", action="append", default=None,
-                   help="API / companion link with PX4's 'onboard' stream rates (repeatable); default "
-                        "udpout:127.0.0.1:14540 like PX4 SITL unless --gcs is given; 'none' for no such link")
-    p.add_argument("--airframe", default="table1", help="vehicle model the controller assumes")
-    p.add_argument("--params-file", default="", help="persist parameters here (JSON); empty = not persisted")
-    p.add_argument("--plans-dir", default="", help="persist the mission, fence and rally plans in this folder; "
-                   "empty = next to --params-file, or not persisted")
-    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="set a parameter at start")
-    p.add_argument("--auto-takeoff", type=float, default=0.0, help="arm and take off to this altitude [m] once healthy")
-    p.add_argument("--auto-land-after", type=float, default=0.0, help="land this many seconds after the takeoff")
-    p.add_argument("--mission", default="", metavar="FILE.plan",
-                   help="load this QGroundControl .plan file (mission, geofence, rally points) at start, as if "
-                        "uploaded: it replaces the stored plans")
-    p.add_argument("--offboard-script", default="", metavar="FILE.json",
-                   help="with --auto-takeoff: once the takeoff is complete, fly these offboard setpoints on vehicle "
-                        "time, then land, RTL or hold (autopilot/commander/offboard_script.py)")
-    p.add_argument("--auto-mission", action="store_true",
-                   help="arm and start the mission (from its first item) once healthy: a scripted mission flight")
-    p.add_argument("--log-dir", default="", help="write flight.csv here")
-    p.add_argument("--data-dir", default="", help="the vehicle's data folder: flight logs (log/, PX4's layout, served "
-                   "by LOG_REQUEST_*), and the root MAVLink FTP serves; default: the --params-file folder")
-    p.add_argument("--stats-file", default="", help="write loop statistics as JSON here at exit")
-    p.add_argument("--signing-key-file", default="",
-                   help="file with a 32-byte MAVLink 2 signing key as 64 hex digits: GCS links then require signed "
-                        "packets (RADIO_STATUS excepted) and sign their own; never logged, never a parameter")
-    p.add_argument("--cpu", type=int, default=-1)
-    p.add_argument("--ready-file", default="", help="write the opened links (the HIL port actually bound) as JSON "
-                   "here once ready")
+    """The autopilot's options; ``trirotor-sitl`` starts it with these (most users never type them)."""
+    p = argparse.ArgumentParser(prog="trirotor-autopilot", description="The trirotor's autopilot process: "
+                                "estimator, NDO + PID control, commander and MAVLink links, fed by a simulator "
+                                "over HIL MAVLink (or a serial line).")
+    add = p.add_argument
+    add("--sim", default="udpin:127.0.0.1:14560", metavar="URL",
+        help="Link to the simulator, a connection string (default: udpin:127.0.0.1:14560, PX4 SITL's).")
+    add("--gcs", action="append", default=None, metavar="URL",
+        help="Ground-station link with PX4's 'normal' stream rates, repeatable; 'none' for none "
+        "(default: udpout:127.0.0.1:14550, like PX4 SITL).")
+    add("--onboard", action="append", default=None, metavar="URL",
+        help="API or companion link with PX4's 'onboard' stream rates, repeatable; 'none' for none "
+        "(default: udpout:127.0.0.1:14540 like PX4 SITL, unless --gcs is given).")
+    add("--airframe", default="table1", metavar="NAME",
+        help="Vehicle model the controller assumes: table1 or realistic_c (default: table1).")
+    add("--params-file", default="", metavar="FILE",
+        help="Persist parameters here as JSON (default: not persisted).")
+    add("--plans-dir", default="", metavar="DIR", help="Persist the mission, fence and rally plans in this "
+        "folder (default: next to --params-file, or not persisted).")
+    add("--param", action="append", default=[], metavar="NAME=VALUE",
+        help="Set a parameter at start, for this run only; repeatable (default: none).")
+    add("--auto-takeoff", type=float, default=0.0, metavar="M",
+        help="Arm and take off to this altitude in m once healthy; 0 is off (default: 0).")
+    add("--auto-land-after", type=float, default=0.0, metavar="S",
+        help="Land this many seconds after the takeoff; 0 hovers until told (default: 0).")
+    add("--mission", default="", metavar="FILE.plan",
+        help="Load this QGroundControl .plan file (mission, geofence, rally points) at start, as if uploaded: "
+        "it replaces the stored plans (default: the stored plans).")
+    add("--offboard-script", default="", metavar="FILE.json",
+        help="With --auto-takeoff: once the takeoff is complete, fly these offboard setpoints on vehicle time, "
+        "then land, RTL or hold (autopilot/commander/offboard_script.py) (default: none).")
+    add("--auto-mission", action="store_true",
+        help="Arm and start the mission from its first item once healthy: a scripted mission flight.")
+    add("--log-dir", default="", metavar="DIR",
+        help="The run folder: flight.csv is written here and its path goes into the ULog (default: none).")
+    add("--data-dir", default="", metavar="DIR", help="The vehicle's data folder: flight logs (log/, PX4's "
+        "layout, served by LOG_REQUEST_*) and the root MAVLink FTP serves (default: the --params-file folder).")
+    add("--stats-file", default="", metavar="FILE",
+        help="Write loop statistics as JSON here at exit (default: none).")
+    add("--signing-key-file", default="", metavar="FILE",
+        help="File with a 32-byte MAVLink 2 signing key as 64 hex digits: GCS links then require signed "
+        "packets (RADIO_STATUS excepted) and sign their own; never logged, never a parameter (default: unsigned).")
+    add("--cpu", type=int, default=-1, metavar="N", help="Pin the process to this CPU; -1 leaves it where the "
+        "scheduler puts it (default: -1).")
+    add("--ready-file", default="", metavar="FILE", help="Write the opened links (the HIL port actually bound) "
+        "as JSON here once ready (default: none).")
     return p
 
 
@@ -93,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.ready_file:
         _write_ready(Path(args.ready_file), ap)
 
-    def _stop(signum, frame) -> None:  # noqa: ARG001
+    def _stop(signum, frame) -> None:
         ap.stop = True
 
     signal.signal(signal.SIGTERM, _stop)

@@ -16,43 +16,63 @@ log = logging.getLogger("simulator")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="trirotor-sim", description="Trirotor 6-DOF simulator speaking HIL MAVLink")
-    p.add_argument("--connect", default="udpout:127.0.0.1:14560", help="link to the autopilot (connection string)")
-    p.add_argument("--airframe", default="table1")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--speed-factor", type=float, default=1.0, help="sim seconds per wall second; 0 = max")
-    p.add_argument("--no-lockstep", action="store_true",
-                   help="free-running real time: the step never waits for the autopilot beyond its end")
-    p.add_argument("--rate", type=float, default=250.0, help="HIL_SENSOR rate [Hz]")
-    p.add_argument("--physics-rate", type=float, default=1e6 / PHYSICS_DT_US,
-                   help="RK4 rate [Hz] (default one step per 4 ms, see simulator/dynamics.py); "
-                        "a whole multiple of --rate")
-    p.add_argument("--truth-rate", type=float, default=50.0, help="HIL_STATE_QUATERNION and truth log rate [Hz]")
-    p.add_argument("--duration", type=float, default=0.0, help="simulated seconds to run; 0 = until stopped")
-    p.add_argument("--end-after-landed", type=float, default=0.0, metavar="S",
-                   help="end the run S simulated seconds after the vehicle, armed before, is disarmed on the ground "
-                        "(a scripted flight that has landed); 0 = off")
-    p.add_argument("--disturbance", choices=[m.value for m in DisturbanceMode], default="off")
-    p.add_argument("--wind", default="0,0,0", help="steady wind N,E,D [m/s]")
-    p.add_argument("--gust", type=float, default=0.0, help="gust standard deviation [m/s] (horizontal; half vertical)")
-    p.add_argument("--drag", type=float, default=0.3, help="linear drag coefficient [N s/m] (couples the wind in)")
-    p.add_argument("--no-noise", action="store_true", help="ideal sensors")
-    p.add_argument("--noise-scale", type=float, default=1.0, help="every sensor noise and bias magnitude times this")
-    p.add_argument("--mass-scale", type=float, default=1.0, help="the plant's mass times this (a model error: the "
-                   "autopilot's model is unchanged)")
-    p.add_argument("--inertia-scale", type=float, default=1.0, help="the plant's principal inertias times this")
-    p.add_argument("--battery-soc", type=float, default=1.0, help="initial battery state of charge (0..1)")
-    p.add_argument("--fault", action="append", default=[], metavar="UNIT:TYPE[:N]@T",
-                   help="inject a fault at simulated time T [s], e.g. motor:off:1@12 (see simulator/faults.py)")
-    p.add_argument("--hil-loss", type=float, default=0.0,
-                   help="share of HIL traffic dropped: each message sent, each datagram received")
-    p.add_argument("--log-dir", default="", help="write truth.csv here")
-    p.add_argument("--stats-file", default="", help="write exchange statistics as JSON here at exit")
-    p.add_argument("--lockstep-timeout-ms", type=float, default=20.0)
-    p.add_argument("--max-resends", type=int, default=5)
-    p.add_argument("--cpu", type=int, default=-1, help="pin to this CPU (docs/performance.md §4)")
-    p.add_argument("--clock-file", default="", help="keep the simulated time [µs, int64 little-endian] in this "
-                   "8-byte file, updated every step (memory-mapped: tests wait on simulated time)")
+    """The simulator's options; ``trirotor-sitl`` starts it with these (most users never type them)."""
+    p = argparse.ArgumentParser(prog="trirotor-sim", description="The trirotor's 6-DOF simulator process: "
+                                "rigid body, rotors, tail servo, sensors, wind and disturbance, speaking HIL MAVLink "
+                                "to the autopilot as PX4's simulators do.")
+    add = p.add_argument
+    add("--connect", default="udpout:127.0.0.1:14560", metavar="URL",
+        help="Link to the autopilot, a connection string (default: udpout:127.0.0.1:14560, PX4 SITL's).")
+    add("--airframe", default="table1", metavar="NAME",
+        help="The plant: table1 (the paper's Table 1) or realistic_c (default: table1).")
+    add("--seed", type=int, default=0, help="Seed of every noise source (default: 0).")
+    add("--speed-factor", type=float, default=1.0, metavar="X",
+        help="Simulated seconds per wall second; 0 runs as fast as it can (default: 1).")
+    add("--no-lockstep", action="store_true",
+        help="Free-running real time: a step never waits for the autopilot beyond its end (default: lockstep).")
+    add("--rate", type=float, default=250.0, metavar="HZ", help="HIL_SENSOR rate in Hz (default: 250).")
+    add("--physics-rate", type=float, default=1e6 / PHYSICS_DT_US, metavar="HZ",
+        help="RK4 rate in Hz, a whole multiple of --rate (default: one step per 4 ms, simulator/dynamics.py).")
+    add("--truth-rate", type=float, default=50.0, metavar="HZ",
+        help="HIL_STATE_QUATERNION and truth log rate in Hz (default: 50).")
+    add("--duration", type=float, default=0.0, metavar="S",
+        help="Simulated seconds to run; 0 runs until stopped (default: 0).")
+    add("--end-after-landed", type=float, default=0.0, metavar="S",
+        help="End the run S simulated seconds after the vehicle, armed before, is disarmed on the ground (a "
+        "scripted flight that has landed); 0 is off (default: 0).")
+    add("--disturbance", choices=[m.value for m in DisturbanceMode], default="off",
+        help="The paper's eq. 34 disturbance: off, as a body torque, or as an acceleration (default: off).")
+    add("--wind", default="0,0,0", metavar="N,E,D", help="Steady wind north,east,down in m/s (default: 0,0,0).")
+    add("--gust", type=float, default=0.0, metavar="M/S",
+        help="Gust standard deviation in m/s, horizontal; half of it vertical (default: 0).")
+    add("--drag", type=float, default=0.3, metavar="N*S/M",
+        help="Linear drag coefficient in N s/m; it couples the wind in (default: 0.3).")
+    add("--no-noise", action="store_true", help="Ideal sensors: no noise and no bias (default: noisy).")
+    add("--noise-scale", type=float, default=1.0, metavar="X",
+        help="Every sensor noise and bias magnitude times this (default: 1).")
+    add("--mass-scale", type=float, default=1.0, metavar="X", help="The plant's mass times this, a model error: "
+        "the autopilot's model is unchanged (default: 1).")
+    add("--inertia-scale", type=float, default=1.0, metavar="X",
+        help="The plant's principal inertias times this (default: 1).")
+    add("--battery-soc", type=float, default=1.0, metavar="SOC",
+        help="Initial battery state of charge, 0..1 (default: 1).")
+    add("--fault", action="append", default=[], metavar="UNIT:TYPE[:N]@T",
+        help="Inject a fault at simulated time T in s, e.g. motor:off:1@12 (simulator/faults.py); repeatable "
+        "(default: none).")
+    add("--hil-loss", type=float, default=0.0, metavar="P",
+        help="Share of HIL traffic dropped, each message sent and each datagram received (default: 0).")
+    add("--log-dir", default="", metavar="DIR", help="Write truth.csv and truth.ulg here (default: none).")
+    add("--stats-file", default="", metavar="FILE",
+        help="Write exchange statistics as JSON here at exit (default: none).")
+    add("--lockstep-timeout-ms", type=float, default=20.0, metavar="MS", help="Wall time a lockstep step waits "
+        "for the autopilot's actuator message before it resends the sensors (default: 20).")
+    add("--max-resends", type=int, default=5, metavar="N",
+        help="Resends of a step's sensors before the step goes on with the last command, counted as a lost "
+        "exchange (default: 5).")
+    add("--cpu", type=int, default=-1, metavar="N",
+        help="Pin to this CPU (docs/performance.md §4); -1 leaves it to the scheduler (default: -1).")
+    add("--clock-file", default="", metavar="FILE", help="Keep the simulated time (µs, int64 little-endian) in "
+        "this 8-byte file, updated every step; memory-mapped, tests wait on it (default: none).")
     return p
 
 
@@ -63,10 +83,10 @@ def main(argv: list[str] | None = None) -> int:
         os.sched_setaffinity(0, {args.cpu})
     sim = Simulation(args)
 
-    def _stop(signum, frame) -> None:  # noqa: ARG001
+    def _stop(signum, frame) -> None:
         sim.stop = True
 
-    def _reset(signum, frame) -> None:  # noqa: ARG001
+    def _reset(signum, frame) -> None:
         sim.reset_requested = True
 
     signal.signal(signal.SIGTERM, _stop)

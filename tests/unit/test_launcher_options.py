@@ -65,21 +65,27 @@ def test_a_start_that_fails_leaves_no_run_folder_and_does_not_move_latest(tmp_pa
     assert (tmp_path / "logs" / "latest").resolve() == earlier.resolve()
 
 
-def test_help_has_whole_sentences_and_a_default_for_every_option(capsys):
-    # WHEN the help is printed
-    with pytest.raises(SystemExit):
-        launcher.main(["--help"])
-    out = capsys.readouterr().out
-    # THEN no reST markup shows, and every option with a value says its default
-    assert "``" not in out
-    parser = launcher.build_parser()
+def _parsers():
+    from autopilot.app.cli import build_parser as autopilot_parser
+    from simulator.app.cli import build_parser as simulator_parser
+    from trirotor_sitl.report import build_parser as report_parser
+    return {"trirotor-sitl": launcher.build_parser(), "trirotor-autopilot": autopilot_parser(),
+            "trirotor-sim": simulator_parser(), "trirotor-report": report_parser()}
+
+
+@pytest.mark.parametrize("name", ["trirotor-sitl", "trirotor-autopilot", "trirotor-sim", "trirotor-report"])
+def test_help_has_whole_sentences_and_a_default_for_every_option(name):
+    # GIVEN a command's parser
+    parser = _parsers()[name]
+    # WHEN its help is formatted THEN no reST markup shows, the description is a sentence
+    assert "``" not in parser.format_help()
+    assert parser.description and parser.description[0].isupper() and parser.description.endswith(".")
+    # AND every option has a sentence of help, and every option that takes a value says its default
     for action in parser._actions:
-        if action.help in (None, "show this help message and exit"):
-            assert action.dest == "help", f"{action.option_strings} has no help"
+        if action.dest == "help":
             continue
-        assert action.help.rstrip().endswith((".", ")")), action.option_strings
-        takes_value = action.nargs != 0
-        if takes_value and action.dest not in ("mission", "offboard_script", "fault", "param"):
-            assert "(default:" in action.help, action.option_strings
-    assert json.dumps(parser.description)  # a description exists
-    assert parser.description.endswith("."), parser.description
+        assert action.help and action.help[0].isupper(), (name, action.option_strings)
+        assert action.help.rstrip().endswith((".", ")")), (name, action.option_strings)
+        if action.option_strings and action.nargs != 0 and action.dest not in ("mission", "offboard_script",
+                                                                                   "fault", "param"):
+            assert "(default:" in action.help, (name, action.option_strings)

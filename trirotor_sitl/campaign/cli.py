@@ -12,7 +12,6 @@ another version (a checkout folder or a git revision), and prints both throughpu
 """
 from __future__ import annotations
 
-import argparse
 import contextlib
 import csv
 import json
@@ -21,13 +20,14 @@ import math
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from trirotor_native.build import summary as native_summary
 from trirotor_sitl.campaign.compare import MISSION_S, flights_per_core_hour
 from trirotor_sitl.campaign.spec import Campaign, Run, SpecError, build, load_spec
 from trirotor_sitl.checkout import CheckoutError, other_code
+from trirotor_sitl.options import Parser, help_text
 
 log = logging.getLogger(__name__)
 
@@ -211,18 +211,22 @@ def plot_summary(camp: Campaign, rows: list[dict], path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="trirotor-campaign", description=__doc__.splitlines()[0].split(": ", 1)[1])
-    p.add_argument("spec", type=Path, help="campaign spec, JSON or TOML")
-    p.add_argument("--out", type=Path, default=None, help="results folder (default out/campaigns/<name>)")
-    p.add_argument("--scheduler", default="", help="a Dask scheduler, tcp://HOST:PORT (default: local cluster)")
-    p.add_argument("--workers", type=int, default=0, help="local workers (default: one per core)")
-    p.add_argument("--retries", type=int, default=2, help="tries again for a run whose worker died")
-    p.add_argument("--fresh", action="store_true", help="start over instead of resuming")
-    p.add_argument("--dry-run", action="store_true", help="validate the spec and list the number of runs")
+    p = Parser(prog="trirotor-campaign", description=help_text(__doc__)[0])
+    p.add_argument("spec", type=Path, help="The campaign spec, JSON or TOML.")
+    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="Results folder (default: out/campaigns/<name>).")
+    p.add_argument("--scheduler", default="", metavar="URL",
+                   help="A Dask scheduler, tcp://HOST:PORT (default: a local cluster).")
+    p.add_argument("--workers", type=int, default=0, metavar="N", help="Local workers (default: one per core).")
+    p.add_argument("--retries", type=int, default=2, metavar="N",
+                   help="Tries again for a run whose worker died (default: 2).")
+    p.add_argument("--fresh", action="store_true", help="Start over instead of resuming (default: resume).")
+    p.add_argument("--dry-run", action="store_true", help="Validate the spec and print the number of runs.")
     p.add_argument("--against", default="", metavar="DIR|REV",
-                   help="also fly the first runs with another version (a checkout or a git revision) and print "
-                        "both throughputs side by side")
-    p.add_argument("--against-runs", type=int, default=3, help="runs flown by each version for --against")
+                   help="Also fly the first runs with another version (a checkout or a git revision) and print "
+                        "both throughputs side by side (default: none).")
+    p.add_argument("--against-runs", type=int, default=3, metavar="N",
+                   help="Runs flown by each version for --against (default: 3).")
     a = p.parse_args(argv)
     try:
         camp = build(load_spec(a.spec), a.spec.parent)
