@@ -95,6 +95,36 @@ class VehicleClock:
             self._task.cancel()
 
 
+class VehicleMessages:
+    """The vehicle's STATUSTEXT lines as they arrive (MAVSDK's ``Telemetry.status_text``), so that a refused
+    command can say the vehicle's own reason ("arming refused: battery low ...") instead of COMMAND_DENIED."""
+
+    def __init__(self, telemetry) -> None:
+        self._tel = telemetry
+        self._texts: list[tuple[float, str]] = []
+        self._task: asyncio.Future | None = None
+
+    def start(self) -> None:
+        async def follow() -> None:
+            async for st in self._tel.subscribe_status_text():
+                self._texts.append((time.monotonic(), st.text))
+                del self._texts[:-50]
+
+        self._task = asyncio.ensure_future(follow())
+
+    async def since(self, t0: float, wait_s: float = 0.5) -> list[str]:
+        """The lines that came after t0 [s, time.monotonic], waiting up to wait_s [s] for one (a STATUSTEXT
+        may trail its COMMAND_ACK)."""
+        end = time.monotonic() + wait_s
+        while not any(t >= t0 for t, _ in self._texts) and time.monotonic() < end:
+            await asyncio.sleep(0.02)
+        return [text for t, text in self._texts if t >= t0]
+
+    def stop(self) -> None:
+        if self._task is not None:
+            self._task.cancel()
+
+
 async def wait_for(stream: AsyncIterator[T], predicate: Callable[[T], bool], timeout_s: float, what: str) -> T:
     """The first item of ``stream`` for which ``predicate`` holds, or GroundTimeout after timeout_s."""
     async def first() -> T:

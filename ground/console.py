@@ -35,6 +35,10 @@ class GroundError(Exception):
     code = EXIT_FAILED
 
 
+class Refused(GroundError):
+    """The vehicle refused a command (COMMAND_DENIED, ...); the text carries its reason where it sent one."""
+
+
 class GroundTimeout(GroundError, TimeoutError):
     """A wait that did not finish in time; the message says what was awaited."""
 

@@ -19,8 +19,8 @@ from pathlib import Path
 from mavsdk.asyncio.plugins.action import ActionAsync, ActionError, ActionResult
 from mavsdk.asyncio.plugins.telemetry import FlightMode, LandedState, TelemetryAsync
 
-from ground.common import VehicleClock, connect, wait_for, with_timeout
-from ground.console import Console, add_common_options, guarded, run_main, until_lost
+from ground.common import VehicleClock, VehicleMessages, connect, wait_for, with_timeout
+from ground.console import Console, Refused, add_common_options, guarded, run_main, until_lost
 from trirotor_sitl.options import Parser
 
 OUT_DIR = Path("out") / "takeoff_hover_land"
@@ -49,15 +49,16 @@ class FlightSummary:
 
 
 async def _act(summary: FlightSummary, name: str, call, done=None, tries: int = 3,
-               retry_on: tuple = (ActionResult.TIMEOUT,)) -> None:
+               retry_on: tuple = (ActionResult.TIMEOUT,), said: VehicleMessages | None = None) -> None:
     """Run an Action call; on a result in ``retry_on`` (TIMEOUT: every ACK lost on a lossy link) try again, up to
-    ``tries`` times.
+    ``tries`` times. A refusal raises Refused with what the vehicle said about it (``said``), if anything.
 
     A retry is safe because the vehicle answers a repeat of a command it already executed without executing it
     again; ``done`` (an async predicate) says whether the first attempt took effect although its ACK was lost
     (e.g. a takeoff that is already under way), in which case the call counts as done.
     """
     for attempt in range(1, tries + 1):
+        t_sent = time.monotonic()
         try:
             await with_timeout(call(), 10.0, name)
             summary.actions[name] = "SUCCESS"
@@ -66,7 +67,9 @@ async def _act(summary: FlightSummary, name: str, call, done=None, tries: int = 
         except ActionError as e:
             if e.result not in retry_on or attempt == tries:
                 summary.actions[name] = str(e)
-                raise
+                result = getattr(e.result, "name", str(e.result))
+                reason = "; ".join(await said.since(t_sent)) if said is not None else ""
+                raise Refused(f"{name}: {result}" + (f", the vehicle said: {reason}" if reason else "")) from e
             if done is not None and await done():
                 summary.actions[name] = "SUCCESS"
                 summary.attempts[name] = attempt
@@ -101,6 +104,8 @@ async def _flight(s: FlightSummary, system, con: Console, alt: float, hover_s: f
     s.autopilot_type = getattr(ap_type, "name", str(ap_type))
     tel, action = TelemetryAsync(system), ActionAsync(system)
     clock = VehicleClock(tel)
+    said = VehicleMessages(tel)
+    said.start()
     s.clock = await clock.start()
     t_seen = clock.now_s()
     limit = f"up to {timeout_s:g} s"
@@ -125,12 +130,12 @@ async def _flight(s: FlightSummary, system, con: Console, alt: float, hover_s: f
             # not TIMEOUT; setting the same value again is harmless, and a real refusal fails every try alike
             await _act(s, "set_takeoff_altitude", lambda: action.set_takeoff_altitude(alt),
                        retry_on=(ActionResult.TIMEOUT, ActionResult.PARAMETER_ERROR))
-            await _act(s, "arm", action.arm)
+            await _act(s, "arm", action.arm, said=said)
         t_cmd[0] = clock.now_s()
         s.takeoff_time_us, s.takeoff_wall_s = clock.now_us(), time.time()
         takeoff = f"taking off to {alt:g} m ({limit})"
         with con.step(takeoff) as step:
-            await _act(s, "takeoff", action.takeoff, done=tel.in_air)
+            await _act(s, "takeoff", action.takeoff, done=tel.in_air, said=said)
             await wait_for(tel.subscribe_position(), lambda p: _show(step, takeoff, alt_now[0]) and
                            abs(p.relative_altitude_m - alt) < 0.05, timeout_s, f"altitude within 0.05 m of {alt} m")
         s.takeoff_reached_s = clock.now_s() - t_cmd[0]
@@ -151,7 +156,7 @@ async def _flight(s: FlightSummary, system, con: Console, alt: float, hover_s: f
         t_land = clock.now_s()
         landing = f"landing and disarming ({limit})"
         with con.step(landing) as step:
-            await _act(s, "land", action.land, done=lambda: _landing(tel))
+            await _act(s, "land", action.land, done=lambda: _landing(tel), said=said)
             await wait_for(tel.subscribe_landed_state(), lambda ls: _show(step, landing, alt_now[0]) and
                            ls == LandedState.ON_GROUND, timeout_s, "landed")
             await wait_for(tel.subscribe_armed(), lambda a: not a, timeout_s, "disarmed")
@@ -159,6 +164,7 @@ async def _flight(s: FlightSummary, system, con: Console, alt: float, hover_s: f
     finally:
         rec.cancel()
         clock.stop()
+        said.stop()
 
 
 def _show(step: Console, text: str, alt_m: float) -> bool:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from ground.console import EXIT_LINK_LOST, EXIT_NO_AUTOPILOT, LINK_GRACE_S
+from ground.console import EXIT_FAILED, EXIT_LINK_LOST, EXIT_NO_AUTOPILOT, LINK_GRACE_S
 
 pytestmark = pytest.mark.sitl
 ROOT = Path(__file__).resolve().parents[2]
@@ -59,6 +59,7 @@ def test_no_autopilot_says_what_it_waits_for_then_fails_in_one_line(tmp_path):
     assert err, "nothing printed"
     first_t, first = err[0]
     assert "waiting up to 4 s (--timeout)" in first and str(port) in first, first
+    assert first_t - t0 <= 2.0, first_t - t0  # Python, MAVSDK and rich imported, then the line
     assert err[-1][0] - first_t >= 4.0 - 0.5, (first_t - t0, err[-1][0] - t0)
     assert "no autopilot" in err[-1][1], err[-1][1]
     assert rc == EXIT_NO_AUTOPILOT
@@ -87,6 +88,23 @@ def test_the_sitl_stopping_mid_hover_ends_the_script_in_one_line(sitl_factory, t
     assert "stopped answering" in rest[-1][1], rest[-1][1]
     assert "Traceback" not in text and "Sending message failed" not in text, text
     assert t_end - t_kill <= MAVSDK_HEARTBEAT_TIMEOUT_S + LINK_GRACE_S + 5.0, t_end - t_kill
+
+
+def test_a_refused_arm_ends_in_one_line_with_the_vehicles_reason(sitl_factory, tmp_path):
+    # GIVEN a SITL whose battery is nearly empty (arming is refused below COM_ARM_BAT_MIN)
+    sitl = sitl_factory("--battery-soc", "0.05")
+    # WHEN the takeoff script tries to fly it
+    p = _ground("ground.takeoff_hover_land", "--url", sitl.api_url, "--timeout", "30", "--plot",
+                str(tmp_path / "p.png"), cwd=tmp_path)
+    err = _lines_with_times(p.stderr, p, timeout_s=90.0)
+    rc = p.wait(timeout=30)
+    text = "\n".join(line for _, line in err)
+    # THEN it ends with one line that names the command, MAVSDK's result and the vehicle's own reason; exit 1
+    assert rc == EXIT_FAILED, text
+    last = err[-1][1]
+    assert "arm: COMMAND_DENIED" in last and "battery low" in last, last
+    assert "Traceback" not in text
+    assert not (tmp_path / "p.png").exists()
 
 
 def test_every_ground_script_and_command_has_whole_sentence_help():
