@@ -8,6 +8,10 @@
 * attitude_ok, height_ok and position_ok need the attitude initialised and the IMU fresh besides their own aiding
   (converged attitude, an accepted barometer height, an accepted GPS position); each sensor's own flag (mag_ok,
   baro_ok, gps_ok) is decided by its fusion model.
+* height_ok and position_ok also need the attitude to have converged once since it was initialised (``aligned``,
+  latched), as PX4's EKF2 fuses height and GPS only after its tilt and yaw alignment: a vehicle never reports a
+  valid position, and so never sets home or the GPS health bit, while arming would still be refused for an
+  unconverged attitude (docs/mavlink.md, SYS_STATUS). A later loss of convergence in flight clears attitude_ok alone.
 
 Pure: no I/O, no clock (the caller passes times), no globals.
 """
@@ -29,15 +33,16 @@ class AttitudeConvergence:
     converge_s [s] how long either must last.
     """
 
-    __slots__ = ("ok_rad", "fail_rad", "converge_s", "converged", "_good_s", "_bad_s")
+    __slots__ = ("ok_rad", "fail_rad", "converge_s", "converged", "aligned", "_good_s", "_bad_s")
 
     def __init__(self, *, ok_rad: float, fail_rad: float, converge_s: float) -> None:
         self.ok_rad, self.fail_rad, self.converge_s = ok_rad, fail_rad, converge_s
         self.reset()
 
     def reset(self) -> None:
-        """Not converged; both timers at zero."""
+        """Not converged, not aligned; both timers at zero."""
         self.converged = False
+        self.aligned = False  # converged at least once since the reset (latched)
         self._good_s = 0.0  # [s] of good corrections in a row (while not yet converged)
         self._bad_s = 0.0  # [s] of bad corrections in a row
 
@@ -49,6 +54,7 @@ class AttitudeConvergence:
             self._good_s += dt
             if self._good_s >= self.converge_s:
                 self.converged = True
+                self.aligned = True
         elif not self.converged:
             self._good_s = 0.0
         if tilt_residual_rad > self.fail_rad:
@@ -60,15 +66,15 @@ class AttitudeConvergence:
             self._bad_s = 0.0
 
 
-def estimator_health(*, initialised: bool, converged: bool, imu_ok: bool, mag_ok: bool, baro_ok: bool,
-                     gps_ok: bool, height_valid: bool, position_valid: bool) -> EstimatorHealth:
+def estimator_health(*, initialised: bool, converged: bool, aligned: bool, imu_ok: bool, mag_ok: bool,
+                     baro_ok: bool, gps_ok: bool, height_valid: bool, position_valid: bool) -> EstimatorHealth:
     """The health flags from the sensors' own flags and the state's validity.
 
-    initialised: the attitude is initialised; converged: :class:`AttitudeConvergence` says so; height_valid: a
+    initialised: the attitude is initialised; converged, aligned: :class:`AttitudeConvergence` says so; height_valid: a
     height reference exists and a barometer height was accepted recently; position_valid: a local origin exists and
     a GPS position was accepted recently.
     """
     return EstimatorHealth(imu_ok=imu_ok, mag_ok=mag_ok, baro_ok=baro_ok, gps_ok=gps_ok,
                            attitude_ok=initialised and converged and imu_ok,
-                           height_ok=height_valid and initialised and imu_ok,
-                           position_ok=position_valid and initialised and imu_ok)
+                           height_ok=height_valid and initialised and aligned and imu_ok,
+                           position_ok=position_valid and initialised and aligned and imu_ok)

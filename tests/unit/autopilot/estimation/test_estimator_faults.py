@@ -150,7 +150,10 @@ def test_reset_forgets_everything_and_params_are_validated():
     assert all(v == 0 for v in est.rejected.values())
     # AND it starts over from the next samples, alignment included
     run_synthetic(est, syn, 1.0)
-    assert est.aligning and est.estimate(syn.t_us).health.height_ok
+    assert est.aligning and not est.estimate(syn.t_us).health.height_ok  # no height before the alignment
+    run_synthetic(est, syn, 4.0)
+    h = est.estimate(syn.t_us).health
+    assert h.attitude_ok and h.height_ok
     # AND impossible parameters are refused by name
     with pytest.raises(ValueError, match="gps_delay_s"):
         EstimatorParams(gps_delay_s=0.6).validate()

@@ -68,7 +68,7 @@ def test_convergence_is_lost_after_converge_s_of_large_tilt_residual():
 
 def test_combined_flags():
     # GIVEN everything valid / THEN all_ok
-    ok = dict(initialised=True, converged=True, imu_ok=True, mag_ok=True, baro_ok=True, gps_ok=True,
+    ok = dict(initialised=True, converged=True, aligned=True, imu_ok=True, mag_ok=True, baro_ok=True, gps_ok=True,
               height_valid=True, position_valid=True)
     assert estimator_health(**ok).all_ok
     # WHEN the IMU is stale / THEN attitude, height and position all go, the sensor flags stay
@@ -78,7 +78,10 @@ def test_combined_flags():
     h = estimator_health(**{**ok, "initialised": False})
     assert not (h.attitude_ok or h.height_ok or h.position_ok)
     # WHEN only convergence, height or position is missing / THEN only its flag goes
-    assert _derived(estimator_health(**{**ok, "converged": False})) == (False, True, True)
+    assert _derived(estimator_health(**{**ok, "converged": False})) == (False, True, True)  # lost in flight
+    # AND before the first convergence (not aligned) neither height nor position is valid: nothing reports a
+    # position a vehicle could not yet arm on
+    assert _derived(estimator_health(**{**ok, "converged": False, "aligned": False})) == (False, False, False)
     assert _derived(estimator_health(**{**ok, "height_valid": False})) == (True, False, True)
     assert _derived(estimator_health(**{**ok, "position_valid": False})) == (True, True, False)
     # AND a sensor's own flag does not clear the state's validity (gps_ok False: position still valid)

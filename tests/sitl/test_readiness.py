@@ -1,0 +1,54 @@
+"""Ready means ready: the first lines of almost every MAVSDK example wait for ``telemetry.health()`` to report a
+global position and home, then call ``action.arm()``. On PX4 that always arms (EKF2 publishes a global position
+only once its attitude is aligned); here it must too, from every fresh start (issue 22: 10 of 17 fresh starts
+were refused "attitude estimate not converged" before the height and position estimates waited for the
+attitude's first convergence)."""
+from __future__ import annotations
+
+import asyncio
+import time
+
+import pytest
+from mavsdk.asyncio.plugins.action import ActionAsync, ActionError
+from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+
+from ground.common import VehicleMessages, connect, wait_for
+
+pytestmark = [pytest.mark.sitl, pytest.mark.slow]
+FRESH_STARTS = 20
+
+
+async def _wait_then_arm(url: str) -> tuple[float, str]:
+    """The MAVSDK examples' pattern; (wall seconds until ready, "ok" or the refusal with the vehicle's reason)."""
+    mavsdk, system = await connect(url, timeout_s=30.0)
+    try:
+        tel, action = TelemetryAsync(system), ActionAsync(system)
+        said = VehicleMessages(tel)
+        said.start()
+        t0 = time.monotonic()
+        await wait_for(tel.subscribe_health(), lambda h: h.is_global_position_ok and h.is_home_position_ok, 60.0,
+                       "global position and home")
+        t_ready = time.monotonic()
+        try:
+            await action.arm()
+        except ActionError as e:
+            return t_ready - t0, f"{e.result}: {await said.since(t_ready)}"
+        return t_ready - t0, "ok"
+    finally:
+        mavsdk.destroy()
+
+
+def test_wait_for_position_and_home_then_arm_succeeds_from_every_fresh_start(trirotor_sitl):
+    # GIVEN 20 fresh SITL starts, each with its own noise seed, at twice real time (the estimate cannot become
+    # "unready" again once ready, so the speed factor does not change the race being tested)
+    outcomes = []
+    for seed in range(FRESH_STARTS):
+        sitl = trirotor_sitl(seed=seed, speed=2.0)
+        try:
+            # WHEN a script waits for a global position and home, then arms at once
+            outcomes.append(asyncio.run(_wait_then_arm(sitl.api_url)))
+        finally:
+            sitl.stop()
+    # THEN every start armed at the first try
+    refused = [(i, r) for i, (_, r) in enumerate(outcomes) if r != "ok"]
+    assert not refused, refused
