@@ -55,9 +55,10 @@ def _parse(items: Sequence[MissionItem]) -> tuple[list[tuple[int, tuple[tuple[in
     while i < len(items):
         it = items[i]
         if it.command in (CIRCLE_INCLUSION, CIRCLE_EXCLUSION):
-            if it.param1 <= 0.0:
-                return [], f"fence item {i}: circle radius must be > 0 m"
-            fences.append((it.command, ((int(it.x), int(it.y)),), float(it.param1)))
+            if it.param1 < 0.0:
+                return [], f"fence item {i}: circle radius {it.param1:g} m is negative"
+            if it.param1 > 0.0:  # radius 0: MAVSDK's "no circle" placeholder, accepted and kept, fences nothing
+                fences.append((it.command, ((int(it.x), int(it.y)),), float(it.param1)))
         elif it.command in (POLYGON_INCLUSION, POLYGON_EXCLUSION):
             count = int(it.param1)
             if count != it.param1:

@@ -15,7 +15,8 @@ What this vehicle accepts (results are MAV_MISSION_RESULT codes):
   DO_GIMBAL_MANAGER_CONFIGURE 1001) are accepted unchecked, stored and returned on download, and **ignored in
   flight**: this vehicle has no camera and no gimbal.
 * fence (type 1): polygon vertices 5001 (inclusion) / 5002 (exclusion) with param1 = the polygon's vertex count
-  (≥ 3, the same on each of its consecutive vertices), circles 5003 / 5004 with param1 = radius [m] > 0.
+  (≥ 3, the same on each of its consecutive vertices), circles 5003 / 5004 with param1 = radius [m] ≥ 0 (0 is
+  MAVSDK's "no circle" placeholder, which PX4 accepts: stored and returned, it fences nothing).
 * rally (type 2): NAV_RALLY_POINT 5100.
 
 Anything else is UNSUPPORTED (3); a fence or rally command in a mission (or a mission command in a fence or rally
@@ -162,8 +163,8 @@ def _command_ranges(item: MissionItem) -> tuple[int, str]:
         return INVALID_PARAM1, f"use-current {p1} not 0 or 1"
     elif c in FENCE_POLYGONS and (not _is_int(p1) or p1 < 3):
         return ERROR, f"polygon vertex count {p1} < 3"  # PX4 answers ERROR here
-    elif c in FENCE_CIRCLES and not p1 > 0:
-        return INVALID_PARAM1, f"circle radius {p1} m not > 0"
+    elif c in FENCE_CIRCLES and not p1 >= 0:  # 0: MAVSDK's placeholder when no circle is wanted (PX4 takes it)
+        return INVALID_PARAM1, f"circle radius {p1} m not ≥ 0"
     return ACCEPTED, ""
 
 

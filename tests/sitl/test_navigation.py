@@ -360,3 +360,47 @@ def test_a_plan_file_loaded_at_start_is_what_mavsdk_imports_from_it(sitl_factory
     sitl.stop()
     # THEN the two are the same items, field for field (NaN where QGC wrote null)
     assert len(down) == 6 and down == imported, (down, imported)
+
+
+def _fence_items(home: tuple[float, float], circle_radius: float) -> list:
+    """MAVSDK's geofence example as MISSION_ITEM_INT: a square around home, then its "no circle" placeholder
+    (inclusion, radius ``circle_radius``, at latitude/longitude 0, 0), as MAVSDK's assemble_items encodes them."""
+    out = []
+    for n, e in ((-11, -11), (11, -11), (11, 11), (-11, 11)):
+        lat, lon = offset_to_lat_lon(home[0], home[1], n, e)
+        out.append(m.MAVLink_mission_item_int_message(1, 1, 0, 5, 5001, int(not out), 0, 4.0, 0, 0, 0,
+                                                      round(lat * 1e7), round(lon * 1e7), 0.0, 1))
+    out.append(m.MAVLink_mission_item_int_message(1, 1, 0, 5, 5003, 0, 0, circle_radius, 0, 0, 0, 0, 0, 0.0, 1))
+    return out
+
+
+def test_a_zero_radius_placeholder_circle_is_accepted_and_a_nan_radius_keeps_the_old_fence(sitl_factory):
+    # GIVEN a SITL with its home set, and a pymavlink ground station
+    sitl = sitl_factory(speed=SPEED)
+
+    async def home_of() -> tuple[float, float]:
+        mavsdk, system = await connect(sitl.api_url, timeout_s=60.0)
+        try:
+            h = await wait_for(TelemetryAsync(system).subscribe_home(), lambda h: h.latitude_deg == h.latitude_deg,
+                               60.0, "home")
+            return h.latitude_deg, h.longitude_deg
+        finally:
+            mavsdk.destroy()
+
+    home = asyncio.run(home_of())
+    gcs = PymavlinkGcs(sitl.gcs_port)
+    try:
+        gcs.wait(lambda x: x.get_type() == "HEARTBEAT", 5.0)
+        # WHEN MAVSDK's example fence (a polygon and a radius-0 circle) is uploaded
+        ack = gcs.upload_plan(_fence_items(home, 0.0), mission_type=1)
+        down = gcs.download_plan(mission_type=1)
+        # THEN it is accepted as PX4 accepts it, and downloaded back item for item, the placeholder included
+        assert ack is not None and ack.type == m.MAV_MISSION_ACCEPTED, ack
+        assert down is not None and [(d.command, d.param1) for d in down] == [(5001, 4.0)] * 4 + [(5003, 0.0)]
+        # WHEN the same plan comes with a NaN radius THEN it is refused (INVALID_PARAM1) and the old fence stays
+        bad = gcs.upload_plan(_fence_items(home, math.nan), mission_type=1)
+        assert bad is not None and bad.type == m.MAV_MISSION_INVALID_PARAM1, bad
+        kept = gcs.download_plan(mission_type=1)
+        assert kept is not None and [(d.x, d.y, d.param1) for d in kept] == [(d.x, d.y, d.param1) for d in down]
+    finally:
+        gcs.close()

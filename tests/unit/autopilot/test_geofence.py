@@ -89,7 +89,7 @@ def test_every_global_frame_is_accepted(frame):
     (items((INC_POLY, [(0.0, 0.0), (0.0, 20.0), (0.0, 20.0)])), "fewer than 3 distinct"),
     (items((INC_POLY, square(10.0)))[:3], "runs past the end"),
     (items((INC_CIRCLE, (0.0, 0.0), math.nan)), "radius is NaN"),
-    (items((INC_CIRCLE, (0.0, 0.0), 0.0)), "radius must be > 0"),
+    (items((INC_CIRCLE, (0.0, 0.0), -1.0)), "radius -1 m is negative"),
     ((item(0, INC_POLY, (0.0, 0.0), math.nan),), "vertex count is NaN"),
     (items((INC_POLY, square(10.0)))[:2] + items((EXC_POLY, square(10.0)))[2:], "not vertex 2"),
     (items((INC_POLY, square(10.0)), frame=1), "unsupported frame 1"),
@@ -100,6 +100,21 @@ def test_fences_the_vehicle_must_refuse_are_named(plan, reason):
     assert reason in check_fence(plan)
     with pytest.raises(ValueError, match=reason.split()[0]):
         Geofence(Plan(1, plan), ORIGIN)
+
+
+def test_mavsdks_zero_radius_placeholder_circle_is_kept_out_of_the_fence():
+    # GIVEN MAVSDK's geofence example: a polygon plus an inclusion circle of radius 0 at latitude/longitude 0, 0
+    # ("if you don't want to set the circular geofence, send it like this")
+    placeholder = MissionItem(4, 5, INC_CIRCLE, 0, 0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0.0, 1)
+    plan = items((INC_POLY, square(20.0))) + (placeholder,)
+    # WHEN checked and built THEN it is accepted and fences exactly what the polygon alone fences
+    assert check_fence(plan) == ""
+    g, alone = Geofence(Plan(1, plan), ORIGIN), fence((INC_POLY, square(20.0)))
+    assert g.inclusion_circles_ne == ()
+    for n, e in [(0.0, 0.0), (19.0, 0.0), (25.0, 0.0), (0.0, -30.0)]:
+        assert g.contains(n, e, 0.0) == alone.contains(n, e, 0.0)
+    # AND a plan of the placeholder alone fences nothing (as no fence)
+    assert not Geofence(Plan(1, (placeholder._replace(seq=0),)), ORIGIN).enabled
 
 
 def test_a_good_fence_passes_the_check_and_a_mission_plan_is_not_a_fence():

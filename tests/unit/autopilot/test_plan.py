@@ -182,8 +182,8 @@ RALLY = item(5100, 3, (0.0, 0.0, 0.0, 0.0), mission_type=2)
     (item(179, 5, (2.0, 0, 0, 0)), pl.INVALID_PARAM1, "use-current"),
     (FENCE_V._replace(param1=2.0), pl.ERROR, "vertex count"),
     (FENCE_V._replace(param1=3.5), pl.ERROR, "vertex count"),
-    (CIRCLE._replace(param1=0.0), pl.INVALID_PARAM1, "radius"),
     (CIRCLE._replace(param1=-5.0), pl.INVALID_PARAM1, "radius"),
+    (CIRCLE._replace(param1=math.nan), pl.INVALID_PARAM1, "param1 nan"),
     (CIRCLE._replace(y=-1_800_000_001), pl.INVALID_PARAM6_Y, "longitude"),
 ])
 def test_validate_item_answers_the_mav_mission_result_of_the_first_problem(it, code, needle):
@@ -283,3 +283,10 @@ def test_non_positional_items_have_no_position(it):
     assert not pl.is_positional(it)
     with pytest.raises(ValueError):
         pl.item_position(it, 0.0)
+
+
+def test_a_zero_radius_circle_is_accepted_as_mavsdks_no_circle_placeholder():
+    # GIVEN MAVSDK's geofence example's placeholder: an inclusion circle of radius 0 at latitude/longitude 0, 0
+    placeholder = CIRCLE._replace(param1=0.0, x=0, y=0)
+    # WHEN validated THEN accepted, as PX4 accepts it
+    assert pl.validate_item(placeholder) == (pl.ACCEPTED, "")
