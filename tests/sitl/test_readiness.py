@@ -39,11 +39,12 @@ async def _wait_then_arm(url: str) -> tuple[float, str]:
 
 
 def test_wait_for_position_and_home_then_arm_succeeds_from_every_fresh_start(trirotor_sitl):
-    # GIVEN 20 fresh SITL starts, each with its own noise seed, at twice real time (the estimate cannot become
-    # "unready" again once ready, so the speed factor does not change the race being tested)
+    # GIVEN 20 fresh SITL starts, each with its own noise seed, in real time: the race is between the vehicle's
+    # clock and MAVSDK's wall-clock health updates, so a speed factor would hide it (measured before the fix:
+    # 6 of 6 starts refused at speed 1, 1 of 20 at speed 2)
     outcomes = []
     for seed in range(FRESH_STARTS):
-        sitl = trirotor_sitl(seed=seed, speed=2.0)
+        sitl = trirotor_sitl(seed=seed, speed=1.0)
         try:
             # WHEN a script waits for a global position and home, then arms at once
             outcomes.append(asyncio.run(_wait_then_arm(sitl.api_url)))
