@@ -194,14 +194,25 @@ def local_position_ned(v):
 
 
 def gps_raw_int(v):
+    """The receiver's last fix, with the MAVLink 2 extensions PX4 fills: alt_ellipsoid (the simulated world has
+    no geoid separation, so it equals the AMSL altitude, as in PX4 SITL), h_acc / v_acc from eph / epv [mm].
+    Course over ground: 0..35999 cdeg while moving faster than 0.5 m/s, else UINT16_MAX (unknown)."""
     g = v.gps
     if g is None:
         return None
     speed = math.hypot(g.vel_ned[0], g.vel_ned[1])
+    cog = round(math.degrees(math.atan2(g.vel_ned[1], g.vel_ned[0])) % 360.0 * 100) % 36000 if speed > 0.5 else 65535
+    alt_mm = round(g.alt_m * 1000)
     return m.MAVLink_gps_raw_int_message(max(v.time_us, 0), g.fix_type, round(g.lat_deg * 1e7),
-                                         round(g.lon_deg * 1e7), round(g.alt_m * 1000), min(round(g.eph_m * 100), 65535),
-                                         min(round(g.epv_m * 100), 65535), min(round(speed * 100), 65534), 65535,
-                                         g.satellites)
+                                         round(g.lon_deg * 1e7), alt_mm, min(round(g.eph_m * 100), 65535),
+                                         min(round(g.epv_m * 100), 65535), min(round(speed * 100), 65534), cog,
+                                         g.satellites, alt_ellipsoid=alt_mm, h_acc=_u32(g.eph_m * 1000),
+                                         v_acc=_u32(g.epv_m * 1000))
+
+
+def _u32(x: float) -> int:
+    """A non-negative uint32 MAVLink field from x (clamped; NaN → 0, "unknown")."""
+    return min(max(round(x), 0), 0xFFFFFFFF) if math.isfinite(x) else 0
 
 
 def extended_sys_state(v):

@@ -91,3 +91,15 @@ def test_disarmed_outputs_are_the_disarmed_pwm_and_profiles_follow_px4(snapshots
     assert onboard.interval_s[m.MAVLINK_MSG_ID_HIGHRES_IMU] == pytest.approx(0.02)  # (its own default: 50 Hz)
     with pytest.raises(ValueError):
         telemetry.StreamScheduler("fast")
+
+
+def test_gps_raw_int_carries_the_ellipsoid_altitude_and_accuracies(snapshots):
+    # GIVEN a vehicle hovering near 1 m
+    _, ground, air = snapshots
+    g0, g1 = (telemetry.build(m.MAVLINK_MSG_ID_GPS_RAW_INT, s, IDENT) for s in (ground, air))
+    # THEN alt_ellipsoid is the altitude (no geoid separation in the simulated world, as in PX4 SITL), so a climb
+    # judged on it registers like one judged on alt; h_acc / v_acc are eph / epv in mm
+    for gps, snap in ((g0, ground), (g1, air)):
+        assert gps.alt_ellipsoid == gps.alt != 0
+        assert gps.h_acc == round(snap.gps.eph_m * 1000) > 0 and gps.v_acc == round(snap.gps.epv_m * 1000) > 0
+    assert g1.alt_ellipsoid - g0.alt_ellipsoid > 300  # [mm] the climb to about 1 m, through GPS noise
