@@ -4,7 +4,9 @@ thread.
 The caller never blocks and never sees an exception from the file: :meth:`ULogWriter.write` only queues (a
 full queue counts a dropped sample, and the file gets a ULog ``O`` dropout when the queue takes records
 again). The thread packs the records, adds each topic's ``A`` subscription before its first ``D`` (multi_id 0,
-msg ids from 0 in order of first use) and a ``S`` sync about every second, and writes whole messages in one
+msg ids from 0 in order of first use) and a ``S`` sync every second of *log* time (before the first record
+stamped ``sync_interval_s`` after the last sync: the file's bytes follow its content, never the thread's
+timing, so that identical runs write identical files), and writes whole messages in one
 ``write()`` at least every ``flush_interval_s``. A killed process therefore leaves a file that parses up to
 the last flush. A write error (a full disk, ENOSPC, or any OSError) stops the logging: ``error`` holds the
 reason for the caller to announce, and further records are discarded.
@@ -71,7 +73,8 @@ class ULogWriter:
             head += t.format_message()
         self._msg_ids: dict[Topic, int] = {}  # msg_id of each subscribed topic (by identity)
         self._flush_interval_s = flush_interval_s
-        self._sync_interval_s = sync_interval_s
+        self._sync_interval_us = max(int(sync_interval_s * 1e6), 1)
+        self._next_sync_us: int | None = None  # [µs] log time at or after which the next record gets a sync
         self._q: queue.Queue[Any] = queue.Queue(maxsize=queue_size)
         self._drop_start_us: int | None = None  # timestamp of the first sample lost in the current gap
         self._closed = False
@@ -159,7 +162,7 @@ class ULogWriter:
     def _run(self) -> None:
         buf = bytearray()
         now = time.monotonic()
-        next_flush, next_sync = now + self._flush_interval_s, now + self._sync_interval_s
+        next_flush = now + self._flush_interval_s
         stop = False
         while not stop:
             try:
@@ -172,6 +175,7 @@ class ULogWriter:
                     stop = True
                     break
                 try:
+                    self._sync_before(item[1], buf)
                     self._encode(item, buf)
                 except Exception as e:  # noqa: BLE001 - a malformed queue item must not end the thread
                     self._reject(e)
@@ -183,9 +187,6 @@ class ULogWriter:
                 except queue.Empty:
                     item = None
             now = time.monotonic()
-            if now >= next_sync:
-                buf += fmt.sync()
-                next_sync = now + self._sync_interval_s
             if buf and (stop or now >= next_flush or len(buf) >= 1 << 20):
                 try:
                     self._write_all(buf)
@@ -202,6 +203,16 @@ class ULogWriter:
                 os.fsync(self._file.fileno())
         except OSError as e:
             self._fail(f"fsync of {self.path} failed: {e}")
+
+    def _sync_before(self, ts: Any, buf: bytearray) -> None:
+        """A sync message in front of the item stamped ts [µs] once the interval of log time has passed."""
+        if not isinstance(ts, int):
+            return
+        if self._next_sync_us is None:
+            self._next_sync_us = ts + self._sync_interval_us
+        elif ts >= self._next_sync_us:
+            buf += fmt.sync()
+            self._next_sync_us = ts + self._sync_interval_us
 
     def _encode(self, item: Any, buf: bytearray) -> None:
         """Append the messages of one queue item (records, text, parameter change or dropout) to buf."""

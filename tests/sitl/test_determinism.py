@@ -1,5 +1,6 @@
 """Determinism by contract (GIVEN / WHEN / THEN): a scripted flight in lockstep gives byte-identical truth and
-flight logs for the same seed at any speed factor and either CPU placement (docs/architecture.md §8)."""
+flight logs (truth.csv, flight.csv, truth.ulg) for the same seed at any speed factor and either CPU placement
+(docs/architecture.md §8)."""
 from __future__ import annotations
 
 import pytest
@@ -10,10 +11,10 @@ FLIGHT = ("--auto-takeoff", "1.0", "--auto-land-after", "3", "--duration", "15",
           "--wind", "1,0.5,0", "--gust", "0.5")
 
 
-def _fly(trirotor_sitl, speed: float, placement: str) -> tuple[bytes, bytes]:
+def _fly(trirotor_sitl, speed: float, placement: str) -> tuple[bytes, bytes, bytes]:
     run = trirotor_sitl(*FLIGHT, "--cpu-placement", placement, speed=speed, seed=7)
     assert run.proc.wait(timeout=120) == 0, run.output_tail()
-    return (run.log_dir / "truth.csv").read_bytes(), (run.log_dir / "flight.csv").read_bytes()
+    return tuple((run.log_dir / name).read_bytes() for name in ("truth.csv", "flight.csv", "truth.ulg"))
 
 
 def test_a_scripted_flight_is_byte_identical_at_any_speed_and_placement(trirotor_sitl):
@@ -26,6 +27,8 @@ def test_a_scripted_flight_is_byte_identical_at_any_speed_and_placement(trirotor
     assert b"takeoff" in fast[1] and b"landed" in fast[1]
     assert fast[0] == real[0], "truth.csv differs between speed factors / placements"
     assert fast[1] == real[1], "flight.csv differs between speed factors / placements"
+    # AND so is the truth ULog, byte for byte (its sync records follow log time, not the writer thread)
+    assert len(fast[2]) > 100_000 and fast[2] == real[2], "truth.ulg differs between speed factors / placements"
     # AND another seed gives another flight (the comparison can fail)
     other = trirotor_sitl(*FLIGHT, speed=0.0, seed=8)
     assert other.proc.wait(timeout=120) == 0

@@ -161,7 +161,8 @@ CHILD = textwrap.dedent("""
 
 @pytest.mark.timeout(60)
 def test_a_writer_killed_with_sigkill_leaves_a_readable_file(tmp_path):
-    # GIVEN a child process that writes records as fast as it can, flushing (and syncing) every 20 ms
+    # GIVEN a child process that writes records as fast as it can, flushing every 20 ms (a sync every 20 ms of
+    # log time: every 20 records)
     path = tmp_path / "killed.ulg"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     child = subprocess.Popen([sys.executable, "-c", CHILD, str(path)], cwd=ROOT, env=env)
@@ -299,12 +300,12 @@ def test_records_that_do_not_fit_their_topic_are_rejected_and_the_rest_is_writte
 
 
 def test_the_file_is_flushed_while_open_with_sync_messages_and_close_is_idempotent(tmp_path):
-    # GIVEN a writer flushing every 20 ms with a sync every 20 ms
+    # GIVEN a writer flushing every 20 ms with a sync every 20 ms of log time
     path = tmp_path / "live.ulg"
     w = ULogWriter(path, [SMALL], start_us=0, flush_interval_s=0.02, sync_interval_s=0.02)
-    # WHEN records arrive over 0.2 s
+    # WHEN records stamped 10 ms apart arrive over 0.2 s
     for i in range(20):
-        w.write(SMALL, 1_000 * (i + 1), (float(i), i))
+        w.write(SMALL, 10_000 * (i + 1), (float(i), i))
         time.sleep(0.01)
     # THEN the file on disk already holds them before close
     assert wait_for(lambda: sum(1 for m in walk(path.read_bytes()) if m.type == "D") == 20)
@@ -313,3 +314,22 @@ def test_the_file_is_flushed_while_open_with_sync_messages_and_close_is_idempote
     w.close()
     w.close()
     assert w.write(SMALL, 99_000, (0.0, 0)) is False and w.written == 20
+
+
+def _write_run(path, thread_pace_s: float) -> bytes:
+    """The same records in one file, the writer's thread slowed by thread_pace_s [s] between queue items."""
+    w = ULogWriter(path, [SMALL], start_us=0, flush_interval_s=0.005, sync_interval_s=0.01)
+    for i in range(300):
+        w.write(SMALL, 1_000 * (i + 1), (float(i), i))
+        if thread_pace_s:
+            time.sleep(thread_pace_s)
+    w.close()
+    return path.read_bytes()
+
+
+def test_identical_records_give_identical_bytes_whatever_the_threads_timing(tmp_path):
+    # GIVEN the same 300 records (0.3 s of log time), once queued at once and once trickled over ~0.6 s
+    fast, slow = _write_run(tmp_path / "fast.ulg", 0.0), _write_run(tmp_path / "slow.ulg", 0.002)
+    # THEN the files are byte for byte the same, with a sync every 10 ms of log time
+    assert fast == slow
+    assert sum(1 for m in walk(fast) if m.type == "S") == 29
