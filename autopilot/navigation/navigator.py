@@ -94,7 +94,7 @@ def _stabilized(n: Navigator, ctx: TaskContext) -> FlightTask | None:
 
 
 def _offboard(n: Navigator, ctx: TaskContext) -> FlightTask | None:
-    return OffboardTask(n.max_thrust_n, n.v_xy_max)
+    return OffboardTask(n.max_thrust_n, n.v_xy_max, n.pos_k, n.pos_v_max)
 
 
 # The flight task of each mode (PX4's FlightModeManager table). A mode without an entry, or whose factory has
@@ -108,11 +108,14 @@ TASKS: dict[Mode, TaskFactory] = {
 
 
 class Navigator:
-    def __init__(self, trim_roll: float, max_thrust_n: float, v_xy_max: float) -> None:
+    def __init__(self, trim_roll: float, max_thrust_n: float, v_xy_max: float, pos_k: float = 1.0,
+                 pos_v_max: float = 2.0) -> None:
         """trim_roll [rad]: the airframe's hover roll (manual tilt is about it); max_thrust_n [N]: the zero-moment
         maximum collective thrust (thrust 1.0 of offboard attitude and stabilized); v_xy_max [m/s]: the
-        offboard speed limit (MPC_XY_VEL_MAX)."""
+        offboard speed limit (MPC_XY_VEL_MAX); pos_k [1/s], pos_v_max [m/s]: the position loop's gain and the
+        limit of its own velocity demand (POS_K, POS_V_MAX), which an offboard position far away flies beyond."""
         self.trim_roll, self.max_thrust_n, self.v_xy_max = trim_roll, max_thrust_n, v_xy_max
+        self.pos_k, self.pos_v_max = pos_k, pos_v_max
         self.orbit: OrbitRequest | None = None
         self.mission: MissionTask | None = None
         self.mission_plan = Plan(0)
@@ -127,9 +130,9 @@ class Navigator:
         self.cruise: float | None = None  # [m/s] DO_CHANGE_SPEED for gotos (None: MPC_XY_CRUISE)
 
     # ------------------------------------------------------------------ plans and requests (named calls)
-    def set_limits(self, v_xy_max: float) -> None:
-        """MPC_XY_VEL_MAX [m/s] changed: the offboard speed limit of the next offboard task."""
-        self.v_xy_max = v_xy_max
+    def set_limits(self, v_xy_max: float, pos_k: float = 1.0, pos_v_max: float = 2.0) -> None:
+        """MPC_XY_VEL_MAX [m/s], POS_K [1/s] or POS_V_MAX [m/s] changed: the limits of the next offboard task."""
+        self.v_xy_max, self.pos_k, self.pos_v_max = v_xy_max, pos_k, pos_v_max
 
     def set_mission(self, plan: Plan, mission: MissionTask | None) -> None:
         self.mission_plan, self.mission = plan, mission

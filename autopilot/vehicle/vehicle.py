@@ -78,7 +78,8 @@ class Vehicle:
         self._landed = LandDetector()
         self._controller = registry.entry(int(params["ATT_CTRL"])).name
         self._fc = registry.make_flight_controller(self._controller, model, params.values)
-        self._navigator = Navigator(self._fc.trim_roll, self._fc.allocator.t_max0, params["MPC_XY_VEL_MAX"])
+        self._navigator = Navigator(self._fc.trim_roll, self._fc.allocator.t_max0, params["MPC_XY_VEL_MAX"],
+                                    params["POS_K"], params["POS_V_MAX"])
         self._plans = PlanBook(self._home, self._navigator, params, self._events)
         self._fence_reason = ""
         self._setpoint: FlightSetpoint | None = None
@@ -200,7 +201,7 @@ class Vehicle:
         self._landed.configure(LandDetectorParams(z_vel_max=v["LNDMC_Z_VEL_MAX"], trig_time_s=v["LNDMC_TRIG_TIME"]))
         self._failsafe.configure(v)
         self._nav = nav_params(v)
-        self._navigator.set_limits(v["MPC_XY_VEL_MAX"])
+        self._navigator.set_limits(v["MPC_XY_VEL_MAX"], v["POS_K"], v["POS_V_MAX"])
 
     def _param_changed(self, name: str, value: float) -> None:
         self._apply_params()

@@ -5,6 +5,11 @@
   acceleration only (the velocity loop then follows the vehicle's own velocity). An axis with nothing holds where
   it was (an altitude with no vertical setpoint is held). Speeds are limited to MPC_XY_VEL_MAX and
   MPC_Z_VEL_MAX_UP / _DN; setpoints are not smoothed (PX4 flies offboard setpoints as they come).
+* A horizontal position far away is flown at up to MPC_XY_VEL_MAX, as PX4's position loop does (its velocity
+  demand is limited by MPC_XY_VEL_MAX alone), not at POS_V_MAX, the limit of this position loop's own demand:
+  the task adds the difference as a velocity feed-forward toward the target, v = min(POS_K d, √(2 a d),
+  MPC_XY_VEL_MAX) for a distance d and a = MPC_ACC_HOR (a braking distance, so the vehicle arrives without
+  overshoot); within POS_V_MAX / POS_K of the target the feed-forward is zero and the position loop alone flies.
 * Attitude setpoints: the quaternion's roll and pitch (absolute) and heading, with a collective thrust 0..1 of the
   zero-moment maximum thrust (0.5 hovers this airframe); body rates are integrated into the attitude reference.
 * A NaN heading holds the heading the vehicle had when the stream began; a yaw rate turns it.
@@ -32,10 +37,12 @@ class OffboardTask:
     yaw: float  # [rad] set by activate (so is hold)
     hold: Vec3  # [m] NED: where uncontrolled axes are held
 
-    def __init__(self, max_thrust_n: float, v_xy_max: float) -> None:
-        """max_thrust_n [N]: thrust 1.0 (the zero-moment maximum); v_xy_max [m/s]: MPC_XY_VEL_MAX."""
+    def __init__(self, max_thrust_n: float, v_xy_max: float, pos_k: float = 1.0, pos_v_max: float = 2.0) -> None:
+        """max_thrust_n [N]: thrust 1.0 (the zero-moment maximum); v_xy_max [m/s]: MPC_XY_VEL_MAX; pos_k [1/s]
+        and pos_v_max [m/s]: POS_K and POS_V_MAX of the position loop."""
         self.max_thrust_n = max_thrust_n
         self.v_xy_max = v_xy_max
+        self.pos_k, self.pos_v_max = pos_k, pos_v_max
         self.att: list[float] | None = None  # integrated (roll, pitch, yaw) of a rate stream
 
     def activate(self, ctx: TaskContext, last: FlightSetpoint | None) -> None:
@@ -68,6 +75,8 @@ class OffboardTask:
                 self.hold = (*self.hold[:k], pos[k], *self.hold[k + 1:])
         vel = [v if _f(v) else 0.0 for v in vel]
         acc = [a if _f(a) else 0.0 for a in acc]
+        if _f(pos[0]) and _f(pos[1]):
+            self._far_feed_forward(pos, e.pos_ned, vel, nav.acc_xy)
         h = math.hypot(vel[0], vel[1])
         if h > self.v_xy_max:
             vel[0], vel[1] = vel[0] * self.v_xy_max / h, vel[1] * self.v_xy_max / h
@@ -80,6 +89,18 @@ class OffboardTask:
         up = (_f(pos[2]) and pos[2] < e.pos_ned[2] - LIFTOFF_MARGIN_M) or vel[2] < 0.0 or acc[2] < 0.0
         return TaskOutput(FlightSetpoint(pos_ned=(pos[0], pos[1], pos[2]), yaw=self.yaw, vel_ned=(vel[0], vel[1], vel[2]),
                                          accel_ned=(acc[0], acc[1], acc[2]), yaw_rate=rate), wants_air=up)
+
+    def _far_feed_forward(self, pos: list[float], here: Vec3, vel: list[float], acc_xy: float) -> None:
+        """Add to vel [m/s] what a far horizontal position needs beyond the position loop's POS_V_MAX (see the
+        module docstring); pos, here [m] NED."""
+        dn, de = pos[0] - here[0], pos[1] - here[1]
+        d = math.hypot(dn, de)
+        if self.pos_k * d <= self.pos_v_max:
+            return
+        extra = min(self.pos_k * d, math.sqrt(2.0 * acc_xy * d), self.v_xy_max) - self.pos_v_max
+        if extra > 0.0:
+            vel[0] += extra * dn / d
+            vel[1] += extra * de / d
 
     def _attitude(self, ctx: TaskContext, sp: OffboardSetpoint) -> TaskOutput:
         if sp.q_ned_frd is not None:
