@@ -14,7 +14,7 @@ link to people (the caller computes the GCS heartbeat age).
 from __future__ import annotations
 
 import math
-from enum import IntEnum
+from enum import IntEnum, IntFlag
 from typing import Final
 
 from autopilot.core.cycle import FailsafeInputs
@@ -98,6 +98,9 @@ FAILSAFE_PARAMS = [
     ParamDef("COM_RC_LOSS_T", 0.5, 0.1, 35.0, "s", "Manual control (MANUAL_CONTROL) loss time in a manual mode"),
     ParamDef("NAV_RCL_ACT", 2, 1, 5, "", "Manual control loss action: 1 hold, 2 return, 3 land, 5 terminate",
              INT32),
+    ParamDef("COM_RCL_EXCEPT", 0, 0, 31, "", "Modes where a lost pilot (manual control) is ignored, a bitmask: "
+             "1 mission, 2 hold and takeoff, 4 offboard (8 external and 16 altitude cruise: no such modes here)",
+             INT32),
     ParamDef("BAT_LOW_THR", 0.15, 0.05, 0.6, "", "Battery remaining (the onboard estimate): warn below this"),
     ParamDef("BAT_CRIT_THR", 0.07, 0.03, 0.5, "", "Battery remaining: land (COM_LOW_BAT_ACT) below this"),
     ParamDef("BAT_EMERGEN_THR", 0.05, 0.01, 0.3, "", "Battery remaining: land now below this"),
@@ -111,6 +114,36 @@ FAILSAFE_PARAMS = [
     ParamDef("COM_POS_FS_ACT", 4, 2, 5, "", "Position (GPS) loss action in position modes: 4 land, 5 terminate "
              "(2 hold and 3 return need the lost position: they land)", INT32),
 ]
+
+
+class RclExcept(IntFlag):
+    """COM_RCL_EXCEPT: the modes where the manual-control loss failsafe does not act (PX4's bits)."""
+
+    MISSION = 1
+    HOLD = 2  # hold and takeoff (PX4's AUTO.LOITER and AUTO.TAKEOFF)
+    OFFBOARD = 4
+    EXTERNAL = 8  # an external (ROS 2) mode: none here
+    ALTITUDE_CRUISE = 16  # none here
+
+
+_RCL_EXCEPTED: Final[dict[Mode, int]] = {Mode.MISSION: RclExcept.MISSION, Mode.HOLD: RclExcept.HOLD, Mode.TAKEOFF: RclExcept.HOLD,
+                        Mode.OFFBOARD: RclExcept.OFFBOARD}
+_RCL_NEVER: Final = frozenset({Mode.RTL, Mode.LAND, Mode.TERMINATION})
+
+
+def manual_control_lost(mode: Mode, alive: bool, seen: bool, rcl_except: int) -> bool:
+    """Whether the manual-control loss failsafe (NAV_RCL_ACT) acts now, as PX4's: in a manual mode whenever the
+    sticks are not alive (within COM_RC_LOSS_T); in any other mode once a pilot has been seen (``seen``: manual
+    control received since start-up) and has gone quiet, unless COM_RCL_EXCEPT (``rcl_except``) excepts the mode.
+    Never in RTL or LAND: the loss action could only bring the vehicle to where it is already going."""
+    if alive:
+        return False
+    if mode in _MANUAL_MODES:
+        return True
+    if not seen or mode in _RCL_NEVER:
+        return False
+    bit = _RCL_EXCEPTED.get(mode)
+    return bit is None or not (rcl_except & bit)
 
 
 def offboard_loss_mode(act: int, manual_alive: bool) -> Mode | None:

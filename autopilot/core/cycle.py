@@ -212,7 +212,7 @@ class FailsafeInputs(Record):
         self.rate_rad_s = rate_rad_s  # [rad/s] |ω| of the body
         # a geofence breach, predicted (stopping from here would cross it) or actual: its reason ("" = none)
         self.geofence_breach = geofence_breach
-        self.manual_control_lost = manual_control_lost  # in a manual mode, no sticks for COM_RC_LOSS_T
+        self.manual_control_lost = manual_control_lost  # a pilot lost (failsafe_policy.manual_control_lost)
 
 
 class FailsafeDecision(Record):

@@ -26,28 +26,46 @@ from autopilot.commander import params as cparams
 from autopilot.commander.checks import prearm_failures
 from autopilot.commander.commander import Commander
 from autopilot.commander.failsafe import FailsafeMonitor
-from autopilot.commander.failsafe_policy import offboard_loss_mode
+from autopilot.commander.failsafe_policy import manual_control_lost, offboard_loss_mode
 from autopilot.commander.land_detector import LandDetector, LandDetectorParams
-from autopilot.commander.modes import MANUAL_MODES, ModeInputs
+from autopilot.commander.modes import ModeInputs
 from autopilot.commander.script import FlightScript, ScriptRequest
 from autopilot.commander.service import GroundService
 from autopilot.control import params as ctlparams
 from autopilot.control import registry
 from autopilot.control.model import VehicleModel
-from autopilot.core.cycle import (ActuatorCommand, BaroSample, FailsafeInputs, FlightOutput, FlightSetpoint,
-                                  ImuSample, MagSample, StepResult, VehicleEstimate, VehicleInputs)
+from autopilot.core.cycle import (
+    ActuatorCommand,
+    BaroSample,
+    FailsafeInputs,
+    FlightOutput,
+    FlightSetpoint,
+    ImuSample,
+    MagSample,
+    StepResult,
+    VehicleEstimate,
+    VehicleInputs,
+)
 from autopilot.core.events import EventQueue
 from autopilot.core.params import ParamError, ParamStore
 from autopilot.core.rotation import euler_from_quat, quat_from_euler, rotate_frd_to_ned
-from autopilot.core.topics import (ActuatorLimits, BatteryState, CommandResult, FollowTarget, GpsSample,
-                                   ManualInput, Mode, OffboardSetpoint)
+from autopilot.core.topics import (
+    ActuatorLimits,
+    BatteryState,
+    CommandResult,
+    FollowTarget,
+    GpsSample,
+    ManualInput,
+    Mode,
+    OffboardSetpoint,
+)
 from autopilot.core.types import Event, Severity, Vec3
 from autopilot.estimation import EstimatorParams
 from autopilot.estimation.battery import NO_ESTIMATE, BatteryEstimator, battery_params, check_values
 from autopilot.estimation.geomag import declination_deg
 from autopilot.estimation.registry import StateEstimator, make_estimator
 from autopilot.estimation.vibration import VibrationMonitor
-from autopilot.navigation.navigator import NavOutput, Navigator
+from autopilot.navigation.navigator import Navigator, NavOutput
 from autopilot.navigation.params import NavParams, nav_params
 from autopilot.navigation.tasks.base import SetHome, TaskContext, TaskRequest
 from autopilot.navigation.trajectory import stopping_distance
@@ -430,7 +448,8 @@ class Vehicle:
         b = self._battery
         airborne = cmdr.armed and not self._landed.landed
         self._fence_reason = self._fence_check(est) if airborne else ""
-        manual_lost = cmdr.mode in MANUAL_MODES and not self.mode_inputs().manual
+        manual_lost = manual_control_lost(cmdr.mode, self.mode_inputs().manual, self._manual is not None,
+                                          int(self._params["COM_RCL_EXCEPT"]))
         h = est.health
         return FailsafeInputs(
             t_s=t_us * 1e-6, armed=cmdr.armed, airborne=airborne, position_invalid=not h.position_ok,

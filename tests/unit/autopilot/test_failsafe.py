@@ -5,7 +5,7 @@ import math
 import pytest
 
 from autopilot.commander.failsafe import FailsafeMonitor
-from autopilot.commander.failsafe_policy import FAILSAFE_PARAMS
+from autopilot.commander.failsafe_policy import FAILSAFE_PARAMS, manual_control_lost
 from autopilot.commander.params import PARAMS as COMMANDER_PARAMS
 from autopilot.core.cycle import FailsafeInputs
 from autopilot.core.types import FailsafeAction as Action
@@ -158,3 +158,26 @@ def test_the_engine_ranks_and_announces_begin_and_end_once():
     assert d.events == ("failsafe: battery low", "failsafe: estimator unhealthy")
     assert e.decide([(Action.WARN, "battery low")]).events == ("failsafe cleared: estimator unhealthy",)
     assert e.decide([(Action.WARN, "battery low")]).events == ()
+
+
+@pytest.mark.parametrize("mode,seen,rcl_except,lost", [
+    (Mode.POSCTL, False, 0, True),  # a manual mode without sticks: lost, whatever was seen
+    (Mode.STABILIZED, True, 7, True),  # COM_RCL_EXCEPT never excepts a manual mode
+    (Mode.HOLD, False, 0, False),  # no pilot was ever seen (a MAVSDK mission script): nothing to lose
+    (Mode.HOLD, True, 0, True),  # PX4: a pilot who went quiet is lost in auto modes too
+    (Mode.MISSION, True, 0, True),
+    (Mode.MISSION, True, 1, False),  # bit 0: mission excepted
+    (Mode.HOLD, True, 2, False),  # bit 1: hold and takeoff
+    (Mode.TAKEOFF, True, 2, False),
+    (Mode.OFFBOARD, True, 4, False),  # bit 2: offboard (PX4's tests set 4)
+    (Mode.OFFBOARD, True, 3, True),
+    (Mode.ORBIT, True, 7, True),  # no bit excepts orbit or follow-me
+    (Mode.RTL, True, 0, False),  # already returning / landing: the loss action adds nothing
+    (Mode.LAND, True, 0, False),
+])
+def test_the_manual_control_loss_failsafe_follows_px4s_com_rcl_except(mode, seen, rcl_except, lost):
+    # GIVEN sticks silent for COM_RC_LOSS_T in a mode, a pilot seen or not, and COM_RCL_EXCEPT
+    # WHEN the policy decides THEN the failsafe acts as PX4's does
+    assert manual_control_lost(mode, alive=False, seen=seen, rcl_except=rcl_except) is lost
+    # AND live sticks are never lost
+    assert manual_control_lost(mode, alive=True, seen=seen, rcl_except=rcl_except) is False
