@@ -111,6 +111,8 @@ class SimCore:
         self._mean_accel_ned: Vec3 | None = None  # [m/s²] over the last advance() interval
         self._mean_omega_frd: Vec3 | None = None  # [rad/s] mean body rate over it (the delta angle / dt)
         self._last_imu: ImuSample | None = None
+        self._last_mag: MagSample | None = None  # the last sample sent (what a stuck sensor repeats)
+        self._last_baro: BaroSample | None = None
         self._mag_period_us = round(1e6 / sc.mag_rate_hz)
         self._baro_period_us = round(1e6 / sc.baro_rate_hz)
         self._next_mag_us = 0
@@ -238,6 +240,15 @@ class SimCore:
             nan = float("nan")
             imu = ImuSample(t_us, (nan, nan, nan), imu.gyro_frd)
         self._last_imu = imu
+        if mag is not None:
+            if f.mag_stuck and self._last_mag is not None:
+                mag = MagSample(t_us, self._last_mag.field_frd_gauss)
+            self._last_mag = mag
+        if baro is not None:
+            if f.baro_stuck and self._last_baro is not None:
+                lb = self._last_baro
+                baro = BaroSample(t_us, lb.pressure_hpa, lb.temperature_degc, lb.pressure_alt_m)
+            self._last_baro = baro
         if f.mag_off:
             mag = None
         if f.baro_off:

@@ -10,6 +10,7 @@ by MAV_CMD_INJECT_FAILURE, which the autopilot forwards over the HIL link (gated
 | gyro / accel | stuck | HIL_SENSOR keeps coming, with the values frozen |
 | gyro / accel | garbage | IMU fields become NaN |
 | mag (2) / baro (3) | off | that group is no longer flagged in fields_updated |
+| mag / baro | stuck | that group keeps coming, with the values frozen at the last sample |
 | gps (4) | off | no HIL_GPS |
 | gps | wrong | the fix jumps ``GPS_GLITCH_M`` north |
 | battery (100) | wrong / off | the pack degrades: +0.5 Ω internal resistance and 20× drain |
@@ -39,7 +40,9 @@ class FaultState:
     imu_stuck: bool = False
     imu_garbage: bool = False
     mag_off: bool = False
+    mag_stuck: bool = False
     baro_off: bool = False
+    baro_stuck: bool = False
     gps_off: bool = False
     gps_glitch_m: float = 0.0
     battery_degraded: bool = False
@@ -54,10 +57,10 @@ class FaultState:
             if ftype not in (TYPE_OK, TYPE_OFF, TYPE_STUCK, TYPE_GARBAGE):
                 raise ValueError(f"imu fault type {ftype} not supported")
             self.imu_off, self.imu_stuck, self.imu_garbage = ftype == TYPE_OFF, ftype == TYPE_STUCK, ftype == TYPE_GARBAGE
-        elif unit == UNIT_MAG and ftype in (TYPE_OK, TYPE_OFF):
-            self.mag_off = not ok
-        elif unit == UNIT_BARO and ftype in (TYPE_OK, TYPE_OFF):
-            self.baro_off = not ok
+        elif unit == UNIT_MAG and ftype in (TYPE_OK, TYPE_OFF, TYPE_STUCK):
+            self.mag_off, self.mag_stuck = ftype == TYPE_OFF, ftype == TYPE_STUCK
+        elif unit == UNIT_BARO and ftype in (TYPE_OK, TYPE_OFF, TYPE_STUCK):
+            self.baro_off, self.baro_stuck = ftype == TYPE_OFF, ftype == TYPE_STUCK
         elif unit == UNIT_GPS and ftype in (TYPE_OK, TYPE_OFF, TYPE_WRONG):
             self.gps_off = ftype == TYPE_OFF
             self.gps_glitch_m = GPS_GLITCH_M if ftype == TYPE_WRONG else 0.0

@@ -123,6 +123,12 @@ def test_inject_failure_is_gated_and_forwarded_to_the_simulator(sitl_factory):
         assert [a.result for a in acks] == [m.MAV_RESULT_DENIED] and gcs.wait_text("SYS_FAILURE_EN") is not None
         # WHEN it is enabled and GPS is switched off THEN the simulator stops GPS and the vehicle lands on it
         assert gcs.set_param("SYS_FAILURE_EN", 1.0, m.MAV_PARAM_TYPE_INT32).param_value == 1.0
+        # AND a stuck barometer and magnetometer (PX4's "continue on baro / mag stuck" cases) are accepted, and
+        # cleared again with FAILURE_TYPE_OK
+        for unit in (m.FAILURE_UNIT_SENSOR_BARO, m.FAILURE_UNIT_SENSOR_MAG):
+            for ftype in (m.FAILURE_TYPE_STUCK, m.FAILURE_TYPE_OK):
+                acks, _ = gcs.command(m.MAV_CMD_INJECT_FAILURE, unit, ftype, 0)
+                assert [a.result for a in acks] == [m.MAV_RESULT_IN_PROGRESS, m.MAV_RESULT_ACCEPTED], (unit, acks)
         acks, _ = gcs.command(m.MAV_CMD_INJECT_FAILURE, m.FAILURE_UNIT_SENSOR_GPS, m.FAILURE_TYPE_OFF, 0)
         # THEN IN_PROGRESS at once, ACCEPTED once the simulator has applied it (not before)
         assert [a.result for a in acks] == [m.MAV_RESULT_IN_PROGRESS, m.MAV_RESULT_ACCEPTED], acks

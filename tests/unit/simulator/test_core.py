@@ -101,3 +101,31 @@ def test_a_physics_step_too_long_for_the_actuator_lags_is_refused_with_the_field
     for _ in range(50):
         core.advance((15.0, 15.0, 15.0, 0.0), 4000)
     assert all(abs(w - 15.0) < 1e-6 for w in core.plant.x[13:16])
+
+
+@pytest.mark.parametrize("unit,attr", [("mag", "field_frd_gauss"), ("baro", "pressure_hpa")])
+def test_a_stuck_magnetometer_or_barometer_keeps_reporting_its_last_value(unit, attr):
+    from simulator.faults import TYPE_NAMES, TYPE_OK, UNIT_NAMES
+    # GIVEN a noisy simulator climbing at 1 m/s (every sample differs)
+    core = SimCore(env=ENV, seed=3)
+    core.reset_hover(1.0)
+    core.plant.x[5] = -1.0
+
+    def samples(steps: int) -> list:
+        out = []
+        for _ in range(steps):
+            s = getattr(core.step(core.command, 4000), unit)
+            if s is not None:
+                out.append(s)
+        return out
+
+    before = samples(50)
+    # WHEN the sensor is stuck (PX4's FAILURE_TYPE_STUCK) for 0.4 s, then cleared
+    core.inject_fault(UNIT_NAMES[unit], TYPE_NAMES["stuck"], 0)
+    stuck = samples(100)
+    core.inject_fault(UNIT_NAMES[unit], TYPE_OK, 0)
+    after = samples(50)
+    # THEN it kept its rate with fresh timestamps and the value of its last good sample, then moved again
+    assert len(stuck) >= 10 and len({s.time_us for s in stuck}) == len(stuck)
+    assert {getattr(s, attr) for s in stuck} == {getattr(before[-1], attr)}
+    assert len({getattr(s, attr) for s in after}) == len(after)
