@@ -73,7 +73,7 @@ class EstimatorCore:
     """The shared state of the fusion models (see the module docstring); ``params`` validated by the caller."""
 
     __slots__ = ("params", "att", "pos", "rejected", "resets", "still", "gps_vel_us", "gps_tilt_err_ned",
-                 "height_ref_m", "sf_hist", "_sf_sum", "clip_us")
+                 "height_ref_m", "sf_hist", "_sf_sum", "clip_us", "baro_hgt_us", "gps_hgt_us", "baro_fault")
 
     def __init__(self, params: EstimatorParams) -> None:
         p = params
@@ -95,6 +95,9 @@ class EstimatorCore:
         self.gps_vel_us: int | None = None  # [µs] last accepted GPS velocity
         self.gps_tilt_err_ned: Vec3 | None = None  # [rad] f̂_imu × f̂_gps over the last GPS interval (NED)
         self.height_ref_m: float | None = None  # [m] AMSL (ISA) barometric height of local z = 0
+        self.baro_hgt_us: int | None = None  # [µs] last barometric height accepted (BaroFusion)
+        self.gps_hgt_us: int | None = None  # [µs] last GPS height within its gate (GpsFusion)
+        self.baro_fault = False  # the GPS height disagrees with the barometer: it is not fused (GpsFusion sets it)
         self.sf_hist: deque[tuple[int, float, float, float]] = deque()  # (t [µs], ∫R̂f dt [m/s, NED])
         self._sf_sum = [0.0, 0.0, 0.0]
         self.clip_us: int | None = None  # [µs] the last accelerometer sample at its range (a touchdown, a crash)

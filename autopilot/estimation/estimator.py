@@ -107,7 +107,8 @@ class Estimator:
         health = estimator_health(initialised=att.initialised, converged=self._convergence.converged,
                                   aligned=self._convergence.aligned,
                                   imu_ok=imu.ok(now_us), mag_ok=self._mag.ok(now_us), baro_ok=self._baro.ok(now_us),
-                                  gps_ok=gps.ok(now_us), height_valid=self._baro.height_valid(now_us),
+                                  gps_ok=gps.ok(now_us),
+                                  height_valid=self._baro.height_valid(now_us) or gps.height_valid(now_us),
                                   position_valid=gps.position_valid(now_us))
         o = gps.origin
         pp, vv = pos.p, pos.v

@@ -9,7 +9,11 @@ over the time since the previous sample, bounded by max_fusion_dt_s).
 
 Innovations beyond gate_sigma · baro_sigma_m are rejected and counted; after reject_reset_s of continuous
 rejection, or when samples resume after more than baro_timeout_us, the height jumps to the measurement (a reset,
-counted). Pure: no I/O, no clock, no globals.
+counted). With EKF2_HGT_REF = GPS (``hgt_ref`` 1) the barometer is checked the same way but corrects nothing
+while a GPS height is valid (:mod:`autopilot.estimation.fuse_gps`). A barometer the GPS height has found at
+fault (``core.baro_fault``: stuck or drifting) is not fused and not accepted, so that the GPS height takes over,
+until its height agrees with the estimate within hgt_disagree_m for reject_reset_s. Pure: no I/O, no clock, no
+globals.
 """
 # trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
@@ -36,7 +40,8 @@ def baro_altitude_m(pressure_pa: float) -> float:
 class BaroFusion:
     """The barometer model: builds the core's height reference, then corrects the vertical filter."""
 
-    __slots__ = ("core", "_reject_reset_us", "baro_us", "_sum_m", "_n", "ok_last", "accept_us", "_reject_since")
+    __slots__ = ("core", "_reject_reset_us", "baro_us", "_sum_m", "_n", "ok_last", "accept_us", "_reject_since",
+                 "_agree_since")
 
     def __init__(self, core: EstimatorCore) -> None:
         self.core = core
@@ -51,6 +56,7 @@ class BaroFusion:
         self.ok_last = False  # the last sample was accepted
         self.accept_us: int | None = None  # [µs] last accepted sample
         self._reject_since: int | None = None  # [µs] first of the current run of rejections
+        self._agree_since: int | None = None  # [µs] a faulted barometer agrees with the estimate since then
 
     def ok(self, now_us: int) -> bool:
         """baro_ok: reference set, last innovation within the gate, samples fresh."""
@@ -96,13 +102,25 @@ class BaroFusion:
             self._accept(t)
             return
         err = (core.height_ref_m - h) - pos.delayed(t)[2]
+        if core.baro_fault:
+            if abs(err) > p.hgt_disagree_m:
+                self._agree_since = None
+            elif self._agree_since is None:
+                self._agree_since = t
+            if self._agree_since is None or t - self._agree_since < self._reject_reset_us:
+                core.rejected["baro_gps"] += 1
+                self.ok_last = False
+                return
+            core.baro_fault = False  # it agrees again: fused from here on
+            self._agree_since = None
         if prev is None or t - prev > p.baro_timeout_us:
             pos.shift(2, err)  # aiding resumes after an outage: jump to the measurement
             core.resets["baro"] += 1
             self._accept(t)
             return
         if abs(err) <= p.gate_sigma * p.baro_sigma_m:
-            pos.correct_position(2, err, min((t - prev) * 1e-6, p.max_fusion_dt_s))
+            if not (p.hgt_ref == 1 and fresh(core.gps_hgt_us, t, p.gps_timeout_us)):
+                pos.correct_position(2, err, min((t - prev) * 1e-6, p.max_fusion_dt_s))
             self._accept(t)
             return
         core.rejected["baro_gate"] += 1
@@ -117,4 +135,5 @@ class BaroFusion:
     def _accept(self, t: int) -> None:
         self.ok_last = True
         self.accept_us = t
+        self.core.baro_hgt_us = t
         self._reject_since = None

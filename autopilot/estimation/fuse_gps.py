@@ -8,8 +8,18 @@ origin (flat-earth map around it; local N, E = 0 at t_m, velocity from the fix; 
 fix altitude plus the local z at t_m — the only use of the GPS altitude). Later ones correct horizontal position
 (gate gate_sigma · max(eph, gps_min_sigma_m)), horizontal velocity and vertical velocity (gate gate_sigma ·
 gps_vel_sigma_mps; the vertical one only once the barometer has set the height reference) over the time since the
-previous usable fix, bounded by max_fusion_dt_s. GPS altitude is not fused: its bias drifts; the barometer is the
-height reference.
+previous usable fix, bounded by max_fusion_dt_s.
+
+Height (EKF2_HGT_REF): with the barometer as the reference (``hgt_ref`` 0, the default here) the GPS altitude is
+checked against the estimate at every fix (z_gps = origin_alt − alt − offset, gate gate_sigma · max(epv,
+gps_min_sigma_m)), where the offset between the GPS and barometric heights is learnt with gps_hgt_offset_tau_s
+while the barometer is valid; it corrects the height only once the barometer has no accepted sample for
+baro_timeout_us (lost, stuck beyond its gate), as PX4's EKF2 falls back to another height source, and without a
+jump, the offset being known; a GPS height further than hgt_disagree_m from the estimate (offset removed) for
+hgt_disagree_s while the barometer is the reference puts the barometer at fault (``core.baro_fault``: stuck,
+drifting), and the GPS height takes over at once. With GPS as the reference (``hgt_ref`` 1, PX4's default) the offset stays 0 and the
+GPS height corrects at every fix; the barometer then only checks. Either way a GPS height inside its gate keeps
+the height valid.
 
 A channel (position, velocity) rejected for reject_reset_s, or any fix after more than gps_timeout_us without a
 usable one, jumps to the measurement (a reset, counted). Consecutive accepted GPS velocities also give the
@@ -44,7 +54,8 @@ class GpsFusion:
     """
 
     __slots__ = ("core", "_delay_us", "_reject_reset_us", "gps_us", "good_us", "pos_us", "innov_ok",
-                 "_pos_reject_since", "_vel_reject_since", "origin", "origin_alt_m", "_vel_prev", "_sf_lp")
+                 "_pos_reject_since", "_vel_reject_since", "origin", "origin_alt_m", "_vel_prev", "_sf_lp",
+                 "hgt_offset_m", "hgt_us", "_disagree_since")
 
     def __init__(self, core: EstimatorCore) -> None:
         self.core = core
@@ -64,10 +75,17 @@ class GpsFusion:
         self.origin_alt_m = math.nan
         self._vel_prev: tuple[int, float, float, float] | None = None  # (time, vn, ve, vd) of the last velocity
         self._sf_lp: tuple[list[float], list[float]] | None = None  # low-passed (IMU, GPS) specific force, NED
+        self.hgt_offset_m = 0.0  # [m] GPS height − barometric height (learnt while the barometer is the reference)
+        self.hgt_us: int | None = None  # [µs] last GPS height within its gate
+        self._disagree_since: int | None = None  # [µs] GPS and barometric heights apart since then
 
     def ok(self, now_us: int) -> bool:
         """gps_ok: the last usable fix passed every gate and usable fixes are fresh."""
         return self.innov_ok and fresh(self.good_us, now_us, self.core.params.gps_timeout_us)
+
+    def height_valid(self, now_us: int) -> bool:
+        """A height reference exists and a GPS height passed its gate within gps_timeout_us before now_us [µs]."""
+        return self.core.height_ref_m is not None and fresh(self.hgt_us, now_us, self.core.params.gps_timeout_us)
 
     def position_valid(self, now_us: int) -> bool:
         """An origin exists and a position was accepted within gps_timeout_us before now_us [µs]."""
@@ -110,7 +128,38 @@ class GpsFusion:
         outage = prev_good is None or t - prev_good > p.gps_timeout_us  # no usable fix for a while
         ok_pos = self._fuse_pos(t, north - d[0], east - d[1], dt, max(s.eph_m, p.gps_min_sigma_m), outage)
         ok_vel = self._fuse_vel(t, vel, vel[0] - d[3], vel[1] - d[4], vel[2] - d[5], dt, outage)
+        self._fuse_height(t, (self.origin_alt_m - s.alt_m) - d[2], dt, max(s.epv_m, p.gps_min_sigma_m))
         self.innov_ok = ok_pos and ok_vel
+
+    def _fuse_height(self, t: int, raw: float, dt: float, sigma: float) -> None:
+        """The GPS height innovation ``raw`` [m, down: GPS z − estimated z at the measurement time] covering dt
+        [s], gate sigma [m] (see the module docstring)."""
+        core = self.core
+        p = core.params
+        if core.height_ref_m is None or core.aligning:
+            return
+        baro_ref = p.hgt_ref == 0 and not core.baro_fault and fresh(core.baro_hgt_us, t, p.baro_timeout_us)
+        err = raw - self.hgt_offset_m
+        if baro_ref:
+            if abs(err) <= p.hgt_disagree_m:  # agreeing: learn the offset to the barometric height; check only
+                self._disagree_since = None
+                self.hgt_offset_m += dt / (p.gps_hgt_offset_tau_s + dt) * (raw - self.hgt_offset_m)
+            elif self._disagree_since is None:
+                self._disagree_since = t
+            elif t - self._disagree_since >= round(p.hgt_disagree_s * 1e6):
+                core.baro_fault = True  # the barometer is wrong (stuck, drifting): GPS height from now on
+                self._disagree_since = None
+                baro_ref = False
+        elif p.hgt_ref == 1:
+            self.hgt_offset_m = 0.0
+            err = raw
+        if abs(err) > p.gate_sigma * sigma:
+            core.rejected["gps_hgt_gate"] += 1
+            return
+        self.hgt_us = t
+        core.gps_hgt_us = t
+        if not baro_ref:
+            core.pos.correct_position(2, err, dt)
 
     def _fuse_pos(self, t: int, en: float, ee: float, dt: float, sigma: float, outage: bool) -> bool:
         """Horizontal position innovation (en, ee) [m] covering dt [s], gate sigma [m]; True if accepted."""

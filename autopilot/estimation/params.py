@@ -11,14 +11,22 @@ from dataclasses import dataclass
 
 from mypy_extensions import mypyc_attr
 
+from autopilot.core.params import INT32, ParamDef
+
 # Keys of Estimator.rejected: "<sensor>_time" non-increasing time, "<sensor>_nan" non-finite values, "imu_gap" an
 # IMU gap longer than imu_timeout_us (integrated over the timeout only), "accel_gate" an accelerometer correction
 # skipped (|f| too far from g), "accel_clip" a GPS-aided tilt comparison skipped (a clipped accelerometer), "mag_norm" a field whose norm left the tolerance, "mag_heading" a field too close to
 # vertical, "gps_fix" a fix of insufficient quality, "*_gate" an innovation outside its gate.
 REJECT_REASONS = ("imu_time", "imu_nan", "imu_gap", "accel_gate", "accel_clip", "mag_time", "mag_nan", "mag_norm",
                   "mag_heading", "baro_time", "baro_nan", "baro_gate", "gps_time", "gps_nan", "gps_fix", "gps_pos_gate",
-                  "gps_vel_gate", "gps_vd_gate")
+                  "gps_vel_gate", "gps_vd_gate", "gps_hgt_gate", "baro_gps")
 RESET_REASONS = ("gps_origin", "gps_pos", "gps_vel", "baro_init", "baro")
+
+PARAMS = [
+    ParamDef("EKF2_HGT_REF", 0, 0, 1, "", "Height reference: 0 barometer (GPS height only while the barometer is "
+             "lost, without a jump), 1 GPS (the barometer then only checks); PX4's default is 1, this estimator's "
+             "barometer is its tuned reference; read when the estimator starts (a reboot), as PX4", INT32),
+]
 
 
 @mypyc_attr(native_class=False)  # a value that is copied and pickled: a plain class
@@ -74,6 +82,13 @@ class EstimatorParams:
     gps_max_eph_m: float = 5.0  # [m] fixes with a worse reported accuracy are not used
     gps_min_sigma_m: float = 0.5  # [m] floor on σ = eph for the position gate
     gps_vel_sigma_mps: float = 0.5  # [m/s] σ of the velocity gate
+    gps_hgt_offset_tau_s: float = 10.0  # [s] low-pass of the GPS altitude's offset from the barometric height,
+    #                                     learnt while the barometer is the height reference (no jump on fallback)
+    hgt_ref: int = 0  # EKF2_HGT_REF: 0 barometer (GPS height only while the barometer is lost), 1 GPS
+    hgt_disagree_m: float = 1.0  # [m] GPS and barometric heights further apart than this (offset removed) for
+    #                              hgt_disagree_s: the barometer is at fault (stuck, drifting) and the GPS height
+    #                              takes over until they agree again for reject_reset_s
+    hgt_disagree_s: float = 1.0  # [s]
     # --- barometer
     baro_sigma_m: float = 0.5  # [m] σ of the height gate
     baro_init_samples: int = 25  # [-] samples averaged into the height reference (0.5 s at 50 Hz)
@@ -100,10 +115,13 @@ class EstimatorParams:
                     "tau_z", "history_s", "history_len", "max_fusion_dt_s",
                     "gps_min_sigma_m", "gps_vel_sigma_mps", "baro_sigma_m", "baro_init_samples",
                     "mag_norm_tolerance", "gate_sigma", "imu_timeout_us", "mag_timeout_us", "baro_timeout_us",
-                    "gps_timeout_us", "att_residual_ok_rad", "att_residual_fail_rad", "att_residual_tau_s")
+                    "gps_timeout_us", "att_residual_ok_rad", "att_residual_fail_rad", "att_residual_tau_s",
+                    "gps_hgt_offset_tau_s", "hgt_disagree_m", "hgt_disagree_s")
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"estimator params: {name} = {getattr(self, name)} must be > 0")
+        if self.hgt_ref not in (0, 1):
+            raise ValueError(f"estimator params: hgt_ref = {self.hgt_ref} must be 0 (barometer) or 1 (GPS)")
         for name in ("ki_acc", "ki_mag", "align_s", "align_ki", "att_converge_s", "kv_xy", "kvb_xy", "kv_z",
                      "kvb_z", "accel_bias_limit", "gps_delay_s", "reject_reset_s", "gps_max_eph_m"):
             if getattr(self, name) < 0:

@@ -10,6 +10,7 @@ from autopilot.control import params as control_params
 from autopilot.control import registry
 from autopilot.core.params import ParamDef
 from autopilot.estimation.battery import PARAMS as BATTERY_PARAMS
+from autopilot.estimation.params import PARAMS as ESTIMATOR_PARAMS
 from autopilot.logger.ulog_topics import PARAMS as LOG_PARAMS
 from autopilot.mavlink.identity import PARAMS as LINK_PARAMS
 from autopilot.navigation import params as nav_params
@@ -20,6 +21,7 @@ GROUPS = (("Attitude controller selection", "autopilot/control/registry.py", reg
           ("Navigation: auto modes, manual modes, RTL, orbit, follow-me", "autopilot/navigation/params.py",
            nav_params.PARAMS),
           ("Failsafes", "autopilot/commander/failsafe_policy.py", FAILSAFE_PARAMS),
+          ("Estimator", "autopilot/estimation/params.py", ESTIMATOR_PARAMS),
           ("Battery estimator", "autopilot/estimation/battery.py", BATTERY_PARAMS),
           ("Sensor board mounting (level calibration)", "autopilot/commander/service.py", SERVICE_PARAMS),
           ("MAVLink identity", "autopilot/mavlink/identity.py", LINK_PARAMS),

@@ -237,8 +237,8 @@ class Vehicle:
         out: tuple[Event, ...] = ()
         if self._estimator is None and s.fix_type >= 3:
             decl = declination_deg(s.lat_deg, s.lon_deg)
-            self._estimator = make_estimator(ESTIMATOR, EstimatorParams(mag_declination_deg=decl,
-                                                                        gravity=self.model.gravity))
+            self._estimator = make_estimator(ESTIMATOR, EstimatorParams(
+                mag_declination_deg=decl, gravity=self.model.gravity, hgt_ref=int(self._params["EKF2_HGT_REF"])))
             out = (Event(s.time_us, Severity.INFO, f"estimator started, declination {decl:.1f} deg"),)
         if self._estimator is not None:
             self._estimator.push_gps(s)
