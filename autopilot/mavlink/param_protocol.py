@@ -2,7 +2,8 @@
 
 PARAM_REQUEST_LIST streams every parameter (paced by the caller through :meth:`pending`); PARAM_REQUEST_READ by
 name or index; PARAM_SET is always answered with PARAM_VALUE (the new value, or the old one with a STATUSTEXT
-reason when refused: unknown name, wrong type, NaN, out of range, unstable gains, not while armed).
+reason when refused: unknown name, wrong type, NaN, out of range, unstable gains, not while armed); an accepted one
+is announced once more on every link with the next queued values, as PX4 does.
 
 Encoding (docs/mavlink.md §7): REAL32 values as floats; INT32 values **bytewise**, as PX4 sends them and MAVSDK and
 QGroundControl expect of a PX4 vehicle (the integer's four bytes in the float field; AUTOPILOT_VERSION says
@@ -103,4 +104,8 @@ class ParamProtocol:
             self.store.set(name, value, armed=False)  # armed-ness was checked by self.check
         except ParamError as e:
             return [self.value_msg(name, c_cast)], f"param refused: {e}"
+        i = self.store.order.index(name)
+        if i not in self._queue:  # PX4 also announces a changed parameter once more to every link (its
+            self._queue.append(i)  # send_untransmitted): MAVSDK's param subscriptions (the failure plugin's
+            #                        view of SYS_FAILURE_EN) hear only such unsolicited values, not the answer
         return [self.value_msg(name, c_cast)], ""
