@@ -6,7 +6,9 @@ the NED down axis only (left-multiplication by q_z), so the magnetometer can nev
 body-frame image Rᵀ e3 feeds the bias integrator, b ← sat(b − k_i,mag e dt Rᵀ e3) (that is how the body z bias
 becomes observable). dt is the time since the last sample that corrected the heading, bounded by max_fusion_dt_s.
 A field whose norm leaves ±mag_norm_tolerance of the norm at initialisation (a magnetic disturbance) is rejected,
-as is a field too close to vertical for a heading.
+as is a field too close to vertical for a heading, and a stuck one: a field bit-identical to the previous
+sample although the attitude has turned by mag_stuck_rad since the field last changed (a real sensor's noise never
+repeats; a vehicle at rest, even noise-free, never turns), until the field moves again.
 
 Initial alignment: the attitude is initialised at the first magnetometer sample after att_init_samples IMU samples,
 from the means of the accelerometer and magnetometer samples so far (the vehicle is assumed still at start-up):
@@ -66,7 +68,8 @@ class MagFusion:
     sample was usable, :attr:`heading_residual` the low-passed heading error.
     """
 
-    __slots__ = ("core", "declination_rad", "mag_us", "used_us", "norm_ref", "consistent", "heading_err_lp")
+    __slots__ = ("core", "declination_rad", "mag_us", "used_us", "norm_ref", "consistent", "heading_err_lp",
+                 "_last_field", "_q_changed")
 
     def __init__(self, core: EstimatorCore) -> None:
         self.core = core
@@ -80,6 +83,8 @@ class MagFusion:
         self.norm_ref = 0.0  # [gauss] field norm at initialisation
         self.consistent = False
         self.heading_err_lp = 0.0  # [rad] low-passed heading error
+        self._last_field: Vec3 | None = None  # the previous sample's field
+        self._q_changed: Quat | None = None  # the attitude when the field last changed
 
     @property
     def heading_residual(self) -> float:
@@ -113,6 +118,15 @@ class MagFusion:
             self._try_initialise(t, m)
             return
         p = core.params
+        if m != self._last_field or self._q_changed is None:
+            self._last_field, self._q_changed = m, att.q
+        else:
+            a, b = att.q, self._q_changed
+            dot = abs(a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3])
+            if 2.0 * math.acos(min(dot, 1.0)) > p.mag_stuck_rad:
+                core.rejected["mag_stuck"] += 1
+                self.consistent = False
+                return
         if abs(norm3(m) - self.norm_ref) > p.mag_norm_tolerance * self.norm_ref:
             core.rejected["mag_norm"] += 1
             self.consistent = False

@@ -19,7 +19,7 @@ from autopilot.core.params import INT32, ParamDef
 # vertical, "gps_fix" a fix of insufficient quality, "*_gate" an innovation outside its gate.
 REJECT_REASONS = ("imu_time", "imu_nan", "imu_gap", "accel_gate", "accel_clip", "mag_time", "mag_nan", "mag_norm",
                   "mag_heading", "baro_time", "baro_nan", "baro_gate", "gps_time", "gps_nan", "gps_fix", "gps_pos_gate",
-                  "gps_vel_gate", "gps_vd_gate", "gps_hgt_gate", "baro_gps")
+                  "gps_vel_gate", "gps_vd_gate", "gps_hgt_gate", "baro_gps", "mag_stuck")
 RESET_REASONS = ("gps_origin", "gps_pos", "gps_vel", "baro_init", "baro")
 
 PARAMS = [
@@ -93,6 +93,8 @@ class EstimatorParams:
     baro_sigma_m: float = 0.5  # [m] σ of the height gate
     baro_init_samples: int = 25  # [-] samples averaged into the height reference (0.5 s at 50 Hz)
     # --- magnetometer
+    mag_stuck_rad: float = 0.17  # [rad] (10°) the attitude turned this far while the field stayed bit-identical:
+    #                              the magnetometer is stuck, and its samples are rejected until the field moves
     mag_norm_tolerance: float = 0.5  # [-] field norm must stay within ±50 % of the norm at initialisation
     # --- gates, resets, timeouts
     gate_sigma: float = 5.0  # [σ] innovation gate
@@ -116,7 +118,7 @@ class EstimatorParams:
                     "gps_min_sigma_m", "gps_vel_sigma_mps", "baro_sigma_m", "baro_init_samples",
                     "mag_norm_tolerance", "gate_sigma", "imu_timeout_us", "mag_timeout_us", "baro_timeout_us",
                     "gps_timeout_us", "att_residual_ok_rad", "att_residual_fail_rad", "att_residual_tau_s",
-                    "gps_hgt_offset_tau_s", "hgt_disagree_m", "hgt_disagree_s")
+                    "gps_hgt_offset_tau_s", "hgt_disagree_m", "hgt_disagree_s", "mag_stuck_rad")
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"estimator params: {name} = {getattr(self, name)} must be > 0")

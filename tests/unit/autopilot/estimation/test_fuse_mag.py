@@ -134,3 +134,24 @@ def test_disturbed_or_vertical_fields_are_rejected_and_counted():
     # AND a good sample restores consistency
     mag.fuse(MagSample(50_000, field_ned(0.0)))
     assert mag.ok(50_000)
+
+
+def test_a_field_frozen_while_the_vehicle_turns_is_rejected_as_stuck_and_a_still_one_is_not():
+    # GIVEN an initialised heading fed the same bit-identical field (a vehicle at rest, or noise-free)
+    core = initialised_core(aligning=False)
+    mag = MagFusion(core)
+    mag.norm_ref = math.hypot(H, Z)
+    m = field_ned(0.0)
+    for k in range(50):
+        mag.fuse(MagSample(10_000 * (k + 1), m))
+    # THEN it is used: nothing turned, a repeat is no evidence of a fault
+    assert core.rejected["mag_stuck"] == 0 and mag.consistent
+    # WHEN the attitude turns by 20° (the gyro's doing) while the field stays bit-identical
+    core.att.rotate_heading(math.radians(20.0))
+    mag.fuse(MagSample(600_000, m))
+    # THEN the magnetometer is stuck: rejected, not consistent, the heading untouched by it
+    q = core.att.q
+    assert core.rejected["mag_stuck"] == 1 and not mag.consistent and core.att.q == q
+    # AND once the field moves again it is used again
+    mag.fuse(MagSample(610_000, rotate_ned_to_frd(q, field_ned(0.0))))
+    assert mag.consistent and core.rejected["mag_stuck"] == 1
