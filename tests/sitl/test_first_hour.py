@@ -163,6 +163,6 @@ def test_the_demo_on_a_terminal_shows_progress_and_summarises_in_vehicle_time(tm
     # AND the summary is on the vehicle's clock and the hover lasted the 4 s asked for in vehicle time
     s = json.loads((tmp_path / "demo" / "summary.json").read_text())
     assert s["clock"] == "vehicle"
-    window = s["hover_window"][1] - s["hover_window"][0]
-    assert 4.0 <= window <= 4.0 + 0.5, window
+    window = s["hover_window"][1] - s["hover_window"][0]  # [s] from µs vehicle times: exact to 1 µs, not to a bit
+    assert 4.0 - 1e-6 <= window <= 4.0 + 0.5, window
     assert (tmp_path / "demo" / "takeoff_hover_land.png").is_file()
