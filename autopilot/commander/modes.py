@@ -44,11 +44,13 @@ REQUIREMENTS: dict[Mode, tuple[str, ...]] = {
     Mode.LAND: ("attitude", "height"),
     Mode.FOLLOW: _POS,
     Mode.ORBIT: _POS,
+    Mode.GOTO: _POS,
     Mode.OFFBOARD: ("attitude", "offboard"),
     Mode.TERMINATION: (),
 }
 MANUAL_MODES = frozenset({Mode.STABILIZED, Mode.ALTCTL, Mode.POSCTL})
-AUTO_MODES = frozenset({Mode.TAKEOFF, Mode.HOLD, Mode.MISSION, Mode.RTL, Mode.LAND, Mode.FOLLOW, Mode.ORBIT})
+AUTO_MODES = frozenset({Mode.TAKEOFF, Mode.HOLD, Mode.MISSION, Mode.RTL, Mode.LAND, Mode.FOLLOW, Mode.ORBIT,
+                        Mode.GOTO})
 
 _WHY = {
     "attitude": "no attitude estimate", "height": "no height estimate", "position": "no position estimate",

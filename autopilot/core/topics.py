@@ -58,6 +58,7 @@ class Mode(str, Enum):
     LAND = "land"  # AUTO.LAND
     FOLLOW = "follow"  # AUTO.FOLLOW_TARGET
     ORBIT = "orbit"  # POSCTL sub-mode ORBIT (MAV_CMD_DO_ORBIT)
+    GOTO = "goto"  # AUTO sub-mode GOTO: fly to a point and hold there (DO_REPOSITION with the change-mode flag)
     OFFBOARD = "offboard"
     TERMINATION = "termination"  # flight terminated: motors off, final until a reboot
 

@@ -43,10 +43,13 @@ PARAMS = [
 NAN, INF = math.nan, math.inf
 Record = tuple[Topic, int, tuple[Any, ...]]
 
-# vehicle_status.nav_state (PX4 VehicleStatus.msg NAVIGATION_STATE_*)
+# vehicle_status.nav_state (PX4 VehicleStatus.msg NAVIGATION_STATE_*). PX4's number for its Goto state was not in the
+# sources we read (docs/mavlink.md, Goto mode): logged as 32, beyond the states of PX4 1.16 (the last is 31)
+GOTO_NAV_STATE = 32
 NAV_STATE: dict[Mode, int] = {
     Mode.ALTCTL: 1, Mode.POSCTL: 2, Mode.MISSION: 3, Mode.HOLD: 4, Mode.RTL: 5, Mode.TERMINATION: 13,
     Mode.OFFBOARD: 14, Mode.STABILIZED: 15, Mode.TAKEOFF: 17, Mode.LAND: 18, Mode.FOLLOW: 19, Mode.ORBIT: 21,
+    Mode.GOTO: GOTO_NAV_STATE,
 }
 ARMING_STATE_DISARMED, ARMING_STATE_ARMED = 1, 2
 VEHICLE_TYPE_ROTARY_WING = 1

@@ -14,19 +14,23 @@ PX4's ``get_mavlink_navigation_mode`` and Commander's DO_SET_MODE decoding, with
   through DO_SET_MODE (sub 1 falls to POSCTL); ORBIT is entered with MAV_CMD_DO_ORBIT only.
 * AUTO sub 0 → MISSION (PX4); AUTO READY (1), the retired RTGS (7), PRECLAND (9) and others → None (PX4 rejects
   "unsupported auto mode"); ACRO (5), RATTITUDE (8) → None.
+* GOTO (AUTO sub 21, PX4's multicopter Goto mode of 2026) is entered by MAV_CMD_DO_REPOSITION with the change-mode
+  flag and a position, and is not user-selectable: DO_SET_MODE 4/21 decodes to it and is denied with the way in.
+  Clients older than it (MAVSDK 3/4, pymavlink 2.4's MAVProxy names) show it as Unknown / "UNKNOWN", as they do for
+  PX4 itself.
 
 Standard modes (PX4's multicopter mapping): POSCTL → POSITION_HOLD 1, ORBIT → 2, ALTCTL → ALTITUDE_HOLD 4,
 RTL → SAFE_RECOVERY 5, MISSION → 6, LAND → 7, TAKEOFF → 8, the others NON_STANDARD 0 with PX4's name.
 AVAILABLE_MODES lists the modes in PX4's nav_state order, one message per mode with a 1-based index;
-NOT_USER_SELECTABLE marks ORBIT and TERMINATION; AUTO_MODE (4, newer than this pymavlink's dialect) marks the modes
-that need no pilot (the AUTO modes and OFFBOARD).
+NOT_USER_SELECTABLE marks ORBIT, TERMINATION and GOTO; AUTO_MODE (4, newer than this pymavlink's dialect) marks the modes
+that need no pilot (the AUTO modes and OFFBOARD); GOTO is NON_STANDARD with PX4's name "Goto".
 
 GENERIC identity (MAV_IDENTITY 0): a ground station that does not know PX4 decodes a GENERIC vehicle's custom_mode
 by its MAV_TYPE, with ArduPilot's numbers (pymavlink's ``mode_mapping_acm`` for a TRICOPTER, which MAVProxy and
 DroneKit use), so in that identity custom_mode is the ArduCopter number of the nearest mode (``ACM`` below) and
 DO_SET_MODE param2 / SET_MODE custom_mode are read the same way. ArduCopter GUIDED (4) is OFFBOARD while a setpoint
-stream exists and HOLD (where goto targets are flown, as in ArduPilot's GUIDED) otherwise; TAKEOFF shows as GUIDED
-(ArduCopter takes off in GUIDED); CIRCLE (7) starts an orbit about the current position; TERMINATION shows as 255,
+stream exists and HOLD otherwise; GOTO (where DO_REPOSITION targets are flown, as in ArduPilot's GUIDED) and
+TAKEOFF (ArduCopter takes off in GUIDED) show as GUIDED; CIRCLE (7) starts an orbit about the current position; TERMINATION shows as 255,
 which no ArduCopter mode has.
 """
 from __future__ import annotations
@@ -44,6 +48,7 @@ MAIN_MANUAL, MAIN_ALTCTL, MAIN_POSCTL, MAIN_AUTO, MAIN_ACRO, MAIN_OFFBOARD, MAIN
 MAIN_RATTITUDE, MAIN_TERMINATION_PX4_1_16 = 8, 10  # not used here (see the module doc)
 SUB_AUTO_READY, SUB_AUTO_TAKEOFF, SUB_AUTO_LOITER, SUB_AUTO_MISSION = 1, 2, 3, 4
 SUB_AUTO_RTL, SUB_AUTO_LAND, SUB_AUTO_RTGS, SUB_AUTO_FOLLOW_TARGET, SUB_AUTO_PRECLAND = 5, 6, 7, 8, 9
+SUB_AUTO_GOTO = 21  # PX4's multicopter Goto mode (2026)
 SUB_POSCTL_POSCTL, SUB_POSCTL_ORBIT, SUB_POSCTL_SLOW = 0, 1, 2
 
 # HEARTBEAT base_mode flags (MAV_MODE_FLAG)
@@ -91,12 +96,15 @@ MODES: dict[Mode, ModeInfo] = {
     Mode.OFFBOARD: ModeInfo(MAIN_OFFBOARD, 0, AUTO_FLAGS, 0, "Offboard", PROPERTY_AUTO_MODE, "OFFBOARD"),
     Mode.TERMINATION: ModeInfo(MAIN_MANUAL, 0, FLAG_MANUAL_INPUT, 0, "Termination", PROPERTY_NOT_USER_SELECTABLE,
                                "MANUAL"),
+    Mode.GOTO: ModeInfo(MAIN_AUTO, SUB_AUTO_GOTO, AUTO_FLAGS, 0, "Goto",
+                        PROPERTY_AUTO_MODE | PROPERTY_NOT_USER_SELECTABLE, "UNKNOWN"),
 }
 
 # AVAILABLE_MODES order: PX4's nav_state order (ALTCTL 1, POSCTL 2, MISSION 3, LOITER 4, RTL 5, TERMINATION 13,
-# OFFBOARD 14, STAB 15, TAKEOFF 17, LAND 18, FOLLOW_TARGET 19, ORBIT 21); IDLE is not a mode of its own.
+# OFFBOARD 14, STAB 15, TAKEOFF 17, LAND 18, FOLLOW_TARGET 19, ORBIT 21, then GOTO); IDLE is not a mode of its own.
 AVAILABLE: tuple[Mode, ...] = (Mode.ALTCTL, Mode.POSCTL, Mode.MISSION, Mode.HOLD, Mode.RTL, Mode.TERMINATION,
-                               Mode.OFFBOARD, Mode.STABILIZED, Mode.TAKEOFF, Mode.LAND, Mode.FOLLOW, Mode.ORBIT)
+                               Mode.OFFBOARD, Mode.STABILIZED, Mode.TAKEOFF, Mode.LAND, Mode.FOLLOW, Mode.ORBIT,
+                               Mode.GOTO)
 
 # MAVProxy's PX4 mode names (pymavlink ``mavutil.px4_map``) → the mode a DO_SET_MODE of that name selects here
 MAVPROXY_NAMES: dict[str, Mode | None] = {
@@ -111,7 +119,7 @@ ACM_LAND, ACM_POSHOLD, ACM_FOLLOW, ACM_NONE = 9, 16, 23, 255
 ACM: dict[Mode, int] = {Mode.STABILIZED: ACM_STABILIZE, Mode.ALTCTL: ACM_ALT_HOLD, Mode.MISSION: ACM_AUTO,
                         Mode.OFFBOARD: ACM_GUIDED, Mode.TAKEOFF: ACM_GUIDED, Mode.HOLD: ACM_LOITER,
                         Mode.RTL: ACM_RTL, Mode.ORBIT: ACM_CIRCLE, Mode.LAND: ACM_LAND, Mode.POSCTL: ACM_POSHOLD,
-                        Mode.FOLLOW: ACM_FOLLOW, Mode.TERMINATION: ACM_NONE}
+                        Mode.FOLLOW: ACM_FOLLOW, Mode.TERMINATION: ACM_NONE, Mode.GOTO: ACM_GUIDED}
 _BY_ACM: dict[int, Mode] = {ACM_STABILIZE: Mode.STABILIZED, ACM_ALT_HOLD: Mode.ALTCTL, ACM_AUTO: Mode.MISSION,
                             ACM_GUIDED: Mode.OFFBOARD, ACM_LOITER: Mode.HOLD, ACM_RTL: Mode.RTL,
                             ACM_CIRCLE: Mode.ORBIT, ACM_LAND: Mode.LAND, ACM_POSHOLD: Mode.POSCTL,
@@ -119,7 +127,7 @@ _BY_ACM: dict[int, Mode] = {ACM_STABILIZE: Mode.STABILIZED, ACM_ALT_HOLD: Mode.A
 
 _AUTO_SUBS: dict[int, Mode] = {0: Mode.MISSION, SUB_AUTO_TAKEOFF: Mode.TAKEOFF, SUB_AUTO_LOITER: Mode.HOLD,
                                SUB_AUTO_MISSION: Mode.MISSION, SUB_AUTO_RTL: Mode.RTL, SUB_AUTO_LAND: Mode.LAND,
-                               SUB_AUTO_FOLLOW_TARGET: Mode.FOLLOW}
+                               SUB_AUTO_FOLLOW_TARGET: Mode.FOLLOW, SUB_AUTO_GOTO: Mode.GOTO}
 _BY_STANDARD: dict[int, Mode] = {i.standard: mode for mode, i in MODES.items() if i.standard}
 
 

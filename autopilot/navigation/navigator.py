@@ -18,8 +18,8 @@ from autopilot.core.record import Record
 from autopilot.core.topics import MissionStatus, Mode, Plan
 from autopilot.core.types import Vec3
 from autopilot.navigation.plan import MISSION_STATE_NONE
-from autopilot.navigation.tasks.auto import HoldTask, LandTask, TakeoffTask
-from autopilot.navigation.tasks.base import FlightTask, SetYaw, TaskContext, TaskRequest
+from autopilot.navigation.tasks.auto import GotoTask, HoldTask, LandTask, TakeoffTask
+from autopilot.navigation.tasks.base import FlightTask, SetCruise, SetYaw, TaskContext, TaskRequest
 from autopilot.navigation.tasks.manual import AltctlTask, PosctlTask, StabilizedTask
 from autopilot.navigation.tasks.mission import MissionTask
 from autopilot.navigation.tasks.offboard import OffboardTask
@@ -77,6 +77,11 @@ def _orbit(n: Navigator, ctx: TaskContext) -> FlightTask | None:
     return None if o is None else OrbitTask(o.centre_ned, o.radius_m, o.speed_mps, o.yaw_behaviour)
 
 
+def _goto(n: Navigator, ctx: TaskContext) -> FlightTask | None:
+    g, n.goto_target = n.goto_target, None  # taken once: re-entering GOTO without a new target holds
+    return GotoTask(*g) if g is not None else GotoTask(None)
+
+
 def _follow(n: Navigator, ctx: TaskContext) -> FlightTask | None:
     return FollowTask()
 
@@ -103,7 +108,7 @@ def _offboard(n: Navigator, ctx: TaskContext) -> FlightTask | None:
 TASKS: dict[Mode, TaskFactory] = {
     Mode.TAKEOFF: _takeoff, Mode.MISSION: _mission, Mode.RTL: _rtl, Mode.LAND: _land, Mode.ORBIT: _orbit,
     Mode.FOLLOW: _follow, Mode.POSCTL: _posctl, Mode.ALTCTL: _altctl, Mode.STABILIZED: _stabilized,
-    Mode.OFFBOARD: _offboard,
+    Mode.OFFBOARD: _offboard, Mode.GOTO: _goto,
 }
 
 
@@ -126,6 +131,7 @@ class Navigator:
         self._last: FlightSetpoint | None = None  # the last setpoint flown (a new task is activated with it)
         self._hold_point: Vec3 | None = None  # where the next HOLD holds (the takeoff target), else it brakes
         self._reposition: tuple[Vec3, float | None, float] | None = None  # (target, cruise, yaw) for HOLD
+        self.goto_target: tuple[Vec3, float | None, float] | None = None  # (target, cruise, yaw) for GOTO
         self.takeoff_alt: float | None = None  # [m above home] the altitude the next TAKEOFF climbs to
         self.cruise: float | None = None  # [m/s] DO_CHANGE_SPEED for gotos (None: MPC_XY_CRUISE)
 
@@ -161,6 +167,8 @@ class Navigator:
         self.cruise = speed
         if self.mission is not None:
             self.mission.cruise = speed
+        if self._task is not None and self._task_mode is Mode.GOTO:
+            self._task.apply(SetCruise(speed))
 
     def request_takeoff(self, altitude: float) -> None:
         """The altitude [m above home] TAKEOFF climbs to; a takeoff under way climbs to it from where it is."""
@@ -192,6 +200,13 @@ class Navigator:
         self._reposition = (target, cruise, yaw)
         if self._task_mode is _HOLD:
             self._task = None  # rebuilt next cycle with the goto
+
+    def goto(self, target: Vec3, cruise: float | None, yaw: float) -> None:
+        """Fly to ``target`` [m, NED] at ``cruise`` [m/s] (None: MPC_XY_CRUISE) and hold there (in GOTO); a new
+        target while in GOTO replaces the old one from where the vehicle is."""
+        self.goto_target = (target, cruise, yaw)
+        if self._task_mode is Mode.GOTO:
+            self._task = None
 
     # ------------------------------------------------------------------ the cycle
     def update(self, ctx: TaskContext, mode: Mode, armed: bool) -> NavOutput:

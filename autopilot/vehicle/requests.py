@@ -116,6 +116,9 @@ class VehicleRequests:
     def set_mode(self, mode: Mode) -> CommandResult:
         if mode is Mode.ORBIT and self._navigator.orbit is None:
             return self._result("orbit refused: start it with MAV_CMD_DO_ORBIT", Result.DENIED)
+        if mode is Mode.GOTO and self._commander.mode is not Mode.GOTO:
+            return self._result("goto refused: start it with MAV_CMD_DO_REPOSITION (change-mode flag)",
+                                Result.DENIED)
         return self._result(self._commander.request_mode(mode, self._vehicle.mode_inputs()))
 
     def terminate(self) -> CommandResult:
@@ -151,7 +154,10 @@ class VehicleRequests:
     def reposition(self, lat_deg: float, lon_deg: float, alt_amsl_m: float, speed: float, yaw_rad: float,
                    change_mode: bool) -> CommandResult:
         """DO_REPOSITION (MAVSDK goto_location): NaN lat/lon/alt keep the current ones; the target is clipped at the
-        geofence (the vehicle stops before it); with ``change_mode`` the vehicle switches to HOLD to fly there."""
+        geofence (the vehicle stops before it). As PX4's multicopter (docs/mavlink.md, Goto mode): with
+        ``change_mode`` and a position the vehicle switches to GOTO, flies there at ``speed`` [m/s] (≤ 0:
+        MPC_XY_CRUISE) and holds; in GOTO a new target replaces the old; in HOLD without ``change_mode`` (or with it
+        and only an altitude) HOLD flies there itself and stays HOLD."""
         e = self._home.est
         if e is None or self._home.origin is None or not e.health.position_ok:
             return self._result("reposition refused: no position estimate")
@@ -162,11 +168,19 @@ class VehicleRequests:
         target = (t[0] if math.isfinite(t[0]) else here[0], t[1] if math.isfinite(t[1]) else here[1],
                   t[2] if math.isfinite(t[2]) else here[2])
         target = self._clip(here, target, "reposition")
-        if change_mode or self._commander.mode is Mode.HOLD:
+        cruise = speed if speed > 0.0 else None
+        mode = self._commander.mode
+        if (change_mode and math.isfinite(lat_deg) and math.isfinite(lon_deg)) or mode is Mode.GOTO:
+            r = self._commander.request_mode(Mode.GOTO, self._vehicle.mode_inputs())
+            if r:
+                return self._result(r)
+            self._navigator.goto(target, cruise, yaw_rad)
+            return self._result("")
+        if change_mode or mode is Mode.HOLD:
             r = self._commander.request_mode(Mode.HOLD, self._vehicle.mode_inputs())
             if r:
                 return self._result(r)
-            self._navigator.reposition(target, speed if speed > 0.0 else None, yaw_rad)
+            self._navigator.reposition(target, cruise, yaw_rad)
             return self._result("")
         return self._result("reposition refused: switch to hold or set the change-mode flag", Result.UNSUPPORTED)
 
@@ -230,7 +244,8 @@ class VehicleRequests:
         return self._result(r)
 
     def set_speed(self, speed: float) -> CommandResult:
-        """DO_CHANGE_SPEED: the cruise speed of the auto legs from now on (≤ 0: back to MPC_XY_CRUISE)."""
+        """DO_CHANGE_SPEED: the cruise speed of the auto legs from now on (≤ 0: back to MPC_XY_CRUISE); a goto under
+        way slows or speeds up to it and stays in GOTO (PX4)."""
         self._navigator.set_cruise(speed if speed > 0.0 else None)
         return self._result("")
 

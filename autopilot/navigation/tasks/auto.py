@@ -1,5 +1,5 @@
-"""The basic auto tasks: fly a straight leg, take off, hold (with goto / reposition), land (PX4's AutoLineSmoothVel,
-takeoff, loiter and land flight tasks). Heights are above home; positions local NED."""
+"""The basic auto tasks: fly a straight leg, take off, hold (with a reposition), goto, land (PX4's AutoLineSmoothVel,
+takeoff, loiter, Goto and land flight tasks). Heights are above home; positions local NED."""
 # trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from typing import Final
 from autopilot.core.cycle import FlightSetpoint
 from autopilot.core.topics import Mode
 from autopilot.core.types import Vec3
-from autopilot.navigation.tasks.base import (NAN, SetYaw, TaskCommand, TaskContext, TaskOutput, YawSlew,
+from autopilot.navigation.tasks.base import (NAN, SetCruise, SetYaw, TaskCommand, TaskContext, TaskOutput, YawSlew,
                                              auto_limits, heading_to, hold_setpoint, point_setpoint)
 from autopilot.navigation.trajectory import BrakeTrajectory, LineTrajectory
 
@@ -115,6 +115,62 @@ class HoldTask:
             return point_setpoint(p, yaw, rate)
         yaw, rate = self.slew.update(self.yaw, ctx.dt_s)
         return FlightSetpoint(pos_ned=self.point, yaw=yaw, yaw_rate=rate)
+
+
+class GotoTask:
+    """PX4's multicopter Goto mode (AUTO sub-mode 21, DO_REPOSITION with the change-mode flag): a straight leg from
+    the vehicle's position and motion to ``target`` at the auto limits, then hold there. Its cruise speed is the
+    command's (None: MPC_XY_CRUISE; PX4 resets the cruise speed when Goto starts); a DO_CHANGE_SPEED while flying
+    re-plans the leg from the reference's state at the new speed. Without a target it brakes and holds where it
+    stops (PX4's setTargetToStopPoint)."""
+
+    slew: YawSlew  # set by activate
+
+    def __init__(self, target: Vec3 | None, cruise: float | None = None, yaw: float = NAN) -> None:
+        """target [m, NED]; cruise [m/s] (None: MPC_XY_CRUISE); yaw [rad] (NaN: per MPC_YAW_MODE)."""
+        self.target, self.cruise, self.yaw = target, cruise, yaw
+        self.leg: Leg | None = None
+        self.stop: HoldTask | None = None  # no target: brake and hold
+        self.hold_yaw = yaw
+        self._replan = False
+
+    def activate(self, ctx: TaskContext, last: FlightSetpoint | None) -> None:
+        self.slew = YawSlew(ctx.yaw, ctx.nav.yaw_rate_max)
+        if self.target is None:
+            self.stop = HoldTask()
+            self.stop.activate(ctx, last)
+            return
+        self.leg = Leg(ctx, ctx.est.pos_ned, self.target, self.cruise, self.yaw, yaw_slew=self.slew)
+        self.hold_yaw = self.leg.yaw_target  # (NaN: keep the heading)
+
+    def apply(self, command: TaskCommand) -> bool:
+        if isinstance(command, SetCruise):
+            self.cruise = command.speed
+            self._replan = self.leg is not None
+            return True
+        if self.stop is not None:
+            return self.stop.apply(command)
+        self.hold_yaw = command.yaw
+        if self.leg is not None:
+            self.leg.yaw_target = command.yaw
+        return True
+
+    def update(self, ctx: TaskContext) -> TaskOutput:
+        if self.stop is not None or self.target is None:
+            return TaskOutput(self.stop.setpoint(ctx) if self.stop is not None else
+                              hold_setpoint(ctx.est.pos_ned, ctx.yaw), wants_air=False)
+        leg = self.leg
+        if leg is not None and self._replan:
+            self._replan = False
+            here = leg.traj.step(0.0).pos_ned  # the reference now: the new leg starts where the old one is
+            leg = self.leg = Leg(ctx, here, self.target, self.cruise, leg.yaw_target, yaw_slew=self.slew)
+        if leg is not None:
+            sp = leg.update(ctx)
+            if leg.done:
+                self.leg = None
+            return TaskOutput(sp, wants_air=False)
+        yaw, rate = self.slew.update(self.hold_yaw, ctx.dt_s)
+        return TaskOutput(FlightSetpoint(pos_ned=self.target, yaw=yaw, yaw_rate=rate), wants_air=False)
 
 
 class TakeoffTask:

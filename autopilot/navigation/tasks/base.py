@@ -80,7 +80,14 @@ class SetYaw(NamedTuple):
     yaw: float
 
 
-TaskCommand = SetYaw
+class SetCruise(NamedTuple):
+    """A command for the running task: the horizontal cruise speed from now on (DO_CHANGE_SPEED; None:
+    MPC_XY_CRUISE)."""
+
+    speed: float | None  # [m/s]
+
+
+TaskCommand = SetYaw | SetCruise
 
 
 class TaskOutput(Record):

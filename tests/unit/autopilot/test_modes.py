@@ -80,11 +80,24 @@ def test_a_mavproxy_mode_command_selects_the_mode_we_say(name):
     assert mode_from_custom(main, sub) is modes.MAVPROXY_NAMES[name]
 
 
-@pytest.mark.parametrize("mode", list(Mode))
+@pytest.mark.parametrize("mode", [md for md in Mode if md is not Mode.GOTO])
 def test_mavproxy_names_every_mode_from_the_heartbeat(mode):
     hb = m.MAVLink_heartbeat_message(m.MAV_TYPE_TRICOPTER, m.MAV_AUTOPILOT_PX4, modes.base_mode(mode, True),
                                      custom_mode(mode), m.MAV_STATE_ACTIVE, 3)
     assert mavutil.mode_string_v10(wire(hb)) == modes.mavproxy_name(mode) != "UNKNOWN"
+
+
+def test_goto_is_px4s_auto_sub_mode_21_which_pymavlink_does_not_name_yet():
+    # GIVEN PX4's multicopter Goto mode (2026): AUTO (4) sub-mode 21, newer than pymavlink 2.4's PX4 names
+    hb = m.MAVLink_heartbeat_message(m.MAV_TYPE_TRICOPTER, m.MAV_AUTOPILOT_PX4, modes.base_mode(Mode.GOTO, True),
+                                     custom_mode(Mode.GOTO), m.MAV_STATE_ACTIVE, 3)
+    # THEN the heartbeat carries 4/21 with the auto flags, MAVProxy shows what it shows for PX4's Goto, and
+    # DO_SET_MODE 4/21 decodes to it (to be denied with the way in: it needs a target)
+    assert modes.split_custom_mode(custom_mode(Mode.GOTO)) == (4, 21)
+    assert modes.base_mode(Mode.GOTO, False) == 1 | 4 | 8 | 16
+    assert mavutil.mode_string_v10(wire(hb)) == modes.mavproxy_name(Mode.GOTO) == "UNKNOWN"
+    assert mode_from_custom(4, 21) is Mode.GOTO and not modes.is_user_selectable(Mode.GOTO)
+    assert modes.custom_mode(Mode.GOTO, px4=False) == modes.ACM_GUIDED
 
 
 @pytest.mark.parametrize("mode", [md for md in Mode if modes.is_user_selectable(md)])
@@ -97,7 +110,7 @@ def test_mavproxy_can_set_every_selectable_mode_by_the_name_it_shows(mode):
 @pytest.mark.parametrize("mode,std", [
     (Mode.POSCTL, 1), (Mode.ORBIT, 2), (Mode.ALTCTL, 4), (Mode.RTL, 5), (Mode.MISSION, 6), (Mode.LAND, 7),
     (Mode.TAKEOFF, 8), (Mode.STABILIZED, 0), (Mode.HOLD, 0), (Mode.OFFBOARD, 0), (Mode.FOLLOW, 0),
-    (Mode.TERMINATION, 0),
+    (Mode.TERMINATION, 0), (Mode.GOTO, 0),
 ])
 def test_standard_mode_mapping_is_px4s(mode, std):
     assert modes.standard_mode(mode) == std
@@ -126,9 +139,9 @@ def test_available_modes_lists_every_mode_once_and_packs():
     msgs = [wire(x) for x in modes.available_modes(0)]
     # THEN one message per mode, 1-based, each naming its count, custom mode and properties
     assert [x.mode_index for x in msgs] == list(range(1, len(modes.AVAILABLE) + 1))
-    assert all(x.get_msgId() == m.MAVLINK_MSG_ID_AVAILABLE_MODES and x.number_modes == 12 for x in msgs)
+    assert all(x.get_msgId() == m.MAVLINK_MSG_ID_AVAILABLE_MODES and x.number_modes == 13 for x in msgs)
     assert sorted(x.custom_mode for x in msgs) == sorted(custom_mode(md) for md in modes.AVAILABLE)
-    assert len({x.custom_mode for x in msgs}) == 12 and set(modes.AVAILABLE) == set(Mode)
+    assert len({x.custom_mode for x in msgs}) == 13 and set(modes.AVAILABLE) == set(Mode)
     by_mode = {md: x for md, x in zip(modes.AVAILABLE, msgs)}
     # standard modes carry no name; the others PX4's names
     assert by_mode[Mode.POSCTL].standard_mode == 1 and by_mode[Mode.POSCTL].mode_name == ""
@@ -138,6 +151,7 @@ def test_available_modes_lists_every_mode_once_and_packs():
         Mode.TERMINATION: "Termination"}
     assert by_mode[Mode.ORBIT].properties & modes.PROPERTY_NOT_USER_SELECTABLE
     assert by_mode[Mode.TERMINATION].properties & modes.PROPERTY_NOT_USER_SELECTABLE
+    assert by_mode[Mode.GOTO].properties & modes.PROPERTY_NOT_USER_SELECTABLE and by_mode[Mode.GOTO].mode_name == "Goto"
     assert by_mode[Mode.MISSION].properties == modes.PROPERTY_AUTO_MODE
     assert by_mode[Mode.POSCTL].properties == 0 and by_mode[Mode.STABILIZED].properties == 0
 
@@ -145,7 +159,7 @@ def test_available_modes_lists_every_mode_once_and_packs():
 def test_available_modes_by_index_and_out_of_range():
     everything = modes.available_modes(0)
     assert modes.available_modes(3)[0].to_dict() == everything[2].to_dict()
-    assert modes.available_modes(13) == () and modes.available_modes(-1) == ()
+    assert modes.available_modes(14) == () and modes.available_modes(-1) == ()
 
 
 def test_current_mode_packs_with_the_intended_mode():
@@ -161,7 +175,7 @@ def test_current_mode_packs_with_the_intended_mode():
 # ---------------------------------------------------------------------------------------------- GENERIC identity
 ACM_NAMES = {Mode.STABILIZED: "STABILIZE", Mode.ALTCTL: "ALT_HOLD", Mode.MISSION: "AUTO", Mode.OFFBOARD: "GUIDED",
              Mode.TAKEOFF: "GUIDED", Mode.HOLD: "LOITER", Mode.RTL: "RTL", Mode.ORBIT: "CIRCLE", Mode.LAND: "LAND",
-             Mode.POSCTL: "POSHOLD", Mode.FOLLOW: "FOLLOW", Mode.TERMINATION: "Mode(255)"}
+             Mode.POSCTL: "POSHOLD", Mode.FOLLOW: "FOLLOW", Mode.TERMINATION: "Mode(255)", Mode.GOTO: "GUIDED"}
 
 
 @pytest.mark.parametrize("mode", list(Mode))
@@ -178,7 +192,7 @@ def test_every_ardupilot_mode_name_selects_the_mode_of_that_name_or_nothing(name
     # GIVEN MAVProxy's "mode NAME" for a GENERIC tricopter: DO_SET_MODE(CUSTOM_MODE_ENABLED, number)
     got = modes.mode_from_set_mode(float(number), 0.0, px4=False)
     # THEN it is the mode shown under that name (GUIDED: OFFBOARD, which a caller without a stream makes HOLD)
-    want = {v: k for k, v in ACM_NAMES.items() if k not in (Mode.TAKEOFF, Mode.TERMINATION)}.get(name)
+    want = {v: k for k, v in ACM_NAMES.items() if k not in (Mode.TAKEOFF, Mode.TERMINATION, Mode.GOTO)}.get(name)
     assert got is want
 
 
