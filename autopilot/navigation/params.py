@@ -34,6 +34,8 @@ PARAMS = [
     ParamDef("MPC_THR_HOVER", 0.5, 0.1, 0.9, "", "Collective thrust (0..1 of the zero-moment maximum) that hovers: "
              "the thrust stick's centre in stabilized mode; this vehicle's true hover is 0.50"),
     ParamDef("MPC_MANTHR_MIN", 0.08, 0.0, 0.3, "", "Minimum collective thrust in stabilized mode"),
+    ParamDef("MPC_XY_TRAJ_P", 0.5, 0.1, 1.0, "", "Fraction of MPC_ACC_HOR allowed as centripetal acceleration "
+             "through a fly-through waypoint (PX4's name and default; it sets the speed in a turn)"),
     ParamDef("NAV_ACC_RAD", 10.0, 0.05, 200.0, "m", "Default horizontal acceptance radius of a waypoint"),
     ParamDef("NAV_MC_ALT_RAD", 0.8, 0.05, 200.0, "m", "Vertical acceptance radius of a waypoint"),
     ParamDef("MIS_TAKEOFF_ALT", 2.5, 0.2, 100.0, "m", "Takeoff altitude above home when NAV_TAKEOFF gives none"),
@@ -84,6 +86,7 @@ class NavParams:
     thr_hover: float = 0.5
     thr_min: float = 0.08
     acc_rad: float = 10.0  # [m]
+    traj_p: float = 0.5  # MPC_XY_TRAJ_P
     alt_rad: float = 0.8  # [m]
     takeoff_alt: float = 2.5  # [m]
     rtl_return_alt: float = 60.0  # [m]
@@ -110,7 +113,7 @@ def nav_params(v: Mapping[str, float]) -> NavParams:
         yaw_rate_max=math.radians(v["MPC_YAWRAUTO_MAX"]), vel_manual=v["MPC_VEL_MANUAL"],
         man_tilt_max=math.radians(v["MPC_MAN_TILT_MAX"]), man_yaw_rate_max=math.radians(v["MPC_MAN_Y_MAX"]),
         deadzone=v["MAN_DEADZONE"], thr_hover=v["MPC_THR_HOVER"], thr_min=v["MPC_MANTHR_MIN"],
-        acc_rad=v["NAV_ACC_RAD"], alt_rad=v["NAV_MC_ALT_RAD"], takeoff_alt=v["MIS_TAKEOFF_ALT"],
+        acc_rad=v["NAV_ACC_RAD"], traj_p=v["MPC_XY_TRAJ_P"], alt_rad=v["NAV_MC_ALT_RAD"], takeoff_alt=v["MIS_TAKEOFF_ALT"],
         rtl_return_alt=v["RTL_RETURN_ALT"], rtl_descend_alt=v["RTL_DESCEND_ALT"], rtl_land_delay=v["RTL_LAND_DELAY"],
         rtl_cone=math.radians(v["RTL_CONE_ANG"]), rtl_min_dist=v["RTL_MIN_DIST"], orbit_r_max=v["MC_ORBIT_RAD_MAX"],
         orbit_yaw_mode=int(v["MC_ORBIT_YAW_MOD"]), follow_height=v["FLW_TGT_HT"], follow_dist=v["FLW_TGT_DST"],

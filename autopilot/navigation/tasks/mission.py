@@ -18,6 +18,7 @@ from autopilot.core.cycle import FlightSetpoint
 from autopilot.core.rotation import wrap_pi
 from autopilot.core.topics import MissionItem, MissionStatus, Mode
 from autopilot.core.types import Vec3
+from autopilot.navigation.params import NavParams
 from autopilot.navigation.plan import (CONDITION_DELAY, CONDITION_YAW, DO_CHANGE_SPEED, DO_JUMP, DO_SET_HOME,
                                        DO_SET_ROI_LOCATION, DO_SET_ROI_NONE, MISSION_STATE_ACTIVE,
                                        MISSION_STATE_COMPLETE, MISSION_STATE_NONE, MISSION_STATE_NOT_STARTED,
@@ -31,7 +32,31 @@ WAYPOINT, LOITER_UNLIM, LOITER_TIME, RTL, LAND, TAKEOFF, DELAY = (NAV_WAYPOINT, 
                                                                    NAV_RETURN_TO_LAUNCH, NAV_LAND, NAV_TAKEOFF,
                                                                    NAV_DELAY)  # short names in this module
 POSITIONAL = {WAYPOINT, LOITER_UNLIM, LOITER_TIME, LAND, TAKEOFF}
-FLY_THROUGH_EXIT = 0.6  # fraction of the cruise speed kept through a fly-through waypoint
+
+
+def max_speed_to_stop(distance_m: float, accel: float, jerk: float) -> float:
+    """[m/s] the highest speed from which a stop within ``distance_m`` [m] is possible at ``accel`` [m/s²] with
+    the jerk [m/s³] delay of building it up (PX4's computeMaxSpeedFromDistance, final speed 0):
+    0 = v² − 2 a (d − v · 2a / j)."""
+    b = 4.0 * accel * accel / jerk
+    c = -2.0 * accel * max(distance_m, 0.0)
+    return 0.5 * (-b + math.sqrt(b * b - 4.0 * c))
+
+
+def fly_through_speed(prev: Vec3, wp: Vec3, nxt: Vec3, cruise: float, nav: NavParams, acc_rad_m: float) -> float:
+    """[m/s] the speed through a fly-through waypoint ``wp`` between legs from ``prev`` and to ``nxt`` (local NED),
+    as PX4's FlightTaskAuto: the turn's limit √(a_c · r · tan(α/2)) with α the angle at the waypoint between the
+    two legs (π on a straight line: no limit), a_c = MPC_XY_TRAJ_P · MPC_ACC_HOR and r the acceptance radius; no
+    more than a stop within the next leg allows, nor the cruise speed."""
+    u = (prev[0] - wp[0], prev[1] - wp[1])
+    w = (nxt[0] - wp[0], nxt[1] - wp[1])
+    nu, nw = math.hypot(*u), math.hypot(*w)
+    if nu < 1e-3 or nw < 1e-3:
+        return 0.0
+    alpha = math.acos(max(-1.0, min(1.0, (u[0] * w[0] + u[1] * w[1]) / (nu * nw))))
+    t = math.tan(alpha / 2.0)
+    turn = math.inf if t > 1e6 else math.sqrt(nav.traj_p * nav.acc_xy * acc_rad_m * t)
+    return min(turn, max_speed_to_stop(nw, nav.acc_xy, nav.jerk), cruise)
 
 
 class MissionTask:
@@ -150,13 +175,15 @@ class MissionTask:
             yaw = math.radians(it.param4) if c in (WAYPOINT,) and math.isfinite(it.param4) else NAN
             if self.roi is not None:
                 yaw = heading_to(target, self.roi, 0.5)
-            exit_speed = 0.0
-            if c == WAYPOINT and not it.param1 > 0.0 and self._next_is_waypoint():
-                exit_speed = FLY_THROUGH_EXIT * (self.cruise or ctx.nav.cruise)
             start, from_ned = ctx.est.pos_ned, None
             if self._through is not None and not ctx.landed:  # after a fly-through: the line between waypoints
                 start, from_ned = self._through
             self._through = None
+            exit_speed = 0.0
+            if c == WAYPOINT and not it.param1 > 0.0 and self._next_is_waypoint():
+                nxt = self._target(ctx, self.items[self.seq + 1])
+                rad = it.param2 if it.param2 > 0.0 else ctx.nav.acc_rad
+                exit_speed = fly_through_speed(start, target, nxt, self.cruise or ctx.nav.cruise, ctx.nav, rad)
             if c == LAND:
                 target = (target[0], target[1], start[2])  # fly there at the current altitude, then land
             self._climb_first = None
