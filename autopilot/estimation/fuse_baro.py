@@ -9,8 +9,8 @@ over the time since the previous sample, bounded by max_fusion_dt_s).
 
 Innovations beyond gate_sigma · baro_sigma_m are rejected and counted; after reject_reset_s of continuous
 rejection, or when samples resume after more than baro_timeout_us, the height jumps to the measurement (a reset,
-counted). With EKF2_HGT_REF = GPS (``hgt_ref`` 1) the barometer is checked the same way but corrects nothing
-while a GPS height is valid (:mod:`autopilot.estimation.fuse_gps`). A barometer the GPS height has found at
+counted). With EKF2_HGT_REF = GPS (``hgt_ref`` 1) the barometer is checked the same way but corrects nothing and
+resets nothing while a GPS height is valid (:mod:`autopilot.estimation.fuse_gps`). A barometer the GPS height has found at
 fault (``core.baro_fault``: stuck or drifting) is not fused and not accepted, so that the GPS height takes over,
 until its height agrees with the estimate within hgt_disagree_m for reject_reset_s. Pure: no I/O, no clock, no
 globals.
@@ -113,13 +113,16 @@ class BaroFusion:
                 return
             core.baro_fault = False  # it agrees again: fused from here on
             self._agree_since = None
-        if prev is None or t - prev > p.baro_timeout_us:
+        # the GPS height is the reference and alive: the barometer is checked, never fused, and never resets the
+        # height (a stuck barometer would otherwise pull it back to where it froze once its rejections time out)
+        gps_ref = p.hgt_ref == 1 and fresh(core.gps_hgt_us, t, p.gps_timeout_us)
+        if (prev is None or t - prev > p.baro_timeout_us) and not gps_ref:
             pos.shift(2, err)  # aiding resumes after an outage: jump to the measurement
             core.resets["baro"] += 1
             self._accept(t)
             return
         if abs(err) <= p.gate_sigma * p.baro_sigma_m:
-            if not (p.hgt_ref == 1 and fresh(core.gps_hgt_us, t, p.gps_timeout_us)):
+            if not gps_ref:
                 pos.correct_position(2, err, min((t - prev) * 1e-6, p.max_fusion_dt_s))
             self._accept(t)
             return
@@ -127,7 +130,7 @@ class BaroFusion:
         self.ok_last = False
         if self._reject_since is None:
             self._reject_since = t
-        elif t - self._reject_since >= self._reject_reset_us:
+        elif t - self._reject_since >= self._reject_reset_us and not gps_ref:
             pos.shift(2, err)
             core.resets["baro"] += 1
             self._accept(t)

@@ -69,3 +69,29 @@ def test_gps_as_the_height_reference_holds_height():
     # THEN it holds within the GPS height's error (its bias is the reference error here, σ 0.5 m: 3σ 1.5 m)
     assert all(ok) and set(modes) == {Mode.HOLD}
     assert np.abs(h - ALT_M).max() <= 1.5, np.abs(h - ALT_M).max()
+
+
+@pytest.mark.slow
+def test_a_stuck_barometer_in_gps_height_mode_never_pulls_the_height_back_and_the_vehicle_lands():
+    # GIVEN a vehicle holding 10 m with GPS as the height reference (EKF2_HGT_REF 1), its barometer stuck there
+    s = InProcessSitl(seed=2, params={"EKF2_HGT_REF": 1})
+    assert s.run_until(lambda s: s.vehicle.time_us > 0 and not s.vehicle.prearm_failures(), 30.0)
+    v = s.vehicle
+    assert v.requests.arm(False).result == 0 and v.requests.takeoff(10.0).result == 0
+    assert s.run_until(lambda s: v.snapshot().mode is Mode.HOLD, 40.0)
+    s.core.inject_fault(UNIT_BARO, TYPE_STUCK, 0)
+    s.run(5.0)
+    # WHEN it returns and lands
+    assert v.requests.set_mode(Mode.RTL).result == 0
+    err = []
+    for _ in range(round(60.0 / 0.004)):
+        s.step()
+        e = v.snapshot().estimate
+        err.append(abs(e.pos_ned[2] - s.core.truth().pos_ned[2]))
+        if not v.snapshot().armed:
+            break
+    # THEN it lands and disarms within a minute, its height estimate within the GPS height's error of the truth the
+    # whole way down (before: once the stuck barometer's rejections timed out, the height was reset to it, 10 m up,
+    # and the vehicle sat on the ground believing it hovered)
+    assert not v.snapshot().armed and abs(s.core.truth().pos_ned[2]) < 0.1
+    assert max(err) <= STUCK_TOL_M, max(err)
