@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from mypy_extensions import mypyc_attr
 
-from autopilot.commander.modes import ModeInputs, refusal
+from autopilot.commander.modes import ModeInputs, cannot_run, refusal
 from autopilot.core.events import EventQueue
 from autopilot.core.cycle import FailsafeDecision
 from autopilot.core.topics import Mode
@@ -95,7 +95,9 @@ class Commander:
         refused = refusal(self.mode, mode, inputs)
         if refused:
             return refused
-        self._event(f"mode {self.mode.value} -> {mode.value}" + (f" ({why})" if why else ""))
+        lacking = [] if self.armed else cannot_run(mode, inputs)
+        note = f" (not ready to arm: {', '.join(lacking)})" if lacking else ""
+        self._event(f"mode {self.mode.value} -> {mode.value}" + (f" ({why})" if why else "") + note)
         self.mode = mode
         return ""
 

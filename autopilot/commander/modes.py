@@ -8,7 +8,7 @@ from typing import ClassVar
 from autopilot.core.record import Record
 from autopilot.core.topics import Mode
 
-__all__ = ["AUTO_MODES", "MANUAL_MODES", "Mode", "ModeInputs", "REQUIREMENTS", "refusal"]
+__all__ = ["AUTO_MODES", "MANUAL_MODES", "Mode", "ModeInputs", "REQUIREMENTS", "cannot_run", "refusal"]
 
 
 class ModeInputs(Record):
@@ -64,18 +64,32 @@ def _ok(need: str, i: ModeInputs) -> bool:
     return bool(getattr(i, {"attitude": "attitude_ok", "height": "height_ok", "position": "position_ok"}.get(need, need)))
 
 
+def _missing(mode: Mode, i: ModeInputs) -> list[str]:
+    if mode in (Mode.LAND, Mode.TERMINATION):
+        return []  # LAND: always allowed (PX4: an emergency mode); without an estimate it descends as it can
+    needs = REQUIREMENTS[mode]
+    if mode is Mode.OFFBOARD and i.offboard_position:  # a trajectory stream needs a position estimate
+        needs = (*needs, "position")
+    return [n for n in needs if not _ok(n, i)]
+
+
 def refusal(current: Mode, requested: Mode, i: ModeInputs) -> str:
-    """"" when ``requested`` may be entered now, else the reason (a pilot can act on it)."""
+    """"" when ``requested`` may be entered now, else the reason (a pilot can act on it). As PX4's
+    UserModeIntention: while disarmed every mode may be selected ("always allow mode change while disarmed");
+    arming is then refused until it can run (``cannot_run``, a pre-arm check)."""
     if i.terminated:
         return f"{requested.value} refused: flight terminated (reboot required)"
     if requested is Mode.TERMINATION:
         return "termination is entered with MAV_CMD_DO_FLIGHTTERMINATION"
-    needs = REQUIREMENTS[requested]
-    if requested is Mode.OFFBOARD and i.offboard_position:  # a trajectory stream needs a position estimate
-        needs = (*needs, "position")
-    missing = [n for n in needs if not _ok(n, i)]
-    if requested is Mode.LAND:
-        return ""  # always allowed (PX4: an emergency mode); without an estimate it descends as it can
+    if not i.armed and requested is not Mode.TAKEOFF:
+        return ""
+    missing = _missing(requested, i)
     if missing:
         return f"{requested.value} refused: " + ", ".join(_WHY[n] for n in missing)
     return ""
+
+
+def cannot_run(mode: Mode, i: ModeInputs, covered: tuple[str, ...] = ()) -> list[str]:
+    """Why ``mode`` could not fly now (PX4's canRun as an arming check), leaving out being armed and the needs in
+    ``covered`` (those other pre-arm checks already name: the estimates)."""
+    return [_WHY[n] for n in _missing(mode, i) if n != "armed" and n not in covered]

@@ -28,7 +28,7 @@ from autopilot.commander.commander import Commander
 from autopilot.commander.failsafe import FailsafeMonitor
 from autopilot.commander.failsafe_policy import manual_control_lost, offboard_loss_mode
 from autopilot.commander.land_detector import LandDetector, LandDetectorParams
-from autopilot.commander.modes import ModeInputs
+from autopilot.commander.modes import ModeInputs, cannot_run
 from autopilot.commander.script import FlightScript, ScriptRequest
 from autopilot.commander.service import GroundService
 from autopilot.control import params as ctlparams
@@ -152,8 +152,14 @@ class Vehicle:
 
     def prearm_failures(self) -> list[str]:
         v = self._params.values
+        require_gps = not v["COM_ARM_WO_GPS"]
         out = prearm_failures(self._est, self._battery, self._time_us, bat_min=v["COM_ARM_BAT_MIN"],
-                              require_gps=not v["COM_ARM_WO_GPS"], crashed=self._commander.terminated)
+                              require_gps=require_gps, crashed=self._commander.terminated)
+        if self._est is not None:  # the selected mode must be able to fly (PX4's mode check)
+            covered = ("attitude", "height", "position") if require_gps else ("attitude", "height")
+            lacking = cannot_run(self._commander.mode, self.mode_inputs(), covered)
+            if lacking:
+                out.append(f"{self._commander.mode.value} mode cannot fly: " + ", ".join(lacking))
         fence = self._plans.fence
         if fence is not None and fence.enabled and self._est is not None:
             ok, why = fence.home_inside()

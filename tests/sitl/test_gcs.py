@@ -64,7 +64,10 @@ def test_pymavlink_ground_station(tmp_path):
             ((m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 498.0), TEMP_REJ, "disarmed"),  # takeoff while disarmed
             ((m.MAV_CMD_COMPONENT_ARM_DISARM, 2.0), DENIED, "param1"),
             ((m.MAV_CMD_DO_SET_MODE, 1, 5, 0), DENIED, "no mode"),  # ACRO: not a mode of this vehicle
-            ((m.MAV_CMD_DO_SET_MODE, 1, 2, 0), TEMP_REJ, "manual control"),  # ALTCTL without sticks
+            # ALTCTL without sticks: selected while disarmed (PX4), then arming is refused with the reason
+            ((m.MAV_CMD_DO_SET_MODE, 1, 2, 0), m.MAV_RESULT_ACCEPTED, "not ready to arm: no manual control"),
+            ((m.MAV_CMD_COMPONENT_ARM_DISARM, 1.0), TEMP_REJ, "altctl mode cannot fly"),
+            ((m.MAV_CMD_DO_SET_MODE, 1, 4, 3), m.MAV_RESULT_ACCEPTED, None),  # back to HOLD
             ((m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, math.inf), DENIED, "not a number"),
             ((m.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, math.nan, 8.5, 400.0), DENIED, "not valid"),
             ((m.MAV_CMD_SET_MESSAGE_INTERVAL, m.MAVLINK_MSG_ID_ATTITUDE, 200000), m.MAV_RESULT_ACCEPTED, None),

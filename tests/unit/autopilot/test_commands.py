@@ -53,8 +53,6 @@ def texts(out) -> list[str]:
     (cmd(m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, math.inf), m.MAV_RESULT_DENIED, "not a number"),
     (cmd(m.MAV_CMD_DO_SET_MODE, 1, 5, 0), m.MAV_RESULT_DENIED, "no mode"),  # ACRO: this vehicle has none
     (cmd(m.MAV_CMD_DO_SET_MODE, 1, 4, 7), m.MAV_RESULT_DENIED, "no mode"),  # AUTO.RTGS
-    (cmd(m.MAV_CMD_DO_SET_MODE, 1, 2, 0), m.MAV_RESULT_TEMPORARILY_REJECTED, "manual control"),  # ALTCTL: no sticks
-    (cmd(m.MAV_CMD_DO_SET_MODE, 1, 4, 4), m.MAV_RESULT_TEMPORARILY_REJECTED, "no mission"),
     (cmd(m.MAV_CMD_DO_REPOSITION, -2, 1, 0, NAN, 47.4, 8.5, 500), m.MAV_RESULT_DENIED, "negative"),
     (cmd(m.MAV_CMD_DO_REPOSITION, -1, 1, 0, NAN, 95.0, 8.5, 500), m.MAV_RESULT_DENIED, "not valid"),
     (cmd(m.MAV_CMD_DO_REPOSITION, -1, 1, 0, NAN, 48.0, 8.5, 500), m.MAV_RESULT_DENIED, "beyond"),
@@ -90,6 +88,26 @@ def test_command_results_and_reasons(healthy, command, result, needle):
         assert any(needle in t for t in texts(out))
         s = v.snapshot()
         assert not s.armed and s.mode is Mode.HOLD
+
+
+@pytest.mark.parametrize("main,sub,mode,needle", [(2, 0, Mode.ALTCTL, "no manual control input"),
+                                                   (4, 4, Mode.MISSION, "no mission uploaded"),
+                                                   (6, 0, Mode.OFFBOARD, "no offboard setpoint stream")])
+def test_a_mode_that_cannot_fly_is_selected_while_disarmed_and_arming_names_why(healthy, main, sub, mode, needle):
+    # GIVEN a healthy vehicle on the ground, disarmed, without sticks, mission or offboard stream
+    v, h = _vehicle(healthy)
+    # WHEN a mode that needs one of them is selected THEN it is accepted (PX4: "always allow mode change while
+    # disarmed"), with a word about what it lacks
+    out = h.handle(cmd(m.MAV_CMD_DO_SET_MODE, 1, main, sub), 0.0)
+    assert out.result == m.MAV_RESULT_ACCEPTED and v.snapshot().mode is mode
+    assert any(needle in t and "not ready to arm" in t for t in texts(out)), texts(out)
+    # AND arming is refused while it could not fly, naming why (PX4's mode check), the pre-arm list agreeing
+    out = h.handle(cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 1.0), 0.0)
+    assert out.result == m.MAV_RESULT_TEMPORARILY_REJECTED and f"{mode.value} mode cannot fly" in out.reason
+    assert needle in out.reason and any(needle in f for f in v.prearm_failures()) and not v.snapshot().armed
+    # AND back in HOLD it arms
+    assert h.handle(cmd(m.MAV_CMD_DO_SET_MODE, 1, 4, 3), 0.0).result == m.MAV_RESULT_ACCEPTED
+    assert h.handle(cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 1.0), 2.0).result == m.MAV_RESULT_ACCEPTED  # (2 s: no repeat)
 
 
 def test_arming_refusals_name_the_failed_checks(healthy):
