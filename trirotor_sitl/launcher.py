@@ -77,8 +77,8 @@ def build_parser() -> argparse.ArgumentParser:
     add("-i", "--instance", type=int, default=0, help=f"First instance number, 0..{MAX_INSTANCE}: its ports and "
         "MAV_SYS_ID as PX4 SITL's (default: 0).")
     add("--count", type=int, default=1, help="Vehicles to start, instances N..N+count-1 (default: 1).")
-    add("--auto-ports", action="store_true", help="Choose free ports at start; they are printed and written to "
-        "ports.json (default: PX4's fixed ports).")
+    add("--auto-ports", action="store_true", help="Choose free ports at start (but --api-port and --gcs-port if "
+        "given); they are printed and written to ports.json (default: PX4's fixed ports).")
     add("--ports-file", default="", metavar="FILE", help="Also write the chosen ports, folders and pids as JSON "
         "here (default: only ports.json in the run folder).")
     add("--logs-root", default="logs", metavar="DIR",
@@ -236,8 +236,9 @@ def plan_instances(a: argparse.Namespace, now: dt.datetime | None = None) -> lis
             data = root if n == 0 else root / f"i{n}"
             run = _run_dir(root, n, now)
         params = Path(a.params_file) if a.params_file and a.count == 1 else data / "params.json"
-        if a.auto_ports:
-            hil, api, gcs = 0, free_udp_port(), (a.gcs_port or free_udp_port())
+        if a.auto_ports:  # an explicit --api-port / --gcs-port stays (a client that listens on a fixed port)
+            api = (a.api_port + k) if a.api_port is not None else free_udp_port()
+            hil, gcs = 0, (a.gcs_port or free_udp_port())
         else:
             hil = (a.port + k) if a.port is not None else HIL_BASE + n
             api = (a.api_port + k) if a.api_port is not None else API_BASE + min(n, 9)
