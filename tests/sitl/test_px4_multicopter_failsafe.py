@@ -57,13 +57,17 @@ async def _case(url: str, height_source: int | None, unit: FailureUnit, ftype: F
         await mission.start_mission()  # start_and_wait_for_mission_sequence(1)
         await wait_for(mission.subscribe_mission_progress(), lambda p: p.current >= 1, 60.0, "mission sequence 1")
         await failure.inject(unit, ftype, 0)
+        t_inject = time.monotonic()
         out = {"finished": False}
         if mission_must_finish:  # "We except the mission to continue ... just fine."
             async def finished() -> bool:
                 return await mission.is_mission_finished()
             await _poll(finished, 90.0, "mission finished")
             out["finished"] = True
+            out["finished_s"] = time.monotonic() - t_inject
+        t_wait = time.monotonic()
         await wait_for(tel.subscribe_armed(), lambda a: not a, disarmed_within_s, "disarmed")  # wait_until_disarmed
+        out["disarmed_s"] = time.monotonic() - t_wait
         return out
     finally:
         mavsdk.destroy()
@@ -80,14 +84,19 @@ CASES = {
                                                                90.0),
     "Continue on baro stuck during mission (baro height mode)": (BARO, FailureUnit.SENSOR_BARO, FailureType.STUCK,
                                                                  True, 90.0),
+    "Continue on baro stuck during mission (GPS height mode)": (GPS, FailureUnit.SENSOR_BARO, FailureType.STUCK,
+                                                                True, 90.0),
 }
 # Not ported: "Land on GPS lost during mission (GPS height mode)": with GPS as the only height source, losing it
 # leaves this estimator no height until the barometer takes over, which it does not (yet) do in GPS mode.
 
 
 @pytest.mark.parametrize("case", list(CASES), ids=list(CASES))
-def test_px4_multicopter_failsafe(sitl_factory, case):
+def test_px4_multicopter_failsafe(sitl_factory, record_property, case):
     # GIVEN a fresh SITL in real time WHEN PX4's case is flown THEN it meets PX4's criteria and time limits
     sitl = sitl_factory()
     out = asyncio.run(_case(sitl.api_url, *CASES[case]))
     assert out["finished"] or not CASES[case][3], out
+    limit = CASES[case][4]
+    done = f"mission finished {out['finished_s']:.0f} s after the failure (limit 90 s), " if out["finished"] else ""
+    record_property("figure", f"{done}disarmed {out['disarmed_s']:.0f} s later (limit {limit:g} s)")

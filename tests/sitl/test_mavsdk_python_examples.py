@@ -1,0 +1,216 @@
+"""MAVSDK-Python's own examples (tests/ecosystem/mavsdk_python_examples/, vendored unmodified from
+mavlink/MAVSDK-Python at 4fab80e with its BSD licence) run as written against trirotor-sitl, and judged on the
+simulator's truth.
+
+They are written for the classic gRPC MAVSDK-Python (``mavsdk<4``: ``from mavsdk import System``, which the native
+``mavsdk`` 4 this project uses refuses), so they run in a virtualenv of their own with ``mavsdk<4`` from PyPI, made
+once per session. They connect to ``udpin://0.0.0.0:14540`` and keep wall-clock time (``asyncio.sleep``), so the
+SITL runs in real time with its MAVSDK link on 14540, as PX4 SITL's instance 0. An example that never ends by itself
+(goto) is stopped with Ctrl-C (SIGINT) once the truth shows it did its job, as a person would.
+"""
+from __future__ import annotations
+
+import math
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trirotor_sitl.logs import read_csv
+
+pytestmark = [pytest.mark.sitl, pytest.mark.slow]
+EXAMPLES = Path(__file__).resolve().parents[1] / "ecosystem" / "mavsdk_python_examples"
+HOME_LAT, HOME_LON = 47.397742, 8.545594  # the SITL's default home (PX4's)
+
+
+def ne_of(lat: float, lon: float) -> tuple[float, float]:
+    """[m] north/east of the default home of a WGS84 point: the inverse of ground.common.offset_to_lat_lon's flat
+    earth on the WGS84 radii of curvature (well under a centimetre here)."""
+    a, e2 = 6378137.0, 6.69437999014e-3
+    s = math.sin(math.radians(HOME_LAT))
+    den = math.sqrt(1.0 - e2 * s * s)
+    return (math.radians(lat - HOME_LAT) * a * (1.0 - e2) / den ** 3,
+            math.radians(lon - HOME_LON) * a / den * math.cos(math.radians(HOME_LAT)))
+
+
+@pytest.fixture(scope="session")
+def grpc_python(tmp_path_factory) -> Path:
+    """A virtualenv with the classic MAVSDK-Python (mavsdk<4, its mavsdk_server included) from PyPI."""
+    venv = tmp_path_factory.mktemp("mavsdk3") / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    py = venv / "bin" / "python"
+    r = subprocess.run([str(py), "-m", "pip", "install", "-q", "mavsdk<4"], capture_output=True, text=True, check=False)
+    assert r.returncode == 0, f"pip install mavsdk<4 failed:\n{r.stdout}\n{r.stderr}"
+    return py
+
+
+class Example:
+    """One example against a fresh real-time SITL whose MAVSDK link is on 14540."""
+
+    def __init__(self, sitl_factory, python: Path, name: str) -> None:
+        self.sitl = sitl_factory("--api-port", "14540")
+        assert self.sitl.api_url.endswith(":14540"), self.sitl.api_url
+        self.proc = subprocess.Popen([str(python), str(EXAMPLES / f"{name}.py")], cwd=EXAMPLES,
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.output = ""
+
+    def wait(self, timeout_s: float) -> int:
+        """The example's exit code once it ends by itself (fails after timeout_s of wall time)."""
+        try:
+            self.output, _ = self.proc.communicate(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.output = self.proc.communicate()[0]
+            pytest.fail(f"the example did not end within {timeout_s:g} s; its output:\n{self.output[-3000:]}")
+        return self.proc.returncode
+
+    def interrupt(self) -> None:
+        """Ctrl-C, as a person stops an example that runs until then."""
+        self.proc.send_signal(signal.SIGINT)
+        try:
+            self.output = self.proc.communicate(timeout=10)[0]
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.output = self.proc.communicate()[0]
+
+    def truth(self):
+        cols, _ = read_csv(self.sitl.log_dir / "truth.csv")
+        return cols
+
+    def flight(self):
+        cols, _ = read_csv(self.sitl.log_dir / "flight.csv")
+        return cols
+
+    def wait_truth(self, pred, timeout_s: float, what: str):
+        """Poll truth.csv (every second) until ``pred(cols)`` holds; fails after timeout_s of wall time."""
+        end = time.monotonic() + timeout_s
+        while True:
+            try:
+                cols = self.truth()
+            except FileNotFoundError:  # the simulator has not written its first row yet
+                cols = {"time_us": []}
+            if len(cols["time_us"]) and pred(cols):
+                return cols
+            assert time.monotonic() < end, f"{what}: not within {timeout_s:g} s; output:\n{self.output[-2000:]}"
+            time.sleep(1.0)
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.communicate()
+        self.sitl.stop()
+
+
+def landed_disarmed(cols) -> bool:
+    return cols["armed"][-1] == 0 and cols["time_us"][-1] > 20e6
+
+
+def test_takeoff_and_land(sitl_factory, grpc_python, record_property):
+    ex = Example(sitl_factory, grpc_python, "takeoff_and_land")
+    try:
+        # WHEN the example arms, takes off, waits 10 s and lands THEN it ends without an error
+        assert ex.wait(120.0) == 0, ex.output[-3000:]
+        assert "-- Landing" in ex.output
+        # AND the vehicle climbed to MIS_TAKEOFF_ALT (2.5 m) and is back on the ground disarmed near home (truth)
+        cols = ex.wait_truth(landed_disarmed, 60.0, "landed and disarmed after the example")
+        h = -cols["pos_d"]
+        assert 2.3 <= h.max() <= 3.2, h.max()
+        assert math.hypot(cols["pos_n"][-1], cols["pos_e"][-1]) < 1.0 and h[-1] < 0.2
+        off = math.hypot(cols["pos_n"][-1], cols["pos_e"][-1])
+        record_property("figure", f"climbed to {h.max():.2f} m, landed {off:.2f} m from home")
+    finally:
+        ex.stop()
+
+
+def test_goto(sitl_factory, grpc_python, record_property):
+    ex = Example(sitl_factory, grpc_python, "goto")
+    target = ne_of(47.397606, 8.543060)  # the example's goto_location, 20 m above home
+    try:
+        # WHEN the example takes off and sends goto_location 1 s later THEN (truth) the vehicle gets there at 20 m
+        cols = ex.wait_truth(lambda c: math.hypot(c["pos_n"][-1] - target[0], c["pos_e"][-1] - target[1]) < 2.0
+                             and abs(-c["pos_d"][-1] - 20.0) < 1.0, 150.0, "at the goto target")
+        ex.interrupt()
+        assert "Staying connected" in ex.output
+        d = math.hypot(cols["pos_n"][-1] - target[0], cols["pos_e"][-1] - target[1])
+        record_property("figure", f"reached the target {math.hypot(*target):.0f} m away: {d:.2f} m from it at "
+                                  f"{-cols['pos_d'][-1]:.1f} m")
+    finally:
+        ex.stop()
+
+
+def test_do_orbit(sitl_factory, grpc_python, record_property):
+    ex = Example(sitl_factory, grpc_python, "do_orbit")
+    centre = ne_of(47.398036222362471, 8.5450146439425509)
+    try:
+        # WHEN the example orbits 10 m about its centre at 2 m/s for 60 s, then returns THEN it ends cleanly
+        assert ex.wait(150.0) == 0, ex.output[-3000:]
+        cols = ex.wait_truth(landed_disarmed, 150.0, "returned, landed and disarmed")
+        # AND (truth) during the last 20 s of the orbit (before the return) the vehicle was 10 ± 1 m from the centre
+        t = cols["time_us"]
+        r = np.hypot(cols["pos_n"] - centre[0], cols["pos_e"] - centre[1])
+        f = ex.flight()
+        t_rtl = f["time_us"][np.flatnonzero(f["mode"] == "rtl")[0]]
+        w = (t > t_rtl - 20e6) & (t <= t_rtl)
+        assert np.abs(r[w] - 10.0).max() <= 1.0, np.abs(r[w] - 10.0).max()
+        assert math.hypot(cols["pos_n"][-1], cols["pos_e"][-1]) < 1.5
+        record_property("figure", f"orbit radius 10 m ± {np.abs(r[w] - 10.0).max():.2f} m (last 20 s), "
+                                  "returned and landed")
+    finally:
+        ex.stop()
+
+
+def test_offboard_position_ned(sitl_factory, grpc_python, record_property):
+    ex = Example(sitl_factory, grpc_python, "offboard_position_ned")
+    try:
+        # WHEN the example flies its offboard position setpoints THEN it ends cleanly
+        assert ex.wait(150.0) == 0, ex.output[-3000:]
+        assert "-- Stopping offboard" in ex.output
+        cols = ex.truth()
+        # AND (truth) it reached (5, 10) m at 5 m up, within 0.5 m
+        d = np.hypot(cols["pos_n"] - 5.0, cols["pos_e"] - 10.0) + np.abs(cols["pos_d"] + 5.0)
+        assert d.min() < 0.5, d.min()
+        record_property("figure", f"(5, 10, −5) m reached within {d.min():.2f} m")
+    finally:
+        ex.stop()
+
+
+@pytest.mark.xfail(strict=True, reason="issue 22, GPS lost: without GPS the attitude and velocity estimates drift "
+                   "and the vehicle lands about 20 m away (PX4 descends where it is); docs/conformance.md shows it")
+def test_failure_injection(sitl_factory, grpc_python, record_property):
+    ex = Example(sitl_factory, grpc_python, "failure_injection")
+    try:
+        # WHEN the example climbs toward 20 m and turns the GPS off THEN it ends cleanly
+        assert ex.wait(120.0) == 0, ex.output[-3000:]
+        assert "-- Injecting GPS failure" in ex.output
+        # AND (truth) the vehicle lands without GPS and disarms, not far from where it was
+        cols = ex.wait_truth(landed_disarmed, 120.0, "landed and disarmed after the GPS loss")
+        d = math.hypot(cols["pos_n"][-1], cols["pos_e"][-1])
+        assert d < 10.0, d
+        record_property("figure", f"GPS off at {(-cols['pos_d']).max():.0f} m: landed {d:.1f} m from home")
+    finally:
+        ex.stop()
+
+
+def test_geofence(sitl_factory, grpc_python, record_property):
+    ex = Example(sitl_factory, grpc_python, "geofence")
+    try:
+        # WHEN the example uploads its polygon and the "no circle" placeholder THEN it ends cleanly (accepted)
+        assert ex.wait(60.0) == 0, ex.output[-3000:]
+        assert "Geofence uploaded!" in ex.output, ex.output[-2000:]
+        record_property("figure", "polygon + zero-radius placeholder accepted")
+    finally:
+        ex.stop()
+
+
+def test_firmware_version(sitl_factory, grpc_python, record_property):
+    ex = Example(sitl_factory, grpc_python, "firmware_version")
+    try:
+        assert ex.wait(60.0) == 0, ex.output[-3000:]
+        assert "flight_sw_major" in ex.output, ex.output[-2000:]
+        record_property("figure", "version read")
+    finally:
+        ex.stop()
