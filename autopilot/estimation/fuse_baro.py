@@ -116,9 +116,10 @@ class BaroFusion:
         # the GPS height is the reference and alive: the barometer is checked, never fused, and never resets the
         # height (a stuck barometer would otherwise pull it back to where it froze once its rejections time out)
         gps_ref = p.hgt_ref == 1 and fresh(core.gps_hgt_us, t, p.gps_timeout_us)
-        if (prev is None or t - prev > p.baro_timeout_us) and not gps_ref:
-            pos.shift(2, err)  # aiding resumes after an outage: jump to the measurement
-            core.resets["baro"] += 1
+        if prev is None or t - prev > p.baro_timeout_us:
+            if not gps_ref:
+                pos.shift(2, err)  # aiding resumes after an outage: jump to the measurement
+                core.resets["baro"] += 1
             self._accept(t)
             return
         if abs(err) <= p.gate_sigma * p.baro_sigma_m:

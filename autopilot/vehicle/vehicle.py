@@ -342,7 +342,9 @@ class Vehicle:
         for text in nav.events:
             self._events.say(text)
         self._wants_air = nav.wants_air
-        verdict = self._landed.update(t_us, est, home[2] - est.pos_ned[2], nav.wants_air and cmdr.armed)
+        nsp = nav.setpoint  # a descent by velocity (no height target) tells the land detector to look for contact
+        descent = nsp.vel_ned[2] if nsp is not None and nsp.pos_ned[2] != nsp.pos_ned[2] else 0.0
+        verdict = self._landed.update(t_us, est, home[2] - est.pos_ned[2], nav.wants_air and cmdr.armed, descent)
         if verdict:
             self._events.say(verdict)
         sp = nav.setpoint if nav.setpoint is not None else FlightSetpoint(pos_ned=est.pos_ned, yaw=ctx.yaw)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from autopilot.commander.commander import Commander, CommanderParams
-from autopilot.commander.land_detector import LandDetector
+from autopilot.commander.land_detector import LandDetector, LandDetectorParams
 from autopilot.commander.modes import ModeInputs, refusal
 from autopilot.core.cycle import EstimatorHealth, FailsafeDecision, VehicleEstimate
 from autopilot.core.topics import Mode
@@ -134,6 +134,33 @@ def test_land_detector_needs_low_and_slow_for_the_trigger_time_and_no_takeoff_wi
     # a takeoff: airborne once clear of the ground
     assert d.update(3_000_000, est(3_000_000, h=0.1, climb=0.5), 0.1, wants_air=True) == ""
     assert d.update(3_100_000, est(3_100_000, h=0.25, climb=0.5), 0.25, wants_air=True) == "airborne"
+
+
+def test_a_commanded_descent_that_does_not_happen_is_ground_contact_whatever_the_height_says():
+    # GIVEN a landing descent at 0.7 m/s (no height target) and a height estimate 0.5 m above home (a GPS height
+    # after the barometer failed), the vehicle standing still on the ground
+    d = LandDetector()
+    d.landed = False
+    # THEN it is landed after LNDMC_TRIG_TIME of standing still, counted from the first still sample
+    assert d.update(0, est(0, h=0.5), 0.5, wants_air=False, descent_sp_mps=0.7) == ""
+    assert d.update(990_000, est(990_000, h=0.5), 0.5, wants_air=False, descent_sp_mps=0.7) == ""
+    assert d.update(1_000_000, est(1_000_000, h=0.5), 0.5, wants_air=False, descent_sp_mps=0.7) == "landed"
+    assert d.touchdown_us == 0
+
+
+def test_a_slow_commanded_descent_or_a_moving_vehicle_is_no_ground_contact():
+    # GIVEN a vehicle 5 m up: a stick descent of 0.3 m/s (below 1.5 x LNDMC_Z_VEL_MAX 0.25), followed at 0.1 m/s;
+    # and a landing descent while it still moves 2 m/s horizontally (above LNDMC_XY_VEL_MAX 1.5)
+    for descent, vel in ((0.3, (0.0, 0.0, 0.1)), (0.7, (2.0, 0.0, 0.0))):
+        d = LandDetector(LandDetectorParams(z_vel_max=0.25))  # PX4's LNDMC_Z_VEL_MAX default, as the vehicle sets
+        d.landed = False
+        for k in range(40):
+            t = k * 100_000
+            e = est(t, h=5.0)
+            e.vel_ned = vel
+            # THEN never landed (a landed verdict in the air would let auto-disarm stop the motors)
+            assert d.update(t, e, 5.0, wants_air=False, descent_sp_mps=descent) == ""
+        assert not d.landed
 
 
 def test_a_hover_close_to_the_ground_that_wants_air_is_not_a_landing():
