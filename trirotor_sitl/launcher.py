@@ -27,6 +27,7 @@ import errno
 import fcntl
 import json
 import os
+import random
 import shutil
 import signal
 import socket
@@ -189,9 +190,27 @@ def wait_for_ports(proc: subprocess.Popen, ports_file: Path, timeout_s: float) -
     return json.loads(ports_file.read_text())["vehicles"]
 
 
-def free_udp_port() -> int:
-    """A UDP port of 127.0.0.1 nobody has bound (the kernel's choice; free when this returns)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+def _ephemeral_low() -> int:
+    """The lowest port the kernel hands out to sockets that bind none (Linux's ip_local_port_range; 32768)."""
+    try:
+        return int(Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return 32768
+
+
+def free_udp_port(exclude: frozenset[int] = frozenset()) -> int:
+    """A UDP port of 127.0.0.1 nobody has bound, for a client to bind later (MAVSDK's udpin), not in ``exclude``.
+
+    Picked at random below the kernel's ephemeral range: a port the kernel chose (bind to 0) is free when this
+    returns, but the kernel may give the same number to the next socket that binds none (the autopilot's udpout
+    links) before the client binds it, and the client then fails with "address in use" (seen once in CI)."""
+    hi = min(_ephemeral_low(), 65536) - 1
+    rng = random.SystemRandom()
+    for _ in range(200):
+        port = rng.randint(20000, hi) if hi > 20000 else rng.randint(1024, 65535)
+        if port not in exclude and udp_port_free(port):
+            return port
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:  # (a crowded machine: the kernel's choice)
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
 
@@ -237,8 +256,9 @@ def plan_instances(a: argparse.Namespace, now: dt.datetime | None = None) -> lis
             run = _run_dir(root, n, now)
         params = Path(a.params_file) if a.params_file and a.count == 1 else data / "params.json"
         if a.auto_ports:  # an explicit --api-port / --gcs-port stays (a client that listens on a fixed port)
-            api = (a.api_port + k) if a.api_port is not None else free_udp_port()
-            hil, gcs = 0, (a.gcs_port or free_udp_port())
+            taken = frozenset(p for i in out for p in (i.api_port, i.gcs_port))
+            api = (a.api_port + k) if a.api_port is not None else free_udp_port(taken)
+            hil, gcs = 0, (a.gcs_port or free_udp_port(taken | {api}))
         else:
             hil = (a.port + k) if a.port is not None else HIL_BASE + n
             api = (a.api_port + k) if a.api_port is not None else API_BASE + min(n, 9)
