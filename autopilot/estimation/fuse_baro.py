@@ -12,7 +12,16 @@ rejection, or when samples resume after more than baro_timeout_us, the height ju
 counted). With EKF2_HGT_REF = GPS (``hgt_ref`` 1) the barometer is checked the same way but corrects nothing and
 resets nothing while a GPS height is valid (:mod:`autopilot.estimation.fuse_gps`). A barometer the GPS height has found at
 fault (``core.baro_fault``: stuck or drifting) is not fused and not accepted, so that the GPS height takes over,
-until its height agrees with the estimate within hgt_disagree_m for reject_reset_s. Pure: no I/O, no clock, no
+until its height agrees with the estimate within hgt_disagree_m for reject_reset_s.
+
+A stuck barometer (a frozen driver, a blocked port: the same reading again and again) is found as the
+magnetometer's is: a pressure bit-identical to the previous sample although the height estimate has moved more than
+baro_stuck_m since the pressure last changed, the distance being the estimated vertical velocity integrated over
+the samples (the GPS velocity and the accelerometers move it; the height itself would not do: the frozen
+barometer pins it). A real sensor's noise never repeats for long; a vehicle at rest, even noise-free, does not
+move. Its samples are then not used at all, as if the barometer were lost (the GPS height
+takes over), until the pressure moves again; it resumes as after an outage. Without this a frozen reading agreed
+again whenever the vehicle passed through the height it froze at, and was fused again. Pure: no I/O, no clock, no
 globals.
 """
 # trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
@@ -41,7 +50,7 @@ class BaroFusion:
     """The barometer model: builds the core's height reference, then corrects the vertical filter."""
 
     __slots__ = ("core", "_reject_reset_us", "baro_us", "_sum_m", "_n", "ok_last", "accept_us", "_reject_since",
-                 "_agree_since")
+                 "_agree_since", "_pa_last", "_moved_m", "_sample_us", "stuck")
 
     def __init__(self, core: EstimatorCore) -> None:
         self.core = core
@@ -57,6 +66,10 @@ class BaroFusion:
         self.accept_us: int | None = None  # [µs] last accepted sample
         self._reject_since: int | None = None  # [µs] first of the current run of rejections
         self._agree_since: int | None = None  # [µs] a faulted barometer agrees with the estimate since then
+        self._pa_last = -1.0  # [Pa] the previous pressure
+        self._moved_m = 0.0  # [m, down] ∫ v_z dt over the samples since the pressure last changed
+        self._sample_us: int | None = None  # [µs] the previous sample, stuck or not
+        self.stuck = False  # bit-identical pressures while the vehicle moved: ignored until the pressure moves
 
     def ok(self, now_us: int) -> bool:
         """baro_ok: reference set, last innovation within the gate, samples fresh."""
@@ -81,10 +94,22 @@ class BaroFusion:
         if not (finite(pa) and pa > 0.0):
             core.rejected["baro_nan"] += 1
             return
-        self.baro_us = t
-        h = baro_altitude_m(pa)
         p = core.params
         pos = core.pos
+        if self._sample_us is not None:
+            self._moved_m += pos.v[2] * min((t - self._sample_us) * 1e-6, p.max_fusion_dt_s)
+        self._sample_us = t
+        if pa != self._pa_last:
+            self._pa_last = pa
+            self._moved_m = 0.0
+            self.stuck = False
+        elif self.stuck or abs(self._moved_m) > p.baro_stuck_m:
+            self.stuck = True  # frozen: as if lost (no sample time kept, so it resumes as after an outage)
+            self.ok_last = False
+            core.rejected["baro_stuck"] += 1
+            return
+        self.baro_us = t
+        h = baro_altitude_m(pa)
         if core.height_ref_m is None:
             self._sum_m += h
             self._n += 1

@@ -17,12 +17,15 @@ while the barometer is valid; it corrects the height only once the barometer has
 baro_timeout_us (lost, stuck beyond its gate), as PX4's EKF2 falls back to another height source, and without a
 jump, the offset being known; a GPS height further than hgt_disagree_m from the estimate (offset removed) for
 hgt_disagree_s while the barometer is the reference puts the barometer at fault (``core.baro_fault``: stuck,
-drifting), and the GPS height takes over at once. With GPS as the reference (``hgt_ref`` 1, PX4's default) the offset stays 0 and the
-GPS height corrects at every fix; the barometer then only checks. Either way a GPS height inside its gate keeps
-the height valid.
+drifting), and the GPS height takes over at once, the height jumping to it (the estimate had followed the faulty
+barometer). With GPS as the reference (``hgt_ref`` 1, PX4's default) the offset stays 0 and the GPS height corrects
+at every fix; the barometer then only checks. Either way a GPS height inside its gate keeps the height valid.
+While the GPS height is the one height source it is reset to like any channel: rejected for reject_reset_s, or at
+the first fix after an outage, the height jumps to it (before, a height that had left the GPS gate stayed invalid
+for the rest of the flight and the failsafe landing flew on it).
 
-A channel (position, velocity) rejected for reject_reset_s, or any fix after more than gps_timeout_us without a
-usable one, jumps to the measurement (a reset, counted). Consecutive accepted GPS velocities also give the
+A channel (position, velocity, vertical velocity included) rejected for reject_reset_s, or any fix after more than
+gps_timeout_us without a usable one, jumps to the measurement (a reset, counted). Consecutive accepted GPS velocities also give the
 specific force the vehicle had over that interval of measurement time (Δv/Δt − g e3, clamped to ±2 g, independent
 of the attitude estimate); the IMU's R̂ f averaged over the same delayed interval is what the attitude estimate
 says it was. Both are low-passed alike (accel_comp_tau_s) and the rotation between their directions is the tilt
@@ -55,7 +58,7 @@ class GpsFusion:
 
     __slots__ = ("core", "_delay_us", "_reject_reset_us", "gps_us", "good_us", "pos_us", "innov_ok",
                  "_pos_reject_since", "_vel_reject_since", "origin", "origin_alt_m", "_vel_prev", "_sf_lp",
-                 "hgt_offset_m", "hgt_us", "_disagree_since")
+                 "hgt_offset_m", "hgt_us", "_disagree_since", "_hgt_reject_since")
 
     def __init__(self, core: EstimatorCore) -> None:
         self.core = core
@@ -78,6 +81,7 @@ class GpsFusion:
         self.hgt_offset_m = 0.0  # [m] GPS height − barometric height (learnt while the barometer is the reference)
         self.hgt_us: int | None = None  # [µs] last GPS height within its gate
         self._disagree_since: int | None = None  # [µs] GPS and barometric heights apart since then
+        self._hgt_reject_since: int | None = None  # [µs] the GPS height (the height source) rejected since then
 
     def ok(self, now_us: int) -> bool:
         """gps_ok: the last usable fix passed every gate and usable fixes are fresh."""
@@ -128,12 +132,12 @@ class GpsFusion:
         outage = prev_good is None or t - prev_good > p.gps_timeout_us  # no usable fix for a while
         ok_pos = self._fuse_pos(t, north - d[0], east - d[1], dt, max(s.eph_m, p.gps_min_sigma_m), outage)
         ok_vel = self._fuse_vel(t, vel, vel[0] - d[3], vel[1] - d[4], vel[2] - d[5], dt, outage)
-        self._fuse_height(t, (self.origin_alt_m - s.alt_m) - d[2], dt, max(s.epv_m, p.gps_min_sigma_m))
+        self._fuse_height(t, (self.origin_alt_m - s.alt_m) - d[2], dt, max(s.epv_m, p.gps_min_sigma_m), outage)
         self.innov_ok = ok_pos and ok_vel
 
-    def _fuse_height(self, t: int, raw: float, dt: float, sigma: float) -> None:
+    def _fuse_height(self, t: int, raw: float, dt: float, sigma: float, outage: bool) -> None:
         """The GPS height innovation ``raw`` [m, down: GPS z − estimated z at the measurement time] covering dt
-        [s], gate sigma [m] (see the module docstring)."""
+        [s], gate sigma [m], ``outage``: the first usable fix after gps_timeout_us (see the module docstring)."""
         core = self.core
         p = core.params
         if core.height_ref_m is None or core.aligning:
@@ -147,19 +151,38 @@ class GpsFusion:
             elif self._disagree_since is None:
                 self._disagree_since = t
             elif t - self._disagree_since >= round(p.hgt_disagree_s * 1e6):
-                core.baro_fault = True  # the barometer is wrong (stuck, drifting): GPS height from now on
-                self._disagree_since = None
-                baro_ref = False
+                core.baro_fault = True  # the barometer is wrong (stuck, drifting): GPS height from now on,
+                self._disagree_since = None  # from the GPS height (the estimate followed the barometer)
+                self._reset_height(t, err)
+                return
         elif p.hgt_ref == 1:
             self.hgt_offset_m = 0.0
             err = raw
         if abs(err) > p.gate_sigma * sigma:
             core.rejected["gps_hgt_gate"] += 1
+            if baro_ref:
+                return
+            # the GPS height is the one height source: rejected for reject_reset_s, or after an outage of its own,
+            # the height jumps to it (else nothing would ever bring the estimate back: the height stays invalid)
+            if self._hgt_reject_since is None:
+                self._hgt_reject_since = t
+            if outage or t - self._hgt_reject_since >= self._reject_reset_us:
+                self._reset_height(t, err)
             return
-        self.hgt_us = t
-        core.gps_hgt_us = t
+        self._accept_height(t)
         if not baro_ref:
             core.pos.correct_position(2, err, dt)
+
+    def _reset_height(self, t: int, err: float) -> None:
+        """Jump the height by the GPS height innovation err [m, down] (a reset, counted) and accept it."""
+        self.core.pos.shift(2, err)
+        self.core.resets["gps_hgt"] += 1
+        self._accept_height(t)
+
+    def _accept_height(self, t: int) -> None:
+        self.hgt_us = t
+        self.core.gps_hgt_us = t
+        self._hgt_reject_since = None
 
     def _fuse_pos(self, t: int, en: float, ee: float, dt: float, sigma: float, outage: bool) -> bool:
         """Horizontal position innovation (en, ee) [m] covering dt [s], gate sigma [m]; True if accepted."""
@@ -193,7 +216,7 @@ class GpsFusion:
         p, pos = core.params, core.pos
         gate = p.gate_sigma * p.gps_vel_sigma_mps
         if outage:
-            self._reset_vel(t, vel, evn, eve)
+            self._reset_vel(t, vel, evn, eve, evd)
             return True
         ok = True
         if evn * evn + eve * eve <= gate * gate:
@@ -213,14 +236,19 @@ class GpsFusion:
         elif self._vel_reject_since is None:
             self._vel_reject_since = t
         elif t - self._vel_reject_since >= self._reject_reset_us:
-            self._reset_vel(t, vel, evn, eve)
+            self._reset_vel(t, vel, evn, eve, evd)
         return ok
 
-    def _reset_vel(self, t: int, vel: Vec3, evn: float, eve: float) -> None:
-        """Jump the horizontal velocity to the measurement; the acceleration estimate restarts from it."""
+    def _reset_vel(self, t: int, vel: Vec3, evn: float, eve: float, evd: float) -> None:
+        """Jump the velocity to the measurement (the vertical one too once a height reference exists); the
+        acceleration estimate restarts from it. Without the vertical reset a vertical velocity pushed beyond its
+        gate (an accelerometer-bias correction at its limit while no height is fused) was never corrected again:
+        it ran away at the bias (1 m/s² in the failsafe case of issue 22: 78 m/s) while the truth climbed."""
         pos = self.core.pos
         pos.shift(0, 0.0, evn)
         pos.shift(1, 0.0, eve)
+        if self.core.height_ref_m is not None:
+            pos.shift(2, 0.0, evd)
         self.core.resets["gps_vel"] += 1
         self._vel_prev = None
         self._accept_vel(t, vel)

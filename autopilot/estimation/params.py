@@ -16,11 +16,13 @@ from autopilot.core.params import INT32, ParamDef
 # Keys of Estimator.rejected: "<sensor>_time" non-increasing time, "<sensor>_nan" non-finite values, "imu_gap" an
 # IMU gap longer than imu_timeout_us (integrated over the timeout only), "accel_gate" an accelerometer correction
 # skipped (|f| too far from g), "accel_clip" a GPS-aided tilt comparison skipped (a clipped accelerometer), "mag_norm" a field whose norm left the tolerance, "mag_heading" a field too close to
-# vertical, "gps_fix" a fix of insufficient quality, "*_gate" an innovation outside its gate.
+# vertical, "gps_fix" a fix of insufficient quality, "*_gate" an innovation outside its gate, "mag_stuck" and
+# "baro_stuck" a bit-identical sample although the vehicle moved, "baro_gps" a barometer the GPS height found at
+# fault. Keys of Estimator.resets: the channel reset to its measurement ("gps_hgt": the height to the GPS height).
 REJECT_REASONS = ("imu_time", "imu_nan", "imu_gap", "accel_gate", "accel_clip", "mag_time", "mag_nan", "mag_norm",
                   "mag_heading", "baro_time", "baro_nan", "baro_gate", "gps_time", "gps_nan", "gps_fix", "gps_pos_gate",
-                  "gps_vel_gate", "gps_vd_gate", "gps_hgt_gate", "baro_gps", "mag_stuck")
-RESET_REASONS = ("gps_origin", "gps_pos", "gps_vel", "baro_init", "baro")
+                  "gps_vel_gate", "gps_vd_gate", "gps_hgt_gate", "baro_gps", "mag_stuck", "baro_stuck")
+RESET_REASONS = ("gps_origin", "gps_pos", "gps_vel", "baro_init", "baro", "gps_hgt")
 
 PARAMS = [
     ParamDef("EKF2_HGT_REF", 0, 0, 1, "", "Height reference: 0 barometer (GPS height only while the barometer is "
@@ -92,6 +94,8 @@ class EstimatorParams:
     # --- barometer
     baro_sigma_m: float = 0.5  # [m] σ of the height gate
     baro_init_samples: int = 25  # [-] samples averaged into the height reference (0.5 s at 50 Hz)
+    baro_stuck_m: float = 0.5  # [m] ∫v_z dt reached this while the pressure stayed bit-identical:
+    #                            the barometer is stuck, and its samples are rejected until the pressure moves
     # --- magnetometer
     mag_stuck_rad: float = 0.17  # [rad] (10°) the attitude turned this far while the field stayed bit-identical:
     #                              the magnetometer is stuck, and its samples are rejected until the field moves
@@ -118,7 +122,7 @@ class EstimatorParams:
                     "gps_min_sigma_m", "gps_vel_sigma_mps", "baro_sigma_m", "baro_init_samples",
                     "mag_norm_tolerance", "gate_sigma", "imu_timeout_us", "mag_timeout_us", "baro_timeout_us",
                     "gps_timeout_us", "att_residual_ok_rad", "att_residual_fail_rad", "att_residual_tau_s",
-                    "gps_hgt_offset_tau_s", "hgt_disagree_m", "hgt_disagree_s", "mag_stuck_rad")
+                    "gps_hgt_offset_tau_s", "hgt_disagree_m", "hgt_disagree_s", "mag_stuck_rad", "baro_stuck_m")
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"estimator params: {name} = {getattr(self, name)} must be > 0")

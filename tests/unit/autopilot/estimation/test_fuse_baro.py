@@ -112,3 +112,50 @@ def test_bad_samples_are_ignored_and_counted():
         baro.fuse(s)
     # THEN none is used
     assert core.rejected["baro_time"] == 1 and core.rejected["baro_nan"] == 3 and baro.baro_us == 25 * BARO_DT_US
+
+
+def test_a_frozen_pressure_while_the_height_estimate_moves_is_stuck_and_treated_as_lost():
+    # GIVEN a reference at home, the barometer then frozen at home (bit-identical pressures) and baro_stuck_m 0.5 m
+    core, baro = reference_core()
+    frozen = isa_pressure_pa(HOME_M)
+    k = 25
+    # WHEN the vehicle climbs at 1.1 m/s (the velocity estimate, from the IMU and the GPS velocity, says so) for 2 s
+    # while the pressure stays frozen
+    core.pos.reset_axis(2, 0.0, -1.1)
+    stuck_after = None
+    for n in range(100):
+        k += 1
+        core.pos.shift(2, -0.022, -1.1 - core.pos.v[2])  # the climb, as the prediction and the GPS velocity keep it
+        baro.fuse(BaroSample(k * BARO_DT_US, frozen, 15.0))
+        if baro.stuck and stuck_after is None:
+            stuck_after = n + 1
+    # THEN it is found stuck once 0.5 m of climb has been integrated (the 23rd sample: 0.506 m), and from there
+    # nothing of it is used: the barometer is not ok and its height no longer valid (the GPS height takes over, as
+    # when the barometer is lost); before, every frozen sample inside the gate pulled the height towards where it
+    # froze
+    assert stuck_after == 23 and core.rejected["baro_stuck"] == 78
+    z_stuck = core.pos.p[2]
+    assert z_stuck < -1.5
+    t = k * BARO_DT_US
+    assert not baro.ok(t) and not baro.height_valid(t)
+    # AND when the vehicle comes back down to the frozen height it stays stuck (it "agrees" by coincidence only)
+    core.pos.reset_axis(2, 0.0, 0.0)
+    k += 1
+    baro.fuse(BaroSample(k * BARO_DT_US, frozen, 15.0))
+    assert baro.stuck and not baro.ok(k * BARO_DT_US)
+    # AND once the pressure moves again the barometer resumes as after an outage: the height jumps to it
+    k += 1
+    baro.fuse(BaroSample(k * BARO_DT_US, isa_pressure_pa(HOME_M + 1.0), 15.0))
+    assert not baro.stuck and baro.ok(k * BARO_DT_US) and core.pos.p[2] == pytest.approx(-1.0, abs=1e-6)
+
+
+def test_a_constant_pressure_at_rest_is_not_stuck():
+    # GIVEN a reference at home and a noise-free barometer (the simulator's --no-noise): the same pressure at rest
+    core, baro = reference_core()
+    p = isa_pressure_pa(HOME_M)
+    # WHEN 10 s of identical samples arrive while the vehicle wanders ±0.1 m at 0.2 m/s (hovering on the spot)
+    for k in range(26, 526):
+        core.pos.v[2] = 0.2 if k % 50 < 25 else -0.2
+        baro.fuse(BaroSample(k * BARO_DT_US, p, 15.0))
+    # THEN it is never found stuck, and stays the height source
+    assert core.rejected["baro_stuck"] == 0 and baro.ok(525 * BARO_DT_US) and baro.height_valid(525 * BARO_DT_US)

@@ -176,3 +176,66 @@ def test_bad_samples_are_ignored_and_counted():
     gps.fuse(fix(1_000_000, 10.0))
     gps.fuse(fix(1_200_000, 10.0, vel=(math.nan, 0.0, 0.0)))
     assert core.rejected["gps_time"] == 1 and core.rejected["gps_nan"] == 1 and core.pos.p[0] == 0.0
+
+
+def _with_origin(**kw):
+    """A core with a height reference and an origin at 1 s (500 m AMSL at z = 0), and its GPS model."""
+    core = make_core(**kw)
+    core.height_ref_m = 500.0
+    gps = GpsFusion(core)
+    gps.fuse(fix(1_000_000))
+    return core, gps
+
+
+def test_a_vertical_velocity_beyond_its_gate_is_reset_to_the_fix_after_the_reset_time():
+    # GIVEN an origin at rest, the velocity gate 5 σ = 2.5 m/s, reject_reset_s = 1 s, and a vertical velocity
+    # estimate that has run away to 8 m/s down (an accelerometer-bias correction at its limit with no height fused:
+    # the failsafe case of issue 22, where it reached 78 m/s while the vehicle climbed)
+    core, gps = _with_origin(reject_reset_s=1.0)
+    core.pos.v[2] = 8.0
+    # WHEN the fixes keep saying the vehicle is not moving
+    t = 1_000_000
+    for k in range(6):
+        t += GPS_DT_US
+        gps.fuse(fix(t))
+        if k == 0:  # THEN the first is rejected
+            assert core.rejected["gps_vd_gate"] == 1 and core.pos.v[2] == 8.0
+    # AND the fix 1 s after the first rejection resets the vertical velocity to the fix (before: never; only the
+    # horizontal velocity was reset)
+    assert core.resets["gps_vel"] == 1 and core.pos.v[2] == pytest.approx(0.0, abs=1e-9)
+    gps.fuse(fix(t + GPS_DT_US))  # and the next fix passes every gate
+    assert gps.ok(t + GPS_DT_US)
+
+
+def test_the_gps_height_as_the_only_height_source_is_reset_to_after_the_reset_time():
+    # GIVEN GPS as the height reference (EKF2_HGT_REF 1), gate 5 σ = 7.5 m (epv 1.5 m), reject_reset_s = 1 s, and a
+    # height estimate 20 m off (a barometer that had reset it to a wrong height before it was found at fault)
+    core, gps = _with_origin(reject_reset_s=1.0, hgt_ref=1)
+    core.pos.p[2] = -20.0
+    # WHEN the fixes keep reporting the vehicle at z = 0
+    t = 1_000_000
+    for k in range(6):
+        t += GPS_DT_US
+        gps.fuse(fix(t, alt=500.0))
+        if k == 0:  # THEN the first is rejected and the height is not valid for long
+            assert core.rejected["gps_hgt_gate"] == 1 and core.pos.p[2] == -20.0
+    # AND 1 s after the first rejection the height jumps to the GPS height (before: rejected forever, the height
+    # invalid for the rest of the flight, and the failsafe landing flew on it)
+    assert core.resets["gps_hgt"] == 1 and core.pos.p[2] == pytest.approx(0.0, abs=1e-6) and gps.height_valid(t)
+
+
+def test_a_barometer_found_at_fault_hands_the_height_to_the_gps_height_at_once():
+    # GIVEN the barometer as the reference, fresh, and the estimate following it 4 m above where the GPS puts the
+    # vehicle (a drifting barometer); hgt_disagree 1 m for 1 s
+    core, gps = _with_origin()
+    core.pos.p[2] = -4.0
+    # WHEN the GPS keeps disagreeing by more than 1 m for 1 s, the barometer staying fresh meanwhile
+    t = 1_000_000
+    for _ in range(7):
+        t += GPS_DT_US
+        core.baro_hgt_us = t
+        gps.fuse(fix(t, alt=500.0))
+    # THEN the barometer is at fault and the height is reset to the GPS height (before: only corrected towards it,
+    # and a GPS height already outside its gate was never used)
+    assert core.baro_fault and core.resets["gps_hgt"] == 1
+    assert core.pos.p[2] == pytest.approx(0.0, abs=1e-6) and gps.height_valid(t)

@@ -109,7 +109,9 @@ def ground_climb(digest: Any = None) -> Iterator[tuple[SimCore, Estimator, int]]
     reset), baro off 18–18.8 s (outage reset), mag off 19–19.8 s (timeout), IMU NaN 20–20.1 s (then a gap),
     field ×2 at 20.5–20.8 s (norm), accel ×1.5 at 17.1–17.3 s (gate: the GPS velocity is stale, so the
     accelerometer is compared with gravity alone, and only then gated), GPS v_n + 5 m/s at 22–22.6 s (velocity
-    gate), baro −240 Pa (≈ +20 m) 23–29.5 s (gate, then reset)."""
+    gate), baro −240 Pa (≈ +20 m) 23–29.5 s (gate, then reset to it; then the GPS height finds the barometer at
+    fault and the height is reset to the GPS height: 0.1 m from the truth at 29.5 s, where it stayed 21 m off
+    before issue 22's fix)."""
     core = SimCore(seed=3)
     est = Estimator(params_for(core))
     trim = core.trim
@@ -226,7 +228,7 @@ def test_replay_streams_exercise_every_fusion_path():
     g = stored()["ground_climb"]
     for reason in ("imu_nan", "imu_gap", "accel_gate", "mag_norm", "baro_gate", "gps_pos_gate", "gps_vel_gate"):
         assert g["rejected"][reason] > 0, reason
-    for reason in ("gps_origin", "gps_pos", "gps_vel", "baro_init", "baro"):
+    for reason in ("gps_origin", "gps_pos", "gps_vel", "baro_init", "baro", "gps_hgt"):
         assert g["resets"][reason] > 0, reason
     assert {s["aligning"] for s in g["snapshots"]} == {True, False}
     assert stored()["hover"]["resets"]["gps_origin"] == 1
