@@ -38,12 +38,6 @@ PORTS = {
 
 # PX4 cases not (yet) run here: (PX4 file, case, why)
 NOT_PORTED: list[tuple[str, str, str]] = [
-    ("test_multicopter_failsafe.cpp", "Continue on baro stuck during mission (baro height mode)",
-     ("FAILS in 2 of the last 3 real-time runs, so taken out of CI: the stuck barometer made the height "
-      "estimate unhealthy in the RTL climb and the LAND failsafe then flew away on the diverging vertical "
-      "estimate (1.1 km up in truth); a safety defect, open in issue 22")),
-    ("test_multicopter_failsafe.cpp", "Land on GPS lost during mission (GPS height mode)",
-     "with GPS the only height source, this estimator does not yet fall back to the barometer"),
     ("test_multicopter_manual.py", "test_low_throttle_rtl_to_stabilized_is_rejected", "not ported yet"),
     ("test_multicopter_follow_me.cpp", ("Follow target: position streaming, position and velocity, velocity only, "
      "RC adjustment"), "not ported yet: the follow distance and stick override differ from PX4's (issue 22)"),

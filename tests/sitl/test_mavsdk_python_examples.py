@@ -178,8 +178,6 @@ def test_offboard_position_ned(sitl_factory, grpc_python, record_property):
         ex.stop()
 
 
-@pytest.mark.xfail(strict=True, reason="issue 22, GPS lost: without GPS the attitude and velocity estimates drift "
-                   "and the vehicle lands about 20 m away (PX4 descends where it is); docs/conformance.md shows it")
 def test_failure_injection(sitl_factory, grpc_python, record_property):
     ex = Example(sitl_factory, grpc_python, "failure_injection")
     try:

@@ -76,21 +76,18 @@ async def _case(url: str, height_source: int | None, unit: FailureUnit, ftype: F
 BARO, GPS = 0, 1  # EKF2_HGT_REF
 CASES = {
     "Land on GPS lost during mission (baro height mode)": (BARO, FailureUnit.SENSOR_GPS, FailureType.OFF, False, 30.0),
+    "Land on GPS lost during mission (GPS height mode)": (GPS, FailureUnit.SENSOR_GPS, FailureType.OFF, False, 30.0),
     "Continue on mag lost during mission": (None, FailureUnit.SENSOR_MAG, FailureType.OFF, True, 120.0),
     "Continue on mag stuck during mission": (None, FailureUnit.SENSOR_MAG, FailureType.STUCK, True, 90.0),
     "Continue on baro lost during mission (baro height mode)": (BARO, FailureUnit.SENSOR_BARO, FailureType.OFF, True,
                                                                 90.0),
     "Continue on baro lost during mission (GPS height mode)": (GPS, FailureUnit.SENSOR_BARO, FailureType.OFF, True,
                                                                90.0),
+    "Continue on baro stuck during mission (baro height mode)": (BARO, FailureUnit.SENSOR_BARO, FailureType.STUCK,
+                                                                 True, 90.0),
     "Continue on baro stuck during mission (GPS height mode)": (GPS, FailureUnit.SENSOR_BARO, FailureType.STUCK,
                                                                 True, 90.0),
 }
-# Taken out (it fails in 2 of the last 3 real-time runs; docs/conformance.md lists it): "Continue on baro stuck during
-# mission (baro height mode)". During the RTL climb the stuck barometer made the height estimate unhealthy; the
-# LAND failsafe then flew on a diverging vertical estimate and the vehicle climbed (1.1 km in truth before the
-# timeout). Open in issue 22 with the GPS-loss fly-away: a failsafe descent must not trust a dead vertical channel.
-# Not ported: "Land on GPS lost during mission (GPS height mode)": with GPS as the only height source, losing it
-# leaves this estimator no height until the barometer takes over, which it does not (yet) do in GPS mode.
 
 
 @pytest.mark.parametrize("case", list(CASES), ids=list(CASES))

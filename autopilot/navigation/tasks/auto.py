@@ -205,7 +205,8 @@ class TakeoffTask:
 
 class LandTask:
     """Hold the horizontal position where the landing began and descend (PX4 AUTO.LAND): at the auto descent
-    speed above MPC_LAND_ALT1 (10 m), blending to MPC_LAND_SPEED below MPC_LAND_ALT2 (5 m); done once landed."""
+    speed above MPC_LAND_ALT1 (10 m), blending to MPC_LAND_SPEED below MPC_LAND_ALT2 (5 m); done once landed.
+    Without a valid horizontal position it descends level instead (PX4's Descend)."""
 
     def __init__(self, ne: tuple[float, float] | None = None) -> None:
         """ne [m]: land there (None: brake, and land where the vehicle stops)."""
@@ -239,6 +240,13 @@ class LandTask:
         if ctx.landed:
             return TaskOutput(hold_setpoint(ctx.est.pos_ned, self.yaw), wants_air=False, done=True)
         v = self.descent_speed(ctx)
+        if not ctx.est.health.position_ok:
+            # PX4's Descend (FlightTaskDescend): without a horizontal position there is nothing to hold, and a
+            # horizontal loop on a velocity estimate without aiding flies away (issue 22: 0.35 m/s² into a 5 m/s
+            # drift, 40 m off). The horizontal loops are off and the vehicle stays level (the trim attitude,
+            # heading kept), drifting with the air only, while the vertical loop descends at the landing speed.
+            return TaskOutput(FlightSetpoint(pos_ned=(NAN, NAN, NAN), yaw=self.yaw, vel_ned=(0.0, 0.0, v),
+                                             attitude_only=True), wants_air=False)
         if self.hold is not None and self.hold.brake is not None:  # still braking: descend while it stops
             sp = self.hold.setpoint(ctx)
             return TaskOutput(sp._replace(pos_ned=(sp.pos_ned[0], sp.pos_ned[1], NAN),
