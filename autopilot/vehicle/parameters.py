@@ -6,6 +6,7 @@ from __future__ import annotations
 from autopilot.commander import params as commander_params
 from autopilot.commander.failsafe_policy import FAILSAFE_PARAMS
 from autopilot.commander.service import PARAMS as SERVICE_PARAMS
+from autopilot.commander.stick_override import PARAMS as OVERRIDE_PARAMS
 from autopilot.control import params as control_params
 from autopilot.control import registry
 from autopilot.core.params import ParamDef
@@ -21,6 +22,7 @@ GROUPS = (("Attitude controller selection", "autopilot/control/registry.py", reg
           ("Navigation: auto modes, manual modes, RTL, orbit, follow-me", "autopilot/navigation/params.py",
            nav_params.PARAMS),
           ("Failsafes", "autopilot/commander/failsafe_policy.py", FAILSAFE_PARAMS),
+          ("Stick override of the automatic modes", "autopilot/commander/stick_override.py", OVERRIDE_PARAMS),
           ("Estimator", "autopilot/estimation/params.py", ESTIMATOR_PARAMS),
           ("Battery estimator", "autopilot/estimation/battery.py", BATTERY_PARAMS),
           ("Sensor board mounting (level calibration)", "autopilot/commander/service.py", SERVICE_PARAMS),

@@ -27,6 +27,7 @@ from autopilot.commander.checks import prearm_failures
 from autopilot.commander.commander import Commander
 from autopilot.commander.failsafe import FailsafeMonitor
 from autopilot.commander.failsafe_policy import manual_control_lost, offboard_loss_mode
+from autopilot.commander.stick_override import OverrideBits, StickMovement, overrides
 from autopilot.commander.land_detector import LandDetector, LandDetectorParams
 from autopilot.commander.modes import ModeInputs, cannot_run
 from autopilot.commander.script import FlightScript, ScriptRequest
@@ -105,6 +106,7 @@ class Vehicle:
         self._offboard: OffboardSetpoint | None = None
         self._offboard_needs_position = False
         self._manual: ManualInput | None = None
+        self._sticks = StickMovement()
         self._follow: FollowTarget | None = None
         self._imu: ImuSample | None = None
         self._mag: MagSample | None = None
@@ -329,13 +331,13 @@ class Vehicle:
         decision = None
         if self._n_steps % FAILSAFE_DECIMATION == 0:  # the monitor runs at 50 Hz, like PX4's commander
             decision = self._failsafe.update(self._failsafe_inputs(t_us, est, inp.gcs_age_s))
-        request = self._task_request or self._offboard_fallback()
+        manual = self._manual if self._fresh(self._manual and self._manual.time_us,
+                                             self._params["COM_RC_LOSS_T"]) else None
+        request = self._task_request or self._offboard_fallback() or self._stick_override(manual, est)
         self._task_request = None
         cmdr.update(t_us, self.mode_inputs(), decision, request, self._landed.touchdown_us)
         home = self.home_ned()
-        ctx = TaskContext(t_us, max(inp.dt_s, 1e-4), est, self._landed.landed, home, self._nav,
-                          self._manual if self._fresh(self._manual and self._manual.time_us,
-                                                      self._params["COM_RC_LOSS_T"]) else None,
+        ctx = TaskContext(t_us, max(inp.dt_s, 1e-4), est, self._landed.landed, home, self._nav, manual,
                           self._offboard if self._offboard_fresh() else None, self._follow)
         nav = self._fly_task(ctx)
         self._task_request = nav.next_mode
@@ -448,6 +450,17 @@ class Vehicle:
             self._commander.terminate("offboard lost")
             return None
         return mode, "offboard setpoints lost"
+
+    def _stick_override(self, manual: ManualInput | None, est: VehicleEstimate) -> tuple[Mode, str] | None:
+        """Sticks moved in an automatic mode (or offboard) while airborne: Position mode, or Altitude mode without
+        a position (COM_RC_OVERRIDE, COM_RC_STICK_OV; commander/stick_override.py)."""
+        p = self._params
+        bits = int(p["COM_RC_OVERRIDE"])
+        moved = self._sticks.update(manual, 0.01 * p["COM_RC_STICK_OV"], not bits & OverrideBits.IGNORE_THROTTLE)
+        cmdr = self._commander
+        if not overrides(cmdr.mode, cmdr.armed and not self._landed.landed, moved, bits):
+            return None
+        return (Mode.POSCTL if est.health.position_ok else Mode.ALTCTL), "pilot took over using sticks"
 
     def _failsafe_inputs(self, t_us: int, est: VehicleEstimate, gcs_age_s: float | None) -> FailsafeInputs:
         cmdr = self._commander
