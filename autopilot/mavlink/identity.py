@@ -12,4 +12,7 @@ PARAMS = [
     ParamDef("MAV_IDENTITY", 1, 0, 1, "", "HEARTBEAT autopilot: 1 PX4 (PX4's mode encoding; ground stations know "
              "the modes by name), 0 GENERIC (ArduCopter's mode numbers, for MAVProxy and other ArduPilot-minded "
              "clients)", INT32, in_flight=False),
+    ParamDef("MAV_HASH_CHK_EN", 1, 0, 1, "", "Parameter hash check: a ground station whose cache matches "
+             "_HASH_CHECK stops the parameter dump (QGroundControl's cache); 0 always sends every parameter",
+             INT32),
 ]

@@ -258,3 +258,14 @@ def current_mode(mode: Mode, intended: Mode | None = None, px4: bool = True) -> 
     failsafe overriding the user's choice)."""
     return m.MAVLink_current_mode_message(standard_mode(mode), custom_mode(mode, px4),
                                           custom_mode(intended if intended is not None else mode, px4))
+
+
+MODES_SEQ = 1  # AVAILABLE_MODES_MONITOR's sequence: the modes above never change while the vehicle runs
+
+
+def available_modes_monitor() -> m.MAVLink_available_modes_monitor_message:
+    """AVAILABLE_MODES_MONITOR (437), streamed at PX4's 0.3 Hz: a ground station that sees its ``seq`` change asks
+    for AVAILABLE_MODES again (QGroundControl's StandardModes). This vehicle's modes are fixed, so it never
+    changes (PX4 sends it only after its first change, e.g. an external mode registering)."""
+    return m.MAVLink_available_modes_monitor_message(MODES_SEQ)
+

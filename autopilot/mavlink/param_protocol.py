@@ -10,6 +10,15 @@ QGroundControl expect of a PX4 vehicle (the integer's four bytes in the float fi
 PARAM_ENCODE_BYTEWISE). A PARAM_SET of an INT32 in the older C-cast form (the integer as a float, as some ground
 stations send it) is understood too: this vehicle's integer parameters are small, so of the two readings at most
 one is a valid value, and the answer is encoded the way the request was.
+
+``_HASH_CHECK`` (PX4's mavlink_parameters.cpp; QGroundControl's parameter cache): a PARAM_REQUEST_LIST that starts
+a dump first sends PARAM_VALUE ``_HASH_CHECK`` (type UINT32, index 65535 (−1), the count of parameters, the hash's
+four bytes in the float field), then every parameter. The hash is PX4's ``param_hash_check``: crc32part (the
+reflected 0xEDB88320 CRC with no inversions, from 0) over the parameters in name order, each name's bytes then the
+four bytes of its value as sent. QGroundControl computes the same over its cache and, when they match, answers
+PARAM_SET ``_HASH_CHECK``, which stops the dump (it loads the cache instead); nothing is sent back. A
+PARAM_REQUEST_READ of ``_HASH_CHECK`` by name answers the hash alone. With MAV_HASH_CHK_EN 0 the dump is not
+stopped.
 """
 from __future__ import annotations
 
@@ -22,6 +31,9 @@ from pymavlink.dialects.v20 import common as m
 from autopilot.core.params import INT32, ParamError, ParamStore
 
 TYPE_OF = {"REAL32": m.MAV_PARAM_TYPE_REAL32, "INT32": m.MAV_PARAM_TYPE_INT32}
+HASH_NAME = "_HASH_CHECK"
+HASH_INDEX = -1  # in the dump queue: the hash goes first
+NO_INDEX = 65535  # param_index −1 on the wire (uint16)
 
 
 _F, _I = struct.Struct("<f"), struct.Struct("<i")
@@ -35,6 +47,15 @@ def int_to_wire(v: int) -> float:
 def wire_to_int(f: float) -> int:
     """The INT32 a bytewise-encoded float field carries."""
     return _I.unpack(_F.pack(f))[0]
+
+
+def crc32_part(data: bytes, crc: int = 0) -> int:
+    """PX4's crc32part (QGroundControl's QGC::crc32): the reflected 0xEDB88320 CRC, no pre- or post-inversion."""
+    for b in data:
+        crc ^= b
+        for _ in range(8):
+            crc = (crc >> 1) ^ (0xEDB88320 if crc & 1 else 0)
+    return crc
 
 
 def _name(raw) -> str:
@@ -69,16 +90,34 @@ class ParamProtocol:
         # neither is a valid value: judge (and report) the reading that looks like what was meant
         return (f, True) if integral and f != 0.0 else (float(b), False)
 
+    def param_hash(self) -> int:
+        """PX4's param_hash_check over the current values (see the module docstring)."""
+        crc = 0
+        for name in sorted(self.store.order):
+            crc = crc32_part(name.encode(), crc)
+            crc = crc32_part(_F.pack(self.value_msg(name).param_value), crc)
+        return crc
+
+    def hash_msg(self):
+        h = _I.unpack(struct.pack("<I", self.param_hash()))[0]
+        return m.MAVLink_param_value_message(HASH_NAME.encode(), int_to_wire(h), m.MAV_PARAM_TYPE_UINT32,
+                                             len(self.store), NO_INDEX)
+
     def request_list(self) -> None:
+        if not self._queue:  # a new dump starts with the hash (a restart during a dump does not: PX4)
+            self._queue.append(HASH_INDEX)
         self._queue.extend(i for i in range(len(self.store)) if i not in self._queue)
 
     def pending(self, budget: int) -> list:
         out = []
         while self._queue and len(out) < budget:
-            out.append(self.value_msg(self.store.order[self._queue.popleft()]))
+            i = self._queue.popleft()
+            out.append(self.hash_msg() if i == HASH_INDEX else self.value_msg(self.store.order[i]))
         return out
 
     def request_read(self, msg) -> tuple[list, str]:
+        if msg.param_index < 0 and _name(msg.param_id) == HASH_NAME:
+            return [self.hash_msg()], ""
         if msg.param_index >= 0:
             if msg.param_index >= len(self.store):
                 return [], f"param read: index {msg.param_index} out of range (0..{len(self.store) - 1})"
@@ -91,6 +130,10 @@ class ParamProtocol:
     def set(self, msg) -> tuple[list, str]:
         """(messages, refusal reason or "")."""
         name = _name(msg.param_id)
+        if name == HASH_NAME:  # QGroundControl's cache matched: the dump stops, nothing is answered (PX4)
+            if self.store.defs.get("MAV_HASH_CHK_EN") is None or int(self.store["MAV_HASH_CHK_EN"]):
+                self._queue.clear()
+            return [], ""
         if name not in self.store.defs:
             return [], f"param set refused: unknown parameter {name!r}"
         d = self.store.defs[name]

@@ -53,6 +53,7 @@ PROFILES: dict[str, dict[int, float]] = {
         M.MAVLINK_MSG_ID_TIMESYNC: 0.0, M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: 0.0,
         M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 1.5, M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
         M.MAVLINK_MSG_ID_CURRENT_MODE: 0.5, M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: 0.1,
+        M.MAVLINK_MSG_ID_AVAILABLE_MODES_MONITOR: 0.3,
     },
     "onboard": {
         M.MAVLINK_MSG_ID_HEARTBEAT: 1.0, M.MAVLINK_MSG_ID_SYS_STATUS: 5.0, M.MAVLINK_MSG_ID_ATTITUDE: 100.0,
@@ -67,6 +68,7 @@ PROFILES: dict[str, dict[int, float]] = {
         M.MAVLINK_MSG_ID_TIMESYNC: 10.0, M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: 0.0,
         M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 10.0, M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
         M.MAVLINK_MSG_ID_CURRENT_MODE: 0.5, M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: 1.0,
+        M.MAVLINK_MSG_ID_AVAILABLE_MODES_MONITOR: 0.3,
     },
 }
 DEFAULT_RATES_HZ = PROFILES["normal"]
@@ -271,8 +273,14 @@ def autopilot_version(v):
             | m.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT | m.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
             | m.MAV_PROTOCOL_CAPABILITY_FLIGHT_TERMINATION | m.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
             | m.MAV_PROTOCOL_CAPABILITY_FTP)
-    return m.MAVLink_autopilot_version_message(caps, (0 << 24) | (1 << 16) | (0 << 8) | 255, 0, 0, 0,
-                                               [0] * 8, [0] * 8, [0] * 8, 0, 0, 0x7472697230310001)
+    # flight_sw_version: the PX4 release whose interface this vehicle follows (QGroundControl warns below 1.4.1 and
+    # picks PX4 behaviour by it); middleware_sw_version: this autopilot's own version (0.1.0)
+    return m.MAVLink_autopilot_version_message(caps, PX4_INTERFACE_VERSION, OWN_VERSION, 0, 0,
+                                               list(b"trirotor"), [0] * 8, [0] * 8, 0, 0, 0x7472697230310001)
+
+
+PX4_INTERFACE_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 255  # 1.15.0, FIRMWARE_VERSION_TYPE_OFFICIAL
+OWN_VERSION = (0 << 24) | (1 << 16) | (0 << 8) | 255  # 0.1.0 (pyproject.toml)
 
 
 BUILDERS = {
@@ -304,6 +312,8 @@ def build(msg_id: int, v: VehicleSnapshot, ident: LinkIdentity, unix_us: int = 0
         return sys_status(v, ident)
     if msg_id == m.MAVLINK_MSG_ID_CURRENT_MODE:
         return modes.current_mode(v.mode, px4=ident.px4)
+    if msg_id == m.MAVLINK_MSG_ID_AVAILABLE_MODES_MONITOR:
+        return modes.available_modes_monitor()
     if msg_id in NEEDS_ESTIMATE and v.estimate is None:
         return None
     fn = BUILDERS.get(msg_id)

@@ -34,7 +34,7 @@ def test_pymavlink_ground_station(tmp_path):
         for name in ("ATTITUDE", "SYS_STATUS", "GLOBAL_POSITION_INT", "EXTENDED_SYS_STATE", "BATTERY_STATUS",
                      "LOCAL_POSITION_NED", "GPS_RAW_INT", "DEBUG_VECT"):
             assert name in got, (name, got)
-        # WHEN it lists the parameters THEN all arrive, each index once
+        # WHEN it lists the parameters THEN all arrive, each index once, after PX4's _HASH_CHECK (index 65535)
         gcs.send(m.MAVLink_param_request_list_message(1, 1))
         values = {}
         count = None
@@ -43,8 +43,9 @@ def test_pymavlink_ground_station(tmp_path):
                 if x.get_type() == "PARAM_VALUE":
                     values[x.param_index] = x
                     count = x.param_count
-            if count is not None and len(values) == count:
+            if count is not None and len(values) == count + 1:
                 break
+        assert values.pop(65535).param_id == "_HASH_CHECK"
         assert count is not None and count >= 30 and sorted(values) == list(range(count))
         names = {x.param_id for x in values.values()}
         assert {"MIS_TAKEOFF_ALT", "NDO_L_ROLL", "ATT_OMEGA_N", "ALT_KP", "MAV_SYS_ID"} <= names

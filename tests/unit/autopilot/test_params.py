@@ -151,7 +151,50 @@ def test_unknown_name_and_index_reads(proto):
     assert len(msgs) == 1 and msgs[0].param_index == 0
     p.request_list()
     first, rest = p.pending(10), p.pending(1000)
-    assert len(first) == 10 and len(first) + len(rest) == len(v.params)
+    assert len(first) == 10 and len(first) + len(rest) == len(v.params) + 1  # _HASH_CHECK first
+
+
+def test_a_list_starts_with_px4s_hash_and_a_matching_hash_stops_it(proto):
+    import struct
+
+    from autopilot.mavlink.param_protocol import crc32_part
+    v, p = proto
+    # GIVEN a PARAM_REQUEST_LIST WHEN the dump starts THEN _HASH_CHECK comes first: UINT32, index 65535 (−1)
+    p.request_list()
+    h, *values = p.pending(10_000)
+    assert h.param_id == "_HASH_CHECK" and h.param_type == m.MAV_PARAM_TYPE_UINT32 and h.param_index == 65535
+    assert h.param_count == len(v.params) and len(values) == len(v.params)
+    # AND its value is QGroundControl's cache hash of what was sent: crc32part over the names in order, each name
+    # then the value's four bytes as sent (computed here independently, bit by bit)
+    crc = 0
+    for x in sorted(values, key=lambda x: x.param_id):
+        crc = crc32_part(x.param_id.encode() + struct.pack("<f", x.param_value), crc)
+    assert struct.unpack("<I", struct.pack("<f", h.param_value))[0] == crc
+    # AND the CRC is PX4's crc32part: the reflected CRC-32 without inversions (zlib's inverts both ends)
+    import zlib
+    assert crc32_part(b"123456789") == zlib.crc32(b"123456789", 0xFFFFFFFF) ^ 0xFFFFFFFF
+    # WHEN a ground station whose cache matched answers PARAM_SET _HASH_CHECK during a dump THEN the dump stops,
+    # silently
+    p.request_list()
+    assert len(p.pending(5)) == 5
+    msgs, why = p.set(_set("_HASH_CHECK", h.param_value, m.MAV_PARAM_TYPE_UINT32))
+    assert msgs == [] and why == "" and p.pending(10_000) == []
+    # AND a read of _HASH_CHECK by name answers the hash alone
+    read, why = p.request_read(m.MAVLink_param_request_read_message(1, 1, b"_HASH_CHECK", -1))
+    assert why == "" and [x.param_id for x in read] == ["_HASH_CHECK"] and read[0].param_value == h.param_value
+    # AND a changed value changes the hash
+    p.set(_set("GF_ACTION", 3.0, m.MAV_PARAM_TYPE_INT32))
+    assert p.hash_msg().param_value != h.param_value
+
+
+def test_without_the_hash_check_the_dump_goes_on(proto):
+    v, p = proto
+    p.set(_set("MAV_HASH_CHK_EN", 0.0, m.MAV_PARAM_TYPE_INT32))
+    p.pending(10_000)
+    p.request_list()
+    p.pending(3)
+    p.set(_set("_HASH_CHECK", 0.0, m.MAV_PARAM_TYPE_UINT32))
+    assert len(p.pending(10_000)) == len(v.params) - 2
 
 
 def test_integer_parameters_travel_bytewise_as_px4_sends_them(proto):
