@@ -24,6 +24,8 @@ from mavsdk.asyncio.plugins.action import ActionAsync, ActionError
 from mavsdk.asyncio.plugins.failure import FailureAsync, FailureError, FailureResult
 from mavsdk.asyncio.plugins.manual_control import ManualControlAsync
 from mavsdk.asyncio.plugins.mission import MissionAsync, MissionError, MissionItem, MissionPlan
+from mavsdk.asyncio.plugins.mission_raw import MissionItem as RawItem
+from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync, MissionRawError
 from mavsdk.asyncio.plugins.offboard import OffboardAsync, OffboardError, PositionNedYaw, VelocityNedYaw
 from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import LandedState, TelemetryAsync
@@ -119,6 +121,14 @@ class Passthrough:
             time.sleep(0.01)
         return None
 
+    def send(self, msg) -> None:
+        """Send one message to the vehicle (once it has been heard)."""
+        end = time.monotonic() + 5.0
+        while self.vehicle is None and time.monotonic() < end:
+            time.sleep(0.02)
+        assert self.vehicle is not None, "no HEARTBEAT from the vehicle on the ground-station port"
+        self.sock.sendto(msg.pack(self.mav), self.vehicle)
+
     def close(self) -> None:
         self._stop.set()
         self._thread.join(1.0)
@@ -183,6 +193,7 @@ class Px4Tester:
         self._mavsdk, system = await connect(self.sitl.api_url, timeout_s=25.0)
         self.tel, self.action = TelemetryAsync(system), ActionAsync(system)
         self.mission, self.param = MissionAsync(system), ParamAsync(system)
+        self.mission_raw = MissionRawAsync(system)
         self.offboard, self.manual = OffboardAsync(system), ManualControlAsync(system)
         self.failure = FailureAsync(system)
 
@@ -333,6 +344,53 @@ class Px4Tester:
 
     async def prepare_straight_mission(self, o: MissionOptions) -> None:
         await self._upload_mission([(i * o.leg_length_m, 0.0) for i in range(5)], o)
+
+    async def prepare_multicopter_mission_with_do_jump(self, o: MissionOptions, jump_repeats: int) -> int:
+        """PX4's mission with a DO_JUMP (item 3) back to waypoint 1, landing at the end: take-off, (leg, 0),
+        (leg, leg), DO_JUMP 1 × jump_repeats, (0, leg), land at home, all GLOBAL_RELATIVE_ALT; the jump's index."""
+        if self.home is None:
+            await self.store_home()
+        alt, leg, jump_index = o.relative_altitude_m, o.leg_length_m, 3
+
+        def position_item(seq: int, command: int, n: float, e: float, z: float, current: int = 0) -> RawItem:
+            lat, lon = self._global(Local(n, e))
+            return RawItem(seq, m.MAV_FRAME_GLOBAL_RELATIVE_ALT, command, current, 1, 0.0, 0.0, 0.0, 0.0,
+                           round(lat * 1e7), round(lon * 1e7), z, m.MAV_MISSION_TYPE_MISSION)
+        items = [position_item(0, m.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, alt, current=1),
+                 position_item(1, m.MAV_CMD_NAV_WAYPOINT, leg, 0.0, alt),
+                 position_item(2, m.MAV_CMD_NAV_WAYPOINT, leg, leg, alt),
+                 RawItem(jump_index, m.MAV_FRAME_MISSION, m.MAV_CMD_DO_JUMP, 0, 1, 1.0, float(jump_repeats), 0.0,
+                         0.0, 0, 0, 0.0, m.MAV_MISSION_TYPE_MISSION),
+                 position_item(4, m.MAV_CMD_NAV_WAYPOINT, 0.0, leg, alt),
+                 position_item(5, m.MAV_CMD_NAV_LAND, 0.0, 0.0, 0.0)]
+        await self.mission_raw.upload_mission(items)
+        self.waypoints_ned = [(0.0, 0.0, -alt), (leg, 0.0, -alt), (leg, leg, -alt), (0.0, leg, -alt)]
+        await self.sleep_for(1.0)  # "PX4 needs time to realize that it now has a mission available"
+        return jump_index
+
+    async def start_mission_raw_and_wait_for_sequence(self, sequence_number: int, timeout_s: float = 180) -> None:
+        await self.mission_raw.start_mission()
+
+        async def reached() -> bool:
+            return (await self.mission_raw.mission_progress()).current >= sequence_number
+        await self.poll(reached, timeout_s, f"mission item {sequence_number} reached")
+
+    def send_set_current_mission_item(self, index: int) -> None:
+        """One MISSION_SET_CURRENT, as PX4's tester sends it through MAVLink direct (MAVSDK's own would re-send
+        until MISSION_CURRENT echoes a DO_JUMP's index, which a navigator that resolves the jump never does)."""
+        if self.passthrough is None:
+            self.passthrough = Passthrough(self.sitl.gcs_port)
+        self.passthrough.send(m.MAVLink_mission_set_current_message(1, 1, index))
+
+    async def execute_mission_raw(self) -> None:
+        await self.mission_raw.start_mission()
+
+        async def finished() -> bool:
+            try:
+                return await self.mission_raw.is_mission_finished()
+            except MissionRawError:
+                return False
+        await self.poll(finished, 300.0, "mission finished")
 
     async def execute_mission(self) -> None:
         """Start (retried for 3 s), then finished within 500 s (PX4's tester)."""
