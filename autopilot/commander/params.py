@@ -17,6 +17,8 @@ PARAMS = [
     ParamDef("COM_OF_LOSS_T", 1.0, 0.2, 60.0, "s", "Offboard setpoint stream loss time"),
     ParamDef("COM_OBL_RC_ACT", 0, 0, 6, "", "Offboard loss action: 0 position, 1 altitude, 2 stabilized (these "
              "need sticks, else hold), 3 return, 4 land, 5 hold, 6 terminate", INT32),
+    ParamDef("COM_MOT_TEST_EN", 1, 0, 1, "", "Motor and actuator tests (DO_MOTOR_TEST, ACTUATOR_TEST) allowed while "
+             "disarmed on the ground (1) or refused (0)", INT32),
     ParamDef("COM_IDLE_FRAC", 0.15, 0.0, 0.4, "", "Rotor idle speed when armed on the ground, fraction of max"),
 ]
 

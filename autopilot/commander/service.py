@@ -1,11 +1,14 @@
 """Ground service while disarmed (pure): motor test, actuator test and the gyro / level calibrations, as PX4 does
-them from MAV_CMD_DO_MOTOR_TEST, MAV_CMD_DO_SET_ACTUATOR and MAV_CMD_PREFLIGHT_CALIBRATION.
+them from MAV_CMD_DO_MOTOR_TEST, MAV_CMD_ACTUATOR_TEST, MAV_CMD_DO_SET_ACTUATOR and MAV_CMD_PREFLIGHT_CALIBRATION.
 
 * **Motor test**: one rotor spins at a fraction of its range for a timeout (PX4 clamps it to 3 s) while the vehicle
   stays disarmed; arming or a new test ends it. A fraction above MAX_TEST_FRACTION is refused: one rotor of this
   airframe at full speed makes 95 % of the vehicle's weight and would tip it over.
-* **Actuator test**: the tail servo (actuator set 1) held at a value −1..1 of its travel until disarmed service ends
-  (arming, or a NaN value).
+* **Actuator test** (MAV_CMD_ACTUATOR_TEST, QGroundControl's Actuators page): a rotor at a value 0..1 of its range
+  (at most MAX_TEST_FRACTION) or the tail servo at −1..1 of its travel, for a timeout (PX4's limit, 3 s; a
+  timeout is required here: a test never ends by itself otherwise); NaN releases that actuator at once.
+* **Servo hold** (MAV_CMD_DO_SET_ACTUATOR set 1): the tail servo held at a value −1..1 of its travel until the
+  disarmed service ends (arming, or a NaN value).
 * **Gyro calibration**: the mean gyro over CAL_SAMPLES IMU samples with the vehicle still (every sample's rate
   below CAL_STILL_RAD_S once the mean is taken out) becomes the gyro bias; motion restarts the average, and after
   CAL_TIMEOUT_S of motion the calibration fails.
@@ -70,6 +73,7 @@ class GroundService:
     def __init__(self, events: EventQueue | None = None) -> None:
         self._motor: tuple[int, float, int] | None = None  # (rotor index 0..2, fraction, end time µs)
         self._servo = math.nan
+        self._servo_end_us: int | None = None  # [µs] an actuator test's end (None: held until released)
         self._cal: _Calibration | None = None
         self._result: CalibrationResult | None = None  # the last finished calibration, until the vehicle takes it
         self.events = events if events is not None else EventQueue()
@@ -99,14 +103,35 @@ class GroundService:
         self.events.say(f"motor test: motor {rotor} at {fraction * 100:.0f} % for {t:g} s", Severity.INFO)
         return ""
 
+    def actuator_test(self, actuator: int, value: float, timeout_s: float, now_us: int) -> str:
+        """MAV_CMD_ACTUATOR_TEST: ``actuator`` 1..3 a rotor (value 0..1 of its range), 4 the tail servo (−1..1);
+        NaN releases it; '' or why refused."""
+        if math.isnan(value):
+            if actuator == 4:
+                self._servo, self._servo_end_us = math.nan, None
+            elif self._motor is not None and self._motor[0] == actuator - 1:
+                self._motor = None
+                self.events.say(f"motor test: motor {actuator} stopped", Severity.INFO)
+            return ""
+        if not (math.isfinite(timeout_s) and timeout_s > 0.0):
+            return f"actuator test: timeout {timeout_s:g} s must be > 0 (at most {MAX_TEST_S:g} s)"
+        t = min(timeout_s, MAX_TEST_S)
+        if actuator == 4:
+            if not (math.isfinite(value) and -1.0 <= value <= 1.0):
+                return f"actuator test: servo value {value:g} outside -1..1"
+            self._servo, self._servo_end_us = value, now_us + round(t * 1e6)
+            self.events.say(f"actuator test: tail servo at {value:+.2f} for {t:g} s", Severity.INFO)
+            return ""
+        return self.motor_test(actuator, value, t, now_us)
+
     def set_servo(self, value: float) -> str:
         """Hold the tail servo at value (−1..1 of its travel; NaN releases it); '' or why refused."""
         if math.isnan(value):
-            self._servo = math.nan
+            self._servo, self._servo_end_us = math.nan, None
             return ""
         if not (math.isfinite(value) and -1.0 <= value <= 1.0):
             return f"actuator set: value {value:g} outside -1..1"
-        self._servo = value
+        self._servo, self._servo_end_us = value, None
         return ""
 
     def start_calibration(self, kind: str, now_us: int) -> str:
@@ -120,7 +145,7 @@ class GroundService:
         """Arming (or a reset) ends every test; a calibration in progress fails."""
         if self._cal is not None:
             self.events.say(f"[cal] calibration failed: {self._cal.kind} (cancelled)", Severity.ERROR)
-        self._cal, self._motor, self._servo = None, None, math.nan
+        self._cal, self._motor, self._servo, self._servo_end_us = None, None, math.nan, None
 
     def on_imu(self, s: ImuSample) -> None:
         c = self._cal
@@ -153,6 +178,10 @@ class GroundService:
         if m is not None and now_us >= m[2]:
             self.events.say(f"motor test: motor {m[0] + 1} stopped", Severity.INFO)
             self._motor = m = None
+        end = self._servo_end_us
+        if end is not None and now_us >= end:
+            self.events.say("actuator test: tail servo released", Severity.INFO)
+            self._servo, self._servo_end_us = math.nan, None
         if m is None and math.isnan(self._servo):
             return None
         rot = [math.nan, math.nan, math.nan]

@@ -121,6 +121,7 @@ class CommandHandler:
             m.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: lambda c: self._maint(maint.reboot, c),
             m.MAV_CMD_PREFLIGHT_CALIBRATION: lambda c: self._maint(maint.calibration, c),
             m.MAV_CMD_DO_MOTOR_TEST: lambda c: self._maint(maint.motor_test, c),
+            m.MAV_CMD_ACTUATOR_TEST: lambda c: self._maint(maint.actuator_test, c),
             m.MAV_CMD_DO_SET_ACTUATOR: lambda c: self._maint(maint.set_actuator, c),
         }
 

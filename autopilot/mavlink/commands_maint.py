@@ -64,6 +64,29 @@ def motor_test(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]:
     return v.requests.motor_test(int(motor), frac, timeout), "", ""
 
 
+# MAVLink ACTUATOR_OUTPUT_FUNCTION → this vehicle's actuators: MOTOR1..3 (1..3) the rotors (1 tail, 2 front left,
+# 3 front right), SERVO1 (33) the tail servo (the service's actuator 4)
+ACTUATOR_FUNCTIONS = {m.ACTUATOR_OUTPUT_FUNCTION_MOTOR1: 1, m.ACTUATOR_OUTPUT_FUNCTION_MOTOR2: 2,
+                      m.ACTUATOR_OUTPUT_FUNCTION_MOTOR3: 3, m.ACTUATOR_OUTPUT_FUNCTION_SERVO1: 4}
+
+
+def actuator_test(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]:
+    """MAV_CMD_ACTUATOR_TEST (PX4's handleCommandActuatorTest): param1 value (motors 0..1, servo −1..1, NaN
+    release), param2 timeout [s] (clamped to 3 s), param5 the output function (MOTOR1..3 = 1..3, SERVO1 = 33; PX4
+    also takes its own functions + 1000: 1101..1103 the motors, 1201 the servo)."""
+    value, timeout, function = p[0], p[1], p[4]
+    if not math.isfinite(function):
+        return Result.DENIED, "actuator test: param5 (the output function) must be a number", ""
+    f = int(function + 0.5)
+    if f >= 1000:  # PX4's own output functions: Motor1 = 101, Servo1 = 201
+        f = {1101: 1, 1102: 2, 1103: 3, 1201: 33}.get(f, -1)
+    actuator = ACTUATOR_FUNCTIONS.get(f)
+    if actuator is None:
+        return Result.UNSUPPORTED, (f"actuator test: no output function {function:g} on this vehicle (motors 1..3, "
+                                    "the tail servo 33)"), ""
+    return v.requests.actuator_test(actuator, value, timeout), "", ""
+
+
 def set_actuator(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]:
     """MAV_CMD_DO_SET_ACTUATOR: param1 = actuator set 1 = the tail servo (−1..1, NaN no change); the other sets
     drive nothing on this vehicle and must be NaN or 0."""

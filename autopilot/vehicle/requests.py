@@ -285,10 +285,23 @@ class VehicleRequests:
 
     def motor_test(self, motor: int, fraction: float, timeout_s: float) -> CommandResult:
         """DO_MOTOR_TEST: one rotor (1-based) at a fraction of its range for timeout_s (≤ 3 s), disarmed only."""
+        if not int(self._params["COM_MOT_TEST_EN"]):
+            return self._result("motor test refused: COM_MOT_TEST_EN is 0", Result.DENIED)
         why = self._service_refusal("motor test")
         if why:
             return self._result(why)
         why = self._service.motor_test(motor, fraction, timeout_s, max(self._vehicle.time_us, 0))
+        return self._result(why, Result.DENIED)
+
+    def actuator_test(self, actuator: int, value: float, timeout_s: float) -> CommandResult:
+        """ACTUATOR_TEST: rotor 1..3 (0..1) or the tail servo 4 (−1..1) for timeout_s (≤ 3 s), NaN releases;
+        disarmed and on the ground only, and COM_MOT_TEST_EN 1 (PX4 answers DENIED otherwise)."""
+        if not int(self._params["COM_MOT_TEST_EN"]):
+            return self._result("actuator test refused: COM_MOT_TEST_EN is 0", Result.DENIED)
+        why = self._service_refusal("actuator test")
+        if why:
+            return self._result(why, Result.DENIED)
+        why = self._service.actuator_test(actuator, value, timeout_s, max(self._vehicle.time_us, 0))
         return self._result(why, Result.DENIED)
 
     def set_actuator(self, value: float) -> CommandResult:

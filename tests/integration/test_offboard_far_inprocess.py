@@ -3,7 +3,6 @@ WHEN / THEN): PX4's position loop limits its velocity demand by MPC_XY_VEL_MAX a
 at that speed (issue 22: 400 m north was still 120 m away after 60 s, at POS_V_MAX = 2 m/s)."""
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest

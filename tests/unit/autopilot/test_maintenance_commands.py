@@ -119,6 +119,61 @@ def test_servo_test_holds_the_tail_servo_and_is_refused_when_armed(ground):
     assert out.result == m.MAV_RESULT_TEMPORARILY_REJECTED and "armed" in out.reason
 
 
+def test_actuator_test_spins_a_motor_or_moves_the_servo_for_its_timeout_as_qgroundcontrol_asks(ground):
+    # GIVEN a disarmed vehicle WHEN QGroundControl's Actuators page tests MOTOR3 (function 3) at 0.15 for 1 s
+    s, h = ground
+    w_max, tilt_max = s.vehicle.model.omega_max, s.vehicle.model.tilt_max
+    out = h.handle(cmd(m.MAV_CMD_ACTUATOR_TEST, 0.15, 1.0, 0, 0, m.ACTUATOR_OUTPUT_FUNCTION_MOTOR3), 0.0)
+    assert out.result == m.MAV_RESULT_ACCEPTED, out
+    s.run(0.5)
+    # THEN rotor 3 alone runs at 0.15 of its range, the vehicle stays disarmed, and it stops after the timeout
+    assert s.step().actuators.rotor_speed_cmd == (0.0, 0.0, pytest.approx(0.15 * w_max))
+    assert not s.vehicle.snapshot().armed
+    s.run(0.6)
+    assert s.step().actuators.rotor_speed_cmd == (0.0, 0.0, 0.0)
+    # WHEN the tail servo (SERVO1, 33) is tested at −0.5 for 10 s THEN it moves, for PX4's 3 s at most
+    assert h.handle(cmd(m.MAV_CMD_ACTUATOR_TEST, -0.5, 10.0, 0, 0, 33), 1.0).result == m.MAV_RESULT_ACCEPTED
+    s.run(2.9)
+    assert s.step().actuators.tilt_cmd == pytest.approx(-0.5 * tilt_max)
+    s.run(0.2)
+    assert s.step().actuators.armed is False
+    # AND NaN releases a motor at once (PX4's ACTION_RELEASE_CONTROL); PX4's own function numbers work too
+    assert h.handle(cmd(m.MAV_CMD_ACTUATOR_TEST, 0.2, 2.0, 0, 0, 1101), 2.0).result == m.MAV_RESULT_ACCEPTED
+    assert s.step().actuators.rotor_speed_cmd[0] == pytest.approx(0.2 * w_max)
+    assert h.handle(cmd(m.MAV_CMD_ACTUATOR_TEST, NAN, 0.0, 0, 0, 1), 3.0).result == m.MAV_RESULT_ACCEPTED
+    assert s.step().actuators.rotor_speed_cmd == (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("params,result,needle", [
+    ((0.2, 1.0, 0, 0, 4), m.MAV_RESULT_UNSUPPORTED, "no output function"),  # MOTOR4: a trirotor has three
+    ((0.2, 1.0, 0, 0, 34), m.MAV_RESULT_UNSUPPORTED, "no output function"),
+    ((0.9, 1.0, 0, 0, 1), m.MAV_RESULT_DENIED, "outside"),  # one rotor at 90 % would tip the vehicle over
+    ((1.5, 1.0, 0, 0, 33), m.MAV_RESULT_DENIED, "outside"),
+    ((0.2, 0.0, 0, 0, 1), m.MAV_RESULT_DENIED, "timeout"),  # a test that never ends is refused
+    ((0.2, NAN, 0, 0, 1), m.MAV_RESULT_DENIED, "timeout"),
+    ((0.2, 1.0, 0, 0, NAN), m.MAV_RESULT_DENIED, "param5"),
+])
+def test_bad_actuator_tests_are_refused_with_the_reason(ground, params, result, needle):
+    s, h = ground
+    out = h.handle(cmd(m.MAV_CMD_ACTUATOR_TEST, *params), 0.0)
+    assert out.result == result and needle in out.reason, out
+    assert s.step().actuators.armed is False  # nothing moved
+
+
+def test_actuator_and_motor_tests_are_denied_while_armed_or_disabled(ground):
+    s, h = ground
+    # GIVEN COM_MOT_TEST_EN 0 THEN both tests are DENIED with the reason (PX4)
+    s.vehicle.params.set("COM_MOT_TEST_EN", 0)
+    out = h.handle(cmd(m.MAV_CMD_ACTUATOR_TEST, 0.2, 1.0, 0, 0, 1), 0.0)
+    assert out.result == m.MAV_RESULT_DENIED and "COM_MOT_TEST_EN" in out.reason
+    assert h.handle(cmd(m.MAV_CMD_DO_MOTOR_TEST, 1, 0, 20, 1), 1.0).result == m.MAV_RESULT_DENIED
+    s.vehicle.params.set("COM_MOT_TEST_EN", 1)
+    # GIVEN an armed vehicle THEN an actuator test is DENIED, as PX4's commander answers it
+    assert s.vehicle.requests.arm(False).result == 0
+    out = h.handle(cmd(m.MAV_CMD_ACTUATOR_TEST, 0.2, 1.0, 0, 0, 1), 2.0)
+    assert out.result == m.MAV_RESULT_DENIED and "armed" in out.reason
+
+
 def test_a_reboot_binds_the_free_port_it_got_again():
     # GIVEN an autopilot started on a free HIL port (udpin:...:0) that got port 40123
     from autopilot.app.cli import _same_port
