@@ -2,7 +2,6 @@
 fails leaves nothing behind (no run folder, no moved ``latest``)."""
 from __future__ import annotations
 
-import json
 import socket
 
 import pytest
