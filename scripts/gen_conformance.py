@@ -35,13 +35,12 @@ PORTS = {
     "test_px4_multicopter_manual": "test_multicopter_manual.cpp",
     "test_px4_multicopter_failure_injection": "test_multicopter_failure_injection.py",
     "test_px4_multicopter_failsafe": "test_multicopter_failsafe.cpp",
+    "test_px4_multicopter_follow_me": "test_multicopter_follow_me.py",
 }
 
 # PX4 cases not (yet) run here: (PX4 file, case, why)
 NOT_PORTED: list[tuple[str, str, str]] = [
     ("test_multicopter_manual.py", "test_low_throttle_rtl_to_stabilized_is_rejected", "not ported yet"),
-    ("test_multicopter_follow_me.cpp", ("Follow target: position streaming, position and velocity, velocity only, "
-     "RC adjustment"), "not ported yet: the follow distance and stick override differ from PX4's (issue 22)"),
     ("test_multicopter_failure_injection.py", "test_hold_altitude_through_imu_failure[gyro|accel]",
      "not ported yet (its DRIFT failure type is newer than MAVSDK's FailureType)"),
     ("test_multicopter_failure_injection.py", "motor failure cases", ("a trirotor has no spare rotor: "

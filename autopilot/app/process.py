@@ -429,7 +429,11 @@ class Autopilot:
             for reply in link.logs.handle(msg, time.monotonic()):
                 link.send(reply)
         elif mid == M.MAVLINK_MSG_ID_FOLLOW_TARGET:
-            v = tuple(msg.vel) if msg.est_capabilities & 2 else (0.0, 0.0, 0.0)
+            # the velocity when flagged, or when the sender filled it without the flag (MAVSDK never sets it);
+            # NaN or all-zero unflagged: unknown, the target estimator learns it from the positions
+            v = tuple(msg.vel)
+            if not msg.est_capabilities & 2 and not any(x != 0.0 for x in v if math.isfinite(x)):
+                v = (math.nan, math.nan, math.nan)
             self.vehicle.follow_target(msg.lat * 1e-7, msg.lon * 1e-7, msg.alt, v)
         else:
             link.counts[f"ignored_{msg.get_type()}"] += 1

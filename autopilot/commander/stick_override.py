@@ -10,8 +10,8 @@ automatic mode with the stick held does not override again until it moves.
 COM_RC_OVERRIDE is PX4's bitmask: bit 0 the automatic modes (PX4's default 1), bit 1 offboard, bit 2 ignore the
 throttle. The override acts only while armed and airborne, and never in Termination. Follow-me and Orbit are not
 overridden: PX4 clears their "auto" flag because there the sticks adjust the mode (the follow distance, height and
-angle; the orbit's radius and speed) — an adjustment this vehicle does not build yet (the sticks are ignored
-there). Times are vehicle time [µs].
+angle: navigation/tasks/follow.py; the orbit's radius and speed, not built: the sticks are ignored in Orbit).
+Times are vehicle time [µs].
 """
 # trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations

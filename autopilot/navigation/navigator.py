@@ -23,7 +23,8 @@ from autopilot.navigation.tasks.base import FlightTask, SetCruise, SetYaw, TaskC
 from autopilot.navigation.tasks.manual import AltctlTask, PosctlTask, StabilizedTask
 from autopilot.navigation.tasks.mission import MissionTask
 from autopilot.navigation.tasks.offboard import OffboardTask
-from autopilot.navigation.tasks.orbit import FollowTask, OrbitTask
+from autopilot.navigation.tasks.follow import FollowTask
+from autopilot.navigation.tasks.orbit import OrbitTask
 from autopilot.navigation.tasks.rtl import RtlTask
 
 # the modes the per-cycle path compares with, as module constants: compiled, ``Mode.X`` is a lookup on the

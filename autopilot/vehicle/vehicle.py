@@ -54,7 +54,6 @@ from autopilot.core.topics import (
     ActuatorLimits,
     BatteryState,
     CommandResult,
-    FollowTarget,
     GpsSample,
     ManualInput,
     Mode,
@@ -66,6 +65,7 @@ from autopilot.estimation.battery import NO_ESTIMATE, BatteryEstimator, battery_
 from autopilot.estimation.geomag import declination_deg
 from autopilot.estimation.registry import StateEstimator, make_estimator
 from autopilot.estimation.vibration import VibrationMonitor
+from autopilot.navigation.follow_target import TargetEstimator, valid_global
 from autopilot.navigation.navigator import Navigator, NavOutput
 from autopilot.navigation.params import NavParams, nav_params
 from autopilot.navigation.tasks.base import SetHome, TaskContext, TaskRequest
@@ -107,7 +107,7 @@ class Vehicle:
         self._offboard_needs_position = False
         self._manual: ManualInput | None = None
         self._sticks = StickMovement()
-        self._follow: FollowTarget | None = None
+        self._follow = TargetEstimator()  # the follow-me target
         self._imu: ImuSample | None = None
         self._mag: MagSample | None = None
         self._baro: BaroSample | None = None
@@ -284,12 +284,13 @@ class Vehicle:
         self._manual = inp
 
     def follow_target(self, lat_deg: float, lon_deg: float, alt_amsl_m: float, vel_ned: Vec3) -> None:
-        """A FOLLOW_TARGET report (position [deg, deg, m AMSL] and velocity [m/s] NED of the target); one with no
-        position is ignored, a NaN velocity is taken as 0."""
-        p = self._home.to_ned(lat_deg, lon_deg, alt_amsl_m)
-        if all(math.isfinite(x) for x in p):
-            v = tuple(x if math.isfinite(x) else 0.0 for x in vel_ned)
-            self._follow = FollowTarget(p, (v[0], v[1], v[2]), max(self._time_us, 0))
+        """A FOLLOW_TARGET report (position [deg, deg, m AMSL], velocity [m/s] NED, NaN: unknown) into the target
+        estimator; a report without a valid position or a jump is refused with a warning (navigation/
+        follow_target.py)."""
+        p = self._home.to_ned(lat_deg, lon_deg, alt_amsl_m) if valid_global(lat_deg, lon_deg, alt_amsl_m) else None
+        why = self._follow.report(p, vel_ned, max(self._time_us, 0))
+        if why and self._follow.refused == 1:  # once per run of refusals
+            self._events.say(why, Severity.WARNING)
 
     def _fresh(self, t_us: int | None, timeout_s: float) -> bool:
         return t_us is not None and self._time_us - t_us <= timeout_s * 1e6
@@ -338,7 +339,8 @@ class Vehicle:
         cmdr.update(t_us, self.mode_inputs(), decision, request, self._landed.touchdown_us)
         home = self.home_ned()
         ctx = TaskContext(t_us, max(inp.dt_s, 1e-4), est, self._landed.landed, home, self._nav, manual,
-                          self._offboard if self._offboard_fresh() else None, self._follow)
+                          self._offboard if self._offboard_fresh() else None,
+                          self._follow.target(self._time_us))
         nav = self._fly_task(ctx)
         self._task_request = nav.next_mode
         for text in nav.events:

@@ -22,6 +22,7 @@ from typing import NamedTuple
 import numpy as np
 from mavsdk.asyncio.plugins.action import ActionAsync, ActionError
 from mavsdk.asyncio.plugins.failure import FailureAsync, FailureError, FailureResult
+from mavsdk.asyncio.plugins.follow_me import FollowMeAsync
 from mavsdk.asyncio.plugins.manual_control import ManualControlAsync
 from mavsdk.asyncio.plugins.mission import MissionAsync, MissionError, MissionItem, MissionPlan
 from mavsdk.asyncio.plugins.mission_raw import MissionItem as RawItem
@@ -196,6 +197,7 @@ class Px4Tester:
         self.mission_raw = MissionRawAsync(system)
         self.offboard, self.manual = OffboardAsync(system), ManualControlAsync(system)
         self.failure = FailureAsync(system)
+        self.follow_me = FollowMeAsync(system)
 
     async def close(self) -> None:
         for task in self._tasks:
