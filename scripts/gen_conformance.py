@@ -36,6 +36,7 @@ PORTS = {
     "test_px4_multicopter_failure_injection": "test_multicopter_failure_injection.py",
     "test_px4_multicopter_failsafe": "test_multicopter_failsafe.cpp",
     "test_px4_multicopter_follow_me": "test_multicopter_follow_me.py",
+    "test_px4_mavlink_param_validation": "test_mavlink_param_validation.py",
 }
 
 # PX4 cases not (yet) run here: (PX4 file, case, why)
@@ -54,8 +55,11 @@ NOT_PORTED: list[tuple[str, str, str]] = [
     ("test_multicopter_rtl.cpp, test_multicopter_rtl_with_geofence.cpp", "(all)", "not ported yet"),
     (("test_fence_upload.py, test_fence_levels.py, test_multicopter_contingency_geofence.py, "
      "test_multicopter_emergency_geofence.py"), "(all)", "not ported yet"),
-    (("test_mission_raw_items.py, test_command_int.py, test_mavlink_param_validation.py, "
-     "test_mavlink_battery_status.py, test_param_ftp.cpp"), "(all)", "not ported yet"),
+    (("test_mission_raw_items.py, test_param_ftp.cpp"), "(all)", "not ported yet"),
+    ("test_command_int.py", "test_command_int_set_actuator_single_unset_param", ("routes actuator sets to spare PWM "
+     "outputs: a trirotor's four outputs (three ESCs, the tail servo) are all in use")),
+    ("test_mavlink_battery_status.py", "test_mavlink_batteries_keep_ids_and_instances", ("forwards external "
+     "BATTERY_STATUS components through PX4's payload link: not built (one battery, the autopilot's)")),
     (("test_multicopter_home.cpp, test_multicopter_takeoff_local.py, test_multicopter_optical_flow.cpp, "
      "test_multicopter_terrain.cpp, test_vision_target.cpp, test_sih_*.py"), "(all)",
      "need PX4's SIH model options (no GNSS at start, optical flow, terrain, a landing target, a moving platform)"),

@@ -92,6 +92,26 @@ def from_command_int(msg) -> Command:
                    (msg.get_srcSystem(), msg.get_srcComponent()), is_int=True, frame=msg.frame)
 
 
+# Slots (1–7) the MAVLink definition of a command leaves unused, checked before the command runs, as PX4 does: a
+# value there (not 0 or NaN) is DENIED with the slot named. Only for commands whose every client is known to send
+# 0 or NaN there (MAVSDK, QGroundControl, MAVProxy, pymavlink's helpers).
+UNUSED_PARAMS: dict[int, tuple[int, ...]] = {
+    m.MAV_CMD_COMPONENT_ARM_DISARM: (3, 4, 5, 6, 7),
+    m.MAV_CMD_NAV_RETURN_TO_LAUNCH: (1, 2, 3, 4, 5, 6, 7),
+    m.MAV_CMD_NAV_WAYPOINT: (3,),  # not a command here (UNSUPPORTED) but checked first, as PX4
+}
+
+
+def unused_param(cmd: Command) -> str:
+    """Why a command is refused for a value in a slot it does not use ('' when there is none)."""
+    for i in UNUSED_PARAMS.get(cmd.command, ()):
+        v = cmd.params[i - 1]
+        if v == 0.0 or math.isnan(v):
+            continue
+        return f"command {cmd.command}: param{i} = {v:g} is not used by this command (send 0 or NaN)"
+    return ""
+
+
 def _lat_lon_ok(lat: float, lon: float) -> bool:
     """NaN (keep) or a valid WGS84 coordinate."""
     return (math.isnan(lat) or -90.0 <= lat <= 90.0) and (math.isnan(lon) or -180.0 <= lon <= 180.0)
@@ -137,7 +157,11 @@ class CommandHandler:
             h = hit[1]
             return CommandOutcome(h.result, h.reason, h.send_messages, duplicate=True, messages=h.messages)
         fn = self._table.get(cmd.command)
-        out = fn(cmd) if fn is not None else CommandOutcome(UNSUPPORTED, f"command {cmd.command} not supported")
+        unused = unused_param(cmd)
+        if unused:
+            out = CommandOutcome(DENIED, unused)
+        else:
+            out = fn(cmd) if fn is not None else CommandOutcome(UNSUPPORTED, f"command {cmd.command} not supported")
         if out.result != ACCEPTED and out.reason:  # every refusal tells the person why
             out.events = (*out.events, Event(max(self.v.time_us, 0), Severity.WARNING, out.reason))
         if len(self._recent) > 64:  # bounded memory

@@ -40,7 +40,8 @@ ACCEPTED, ERROR, UNSUPPORTED_FRAME, UNSUPPORTED, NO_SPACE, INVALID = 0, 1, 2, 3,
 INVALID_PARAM1, INVALID_PARAM2, INVALID_PARAM3, INVALID_PARAM4 = 6, 7, 8, 9
 INVALID_PARAM5_X, INVALID_PARAM6_Y, INVALID_PARAM7 = 10, 11, 12
 INVALID_SEQUENCE, DENIED, OPERATION_CANCELLED = 13, 14, 15
-_INVALID_PARAM = {1: INVALID_PARAM1, 2: INVALID_PARAM2, 3: INVALID_PARAM3, 4: INVALID_PARAM4}
+_INVALID_PARAM = {1: INVALID_PARAM1, 2: INVALID_PARAM2, 3: INVALID_PARAM3, 4: INVALID_PARAM4, 5: INVALID_PARAM5_X,
+                  6: INVALID_PARAM6_Y, 7: INVALID_PARAM7}
 
 # MAV_MISSION_TYPE
 MISSION, FENCE, RALLY = 0, 1, 2
@@ -85,23 +86,24 @@ class _Spec(NamedTuple):
     here_ok: bool = False  # lat/lon may be unset (UNSET_INT): the current position
     need_alt: bool = True  # z must be a number (positional items only)
     checked: bool = True  # False: accepted as sent (no camera/gimbal on this vehicle); only the frame is checked
+    unused: tuple[int, ...] = ()  # params 1–7 the command does not use: 0 or NaN (x/y: 0 or INT32_MAX) only
 
 
 SPECS: dict[int, _Spec] = {
-    NAV_WAYPOINT: _Spec("NAV_WAYPOINT", MISSION, True, need=(1, 2)),
-    NAV_LOITER_UNLIM: _Spec("NAV_LOITER_UNLIM", MISSION, True, here_ok=True),
+    NAV_WAYPOINT: _Spec("NAV_WAYPOINT", MISSION, True, need=(1, 2), unused=(3,)),  # p3: pass radius
+    NAV_LOITER_UNLIM: _Spec("NAV_LOITER_UNLIM", MISSION, True, here_ok=True, unused=(1, 2)),
     NAV_LOITER_TIME: _Spec("NAV_LOITER_TIME", MISSION, True, need=(1,), here_ok=True),
-    NAV_RETURN_TO_LAUNCH: _Spec("NAV_RETURN_TO_LAUNCH", MISSION, False),
-    NAV_LAND: _Spec("NAV_LAND", MISSION, True, here_ok=True, need_alt=False),
-    NAV_TAKEOFF: _Spec("NAV_TAKEOFF", MISSION, True, here_ok=True),
-    NAV_DELAY: _Spec("NAV_DELAY", MISSION, False, need=(1,)),
-    CONDITION_DELAY: _Spec("CONDITION_DELAY", MISSION, False, need=(1,)),
-    CONDITION_YAW: _Spec("CONDITION_YAW", MISSION, False, need=(1, 2, 3, 4)),
-    DO_JUMP: _Spec("DO_JUMP", MISSION, False, need=(1, 2)),
-    DO_CHANGE_SPEED: _Spec("DO_CHANGE_SPEED", MISSION, False, need=(2,)),
-    DO_SET_HOME: _Spec("DO_SET_HOME", MISSION, True, need=(1,)),  # positional unless param1 = 1 (current position)
-    DO_SET_ROI_LOCATION: _Spec("DO_SET_ROI_LOCATION", MISSION, True),
-    DO_SET_ROI_NONE: _Spec("DO_SET_ROI_NONE", MISSION, False),
+    NAV_RETURN_TO_LAUNCH: _Spec("NAV_RETURN_TO_LAUNCH", MISSION, False, unused=(1, 2, 3, 4, 5, 6, 7)),
+    NAV_LAND: _Spec("NAV_LAND", MISSION, True, here_ok=True, need_alt=False, unused=(3,)),
+    NAV_TAKEOFF: _Spec("NAV_TAKEOFF", MISSION, True, here_ok=True, unused=(1, 2, 3)),  # p1: a plane's pitch
+    NAV_DELAY: _Spec("NAV_DELAY", MISSION, False, need=(1,), unused=(5, 6, 7)),
+    CONDITION_DELAY: _Spec("CONDITION_DELAY", MISSION, False, need=(1,), unused=(2, 3, 4, 5, 6, 7)),
+    CONDITION_YAW: _Spec("CONDITION_YAW", MISSION, False, need=(1, 2, 3, 4), unused=(5, 6, 7)),
+    DO_JUMP: _Spec("DO_JUMP", MISSION, False, need=(1, 2), unused=(3, 4, 5, 6, 7)),
+    DO_CHANGE_SPEED: _Spec("DO_CHANGE_SPEED", MISSION, False, need=(2,), unused=(5, 6, 7)),
+    DO_SET_HOME: _Spec("DO_SET_HOME", MISSION, True, need=(1,), unused=(2, 3)),  # positional unless param1 = 1 (current position)
+    DO_SET_ROI_LOCATION: _Spec("DO_SET_ROI_LOCATION", MISSION, True, unused=(2, 3, 4)),
+    DO_SET_ROI_NONE: _Spec("DO_SET_ROI_NONE", MISSION, False, unused=(2, 3, 4, 5, 6, 7)),
     DO_SET_CAM_TRIGG_DIST: _Spec("DO_SET_CAM_TRIGG_DIST", MISSION, False, checked=False),
     DO_GIMBAL_MANAGER_PITCHYAW: _Spec("DO_GIMBAL_MANAGER_PITCHYAW", MISSION, False, checked=False),
     DO_GIMBAL_MANAGER_CONFIGURE: _Spec("DO_GIMBAL_MANAGER_CONFIGURE", MISSION, False, checked=False),
@@ -168,6 +170,26 @@ def _command_ranges(item: MissionItem) -> tuple[int, str]:
     return ACCEPTED, ""
 
 
+def _unused_params(item: MissionItem, spec: _Spec, slots: tuple[int, ...]) -> tuple[int, str]:
+    """PX4's check of the slots a command leaves unused: a value there (not 0 or NaN; x/y not 0 or INT32_MAX) is
+    refused with the slot named, since a client that puts one there means something the vehicle would not do.
+    x/y/z are checked only in MAV_FRAME_MISSION: in a global frame they are a location, which a non-positional
+    item ignores (PX4 takes an RTL item carrying coordinates)."""
+    for i in spec.unused:
+        if i not in slots:
+            continue
+        if i <= 4:
+            v = _params(item)[i - 1]
+            if v != 0.0 and not math.isnan(v):
+                return _INVALID_PARAM[i], f"param{i} = {v:g} is not used by this command (send 0 or NaN)"
+        elif item.frame == FRAME_MISSION:
+            v = (item.x, item.y, item.z)[i - 5]
+            unset = v in (0, UNSET_INT) if i < 7 else (v == 0.0 or math.isnan(v))
+            if not unset:
+                return _INVALID_PARAM[i], f"param{i} = {v:g} is not used by this command (send 0)"
+    return ACCEPTED, ""
+
+
 def _position(item: MissionItem, spec: _Spec) -> tuple[int, str]:
     """Latitude, longitude and altitude of a positional item."""
     for value, limit, code, what in ((item.x, _LAT_MAX_E7, INVALID_PARAM5_X, "latitude"),
@@ -203,10 +225,15 @@ def validate_item(item: MissionItem) -> tuple[int, str]:
         return UNSUPPORTED_FRAME, f"{where}: frame {item.frame} is not supported for {spec.name}"
     if not spec.checked:
         return ACCEPTED, ""
+    code, why = _unused_params(item, spec, (1, 2, 3, 4))
+    if code != ACCEPTED:
+        return code, f"{where}: {spec.name} {why}"
     for i, v in enumerate(_params(item), start=1):
         if math.isinf(v) or (i in spec.need and math.isnan(v)):
             return _INVALID_PARAM[i], f"{where}: {spec.name} param{i} {v} is not a number"
     code, why = _command_ranges(item)
+    if code == ACCEPTED:
+        code, why = _unused_params(item, spec, (5, 6, 7))
     if code == ACCEPTED and positional:
         code, why = _position(item, spec)
     return code, (f"{where}: {spec.name} {why}" if code != ACCEPTED else "")

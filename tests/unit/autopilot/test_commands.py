@@ -79,6 +79,11 @@ def texts(out) -> list[str]:
     (cmd(m.MAV_CMD_SET_MESSAGE_INTERVAL, m.MAVLINK_MSG_ID_ATTITUDE, NAN), m.MAV_RESULT_DENIED, "interval"),
     (cmd(m.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, NAN, 8.0, 400.0), m.MAV_RESULT_DENIED, "not valid"),
     (cmd(m.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 95.0, 8.0, 400.0), m.MAV_RESULT_DENIED, "not valid"),
+    # a value in a slot the command does not use (PX4's test_mavlink_param_validation.py)
+    (cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, 1.0), m.MAV_RESULT_DENIED, "param3 = 1 is not used"),
+    (cmd(m.MAV_CMD_NAV_RETURN_TO_LAUNCH, 1.0), m.MAV_RESULT_DENIED, "param1 = 1 is not used"),
+    (cmd(m.MAV_CMD_NAV_WAYPOINT, 0, 2, 1.0, 0), m.MAV_RESULT_DENIED, "param3 = 1 is not used"),
+    (cmd(m.MAV_CMD_NAV_WAYPOINT, 0, 2, 0, 0), m.MAV_RESULT_UNSUPPORTED, "not supported"),
 ])
 def test_command_results_and_reasons(healthy, command, result, needle):
     v, h = _vehicle(healthy)

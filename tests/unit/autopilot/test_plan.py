@@ -185,6 +185,17 @@ RALLY = item(5100, 3, (0.0, 0.0, 0.0, 0.0), mission_type=2)
     (CIRCLE._replace(param1=-5.0), pl.INVALID_PARAM1, "radius"),
     (CIRCLE._replace(param1=math.nan), pl.INVALID_PARAM1, "param1 nan"),
     (CIRCLE._replace(y=-1_800_000_001), pl.INVALID_PARAM6_Y, "longitude"),
+    # a value in a slot the command does not use (PX4's test_mavlink_param_validation.py): refused, slot named
+    (WP._replace(param3=1.0), pl.INVALID_PARAM3, "param3 = 1 is not used"),
+    (WP._replace(param3=0.0), pl.ACCEPTED, ""),
+    (item(pl.NAV_RETURN_TO_LAUNCH, 5, (1.0, NAN, NAN, NAN)), pl.INVALID_PARAM1, "param1 = 1 is not used"),
+    (item(pl.NAV_RETURN_TO_LAUNCH, 5, (NAN, NAN, NAN, NAN)), pl.ACCEPTED, ""),  # global frame: x/y/z not looked at
+    (item(pl.NAV_DELAY, 2, (10.0, NAN, NAN, NAN), x=42, y=0, z=0.0), pl.INVALID_PARAM5_X, "param5 = 42"),
+    (item(pl.NAV_DELAY, 2, (10.0, NAN, NAN, NAN), x=0, y=0, z=0.0), pl.ACCEPTED, ""),
+    (item(pl.NAV_DELAY, 2, (10.0, NAN, NAN, NAN), x=pl.UNSET_INT, y=0, z=NAN), pl.ACCEPTED, ""),
+    (item(pl.DO_JUMP, 2, (0.0, 1.0, NAN, NAN), x=0, y=0, z=3.0), pl.INVALID_PARAM7, "param7 = 3"),
+    (item(pl.NAV_TAKEOFF, 5, (NAN, 5.0, NAN, NAN)), pl.INVALID_PARAM2, "param2 = 5 is not used"),
+    (item(pl.NAV_TAKEOFF, 5, (15.0, 0.0, 0.0, NAN)), pl.INVALID_PARAM1, "param1 = 15"),  # a plane's pitch
 ])
 def test_validate_item_answers_the_mav_mission_result_of_the_first_problem(it, code, needle):
     # GIVEN one item WHEN it is validated THEN the code is the one for its problem, and the reason names it
