@@ -11,6 +11,8 @@ vehicle changes it through the named calls below.
 # trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
+import math
+
 from typing import Callable, ClassVar, Final, NamedTuple
 
 from autopilot.core.cycle import FlightSetpoint
@@ -66,7 +68,7 @@ def _mission(n: Navigator, ctx: TaskContext) -> FlightTask | None:
 
 
 def _rtl(n: Navigator, ctx: TaskContext) -> FlightTask | None:
-    return RtlTask([(ctx.home_ned, "home")] + [(p, f"rally point {i}") for i, p in enumerate(n.rally)])
+    return RtlTask(ctx.home_ned, list(n.rally), n.battery_time_s)
 
 
 def _land(n: Navigator, ctx: TaskContext) -> FlightTask | None:
@@ -126,6 +128,7 @@ class Navigator:
         self.mission: MissionTask | None = None
         self.mission_plan = Plan(0)
         self.rally: tuple[Vec3, ...] = ()  # rally points, local NED
+        self.battery_time_s = math.nan  # [s] the battery's remaining time (NaN: unknown), for RTL_TYPE 6
         self._task: FlightTask | None = None  # the flight task of the mode (TASKS)
         self._task_mode: Mode | None = None
         self._armed = False
@@ -162,6 +165,10 @@ class Navigator:
 
     def set_rally(self, points: tuple[Vec3, ...]) -> None:
         self.rally = points
+
+    def set_battery_time(self, seconds: float) -> None:
+        """[s] the battery's remaining time (NaN: unknown), which RTL_TYPE 6 weighs the return against."""
+        self.battery_time_s = seconds
 
     def set_cruise(self, speed: float | None) -> None:
         """DO_CHANGE_SPEED [m/s] for the auto legs from now on (None: back to MPC_XY_CRUISE), the mission's too."""

@@ -46,7 +46,11 @@ PARAMS = [
     ParamDef("RTL_CONE_ANG", 45, 0, 90, "deg", "Half-angle of the return cone (0: always RTL_RETURN_ALT)", INT32),
     ParamDef("RTL_MIN_DIST", 10.0, 0.5, 100.0, "m", "Closer to the destination than this, return at the current "
              "altitude"),
-    ParamDef("RTL_TYPE", 0, 0, 0, "", "Return destination: 0 the closest of home and the rally points", INT32),
+    ParamDef("RTL_TYPE", 0, 0, 6, "", "Return destination: 0 closest of home and rally points, 1 a rally point "
+             "before home, 3 as 0 (no mission landings here), 5 rally points only, 6 home if the battery allows, "
+             "else a rally point (2, 4: mission-path returns, not built: refused)", INT32),
+    ParamDef("RTL_TIME_FACTOR", 1.1, 1.0, 2.0, "", "Return time estimate safety factor (RTL_TYPE 6)"),
+    ParamDef("RTL_TIME_MARGIN", 100, 0, 3600, "s", "Return time estimate safety margin (RTL_TYPE 6)", INT32),
     ParamDef("MC_ORBIT_RAD_MAX", 1000.0, 1.0, 10000.0, "m", "Largest orbit radius"),
     ParamDef("MC_ORBIT_YAW_MOD", 0, 0, 4, "", "Orbit heading: 0 front to centre, 1 hold initial heading, "
              "2 uncontrolled, 3 front tangent to the circle, 4 RC controlled", INT32),
@@ -94,6 +98,9 @@ class NavParams:
     rtl_land_delay: float = 0.0  # [s]
     rtl_cone: float = math.radians(45.0)  # [rad]
     rtl_min_dist: float = 10.0  # [m]
+    rtl_type: int = 0
+    rtl_time_factor: float = 1.1
+    rtl_time_margin: float = 100.0  # [s]
     orbit_r_max: float = 1000.0  # [m]
     orbit_yaw_mode: int = 0
     follow_height: float = 8.0  # [m]
@@ -115,7 +122,19 @@ def nav_params(v: Mapping[str, float]) -> NavParams:
         deadzone=v["MAN_DEADZONE"], thr_hover=v["MPC_THR_HOVER"], thr_min=v["MPC_MANTHR_MIN"],
         acc_rad=v["NAV_ACC_RAD"], traj_p=v["MPC_XY_TRAJ_P"], alt_rad=v["NAV_MC_ALT_RAD"], takeoff_alt=v["MIS_TAKEOFF_ALT"],
         rtl_return_alt=v["RTL_RETURN_ALT"], rtl_descend_alt=v["RTL_DESCEND_ALT"], rtl_land_delay=v["RTL_LAND_DELAY"],
-        rtl_cone=math.radians(v["RTL_CONE_ANG"]), rtl_min_dist=v["RTL_MIN_DIST"], orbit_r_max=v["MC_ORBIT_RAD_MAX"],
+        rtl_cone=math.radians(v["RTL_CONE_ANG"]), rtl_min_dist=v["RTL_MIN_DIST"],
+        rtl_type=int(v["RTL_TYPE"]), rtl_time_factor=v["RTL_TIME_FACTOR"], rtl_time_margin=v["RTL_TIME_MARGIN"],
+        orbit_r_max=v["MC_ORBIT_RAD_MAX"],
         orbit_yaw_mode=int(v["MC_ORBIT_YAW_MOD"]), follow_height=v["FLW_TGT_HT"], follow_dist=v["FLW_TGT_DST"],
         follow_angle=math.radians(v["FLW_TGT_FA"]), follow_resp=v["FLW_TGT_RS"],
         follow_alt_mode=int(v["FLW_TGT_ALT_M"]), follow_max_vel=v["FLW_TGT_MAX_VEL"])
+
+
+NOT_BUILT_RTL_TYPES = {2: "mission path to landing, else reverse home", 4: "mission path, closest of landing or home"}
+
+
+def check_rtl_type(value: float) -> None:
+    """RTL_TYPE values PX4 has and this vehicle does not fly (ValueError with the reason)."""
+    why = NOT_BUILT_RTL_TYPES.get(int(value))
+    if why is not None:
+        raise ValueError(f"return type {int(value)} ({why}) is not built here; use 0, 1, 3, 5 or 6")

@@ -67,7 +67,7 @@ from autopilot.estimation.registry import StateEstimator, make_estimator
 from autopilot.estimation.vibration import VibrationMonitor
 from autopilot.navigation.follow_target import TargetEstimator, valid_global
 from autopilot.navigation.navigator import Navigator, NavOutput
-from autopilot.navigation.params import NavParams, nav_params
+from autopilot.navigation.params import NavParams, check_rtl_type, nav_params
 from autopilot.navigation.tasks.base import SetHome, TaskContext, TaskRequest
 from autopilot.navigation.trajectory import stopping_distance
 from autopilot.vehicle.home import HomeFrame
@@ -212,6 +212,8 @@ class Vehicle:
         try:
             ctlparams.check(trial, self.model.tau_motor)
             check_values(trial["BAT1_N_CELLS"], trial["BAT1_V_EMPTY"], trial["BAT1_V_CHARGED"])
+            if name == "RTL_TYPE":
+                check_rtl_type(v)
         except ValueError as e:
             raise ParamError(f"{name}={value:g}: {e}") from None
         return v
@@ -257,6 +259,7 @@ class Vehicle:
         reading's own ``remaining``, the simulator's truth, is never used)."""
         e = self._battery_est.update(b.voltage_v, b.current_a, b.time_us, armed=self._commander.armed)
         self.battery_estimate = e
+        self._navigator.set_battery_time(e.time_remaining_s)
         if e.remaining == e.remaining:
             self._battery = BatteryState(e.voltage_v, e.current_a, e.remaining, e.time_us)
 

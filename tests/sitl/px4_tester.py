@@ -323,6 +323,9 @@ class Px4Tester:
         await self.poll(disarmed, timeout_s, "disarmed")
 
     # ------------------------------------------------------------------ missions
+    def _global_ne(self, north_m: float, east_m: float) -> tuple[float, float]:
+        return self._global(Local(north_m, east_m))
+
     def _global(self, c: Local) -> tuple[float, float]:
         assert self.home is not None, "store_home() first"
         return offset_to_lat_lon(self.home.latitude_deg, self.home.longitude_deg, c.north_m, c.east_m)

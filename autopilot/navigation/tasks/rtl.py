@@ -1,5 +1,13 @@
-"""Return to launch (PX4 AUTO.RTL, RTL_TYPE 0): climb to the return altitude, fly to the closest of home and the
-rally points, descend to RTL_DESCEND_ALT, wait RTL_LAND_DELAY, land.
+"""Return to launch (PX4 AUTO.RTL): climb to the return altitude, fly to the destination RTL_TYPE chooses, descend
+to RTL_DESCEND_ALT, wait RTL_LAND_DELAY, land.
+
+Destination (PX4's navigator/rtl.cpp, direct-path types; this vehicle has no mission landing patterns, since it
+does not take DO_LAND_START, so those are never a candidate): 0 and 3, the closest of home and the rally points
+(a rally point must be ``MIN_DIST_THRESHOLD`` closer than home to win); 1, the closest rally point, home only
+without one; 5, the closest rally point, or where the vehicle is without one; 6, home if the return's time
+estimate (climb, cruise, descent and landing at the auto speeds, × RTL_TIME_FACTOR + RTL_TIME_MARGIN) is shorter
+than the battery's remaining time, otherwise the closest rally point (home without one) — and when the battery
+gives no time (capacity unknown), as 0. Types 2 and 4 (mission paths) are refused at PARAM_SET.
 
 Return altitude above the destination (PX4's cone rule): within RTL_MIN_DIST horizontally, the current altitude;
 otherwise the lower of RTL_RETURN_ALT and the height of the RTL_CONE_ANG cone at the vehicle's distance (a cone of
@@ -13,9 +21,11 @@ import math
 from autopilot.core.cycle import FlightSetpoint
 from autopilot.core.types import Vec3
 from autopilot.navigation.tasks.auto import LandTask, Leg
+from autopilot.navigation.params import NavParams
 from autopilot.navigation.tasks.base import TaskCommand, TaskContext, TaskOutput, YawSlew
 
 CLIMB, RETURN, DESCEND, LOITER, LAND = "climb", "return", "descend", "loiter", "land"
+MIN_DIST_THRESHOLD = 2.0  # [m] a rally point must be this much closer than home to be chosen (PX4's)
 
 
 def return_height(dist_m: float, height_m: float, return_alt: float, cone: float, min_dist: float) -> float:
@@ -26,11 +36,50 @@ def return_height(dist_m: float, height_m: float, return_alt: float, cone: float
     return max(height_m, min(return_alt, cone_h))
 
 
+def return_time_s(pos_ned: Vec3, dest_ned: Vec3, nav: NavParams) -> float:
+    """[s] PX4's direct-return time estimate with its safety factor and margin: climb to the return altitude,
+    cruise, descend to RTL_DESCEND_ALT, then land at MPC_LAND_SPEED (RTL_LAND_DELAY waited if ≥ 0)."""
+    dist = math.hypot(dest_ned[0] - pos_ned[0], dest_ned[1] - pos_ned[1])
+    above = dest_ned[2] - pos_ned[2]
+    cruise_h = return_height(dist, above, nav.rtl_return_alt, nav.rtl_cone, nav.rtl_min_dist)
+    descend_h = min(nav.rtl_descend_alt, cruise_h)
+    t = ((cruise_h - above) / max(nav.v_up, 0.1) + dist / max(nav.cruise, 0.1)
+         + (cruise_h - descend_h) / max(nav.v_down, 0.1) + descend_h / max(nav.land_speed, 0.1)
+         + max(nav.rtl_land_delay, 0.0))
+    return t * nav.rtl_time_factor + nav.rtl_time_margin
+
+
+def choose_destination(rtl_type: int, pos_ned: Vec3, home_ned: Vec3, rally: list[Vec3], battery_time_s: float,
+                       nav: NavParams) -> tuple[Vec3, str]:
+    """Where RTL_TYPE sends the vehicle from ``pos_ned``: (point NED [m], name); see the module's docstring."""
+    def dist(p: Vec3) -> float:
+        return math.hypot(p[0] - pos_ned[0], p[1] - pos_ned[1])
+
+    def closest_rally(limit: float) -> tuple[Vec3, str] | None:
+        best, best_d = None, limit
+        for i, p in enumerate(rally):
+            if dist(p) + MIN_DIST_THRESHOLD < best_d:
+                best, best_d = (p, f"rally point {i}"), dist(p)
+        return best
+
+    home = (home_ned, "home")
+    if rtl_type == 6:
+        if math.isfinite(battery_time_s) and return_time_s(pos_ned, home_ned, nav) < battery_time_s:
+            return home
+        limit = math.inf if math.isfinite(battery_time_s) else dist(home_ned)
+        return closest_rally(limit) or home
+    if rtl_type == 5:
+        return closest_rally(math.inf) or (pos_ned, "here (no rally point)")
+    if rtl_type == 1:
+        return closest_rally(math.inf) or home
+    return closest_rally(dist(home_ned)) or home
+
+
 class RtlTask:
-    def __init__(self, destinations: list[tuple[Vec3, str]]) -> None:
-        """destinations: (point NED [m], name) candidates, home first; the closest horizontally when the return
-        begins is flown to."""
-        self.destinations = destinations
+    def __init__(self, home_ned: Vec3, rally: list[Vec3], battery_time_s: float = math.nan) -> None:
+        """home_ned and the rally points [m] local NED, the battery's remaining time [s] (NaN: unknown); the
+        destination is chosen by RTL_TYPE when the return begins."""
+        self.home_ned, self.rally, self.battery_time_s = home_ned, rally, battery_time_s
         self.phase = CLIMB
         self._leg: Leg | None = None
         self._land: LandTask | None = None
@@ -41,9 +90,9 @@ class RtlTask:
         return False
 
     def activate(self, ctx: TaskContext, last: FlightSetpoint | None) -> None:
-        destinations = self.destinations
         p = ctx.est.pos_ned
-        self.dest, self.dest_name = min(destinations, key=lambda d: math.hypot(d[0][0] - p[0], d[0][1] - p[1]))
+        self.dest, self.dest_name = choose_destination(ctx.nav.rtl_type, p, self.home_ned, self.rally,
+                                                       self.battery_time_s, ctx.nav)
         dist = math.hypot(self.dest[0] - p[0], self.dest[1] - p[1])
         above = self.dest[2] - p[2]  # [m] height above the destination
         nav = ctx.nav
