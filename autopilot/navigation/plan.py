@@ -15,7 +15,8 @@ What this vehicle accepts (results are MAV_MISSION_RESULT codes):
   DO_GIMBAL_MANAGER_CONFIGURE 1001) are accepted unchecked, stored and returned on download, and **ignored in
   flight**: this vehicle has no camera and no gimbal.
 * fence (type 1): polygon vertices 5001 (inclusion) / 5002 (exclusion) with param1 = the polygon's vertex count
-  (≥ 3, the same on each of its consecutive vertices), circles 5003 / 5004 with param1 = radius [m] ≥ 0 (0 is
+  (3..64 once rounded to the nearest integer, the same on each of its consecutive vertices; stored rounded; a
+  malformed polygon is MAV_MISSION_INVALID, as PX4), circles 5003 / 5004 with param1 = radius [m] ≥ 0 (0 is
   MAVSDK's "no circle" placeholder, which PX4 accepts: stored and returned, it fences nothing).
 * rally (type 2): NAV_RALLY_POINT 5100.
 
@@ -163,8 +164,8 @@ def _command_ranges(item: MissionItem) -> tuple[int, str]:
             return INVALID_PARAM2, f"repeat count {p2} is not a count ≥ 0"
     elif c == DO_SET_HOME and p1 not in (0.0, 1.0):
         return INVALID_PARAM1, f"use-current {p1} not 0 or 1"
-    elif c in FENCE_POLYGONS and (not _is_int(p1) or p1 < 3):
-        return ERROR, f"polygon vertex count {p1} < 3"  # PX4 answers ERROR here
+    elif c in FENCE_POLYGONS and not 3 <= vertex_count(p1) <= MAX_ITEMS[FENCE]:
+        return INVALID_PARAM1, f"polygon vertex count {p1:g} not 3..{MAX_ITEMS[FENCE]}"
     elif c in FENCE_CIRCLES and not p1 >= 0:  # 0: MAVSDK's placeholder when no circle is wanted (PX4 takes it)
         return INVALID_PARAM1, f"circle radius {p1} m not ≥ 0"
     return ACCEPTED, ""
@@ -216,8 +217,8 @@ def validate_item(item: MissionItem) -> tuple[int, str]:
     spec = SPECS.get(item.command)
     if spec is None:
         return UNSUPPORTED, f"{where}: command {item.command} is not supported"
-    if spec.plan_type != item.mission_type:
-        return ERROR, (f"{where}: {spec.name} ({item.command}) belongs in a {TYPE_NAMES[spec.plan_type]} plan, "
+    if spec.plan_type != item.mission_type:  # PX4 (2026): UNSUPPORTED, a command its plan type does not take
+        return UNSUPPORTED, (f"{where}: {spec.name} ({item.command}) belongs in a {TYPE_NAMES[spec.plan_type]} plan, "
                        f"not a {TYPE_NAMES[item.mission_type]} plan")
     positional = is_positional(item)
     frames = GLOBAL_FRAMES if positional else GLOBAL_FRAMES | {FRAME_MISSION}
@@ -239,20 +240,36 @@ def validate_item(item: MissionItem) -> tuple[int, str]:
     return code, (f"{where}: {spec.name} {why}" if code != ACCEPTED else "")
 
 
+def vertex_count(param1: float) -> int:
+    """A fence polygon vertex's param1 as a vertex count, rounded to the nearest integer as PX4 does (2.5 → 3);
+    −1 when it is not a finite number."""
+    return math.floor(param1 + 0.5) if math.isfinite(param1) and abs(param1) < 1e9 else -1
+
+
 def _check_polygons(items: tuple[MissionItem, ...]) -> tuple[int, str]:
-    """Each polygon's vertices are consecutive, of one command, and as many as each of them declares."""
+    """Each polygon's vertices are consecutive, of one command, and as many as each of them declares (MAV_MISSION_
+    INVALID otherwise, as PX4)."""
     i = 0
     while i < len(items):
         first = items[i]
         if first.command not in FENCE_POLYGONS:
             i += 1
             continue
-        n = int(first.param1)
+        n = vertex_count(first.param1)
         group = items[i:i + n]
-        if len(group) < n or any(v.command != first.command or v.param1 != first.param1 for v in group):
-            return ERROR, f"fence polygon at item {i}: {n} vertices declared, the group is incomplete or mixed"
+        if len(group) < n or any(v.command != first.command or vertex_count(v.param1) != n for v in group):
+            return INVALID, f"fence polygon at item {i}: {n} vertices declared, the group is incomplete or mixed"
         i += n
     return ACCEPTED, ""
+
+
+def normalised(plan: Plan) -> Plan:
+    """The plan as the vehicle keeps it: a polygon vertex's count rounded to an integer (PX4 stores it so)."""
+    if plan.mission_type != FENCE or all(it.command not in FENCE_POLYGONS or it.param1 == vertex_count(it.param1)
+                                         for it in plan.items):
+        return plan
+    return make_plan(plan.mission_type, (it._replace(param1=float(vertex_count(it.param1)))
+                                         if it.command in FENCE_POLYGONS else it for it in plan.items))
 
 
 def validate_plan(plan: Plan) -> tuple[int, str]:

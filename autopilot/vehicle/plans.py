@@ -41,7 +41,7 @@ class PlanBook:
             return code, why
         if plan.mission_type == pl.FENCE and self._home.origin is not None:
             try:
-                Geofence(plan, self._home.origin)
+                Geofence(pl.normalised(plan), self._home.origin)
             except ValueError as e:
                 return pl.ERROR, f"fence refused: {e}"
         return pl.ACCEPTED, ""
@@ -52,6 +52,7 @@ class PlanBook:
         code, why = self.validate(plan)
         if code != pl.ACCEPTED:
             return code, why
+        plan = pl.normalised(plan)
         self._plans[plan.mission_type] = plan
         if plan.mission_type == pl.MISSION:
             self._navigator.set_mission(plan, MissionTask(plan.items, self._home.item_ned) if plan.items else None)

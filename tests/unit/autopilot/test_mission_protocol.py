@@ -287,7 +287,7 @@ BAD_ITEMS = [
     (item(16, 6, (0.5, 1.0, 0.0, NAN), LAT, -1_900_000_000, seq=1), pl.INVALID_PARAM6_Y, "longitude"),
     (item(16, 6, (0.5, 1.0, 0.0, NAN), z=NAN, seq=1), pl.INVALID_PARAM7, "altitude"),
     (item(16, 6, (NAN, 1.0, 0.0, NAN), seq=1), pl.INVALID_PARAM1, "param1"),
-    (item(5001, 5, (4.0, 0, 0, 0), seq=1), pl.ERROR, "fence"),
+    (item(5001, 5, (4.0, 0, 0, 0), seq=1), pl.UNSUPPORTED, "fence"),  # a fence vertex in a mission (PX4: UNSUPPORTED)
 ]
 
 
@@ -418,7 +418,7 @@ def test_a_cut_off_fence_upload_keeps_the_old_fence(vehicle, proto, gcs):
     assert proto.state == "idle" and vehicle.plans[1] is old
     assert proto.events == ["fence upload timed out, the old fence plan is kept"]
     # AND a complete upload that ends in the middle of a polygon is refused as a whole
-    acked(gcs.upload(mavsdk_geofence()[:2], 1), pl.ERROR, 1)
+    acked(gcs.upload(mavsdk_geofence()[:2], 1), pl.INVALID, 1)
     assert vehicle.plans[1] is old and any("incomplete" in e for e in proto.events)
 
 

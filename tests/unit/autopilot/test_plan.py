@@ -128,10 +128,10 @@ RALLY = item(5100, 3, (0.0, 0.0, 0.0, 0.0), mission_type=2)
     (item(31000), pl.UNSUPPORTED, "command 31000"),
     (item(31), pl.UNSUPPORTED, "command 31"),  # LOITER_TO_ALT: PX4 has it, this vehicle does not
     (item(201), pl.UNSUPPORTED, "command 201"),
-    (item(5001, 5, (3.0, 0, 0, 0)), pl.ERROR, "fence plan"),  # fence vertex in a mission
-    (item(5100, 3), pl.ERROR, "rally plan"),
-    (WP._replace(mission_type=1), pl.ERROR, "mission plan"),
-    (WP._replace(mission_type=2), pl.ERROR, "mission plan"),
+    (item(5001, 5, (3.0, 0, 0, 0)), pl.UNSUPPORTED, "fence plan"),  # fence vertex in a mission
+    (item(5100, 3), pl.UNSUPPORTED, "rally plan"),
+    (WP._replace(mission_type=1), pl.UNSUPPORTED, "mission plan"),
+    (WP._replace(mission_type=2), pl.UNSUPPORTED, "mission plan"),
     (WP._replace(mission_type=7), pl.INVALID, "mission type 7"),
     # frames
     (WP._replace(frame=2), pl.UNSUPPORTED_FRAME, "frame 2"),
@@ -180,8 +180,11 @@ RALLY = item(5100, 3, (0.0, 0.0, 0.0, 0.0), mission_type=2)
     (item(177, 2, (1.5, 1, 0, 0)), pl.INVALID_PARAM1, "jump target"),
     (item(177, 2, (1, -1, 0, 0)), pl.INVALID_PARAM2, "repeat"),
     (item(179, 5, (2.0, 0, 0, 0)), pl.INVALID_PARAM1, "use-current"),
-    (FENCE_V._replace(param1=2.0), pl.ERROR, "vertex count"),
-    (FENCE_V._replace(param1=3.5), pl.ERROR, "vertex count"),
+    (FENCE_V._replace(param1=2.0), pl.INVALID_PARAM1, "vertex count"),
+    (FENCE_V._replace(param1=2.4), pl.INVALID_PARAM1, "vertex count"),  # rounds to 2
+    (FENCE_V._replace(param1=2.5), pl.ACCEPTED, ""),  # rounds to 3, as PX4
+    (FENCE_V._replace(param1=64.5), pl.INVALID_PARAM1, "not 3..64"),
+    (FENCE_V._replace(param1=-1.0), pl.INVALID_PARAM1, "vertex count"),
     (CIRCLE._replace(param1=-5.0), pl.INVALID_PARAM1, "radius"),
     (CIRCLE._replace(param1=math.nan), pl.INVALID_PARAM1, "param1 nan"),
     (CIRCLE._replace(y=-1_800_000_001), pl.INVALID_PARAM6_Y, "longitude"),
@@ -229,10 +232,11 @@ def _fence(*groups: tuple[int, float, int]) -> list[MissionItem]:
     (Plan(0, tuple(numbered([WP._replace(current=1), WP._replace(current=1)]))), pl.ERROR, "current"),
     (Plan(0, tuple(numbered([WP._replace(command=31000)]))), pl.UNSUPPORTED, "31000"),
     (Plan(1, tuple(_fence((5001, 3.0, 3), (5002, 4.0, 4), (5001, 3.0, 3)))), pl.ACCEPTED, ""),
-    (Plan(1, tuple(_fence((5001, 3.0, 2)))), pl.ERROR, "incomplete"),  # cut off
-    (Plan(1, tuple(_fence((5001, 4.0, 3), (5001, 3.0, 1)))), pl.ERROR, "incomplete"),  # counts disagree
-    (Plan(1, tuple(_fence((5001, 3.0, 2), (5002, 3.0, 3)))), pl.ERROR, "incomplete"),  # mixed
-    (Plan(1, tuple(numbered([FENCE_V, FENCE_V, CIRCLE, FENCE_V]))), pl.ERROR, "incomplete"),
+    (Plan(1, tuple(_fence((5001, 3.0, 2)))), pl.INVALID, "incomplete"),  # cut off
+    (Plan(1, tuple(_fence((5001, 4.0, 3), (5001, 3.0, 1)))), pl.INVALID, "incomplete"),  # counts disagree
+    (Plan(1, tuple(_fence((5001, 3.0, 2), (5002, 3.0, 3)))), pl.INVALID, "incomplete"),  # mixed
+    (Plan(1, tuple(numbered([FENCE_V, FENCE_V, CIRCLE, FENCE_V]))), pl.INVALID, "incomplete"),
+    (Plan(1, tuple(_fence((5001, 3.4, 3)))), pl.ACCEPTED, ""),  # 3.4 rounds to 3 on every vertex
     (Plan(0, tuple(numbered([WP, item(177, 2, (0, 1, 0, 0), 0, 0, NAN)]))), pl.ACCEPTED, ""),
     (Plan(0, tuple(numbered([WP, item(177, 2, (1, 1, 0, 0), 0, 0, NAN)]))), pl.INVALID_PARAM1, "DO_JUMP to 1"),
     (Plan(0, tuple(numbered([WP, item(177, 2, (2, 1, 0, 0), 0, 0, NAN)]))), pl.INVALID_PARAM1, "DO_JUMP to 2"),
@@ -301,3 +305,13 @@ def test_a_zero_radius_circle_is_accepted_as_mavsdks_no_circle_placeholder():
     placeholder = CIRCLE._replace(param1=0.0, x=0, y=0)
     # WHEN validated THEN accepted, as PX4 accepts it
     assert pl.validate_item(placeholder) == (pl.ACCEPTED, "")
+
+
+def test_a_fence_vertex_count_is_kept_rounded_as_px4_stores_it():
+    # GIVEN a triangle whose vertices declare 2.5 vertices (PX4's test_fence_upload.py) WHEN normalised for storage
+    # THEN each vertex keeps 3.0, and the plan's id follows its items; a plan already integral is kept as it is
+    p = pl.make_plan(1, _fence((5001, 2.5, 3)))
+    n = pl.normalised(p)
+    assert [it.param1 for it in n.items] == [3.0, 3.0, 3.0] and n.opaque_id == pl.plan_crc(n.items) != p.opaque_id
+    q = pl.make_plan(1, _fence((5001, 3.0, 3)))
+    assert pl.normalised(q) is q
