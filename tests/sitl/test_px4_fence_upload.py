@@ -95,7 +95,10 @@ async def _run(sitl) -> dict:
     return out
 
 
-@pytest.mark.parametrize("case", ["test_fence_upload_rejects_malformed_polygons"])
+CASES = ["test_fence_upload_rejects_malformed_polygons"]  # PX4's test names (docs/conformance.md)
+
+
+@pytest.mark.parametrize("case", CASES)
 def test_px4_fence_upload(sitl_factory, record_property, case):
     # GIVEN a fresh SITL on the ground WHEN PX4's uploads are made THEN each gets PX4's result, the fence in force
     # unchanged by every refused one

@@ -80,6 +80,9 @@ COMMAND_CASES = {  # PX4's label → (command, params, predicate on the result)
 }
 
 
+CASES = [*MISSION_CASES, *COMMAND_CASES]  # PX4's check labels (docs/conformance.md)
+
+
 @pytest.mark.parametrize("case", list(COMMAND_CASES), ids=list(COMMAND_CASES))
 def test_px4_mavlink_param_validation_command(gcs, record_property, case):
     # GIVEN the vehicle on the ground WHEN PX4's COMMAND_LONG is sent (unlisted params 0, as PX4's script sends
