@@ -36,6 +36,8 @@ PORTS = {
     "test_px4_multicopter_failure_injection": "test_multicopter_failure_injection.py",
     "test_px4_multicopter_failsafe": "test_multicopter_failsafe.cpp",
     "test_px4_multicopter_follow_me": "test_multicopter_follow_me.py",
+    "test_px4_multicopter_rtl": "test_multicopter_rtl.py",
+    "test_px4_fence_upload": "test_fence_upload.py",
     "test_px4_mavlink_param_validation": "test_mavlink_param_validation.py",
 }
 
@@ -52,9 +54,9 @@ NOT_PORTED: list[tuple[str, str, str]] = [
     ("test_multicopter_gnss_failover.cpp", "(all)", "need a second GNSS receiver"),
     ("test_multicopter_missed_waypoint.cpp", "Multicopter recovers after missing a waypoint during a home-altitude "
      "change", "not ported yet"),
-    ("test_multicopter_rtl.cpp, test_multicopter_rtl_with_geofence.cpp", "(all)", "not ported yet"),
-    (("test_fence_upload.py, test_fence_levels.py, test_multicopter_contingency_geofence.py, "
-     "test_multicopter_emergency_geofence.py"), "(all)", "not ported yet"),
+    ("test_multicopter_rtl_with_geofence.cpp", "(all)", "not ported yet"),
+    (("test_fence_levels.py, test_multicopter_contingency_geofence.py, test_multicopter_emergency_geofence.py"),
+     "(all)", "not ported yet"),
     (("test_mission_raw_items.py, test_param_ftp.cpp"), "(all)", "not ported yet"),
     ("test_command_int.py", "test_command_int_set_actuator_single_unset_param", ("routes actuator sets to spare PWM "
      "outputs: a trirotor's four outputs (three ESCs, the tail servo) are all in use")),
