@@ -212,3 +212,70 @@ def test_firmware_version(sitl_factory, grpc_python, record_property):
         record_property("figure", "version read")
     finally:
         ex.stop()
+
+
+def test_follow_me_example(sitl_factory, grpc_python, record_property):
+    ex = Example(sitl_factory, grpc_python, "follow_me_example")
+    first = ne_of(47.398039859999997, 8.5455725400000002)  # the example's first fake target location
+    try:
+        # WHEN the example takes off, starts follow-me and streams its three fake locations (480 m AMSL, with
+        # FLW_TGT_ALT_M 2: below home's 488 m), stops follow-me and lands THEN it ends cleanly
+        assert ex.wait(150.0) == 0, ex.output[-3000:]
+        assert "-- Stopping Follow Me Mode" in ex.output and "-- Landing" in ex.output
+        cols = ex.wait_truth(landed_disarmed, 120.0, "landed and disarmed after the example")
+        f = ex.flight()
+        follow_t = f["time_us"][f["mode"] == "follow"]
+        assert len(follow_t), "never in follow-me"
+        t = cols["time_us"]
+        w = (t >= follow_t[0]) & (t <= follow_t[-1])
+        # AND (truth) in follow-me the vehicle flew toward the target (its first location is 33 m north), and,
+        # though the target reported itself 8 m below home, never came lower than 0.5 m (the 1 m floor)
+        start = np.array([cols["pos_n"][w][0], cols["pos_e"][w][0]])
+        toward = np.hypot(*(np.array(first) - start)) - np.hypot(cols["pos_n"][w] - first[0],
+                                                                 cols["pos_e"][w] - first[1]).min()
+        low = (-cols["pos_d"][w]).min()
+        assert toward > 2.0, toward  # of the 6 s the example streams its target (the hold's wander: 0.3 m)
+        assert low > 0.5, low
+        record_property("figure", f"followed: {toward:.1f} m toward the target, lowest {low:.2f} m (floor 1 m); "
+                                  "landed")
+    finally:
+        ex.stop()
+
+
+def _held_for(t_us, err, tol: float, seconds: float) -> bool:
+    """Whether ``err`` stays below ``tol`` for ``seconds`` in a row somewhere (samples at times t_us)."""
+    start = None
+    for t, e in zip(t_us, err):
+        if e < tol:
+            start = t if start is None else start
+            if t - start >= seconds * 1e6:
+                return True
+        else:
+            start = None
+    return False
+
+
+def test_offboard_velocity_ned(sitl_factory, grpc_python, record_property):
+    ex = Example(sitl_factory, grpc_python, "offboard_velocity_ned")
+    legs = {"up": (0.0, 0.0, -2.0), "north": (2.0, 0.0, 0.0), "south": (-2.0, 0.0, 0.0), "west": (0.0, -2.0, 0.0),
+            "east": (0.0, 2.0, 0.0), "down": (0.0, 0.0, 1.0)}  # the example's setpoints, 4 s each
+    try:
+        # WHEN the example flies its velocity setpoints and stops offboard THEN it ends cleanly
+        assert ex.wait(120.0) == 0, ex.output[-3000:]
+        assert "-- Stopping offboard" in ex.output
+        cols = ex.truth()
+        f = ex.flight()
+        off_t = f["time_us"][f["mode"] == "offboard"]
+        t = cols["time_us"]
+        w = (t >= off_t[0]) & (t <= off_t[-1])
+        v = np.stack([cols["vel_n"][w], cols["vel_e"][w], cols["vel_d"][w]], axis=1)
+        # AND (truth) each leg was flown at its velocity: within 0.3 m/s of it for 1.5 s in a row (of its 4 s; the
+        # rest is the turn into it)
+        for name, want in legs.items():
+            err = np.linalg.norm(v - np.array(want), axis=1)
+            assert _held_for(t[w], err, 0.3, 1.5), (name, err.min())
+        peak = np.hypot(v[:, 0], v[:, 1]).max()
+        record_property("figure", f"each leg held within 0.3 m/s of its setpoint for 1.5 s; transient peak "
+                                  f"{peak:.2f} m/s in the 180° yaw turns (asked 2 m/s)")
+    finally:
+        ex.stop()

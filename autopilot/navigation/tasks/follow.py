@@ -1,7 +1,9 @@
 """Follow-me (AUTO.FOLLOW_TARGET, PX4's FlightTaskAutoFollowTarget): hold a place relative to a moving target.
 
 The place is FLW_TGT_DST from the target at FLW_TGT_FA from its course (0 in front, 180 behind, positive
-clockwise seen from above) and FLW_TGT_HT above home (FLW_TGT_ALT_M 0) or above the target (2):
+clockwise seen from above) and FLW_TGT_HT above home (FLW_TGT_ALT_M 0) or above the target (2), never less than
+``MIN_HEIGHT_M`` above home (a target reporting a GPS altitude below home's would otherwise bring the vehicle down
+to the ground: MAVSDK's follow_me_example sends 480 m AMSL with home at 488 m):
 
 * the target: the estimator's position and velocity (navigation/follow_target.py) predicted to now, low-passed
   with a time constant of 10·FLW_TGT_RS seconds (0.1 → 1 s; lower is more responsive) while moving with the
@@ -38,7 +40,7 @@ HEIGHT_ADJUST_MPS: Final = 1.5  # [m/s] follow height change at full throttle st
 ANGLE_ADJUST_RAD_S: Final = 1.5  # [rad/s] follow angle change at full roll stick (PX4's value)
 STICK_DEADZONE: Final = 0.1  # of full deflection
 MIN_DIST_M: Final = 1.0  # [m] the sticks shorten the distance no further
-MIN_HEIGHT_M: Final = 1.0  # [m] nor lower the height below this above home (or the target)
+MIN_HEIGHT_M: Final = 1.0  # [m] nor lower the height below this; and the place is never lower above home
 
 
 def predicted_target(target: FollowTarget | None, now_us: int) -> tuple[Vec3 | None, Vec3]:
@@ -132,4 +134,5 @@ class FollowTask:
         a = self.angle if self.angle is not None else self.course + nav.follow_angle
         z = (f[2] if nav.follow_alt_mode == 2 else ctx.home_ned[2]) - max(nav.follow_height + self.height_adj,
                                                                           MIN_HEIGHT_M)
+        z = min(z, ctx.home_ned[2] - MIN_HEIGHT_M)  # never below MIN_HEIGHT_M above home (a target GPS low)
         return (f[0] + dist * math.cos(a), f[1] + dist * math.sin(a), z)

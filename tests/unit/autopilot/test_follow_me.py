@@ -115,3 +115,17 @@ def test_sticks_adjust_distance_height_and_angle_at_pxs_rates():
     sp = _run(task, 1.0, (10.0, 0.0, -10.0), tgt, _sticks(pitch=0.05, roll=-0.05, throttle=0.52), nav,
               2_500_000).setpoint
     assert sp.pos_ned == pytest.approx(before, abs=1e-6)
+
+
+def test_a_target_reporting_a_low_gps_altitude_never_brings_the_vehicle_below_the_floor():
+    # GIVEN FLW_TGT_ALT_M 2 (height above the target's GPS altitude), 8 m, and a target 8 m below home (MAVSDK's
+    # follow_me_example: 480 m AMSL, home at 488 m)
+    from autopilot.core.topics import FollowTarget
+    from autopilot.navigation.tasks.follow import MIN_HEIGHT_M
+    nav = NavParams(follow_dist=2.0, follow_angle=0.0, follow_height=8.0, follow_alt_mode=2)
+    tgt = FollowTarget((30.0, 0.0, 8.0), (0.0, 0.0, 0.0), 0)
+    task = FollowTask()
+    task.activate(_ctx(0, (0.0, 0.0, -2.5), tgt, nav=nav), None)
+    sp = _run(task, 0.5, (0.0, 0.0, -2.5), tgt, nav=nav).setpoint
+    # THEN the place is MIN_HEIGHT_M above home, not on the ground
+    assert sp.pos_ned[2] == pytest.approx(-MIN_HEIGHT_M)
