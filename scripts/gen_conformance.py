@@ -30,6 +30,7 @@ PORTS = {
     "test_px4_multicopter_basics": "test_multicopter_basics.cpp",
     "test_px4_multicopter_mission": "test_multicopter_mission.py",
     "test_px4_multicopter_mission_do_jump": "test_multicopter_mission_do_jump.cpp",
+    "test_px4_multicopter_missed_waypoint": "test_multicopter_missed_waypoint.cpp",
     "test_px4_multicopter_goto": "test_multicopter_goto.cpp",
     "test_px4_multicopter_offboard": "test_multicopter_offboard.cpp",
     "test_px4_multicopter_manual": "test_multicopter_manual.cpp",
@@ -52,8 +53,6 @@ NOT_PORTED: list[tuple[str, str, str]] = [
     ("test_multicopter_ekf_failover.cpp, test_ekf2_selector.cpp", "(all)",
      "need redundant IMUs and estimator instances"),
     ("test_multicopter_gnss_failover.cpp", "(all)", "need a second GNSS receiver"),
-    ("test_multicopter_missed_waypoint.cpp", "Multicopter recovers after missing a waypoint during a home-altitude "
-     "change", "not ported yet"),
     ("test_multicopter_rtl_with_geofence.cpp", "(all)", "not ported yet"),
     (("test_fence_levels.py, test_multicopter_contingency_geofence.py, test_multicopter_emergency_geofence.py"),
      "(all)", "not ported yet"),

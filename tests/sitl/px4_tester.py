@@ -80,6 +80,7 @@ class Passthrough:
         self.vehicle: tuple[str, int] | None = None
         self.custom_mode = -1
         self.acks: list = []
+        self.on_message: Callable | None = None  # called (in the reader thread) with every message from sysid 1
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._thread = threading.Thread(target=self._read, name="px4-passthrough", daemon=True)
@@ -95,6 +96,8 @@ class Passthrough:
                 continue
             self.vehicle = addr
             for x in parser.parse_buffer(data) or []:
+                if self.on_message is not None and x.get_srcSystem() == 1:
+                    self.on_message(x)
                 if x.get_type() == "HEARTBEAT" and x.get_srcSystem() == 1 and x.get_srcComponent() == 1:
                     self.custom_mode = x.custom_mode
                 elif x.get_type() == "COMMAND_ACK":

@@ -32,6 +32,7 @@ WAYPOINT, LOITER_UNLIM, LOITER_TIME, RTL, LAND, TAKEOFF, DELAY = (NAV_WAYPOINT, 
                                                                    NAV_RETURN_TO_LAUNCH, NAV_LAND, NAV_TAKEOFF,
                                                                    NAV_DELAY)  # short names in this module
 POSITIONAL = {WAYPOINT, LOITER_UNLIM, LOITER_TIME, LAND, TAKEOFF}
+RETARGET = {WAYPOINT, LOITER_UNLIM, LOITER_TIME}  # flown to again from where the vehicle is when home moves
 
 
 def max_speed_to_stop(distance_m: float, accel: float, jerk: float) -> float:
@@ -78,6 +79,10 @@ class MissionTask:
         self._jumps: dict[int, int] = {}  # DO_JUMP seq → jumps done
         self._item_started = False
         self._leg: Leg | None = None
+        self._leg_home: Vec3 | None = None  # home (local NED) when the current item's leg was planned
+        self._leg_yaw, self._leg_exit = NAN, 0.0  # the current leg's fixed heading and exit speed
+        self._ref: Vec3 | None = None  # [m] where the leg's reference was last cycle
+        self._missed = False  # the current fly-through waypoint was passed outside its acceptance
         self._land: LandTask | None = None
         self._hold_until_us: int | None = None
         self._reached = False
@@ -164,6 +169,8 @@ class MissionTask:
         it = self.items[self.seq]
         c = it.command
         self._item_started = True
+        self._leg_home = ctx.home_ned
+        self._missed = False
         self._reached = False
         self._hold_until_us = None
         self._land = None
@@ -194,6 +201,7 @@ class MissionTask:
                 exit_speed, yaw = 0.0, ctx.yaw
             self._leg = Leg(ctx, start, target, self.cruise, yaw, exit_speed, yaw_slew=self._slew,
                             from_ned=from_ned)
+            self._leg_yaw, self._leg_exit = yaw, exit_speed
             return True
         if c == RTL:
             self._mark_reached()
@@ -267,14 +275,32 @@ class MissionTask:
                 self.finished = True
                 self._events.append("mission complete: landed")
             return out._replace(events=self._take(), done=self.finished, next_mode=self._after(ctx))
+        if (ctx.home_ned != self._leg_home and c in RETARGET and not self._reached and self._climb_first is None
+                and self._ref is not None):
+            # home moved (DO_SET_HOME): an item above home moved with it (PX4 re-resolves it); the leg now ends
+            # there, and the reference merges onto the new line from where it is, at the auto limits
+            self._leg_home = ctx.home_ned
+            target = self._target(ctx, it)
+            if math.dist(target, self._leg.end) > 0.01:
+                self._leg = Leg(ctx, self._leg.start, target, self.cruise, self._leg_yaw, self._leg_exit,
+                                yaw_slew=self._slew, from_ned=self._ref)
+        through = c == WAYPOINT and not it.param1 > 0.0 and self._next_is_waypoint()
+        if (through and not self._missed and not self._reached and self._leg.traj.remaining_m <= 0.0
+                and self._passed(ctx)):
+            # flown past a fly-through waypoint outside its acceptance (the reference coasts on beyond it): brake,
+            # come back and take it (PX4's missed-waypoint recovery), never fly on along the line
+            self._missed = True
+            self._events.append(f"mission item {it.seq} missed: flying back to it")
+            self._leg = Leg(ctx, ctx.est.pos_ned, self._leg.end, self.cruise, self._leg_yaw, 0.0,
+                            yaw_slew=self._slew)
         sp = self._leg.update(ctx)
+        self._ref = sp.pos_ned
         self._hold_point = self._leg.end
         if self._climb_first is not None:  # the implicit takeoff's climb is done: now the item's own leg
             if self._leg.done:
                 target, self._climb_first = self._climb_first, None
                 self._leg = Leg(ctx, ctx.est.pos_ned, target, self.cruise, yaw_slew=self._slew)
             return TaskOutput(sp, wants_air=True, events=self._take())
-        through = c == WAYPOINT and not it.param1 > 0.0 and self._next_is_waypoint()
         # a stop item is reached inside its acceptance radius once the leg has brought the vehicle to rest there
         # (PX4's NAV_ACC_RAD default of 10 m would otherwise start a loiter's time 10 m early); a fly-through
         # waypoint inside its radius
@@ -294,6 +320,11 @@ class MissionTask:
                 if through and not self.finished:
                     self._through = (self._leg.end, sp.pos_ned)
         return TaskOutput(sp, wants_air=True, events=self._take())
+
+    def _passed(self, ctx: TaskContext) -> bool:
+        """Whether the vehicle is beyond the leg's end, along the leg (horizontally)."""
+        a, b, p = self._leg.start, self._leg.end, ctx.est.pos_ned
+        return (p[0] - b[0]) * (b[0] - a[0]) + (p[1] - b[1]) * (b[1] - a[1]) > 0.0
 
     def _within_acceptance(self, ctx: TaskContext, it: MissionItem) -> bool:
         end, p = self._leg.end, ctx.est.pos_ned
