@@ -34,7 +34,7 @@ from autopilot.core.types import Vec3
 from autopilot.navigation.tasks.base import TaskCommand, TaskContext, TaskOutput, YawSlew
 
 FOLLOW_TIMEOUT_S: Final = 5.0  # [s] a follow-me target silent this long is lost: hold
-COURSE_MIN_SPEED: Final = 0.5  # [m/s] the target's course is taken from its velocity above this speed
+COURSE_MIN_SPEED: Final = 1.0  # [m/s] course from the velocity above this (a standing target drifts ~0.7 m/s)
 DIST_ADJUST_MPS: Final = 2.0  # [m/s] follow distance change at full pitch stick (PX4's value)
 HEIGHT_ADJUST_MPS: Final = 1.5  # [m/s] follow height change at full throttle stick (PX4's value)
 ANGLE_ADJUST_RAD_S: Final = 1.5  # [rad/s] follow angle change at full roll stick (PX4's value)

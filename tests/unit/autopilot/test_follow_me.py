@@ -129,3 +129,17 @@ def test_a_target_reporting_a_low_gps_altitude_never_brings_the_vehicle_below_th
     sp = _run(task, 0.5, (0.0, 0.0, -2.5), tgt, nav=nav).setpoint
     # THEN the place is MIN_HEIGHT_M above home, not on the ground
     assert sp.pos_ned[2] == pytest.approx(-MIN_HEIGHT_M)
+
+
+def test_a_slow_drift_of_a_standing_target_does_not_turn_the_follow_point():
+    # GIVEN a standing target whose position-only estimate drifts at 0.7 m/s (1 m of report noise at 1 Hz does
+    # that), and the vehicle 8 m behind it (south, follow angle 180°)
+    from autopilot.core.topics import FollowTarget
+    nav = NavParams(follow_dist=8.0, follow_angle=math.pi, follow_max_vel=8.0, follow_height=10.0)
+    tgt = FollowTarget((0.0, 0.0, 0.0), (0.0, 0.7, 0.0), 0)
+    task = FollowTask()
+    task.activate(_ctx(0, (-8.0, 0.0, -10.0), tgt, nav=nav), None)
+    sp = _run(task, 0.5, (-8.0, 0.0, -10.0), tgt, nav=nav).setpoint
+    # THEN the course is not taken from it (under COURSE_MIN_SPEED, 1 m/s): the point stays south of the target
+    assert math.atan2(sp.pos_ned[1], sp.pos_ned[0]) == pytest.approx(math.pi, abs=0.1) or \
+        math.atan2(sp.pos_ned[1], sp.pos_ned[0]) == pytest.approx(-math.pi + 0.35 * 0.5 / 8.0, abs=0.1)
