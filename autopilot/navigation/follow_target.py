@@ -49,9 +49,10 @@ class TargetEstimator:
         self.time_us = 0  # [µs] of the last accepted report
         self.refused = 0  # reports refused since the last accepted one
         self.refused_total = 0
+        self._estimate: FollowTarget | None = None  # the last accepted report's estimate (read every cycle)
 
     def reset(self) -> None:
-        self.pos_ned, self.vel_ned, self.refused = None, [0.0, 0.0, 0.0], 0
+        self.pos_ned, self.vel_ned, self.refused, self._estimate = None, [0.0, 0.0, 0.0], 0, None
 
     def lost(self, now_us: int) -> bool:
         return self.pos_ned is None or now_us - self.time_us > LOST_S * 1e6
@@ -64,7 +65,7 @@ class TargetEstimator:
         if self.lost(now_us):
             self.pos_ned = list(pos_ned)
             self.vel_ned = list(vel_ned) if has_vel else [0.0, 0.0, 0.0]
-            self.time_us, self.refused = now_us, 0
+            self._accept(now_us)
             return ""
         assert self.pos_ned is not None
         dt = max((now_us - self.time_us) * 1e-6, 1e-3)
@@ -78,8 +79,14 @@ class TargetEstimator:
                 self.vel_ned[i] += VEL_GAIN * (vel_ned[i] - self.vel_ned[i])
             else:
                 self.vel_ned[i] += BETA * res[i] / min(dt, MAX_DT_S)
-        self.time_us, self.refused = now_us, 0
+        self._accept(now_us)
         return ""
+
+    def _accept(self, now_us: int) -> None:
+        assert self.pos_ned is not None
+        p, v = self.pos_ned, self.vel_ned
+        self.time_us, self.refused = now_us, 0
+        self._estimate = FollowTarget((p[0], p[1], p[2]), (v[0], v[1], v[2]), now_us)
 
     def _refuse(self, why: str) -> str:
         self.refused += 1
@@ -88,8 +95,4 @@ class TargetEstimator:
 
     def target(self, now_us: int) -> FollowTarget | None:
         """The estimate as of the last report (None: no target, or lost); the follow task predicts it forward."""
-        if self.lost(now_us):
-            return None
-        assert self.pos_ned is not None
-        p, v = self.pos_ned, self.vel_ned
-        return FollowTarget((p[0], p[1], p[2]), (v[0], v[1], v[2]), self.time_us)
+        return None if self.lost(now_us) else self._estimate
