@@ -545,3 +545,19 @@ class Px4Tester:
             c = p.custom_mode
             return c >= 0 and (c >> 16) & 0xFF == main and (c >> 24) & 0xFF == sub
         await self.poll(matches, timeout_s, f"nav state {main}/{sub} (last custom_mode {p.custom_mode:#x})")
+
+
+async def run_case(sitl: SitlRun, case: Callable, connect: bool = False) -> dict:
+    """One PX4 case with its own tester: ``await case(tester)`` (after ``connect`` when asked), the tester closed
+    whatever happens, then every CHECK must have held (``finish``, PX4's end of a TEST_CASE). The case's result
+    dict, with ``end_s``, the vehicle time [s] when the case ended."""
+    t = Px4Tester(sitl)
+    try:
+        if connect:
+            await t.connect()
+        out = await case(t)
+        out["end_s"] = t.now_s()
+    finally:
+        await t.close()
+    t.finish()
+    return out

@@ -13,7 +13,7 @@ from mavsdk.asyncio.plugins.mission_raw import MissionItem as RawItem
 from mavsdk.asyncio.plugins.mission_raw import MissionRawError, MissionRawResult
 from pymavlink.dialects.v20 import common as m
 
-from tests.sitl.px4_tester import Px4Tester
+from tests.sitl.px4_tester import Px4Tester, run_case
 
 pytestmark = [pytest.mark.sitl]
 STORED_ITEMS = 64  # fence items PX4 stores
@@ -86,13 +86,7 @@ async def _case(t: Px4Tester) -> dict:
 
 
 async def _run(sitl) -> dict:
-    t = Px4Tester(sitl)
-    try:
-        out = await _case(t)
-    finally:
-        await t.close()
-    t.finish()
-    return out
+    return await run_case(sitl, _case)
 
 
 CASES = ["test_fence_upload_rejects_malformed_polygons"]  # PX4's test names (docs/conformance.md)

@@ -12,7 +12,7 @@ import asyncio
 import numpy as np
 import pytest
 
-from tests.sitl.px4_tester import Px4Tester
+from tests.sitl.px4_tester import Px4Tester, run_case
 from trirotor_sitl.logs import read_csv
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
@@ -37,13 +37,7 @@ async def _takeoff_and_hold(t: Px4Tester) -> dict:
 
 
 async def _run(sitl, case: str = "Takeoff and hold position") -> dict:
-    t = Px4Tester(sitl)
-    try:
-        out = await CASES[case](t)
-    finally:
-        await t.close()
-    t.finish()
-    return out
+    return await run_case(sitl, CASES[case])
 
 
 CASES = {"Takeoff and hold position": _takeoff_and_hold}

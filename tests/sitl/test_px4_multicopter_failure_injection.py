@@ -9,7 +9,7 @@ import asyncio
 import pytest
 from mavsdk.asyncio.plugins.failure import FailureResult, FailureType, FailureUnit
 
-from tests.sitl.px4_tester import Px4Tester
+from tests.sitl.px4_tester import Px4Tester, run_case
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 SPEED = 4.0
@@ -33,14 +33,7 @@ CASES = {"test_reject_mid_air_when_disabled": test_reject_mid_air_when_disabled}
 
 
 async def _run(sitl, case) -> dict:
-    t = Px4Tester(sitl)
-    try:
-        await t.connect()
-        out = await CASES[case](t)
-    finally:
-        await t.close()
-    t.finish()
-    return out
+    return await run_case(sitl, CASES[case], connect=True)
 
 
 @pytest.mark.parametrize("case", list(CASES), ids=list(CASES))

@@ -18,7 +18,7 @@ import pytest
 from mavsdk.asyncio.plugins.follow_me import Config, TargetLocation
 
 from ground.common import offset_to_lat_lon
-from tests.sitl.px4_tester import Px4Tester
+from tests.sitl.px4_tester import Px4Tester, run_case
 from trirotor_sitl.logs import read_csv
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
@@ -198,27 +198,26 @@ async def _rc_adjustment(t: Px4Tester) -> dict:
     return out
 
 
-async def _run(sitl, case: str) -> dict:
-    t = Px4Tester(sitl)
-    try:
-        await _take_off(t)
-        if case == "position":
-            out = await _straight_line(t, False)
-        elif case == "position_and_velocity":
-            out = await _straight_line(t, True)
-        elif case == "velocity_streaming_only":
-            out = await _velocity_only(t)
-        else:
-            out = await _rc_adjustment(t)
-        await t.land()
-        await t.wait_until_disarmed(300.0)
-        if case == "velocity_streaming_only":
-            out["home_m"] = t.truth_distance_from_home()
-            assert out["home_m"] < 1.0, f"landed {out['home_m']:.2f} m from home (PX4: within 1 m)"
-    finally:
-        await t.close()
-    t.finish()
+async def _flight(t: Px4Tester, case: str) -> dict:
+    await _take_off(t)
+    if case == "position":
+        out = await _straight_line(t, False)
+    elif case == "position_and_velocity":
+        out = await _straight_line(t, True)
+    elif case == "velocity_streaming_only":
+        out = await _velocity_only(t)
+    else:
+        out = await _rc_adjustment(t)
+    await t.land()
+    await t.wait_until_disarmed(300.0)
+    if case == "velocity_streaming_only":
+        out["home_m"] = t.truth_distance_from_home()
+        assert out["home_m"] < 1.0, f"landed {out['home_m']:.2f} m from home (PX4: within 1 m)"
     return out
+
+
+async def _run(sitl, case: str) -> dict:
+    return await run_case(sitl, lambda t: _flight(t, case))
 
 
 CASES = {  # PX4's test names → our case keys

@@ -17,6 +17,7 @@ from tests.sitl.px4_tester import (
     PX4_CUSTOM_SUB_MODE_GOTO,
     Local,
     Px4Tester,
+    run_case,
 )
 from trirotor_sitl.logs import read_csv
 
@@ -114,13 +115,7 @@ FIGURES = {  # the case's figure for docs/conformance.md (scripts/gen_conformanc
 
 
 async def _run(sitl, case) -> dict:
-    t = Px4Tester(sitl)
-    try:
-        out = await CASES[case](t)
-    finally:
-        await t.close()
-    t.finish()
-    return out
+    return await run_case(sitl, CASES[case])
 
 
 def _truth(sitl, t0_s: float, t1_s: float):

@@ -8,7 +8,7 @@ import asyncio
 
 import pytest
 
-from tests.sitl.px4_tester import Px4Tester
+from tests.sitl.px4_tester import Px4Tester, run_case
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 SPEED = 4.0
@@ -47,15 +47,7 @@ CASES = {
 
 
 async def _run(sitl, case) -> dict:
-    t = Px4Tester(sitl)
-    try:
-        await t.connect()
-        out = await CASES[case](t)
-        out["end_s"] = t.now_s()
-    finally:
-        await t.close()
-    t.finish()
-    return out
+    return await run_case(sitl, CASES[case], connect=True)
 
 
 @pytest.mark.parametrize("case", list(CASES), ids=list(CASES))

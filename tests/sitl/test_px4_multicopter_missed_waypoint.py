@@ -22,7 +22,7 @@ from mavsdk.asyncio.plugins.mission_raw import MissionItem as RawItem
 from pymavlink.dialects.v20 import common as m
 
 from ground.common import offset_to_lat_lon
-from tests.sitl.px4_tester import Px4Tester
+from tests.sitl.px4_tester import Px4Tester, run_case
 from trirotor_sitl.logs import read_csv
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
@@ -145,13 +145,7 @@ async def _case(t: Px4Tester) -> dict:
 
 
 async def _run(sitl) -> dict:
-    t = Px4Tester(sitl)
-    try:
-        out = await _case(t)
-    finally:
-        await t.close()
-    t.finish()
-    return out
+    return await run_case(sitl, _case)
 
 
 @pytest.mark.parametrize("case", CASES)

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from tests.sitl.px4_tester import MissionOptions, Px4Tester
+from tests.sitl.px4_tester import MissionOptions, Px4Tester, run_case
 from trirotor_sitl.logs import read_csv
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
@@ -77,15 +77,7 @@ FIGURES = {
 
 
 async def _run(sitl, case) -> dict:
-    t = Px4Tester(sitl)
-    try:
-        await t.connect()
-        out = await CASES[case](t)
-    finally:
-        await t.close()
-    t.finish()
-    out["end_s"] = t.now_s()
-    return out
+    return await run_case(sitl, CASES[case], connect=True)
 
 
 @pytest.mark.parametrize("case", list(CASES), ids=list(CASES))

@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from tests.sitl.px4_tester import MissionOptions, Px4Tester
+from tests.sitl.px4_tester import MissionOptions, Px4Tester, run_case
 from trirotor_sitl.logs import read_csv
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
@@ -38,15 +38,7 @@ CASES = {"Fly Multicopter Mission with external set-current onto a DO_JUMP item"
 
 
 async def _run(sitl, case) -> dict:
-    t = Px4Tester(sitl)
-    try:
-        await t.connect()
-        out = await CASES[case](t)
-    finally:
-        await t.close()
-    t.finish()
-    out["end_s"] = t.now_s()
-    return out
+    return await run_case(sitl, CASES[case], connect=True)
 
 
 @pytest.mark.parametrize("case", list(CASES), ids=list(CASES))

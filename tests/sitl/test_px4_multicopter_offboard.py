@@ -10,7 +10,7 @@ import math
 import pytest
 from mavsdk.asyncio.plugins.offboard import Attitude, PositionNedYaw
 
-from tests.sitl.px4_tester import Px4Tester
+from tests.sitl.px4_tester import Px4Tester, run_case
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 SPEED = 4.0
@@ -96,15 +96,7 @@ CASES = {
 
 
 async def _run(sitl, case) -> dict:
-    t = Px4Tester(sitl)
-    try:
-        await t.connect()
-        out = await CASES[case](t)
-        out["end_s"] = t.now_s()
-    finally:
-        await t.close()
-    t.finish()
-    return out
+    return await run_case(sitl, CASES[case], connect=True)
 
 
 @pytest.mark.parametrize("case", list(CASES), ids=list(CASES))

@@ -17,7 +17,7 @@ from mavsdk.asyncio.plugins.mission_raw import MissionItem as RawItem
 from mavsdk.asyncio.plugins.offboard import PositionNedYaw
 from pymavlink.dialects.v20 import common as m
 
-from tests.sitl.px4_tester import Px4Tester
+from tests.sitl.px4_tester import Px4Tester, run_case
 from trirotor_sitl.logs import read_csv
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
@@ -88,14 +88,8 @@ FIGURES = {
 }
 
 
-async def _run(sitl, case: str) -> dict:
-    t = Px4Tester(sitl)
-    try:
-        out = await CASES[case](t)
-    finally:
-        await t.close()
-    t.finish()
-    return out
+async def _run(sitl, case) -> dict:
+    return await run_case(sitl, CASES[case])
 
 
 @pytest.mark.parametrize("case", list(CASES), ids=list(CASES))
