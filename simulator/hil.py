@@ -46,6 +46,9 @@ HIL_SENSOR = mavwire.Spec(mavlink2.MAVLink_hil_sensor_message)
 HIL_GPS = mavwire.Spec(mavlink2.MAVLink_hil_gps_message)
 HIL_STATE_QUATERNION = mavwire.Spec(mavlink2.MAVLink_hil_state_quaternion_message)
 BATTERY_STATUS = mavwire.Spec(mavlink2.MAVLink_battery_status_message)
+RC_CHANNELS = mavwire.Spec(mavlink2.MAVLink_rc_channels_message)
+RC_UNUSED = 65535  # RC_CHANNELS: a channel the receiver does not send
+RSSI_UNKNOWN = 255
 # what the simulator reads fast: the actuator reply, and failure injection
 RECEIVED = mavwire.specs(mavlink2.MAVLink_hil_actuator_controls_message, mavlink2.MAVLink_command_long_message,
                          mavlink2.MAVLink_heartbeat_message)
@@ -84,6 +87,13 @@ class SensorEncoder:
         a, g, m = imu.accel_frd, imu.gyro_frd, self._mag
         return (imu.time_us, a[0], a[1], a[2], g[0], g[1], g[2], m[0], m[1], m[2],
                 self._baro[0], 0.0, self._baro[1], self._baro[2], bits, 0)
+
+
+def rc_fields(pulses_us: tuple[int, ...], t_us: int) -> tuple[Any, ...]:
+    """RC_CHANNELS's field values for the radio receiver's frame (simulator/rc.py): time_boot_ms, chancount,
+    chan1..18 [µs] (UINT16_MAX beyond chancount), rssi unknown."""
+    chans = list(pulses_us[:18]) + [RC_UNUSED] * (18 - min(len(pulses_us), 18))
+    return (t_us // 1000 & 0xFFFFFFFF, len(pulses_us), *chans, RSSI_UNKNOWN)
 
 
 def encode_gps(frame: SensorFrame, writer: mavwire.Writer) -> bytes | None:

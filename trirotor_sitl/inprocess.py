@@ -35,12 +35,14 @@ from simulator.airframe import with_errors
 from simulator.core import SensorConfig, SimCore
 from simulator.environment import Environment
 from simulator.hil import RECEIVED as SIM_RECEIVED
-from simulator.hil import (BATTERY_STATUS, HIL_GPS, HIL_SENSOR, SensorEncoder, battery_fields, decode_actuators,
-                           gps_fields)
+from simulator.hil import (BATTERY_STATUS, HIL_GPS, HIL_SENSOR, RC_CHANNELS, SensorEncoder, battery_fields,
+                           decode_actuators, gps_fields, rc_fields)
+from simulator.rc import RcRadio
 
 DRAG = 0.3  # [N s/m] the simulator process's default --drag
 STEP_US = 4000  # [µs] one HIL_SENSOR period (250 Hz)
 BATTERY_EVERY = 125  # steps between BATTERY_STATUS (2 Hz), as the simulator process sends it
+RC_EVERY = 2  # steps between RC_CHANNELS (125 Hz), as the simulator process's radio sends them
 
 
 class InProcessSitl:
@@ -49,10 +51,12 @@ class InProcessSitl:
     def __init__(self, seed: int = 0, airframe: str = "table1", env: Environment | None = None,
                  sensors: SensorConfig | None = None, params: Mapping[str, float] | None = None,
                  script: FlightScript | None = None, battery_soc: float = 1.0, drag: float = DRAG,
-                 mass_scale: float = 1.0, inertia_scale: float = 1.0, wire: bool = False) -> None:
+                 mass_scale: float = 1.0, inertia_scale: float = 1.0, wire: bool = False,
+                 radio: RcRadio | None = None) -> None:
         """drag [N s/m]: the linear drag that couples the wind in (the simulator process's --drag default);
         mass_scale / inertia_scale: the plant's errors against the autopilot's model (simulator --mass-scale);
-        wire: exchange framed MAVLink bytes instead of payload values (same flight, slower)."""
+        wire: exchange framed MAVLink bytes instead of payload values (same flight, slower); radio: a simulated RC
+        radio whose receiver sends RC_CHANNELS (simulator/rc.py), None for none."""
         af = with_errors(dataclasses.replace(airframe_by_name(airframe), drag_coeff=drag), mass_scale, inertia_scale)
         self.core = SimCore(af, env, seed=seed, sensors=sensors)
         self.core.set_battery_soc(battery_soc)
@@ -68,6 +72,7 @@ class InProcessSitl:
         self._sim_reader = mavwire.Reader(SIM_RECEIVED)
         self._decoder = HilDecoder()
         self.wire = wire
+        self.radio = radio
         self._frame = self.core.sample_sensors()
         self._cmd = (0.0, 0.0, 0.0, 0.0)
         self._k = 0
@@ -99,6 +104,10 @@ class InProcessSitl:
         extra = [] if gps is None else self._to_autopilot(HIL_GPS, gps)
         if self._k % BATTERY_EVERY == 0:
             extra += self._to_autopilot(BATTERY_STATUS, battery_fields(core.battery))
+        if self.radio is not None and self._k % RC_EVERY == 0:
+            pulses = self.radio.frame(core.time_us)
+            if pulses is not None:
+                extra += self._to_autopilot(RC_CHANNELS, rc_fields(pulses, core.time_us))
         result = None
         for m in sensor:
             status, imu, mag, baro = self._decoder.sensor(m)
@@ -120,6 +129,10 @@ class InProcessSitl:
                 b = self._decoder.battery(m, max(self.vehicle.time_us, 0))
                 if b is not None:
                     self.vehicle.on_battery(b)
+            elif mid == mavlink2.MAVLINK_MSG_ID_RC_CHANNELS:
+                f = self._decoder.rc(m, max(self.vehicle.time_us, 0))
+                if f is not None:
+                    self.vehicle.rc_input(f)
         self._frame = core.step(self._cmd, STEP_US)
         self._k += 1
         self.last = result

@@ -117,6 +117,12 @@ def build_parser() -> argparse.ArgumentParser:
     add("--fault", type=fault, action="append", default=[], metavar="UNIT:TYPE[:N]@T",
         help="Inject a simulator fault at simulated time T in s, e.g. motor:off:1@12; repeatable "
         "(simulator/faults.py lists the units and types).")
+    add("--rc", action="store_true", help="Simulate an RC radio (sticks on channels 1-4, roll pitch throttle yaw); "
+        "map it with RC_MAP_* as QGroundControl's radio setup does (docs/radio.md) (default: no radio).")
+    add("--rc-script", type=existing_file, default="", metavar="FILE.json",
+        help="Drive the radio from this timeline in simulated seconds (simulator/rc.py; implies --rc) (default: none).")
+    add("--rc-port", type=int, default=0, metavar="PORT", help="Live transmitter frames on this UDP port + N, "
+        "ArduPilot SITL's RC input format (implies --rc) (default: none).")
     add("--hil-loss", type=number(0.0, 1.0, hi_open=True), default=0.0, metavar="P",
         help="Share of HIL datagrams the simulator drops, 0..1 (default: 0).")
     add("--no-lockstep", action="store_true", help="Free-running: the simulator does not wait for the "
@@ -341,6 +347,12 @@ def child_commands(a: argparse.Namespace, inst: Instance, ready: Path) -> tuple[
             "--mass-scale", str(a.mass_scale), "--inertia-scale", str(a.inertia_scale)]
     for f in a.fault:
         sim += ["--fault", f]
+    if a.rc:
+        sim.append("--rc")
+    if a.rc_script:
+        sim += ["--rc-script", str(Path(a.rc_script).resolve())]
+    if a.rc_port:
+        sim += ["--rc-port", str(a.rc_port + inst.n)]
     if a.no_lockstep:
         sim.append("--no-lockstep")
     return sim, ap

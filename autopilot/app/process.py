@@ -320,6 +320,10 @@ class Autopilot:
             b = self.decoder.battery(m, max(v.time_us, 0))
             if b is not None:
                 v.on_battery(b)
+        elif mid == M.MAVLINK_MSG_ID_RC_CHANNELS:
+            f = self.decoder.rc(m, max(v.time_us, 0))
+            if f is not None:
+                v.rc_input(f)
         elif mid == M.MAVLINK_MSG_ID_HIL_STATE_QUATERNION:
             self.counts["truth_msgs"] += 1  # truth: for logs only, never the estimator
         elif mid == M.MAVLINK_MSG_ID_COMMAND_ACK and m.command == M.MAV_CMD_INJECT_FAILURE:

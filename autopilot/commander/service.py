@@ -141,6 +141,10 @@ class GroundService:
         self.events.say(f"[cal] calibration started: 2 {kind}", Severity.INFO)
         return ""
 
+    def stop_outputs(self) -> None:
+        """The kill switch: motor and servo tests end; a calibration goes on (it moves nothing)."""
+        self._motor, self._servo, self._servo_end_us = None, math.nan, None
+
     def cancel(self) -> None:
         """Arming (or a reset) ends every test; a calibration in progress fails."""
         if self._cal is not None:

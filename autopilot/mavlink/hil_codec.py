@@ -4,7 +4,8 @@ Decoding converts wire units once into typed samples and validates every field: 
 a value out of physical range, time going backwards or a duplicate is dropped and counted by kind, never fed to the
 estimator. Units: HIL_SENSOR accel [m/s²] and gyro [rad/s] body FRD, mag [gauss] FRD, abs_pressure [hPa] (×100 →
 Pa), temperature [°C]; ``fields_updated`` groups must be complete (PX4 tests ``(bits & GROUP) == GROUP``); bit 31 =
-simulator reset. HIL_GPS lat/lon [degE7], alt [mm], eph/epv [cm] (PX4 reads them ×0.01 m), vn/ve/vd [cm/s].
+simulator reset. HIL_GPS lat/lon [degE7], alt [mm], eph/epv [cm] (PX4 reads them ×0.01 m), vn/ve/vd [cm/s]. RC_CHANNELS
+(the simulated radio receiver, when the simulator runs one): pulses [µs], chancount, rssi.
 
 Encoding HIL_ACTUATOR_CONTROLS (the channel map of simulator/hil.py, checked by tests/contract): controls[0..2] =
 rotors 1 (tail), 2 (front-left), 3 (front-right) as ω/ω_max in [0, 1]; controls[3] = tail tilt α/tilt_max in
@@ -21,6 +22,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 import mavwire
 from autopilot.control.model import VehicleModel
+from autopilot.commander.radio import RcFrame
 from autopilot.core.cycle import ActuatorCommand, BaroSample, ImuSample, MagSample
 from autopilot.core.rotation import clamp, finite
 from autopilot.core.topics import BatteryState, GpsSample
@@ -49,7 +51,10 @@ HIL_ACTUATOR_CONTROLS = mavwire.Spec(mavlink2.MAVLink_hil_actuator_controls_mess
 # what the autopilot reads fast on the simulator link (everything else goes to pymavlink's robust parser)
 RECEIVED = mavwire.specs(mavlink2.MAVLink_hil_sensor_message, mavlink2.MAVLink_hil_gps_message,
                          mavlink2.MAVLink_hil_state_quaternion_message, mavlink2.MAVLink_battery_status_message,
-                         mavlink2.MAVLink_heartbeat_message, mavlink2.MAVLink_command_ack_message)
+                         mavlink2.MAVLink_heartbeat_message, mavlink2.MAVLink_command_ack_message,
+                         mavlink2.MAVLink_rc_channels_message)
+RC_MAX_CHANNELS: Final = 18  # RC_CHANNELS carries chan1..chan18
+RC_UNUSED: Final = 65535  # RC_CHANNELS: a channel the receiver does not send
 
 
 class HilDecoder:
@@ -146,6 +151,21 @@ class HilDecoder:
             return BatteryState(volt, cur, rem, now_us)
         self._drop("battery_invalid")
         return None
+
+    def rc(self, m, now_us: int) -> RcFrame | None:
+        """An RcFrame from RC_CHANNELS (the simulator's radio receiver, as PX4's simulator_mavlink reads it): the
+        first ``chancount`` pulses [µs] (UINT16_MAX, unused, reads 0: no pulse), stamped now_us; None when chancount
+        exceeds 18 or a pulse is outside 0..2500 µs (counted)."""
+        n = int(m.chancount)
+        if n > RC_MAX_CHANNELS:
+            self._drop("rc_chancount")
+            return None
+        pulses = tuple(0 if v == RC_UNUSED else int(v) for v in
+                       (getattr(m, f"chan{k}_raw") for k in range(1, n + 1)))
+        if any(p > 2500 for p in pulses):
+            self._drop("rc_pulse_range")
+            return None
+        return RcFrame(now_us, pulses, int(m.rssi))
 
 
 def encode_actuators(cmd: ActuatorCommand, lockstep: bool, model: VehicleModel, writer: mavwire.Writer) -> bytes:

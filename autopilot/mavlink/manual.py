@@ -18,6 +18,7 @@ from typing import NamedTuple
 
 from pymavlink.dialects.v20 import development as m
 
+from autopilot.commander.radio import RcFrame
 from autopilot.core.topics import ManualInput
 from autopilot.core.types import Event, Severity
 
@@ -103,6 +104,13 @@ class ManualArbiter:
 
 def _pwm_centred(v: float) -> int:
     return round(1500 + 500 * max(-1.0, min(1.0, v)))
+
+
+def rc_frame_message(f: RcFrame, time_boot_ms: int) -> m.MAVLink_rc_channels_message:
+    """RC_CHANNELS (65) of a receiver frame: its pulses [µs] (0, no pulse, and channels beyond chancount are
+    UINT16_MAX), its chancount and rssi."""
+    chans = [p if p else UINT16_MAX for p in f.channels_us[:18]] + [UINT16_MAX] * (18 - min(18, len(f.channels_us)))
+    return m.MAVLink_rc_channels_message(time_boot_ms & 0xFFFFFFFF, len(f.channels_us), *chans, f.rssi & 0xFF)
 
 
 def rc_channels(inp: ManualInput, time_boot_ms: int) -> m.MAVLink_rc_channels_message:

@@ -21,6 +21,7 @@ from pymavlink.dialects.v20 import development as m
 
 from autopilot.core.rotation import quat_from_euler, rotate_ned_to_frd, yaw_from_quat
 from autopilot.mavlink.manual import rc_channels as rc_channels_of
+from autopilot.mavlink.manual import rc_frame_message
 from autopilot.vehicle.snapshot import VehicleSnapshot
 
 NAN = math.nan
@@ -186,7 +187,14 @@ def gps_global_origin(v: VehicleSnapshot):
                                                round(e.origin_alt_m * 1000), _usec(v))
 
 
+RC_FRESH_US = 1_000_000  # [µs] the receiver's last frame is shown this long (then the MAVLink sticks, if any)
+
+
 def rc_channels(v: VehicleSnapshot):
+    """The RC receiver's channels as it sends them (PX4); without a receiver, the MAVLink sticks as channels 1-4."""
+    rc = v.rc
+    if rc is not None and v.time_us - rc.time_us < RC_FRESH_US:
+        return rc_frame_message(rc, _boot_ms(v))
     return rc_channels_of(v.manual, _boot_ms(v)) if v.manual is not None else None
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from autopilot.commander import params as commander_params
 from autopilot.commander.failsafe_policy import FAILSAFE_PARAMS
+from autopilot.commander.radio import PARAMS as RADIO_PARAMS
 from autopilot.commander.service import PARAMS as SERVICE_PARAMS
 from autopilot.commander.stick_override import PARAMS as OVERRIDE_PARAMS
 from autopilot.control import params as control_params
@@ -23,6 +24,8 @@ GROUPS = (("Attitude controller selection", "autopilot/control/registry.py", reg
            nav_params.PARAMS),
           ("Failsafes", "autopilot/commander/failsafe_policy.py", FAILSAFE_PARAMS),
           ("Stick override of the automatic modes", "autopilot/commander/stick_override.py", OVERRIDE_PARAMS),
+          ("Radio: manual source, channel mapping, calibration, switches", "autopilot/commander/radio.py",
+           RADIO_PARAMS),
           ("Estimator", "autopilot/estimation/params.py", ESTIMATOR_PARAMS),
           ("Battery estimator", "autopilot/estimation/battery.py", BATTERY_PARAMS),
           ("Sensor board mounting (level calibration)", "autopilot/commander/service.py", SERVICE_PARAMS),

@@ -281,6 +281,8 @@ class VehicleRequests:
             return f"{what} refused: the vehicle is armed"
         if not self._landed.landed:
             return f"{what} refused: not on the ground"
+        if self._vehicle.radio.killed and "calibration" not in what:
+            return f"{what} refused: kill switch engaged"
         return ""
 
     def motor_test(self, motor: int, fraction: float, timeout_s: float) -> CommandResult:
@@ -319,6 +321,22 @@ class VehicleRequests:
             return self._result(why)
         why = self._service.start_calibration(kind, max(self._vehicle.time_us, 0))
         return self._result(why, Result.DENIED)
+
+    def rc_calibration(self, start: bool) -> CommandResult:
+        """PREFLIGHT_CALIBRATION param4 = 1 starts RC calibration, as PX4: the ground station reads RC_CHANNELS while
+        the person moves every stick and switch, then writes RCn_* and RC_MAP_*; the sticks and switches (but the
+        kill switch) are ignored and arming is refused until an all-zero PREFLIGHT_CALIBRATION ends it."""
+        radio = self._vehicle.radio
+        if start:
+            if self._commander.armed:
+                return self._result("RC calibration refused: the vehicle is armed", Result.DENIED)
+            if not radio.calibrating:
+                radio.calibrating = True
+                self._events.say("RC calibration started: sticks and switches ignored until it ends")
+        elif radio.calibrating:
+            radio.calibrating = False
+            self._events.say("RC calibration ended")
+        return self._result("")
 
     def reboot_refusal(self, force: bool) -> str:
         """Why a reboot or shutdown must not happen now ('' = it may): never while armed unless forced."""

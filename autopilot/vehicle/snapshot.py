@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+from autopilot.commander.radio import RcFrame
 from autopilot.core.cycle import (BaroSample, FlightOutput, FlightSetpoint, ImuSample, MagSample,
                                   VehicleEstimate)
 from autopilot.core.topics import ActuatorLimits, BatteryState, GpsSample, ManualInput, MissionStatus, Mode
@@ -44,3 +45,4 @@ class VehicleSnapshot(NamedTuple):
     limits: "ActuatorLimits | None" = None  # the airframe's actuator ranges (for normalised telemetry)
     battery_est: object = None  # the onboard battery estimate (estimation.battery.BatteryEstimate) or None
     battery_cells: int = 3  # BAT1_N_CELLS
+    rc: "RcFrame | None" = None  # the RC receiver's last frame (commander/radio.py)

@@ -7,7 +7,7 @@ The I/O shell (``autopilot/app``) drives it through three kinds of entry points,
 * the control cycle: ``step(VehicleInputs) -> StepResult`` once per HIL_SENSOR; ``sensors_silent(age_s)`` when
   HIL_SENSOR stops;
 * inputs that arrive between cycles: ``on_gps``, ``on_battery``, ``on_simulator_reset``, ``offboard_setpoint``,
-  ``manual_input``, ``follow_target``;
+  ``manual_input``, ``rc_input``, ``follow_target``;
 * requests, each answered at once with a ``CommandResult`` (MAV_RESULT and the reason): ``vehicle.requests``
   (``requests.py``: arm, takeoff, modes, goto, orbit, plans, home, …).
 
@@ -30,6 +30,8 @@ from autopilot.commander.failsafe_policy import manual_control_lost, offboard_lo
 from autopilot.commander.stick_override import OverrideBits, StickMovement, overrides
 from autopilot.commander.land_detector import LandDetector, LandDetectorParams
 from autopilot.commander.modes import ModeInputs, cannot_run
+from autopilot.commander.radio import RcFrame, SwitchAction
+from autopilot.commander.radio import check_params as check_radio
 from autopilot.commander.script import FlightScript, ScriptRequest
 from autopilot.commander.service import GroundService
 from autopilot.control import params as ctlparams
@@ -72,6 +74,7 @@ from autopilot.navigation.tasks.base import SetHome, TaskContext, TaskRequest
 from autopilot.navigation.trajectory import stopping_distance
 from autopilot.vehicle.home import HomeFrame
 from autopilot.vehicle.plans import PlanBook
+from autopilot.vehicle.radio_input import RadioInput
 from autopilot.vehicle.requests import VehicleRequests
 from autopilot.vehicle.snapshot import VehicleSnapshot
 
@@ -107,6 +110,7 @@ class Vehicle:
         self._offboard_needs_position = False
         self._manual: ManualInput | None = None
         self._sticks = StickMovement()
+        self._radio = RadioInput()
         self._follow = TargetEstimator()  # the follow-me target
         self._imu: ImuSample | None = None
         self._mag: MagSample | None = None
@@ -167,7 +171,7 @@ class Vehicle:
             ok, why = fence.home_inside()
             if not ok:
                 out.append(f"home is outside the geofence ({why})")
-        return out
+        return out + self._radio.prearm_failures()
 
     def home_ned(self) -> Vec3:
         """[m] home in the local frame (the origin until home is known)."""
@@ -185,7 +189,7 @@ class Vehicle:
             maybe_landed=self._landed.maybe_landed, wants_air=self._wants_air, imu=self._imu, mag=self._mag,
             baro=self._baro, vibration=self._vibration.levels, clipping=(clip[0], clip[1], clip[2]),
             wind_ned=self._wind_ned(), limits=self._limits, battery_est=self.battery_estimate,
-            battery_cells=int(self._params["BAT1_N_CELLS"]))
+            battery_cells=int(self._params["BAT1_N_CELLS"]), rc=self._radio.last)
 
     def _wind_ned(self) -> Vec3 | None:
         """[m/s] wind from the velocity loop's integral: in steady flight the integral a_i [m/s², NED] holds the
@@ -214,6 +218,8 @@ class Vehicle:
             check_values(trial["BAT1_N_CELLS"], trial["BAT1_V_EMPTY"], trial["BAT1_V_CHARGED"])
             if name == "RTL_TYPE":
                 check_rtl_type(v)
+            if name.startswith(("RC", "COM_FLTMODE")):
+                check_radio(trial)
         except ValueError as e:
             raise ParamError(f"{name}={value:g}: {e}") from None
         return v
@@ -228,6 +234,7 @@ class Vehicle:
         self._commander.configure(cparams.commander_params(v))
         self._landed.configure(LandDetectorParams(z_vel_max=v["LNDMC_Z_VEL_MAX"], trig_time_s=v["LNDMC_TRIG_TIME"]))
         self._failsafe.configure(v)
+        self._radio.configure(v)
         self._nav = nav_params(v)
         self._navigator.set_limits(v["MPC_XY_VEL_MAX"], v["POS_K"], v["POS_V_MAX"])
 
@@ -283,8 +290,47 @@ class Vehicle:
         self._offboard_needs_position = needs_position
 
     def manual_input(self, inp: ManualInput) -> None:
-        """The pilot's sticks (already arbitrated between senders)."""
-        self._manual = inp
+        """The pilot's sticks (MAVLink senders already arbitrated among themselves), flown if COM_RC_IN_MODE
+        selects their source."""
+        if self._radio.select(inp):
+            self._manual = inp
+
+    def rc_input(self, frame: RcFrame) -> None:
+        """One RC receiver frame: its sticks offered as manual input, its switches acted on (commander/radio.py)."""
+        inp, actions = self._radio.frame(frame)
+        if inp is not None:
+            self.manual_input(inp)
+        self._in_cycle = True  # what the switches ask is said, and the state change sent, by the next cycle
+        try:
+            for a in actions:
+                self._switch(a)
+        finally:
+            self._in_cycle = False
+
+    @property
+    def radio(self) -> RadioInput:
+        return self._radio
+
+    def _switch(self, a: SwitchAction) -> None:
+        c, rq, say = self._commander, self.requests, self._events.say
+        airborne = c.armed and not self._landed.landed
+        if a.kind == "kill":
+            say("Kill-switch engaged", Severity.CRITICAL if airborne else Severity.INFO)
+        elif a.kind == "unkill":
+            say("Kill-switch disengaged")
+        elif a.kind == "arm" or (a.kind == "toggle_arm" and not c.armed):
+            r = rq.arm(False)
+            if r.result != 0:
+                say(f"arm switch: {r.reason}", Severity.WARNING)
+        elif a.kind in ("disarm", "toggle_arm"):
+            if airborne and c.mode is not Mode.STABILIZED:  # PX4: in the air only in a manual-thrust mode
+                say("arm switch: disarm refused: vehicle is in the air", Severity.WARNING)
+            else:
+                rq.disarm(force=airborne)
+        elif a.mode is not None:
+            r = rq.set_mode(a.mode)
+            if r.result != 0:
+                say(f"mode switch (slot {a.slot}): {r.reason}", Severity.WARNING)
 
     def follow_target(self, lat_deg: float, lon_deg: float, alt_amsl_m: float, vel_ned: Vec3) -> None:
         """A FOLLOW_TARGET report (position [deg, deg, m AMSL], velocity [m/s] NED, NaN: unknown) into the target
@@ -331,6 +377,9 @@ class Vehicle:
             self._plans.on_home_changed()
         self._run_script(t_us)
         cmdr = self._commander
+        if self._radio.kill_disarm_due(t_us, cmdr.armed):
+            cmdr.disarm(True, force=True)
+            self._events.say(f"disarmed: kill switch engaged for {self._params['COM_KILL_DISARM']:g} s")
         self._n_steps += 1
         decision = None
         if self._n_steps % FAILSAFE_DECIMATION == 0:  # the monitor runs at 50 Hz, like PX4's commander
@@ -410,6 +459,11 @@ class Vehicle:
     def _control(self, t_us: int, est: VehicleEstimate, sp: FlightSetpoint, wants_air: bool,
                  dt_s: float) -> ActuatorCommand:
         c = self._commander
+        if self._radio.killed:  # the kill switch: every output at its disarmed value, this cycle (PX4's lockdown)
+            self._fc.reset()
+            self._flight = None
+            self._service.stop_outputs()  # a motor or servo test too
+            return ActuatorCommand(t_us, ZERO3, 0.0, c.armed)
         if not c.armed:
             self._fc.reset()
             self._flight = None

@@ -59,6 +59,13 @@ def build_parser() -> argparse.ArgumentParser:
     add("--fault", action="append", default=[], metavar="UNIT:TYPE[:N]@T",
         help="Inject a fault at simulated time T in s, e.g. motor:off:1@12 (simulator/faults.py); repeatable "
         "(default: none).")
+    add("--rc", action="store_true", help="Simulate an RC radio: its receiver sends RC_CHANNELS (sticks on channels "
+        "1-4, roll pitch throttle yaw; simulator/rc.py) (default: no radio).")
+    add("--rc-script", default="", metavar="FILE.json", help="Drive the radio from this timeline in simulated "
+        "seconds, e.g. [{\"t\": 5, \"ch\": {\"5\": 2000}}, {\"t\": 9, \"link\": false}] (implies --rc) (default: none).")
+    add("--rc-port", type=int, default=0, metavar="PORT", help="Take live transmitter frames on this UDP port of "
+        "127.0.0.1, 8 or 16 little-endian uint16 pulses [us] (ArduPilot SITL's RC input format); silence for "
+        "0.2 s loses the link (implies --rc) (default: none).")
     add("--hil-loss", type=float, default=0.0, metavar="P",
         help="Share of HIL traffic dropped, each message sent and each datagram received (default: 0).")
     add("--log-dir", default="", metavar="DIR", help="Write truth.csv and truth.ulg here (default: none).")

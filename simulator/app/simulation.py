@@ -32,6 +32,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 import mavwire
 from simulator.airframe import ConfigError, by_name, with_errors
 from simulator.app.link import SimLink
+from simulator.app.radio_link import RadioLink
 from simulator.app.truthlog import TruthLog
 from simulator.core import LandedWatch, SensorConfig, SimCore
 from simulator.environment import Disturbance, DisturbanceMode, Environment, Wind
@@ -130,6 +131,11 @@ class Simulation:
             if args.log_dir else None
         self._clock = _open_clock(Path(args.clock_file)) if args.clock_file else None
         self._landed = LandedWatch(args.end_after_landed) if args.end_after_landed > 0.0 else None
+        try:
+            self.radio = RadioLink(args.rc_script, args.rc_port, args.rate) \
+                if args.rc or args.rc_script or args.rc_port else None
+        except (ValueError, OSError) as e:
+            raise SystemExit(f"radio: {e}") from None
 
     def _lost(self) -> bool:
         p = max(self.args.hil_loss, self.core.link_loss)
@@ -266,6 +272,10 @@ class Simulation:
                 msg = encode_battery(core.battery, self.writer)
                 if not self._lost():
                     out.append(msg)
+            if self.radio is not None and k % self.radio.every == 0:
+                rc = self.radio.frame(t_us, self.writer)
+                if rc is not None and not self._lost():
+                    out.append(rc)
             now = time.monotonic()
             if now - last_hb >= 1.0:
                 last_hb = now
@@ -365,6 +375,10 @@ class Simulation:
                 self.stats["real_time_factor"] = self.stats["linked_sim_s"] / self.stats["linked_wall_s"]
 
     def close(self) -> None:
+        if self.radio is not None:
+            self.radio.close()
+            self.stats["rc_frames"] = self.radio.radio.frames_sent
+            self.stats["rc_bad_transmitter_frames"] = self.radio.bad_frames
         if self.truth_log is not None:
             self.truth_log.close()
         if self.args.stats_file:

@@ -98,6 +98,21 @@ def test_gps_fields_keep_units_across_the_wire():
     assert s.fix_type == g.fix_type and s.satellites == g.satellites
 
 
+def test_the_radio_receivers_channels_cross_the_wire_as_pulses():
+    # GIVEN the simulated receiver's 16 channels (simulator/rc.py) framed as RC_CHANNELS
+    pulses = tuple(1000 + 60 * k for k in range(16))
+    data = mavwire.Writer(1, 200).pack(sim_hil.RC_CHANNELS, *sim_hil.rc_fields(pulses, 7_000_000))
+    # THEN the autopilot reads the same pulses [µs], the channel count and RSSI, stamped with its own time
+    f = HilDecoder().rc(_wire(data), now_us=7_000_000)
+    assert f is not None and f.channels_us == pulses and f.rssi == 255 and f.time_us == 7_000_000
+    # AND a frame claiming more than 18 channels, or a pulse beyond 2500 µs, is dropped and counted
+    d = HilDecoder()
+    bad = mavlink2.MAVLink_rc_channels_message(0, 19, *([1500] * 18), 255)
+    assert d.rc(bad, 0) is None and d.drops["rc_chancount"] == 1
+    bad = mavlink2.MAVLink_rc_channels_message(0, 4, 1500, 1500, 3000, 1500, *([65535] * 14), 255)
+    assert d.rc(bad, 0) is None and d.drops["rc_pulse_range"] == 1
+
+
 @pytest.mark.parametrize("armed", [True, False])
 def test_actuator_channel_map_round_trips(armed):
     # GIVEN rotor speed and tilt commands in SI
