@@ -9,6 +9,7 @@ the noise of the others.
 # trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 from typing import ClassVar
@@ -16,6 +17,8 @@ from typing import ClassVar
 import numpy as np
 from mypy_extensions import mypyc_attr
 
+from simulator.bench import BenchHold
+from simulator.sensors.errors import SensorErrors
 from simulator.airframe import Airframe, table1
 from simulator.battery import Battery, BatteryConfig
 from simulator.dynamics import PHYSICS_DT_US, Trirotor, TruthState
@@ -77,7 +80,9 @@ class SimCore:
     """Physics + environment + sensors. Pure: no sockets, no clock, randomness only from the seed."""
 
     def __init__(self, airframe: Airframe | None = None, env: Environment | None = None, seed: int = 0,
-                 sensors: SensorConfig | None = None, physics_dt_us: int = PHYSICS_DT_US) -> None:
+                 sensors: SensorConfig | None = None, physics_dt_us: int = PHYSICS_DT_US,
+                 sensor_errors: bool = False) -> None:
+        """sensor_errors: the board's uncalibrated errors (simulator/sensors/errors.py), drawn from the seed."""
         self.airframe = (airframe or table1()).validate()
         self.env = (env or Environment()).validate()
         self.sensor_config = sensors or SensorConfig()
@@ -104,6 +109,9 @@ class SimCore:
         self.baro = Barometer(sc.baro, e.home_alt_m, rngs[3])
         self.gps = Gps(sc.gps, e.home_lat_deg, e.home_lon_deg, e.home_alt_m, rngs[4])
         self.battery = Battery(BatteryConfig(), self.trim.rotor_thrust)
+        # its own stream, so that turning the errors on changes no other random number
+        self.errors = SensorErrors.draw(np.random.default_rng([seed, 0xCA1])) if sensor_errors else None
+        self.bench: BenchHold | None = None  # bench mode: held in a person's hands (simulator/bench.py)
         self.faults = FaultState()
         self.time_us = 0
         self.command: Command = (0.0, 0.0, 0.0, 0.0)
@@ -173,8 +181,42 @@ class SimCore:
         e = self.env
         return (e.home_lat_deg, e.home_lon_deg, e.home_alt_m)
 
+    def start_bench(self) -> BenchHold:
+        """Bench mode from now on: the physics is suspended, the attitude is a person's (simulator/bench.py)."""
+        x = self.plant.x
+        self.bench = BenchHold((x[6], x[7], x[8], x[9]))
+        return self.bench
+
+    def release_bench(self) -> None:
+        """Put the held vehicle down, level on the ground at its heading: the physics takes over again."""
+        if self.bench is None:
+            return
+        x = self.plant.x
+        q = (x[6], x[7], x[8], x[9])
+        yaw = math.atan2(2.0 * (q[0] * q[3] + q[1] * q[2]), 1.0 - 2.0 * (q[2] * q[2] + q[3] * q[3]))
+        self.bench = None
+        self.plant.reset(pos_ned=(x[0], x[1], 0.0), q_ned_frd=quat_from_euler(0.0, 0.0, yaw))
+        self._mean_accel_ned = self._mean_omega_frd = None
+
+    def _advance_bench(self, dt_us: int) -> None:
+        b = self.bench
+        assert b is not None
+        q = b.advance(dt_us * 1e-6)
+        x = self.plant.x
+        x[3:6] = [0.0, 0.0, 0.0]
+        x[6:10] = list(q)
+        x[10:13] = list(b.omega_frd)
+        x[13:16] = [0.0, 0.0, 0.0]
+        self.command = (0.0, 0.0, 0.0, 0.0)
+        self.time_us += dt_us
+        self._mean_accel_ned = (0.0, 0.0, 0.0)
+        self._mean_omega_frd = b.omega_frd
+
     def advance(self, command: Command, dt_us: int) -> None:
         """Hold ``command`` (clamped to the hardware) for dt_us [µs] of physics; no sensor sampling."""
+        if self.bench is not None:
+            self._advance_bench(dt_us)
+            return
         plant = self.plant
         cmd = plant.clamp_command(command)
         f = self.faults
@@ -233,6 +275,12 @@ class SimCore:
             self._last_baro_us = t_us
             self._next_baro_us += self._baro_period_us * max(1, (t_us - self._next_baro_us) // self._baro_period_us + 1)
         gps = self.gps.update(t_us, pos, vel)
+        err = self.errors
+        if err is not None:
+            a, g = err.imu(imu.accel_frd, imu.gyro_frd)
+            imu = ImuSample(t_us, a, g)
+            if mag is not None:
+                mag = MagSample(t_us, err.mag(mag.field_frd_gauss))
         f = self.faults
         if f.imu_stuck and self._last_imu is not None:
             imu = ImuSample(t_us, self._last_imu.accel_frd, self._last_imu.gyro_frd)

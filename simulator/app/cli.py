@@ -66,6 +66,11 @@ def build_parser() -> argparse.ArgumentParser:
     add("--rc-port", type=int, default=0, metavar="PORT", help="Take live transmitter frames on this UDP port of "
         "127.0.0.1, 8 or 16 little-endian uint16 pulses [us] (ArduPilot SITL's RC input format); silence for "
         "0.2 s loses the link (implies --rc) (default: none).")
+    add("--sensor-errors", action="store_true", help="An uncalibrated board: gyro and accelerometer offsets, "
+        "scale and misalignment, magnetometer hard and soft iron, a tilted mounting, drawn from the seed "
+        "(simulator/sensors/errors.py) (default: calibrated sensors).")
+    add("--bench-port", type=int, default=0, metavar="PORT", help="Bench mode: the vehicle held by hand, props off, "
+        "moved by JSON commands on this UDP port of 127.0.0.1 (simulator/app/bench_link.py) (default: none).")
     add("--hil-loss", type=float, default=0.0, metavar="P",
         help="Share of HIL traffic dropped, each message sent and each datagram received (default: 0).")
     add("--log-dir", default="", metavar="DIR", help="Write truth.csv and truth.ulg here (default: none).")

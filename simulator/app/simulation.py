@@ -31,6 +31,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 import mavwire
 from simulator.airframe import ConfigError, by_name, with_errors
+from simulator.app.bench_link import BenchLink
 from simulator.app.link import SimLink
 from simulator.app.radio_link import RadioLink
 from simulator.app.truthlog import TruthLog
@@ -82,7 +83,7 @@ class Simulation:
             self.core = SimCore(airframe, env, seed=args.seed,
                                 sensors=SensorConfig.noise_free() if args.no_noise else
                                 SensorConfig().scaled(args.noise_scale),
-                                physics_dt_us=round(1e6 / args.physics_rate))
+                                physics_dt_us=round(1e6 / args.physics_rate), sensor_errors=args.sensor_errors)
         except ValueError as e:
             raise SystemExit(str(e)) from None
         try:
@@ -136,6 +137,10 @@ class Simulation:
                 if args.rc or args.rc_script or args.rc_port else None
         except (ValueError, OSError) as e:
             raise SystemExit(f"radio: {e}") from None
+        try:
+            self.bench = BenchLink(self.core, args.bench_port) if args.bench_port else None
+        except OSError as e:
+            raise SystemExit(f"bench: {e}") from None
 
     def _lost(self) -> bool:
         p = max(self.args.hil_loss, self.core.link_loss)
@@ -272,6 +277,8 @@ class Simulation:
                 msg = encode_battery(core.battery, self.writer)
                 if not self._lost():
                     out.append(msg)
+            if self.bench is not None and k % 5 == 0:
+                self.bench.poll()
             if self.radio is not None and k % self.radio.every == 0:
                 rc = self.radio.frame(t_us, self.writer)
                 if rc is not None and not self._lost():
@@ -375,6 +382,9 @@ class Simulation:
                 self.stats["real_time_factor"] = self.stats["linked_sim_s"] / self.stats["linked_wall_s"]
 
     def close(self) -> None:
+        if self.bench is not None:
+            self.bench.close()
+            self.stats["bench_bad_commands"] = self.bench.bad
         if self.radio is not None:
             self.radio.close()
             self.stats["rc_frames"] = self.radio.radio.frames_sent
