@@ -52,13 +52,14 @@ class InProcessSitl:
                  sensors: SensorConfig | None = None, params: Mapping[str, float] | None = None,
                  script: FlightScript | None = None, battery_soc: float = 1.0, drag: float = DRAG,
                  mass_scale: float = 1.0, inertia_scale: float = 1.0, wire: bool = False,
-                 radio: RcRadio | None = None) -> None:
+                 radio: RcRadio | None = None, sensor_errors: bool = False) -> None:
         """drag [N s/m]: the linear drag that couples the wind in (the simulator process's --drag default);
         mass_scale / inertia_scale: the plant's errors against the autopilot's model (simulator --mass-scale);
         wire: exchange framed MAVLink bytes instead of payload values (same flight, slower); radio: a simulated RC
-        radio whose receiver sends RC_CHANNELS (simulator/rc.py), None for none."""
+        radio whose receiver sends RC_CHANNELS (simulator/rc.py), None for none; sensor_errors: an uncalibrated
+        board (simulator/sensors/errors.py)."""
         af = with_errors(dataclasses.replace(airframe_by_name(airframe), drag_coeff=drag), mass_scale, inertia_scale)
-        self.core = SimCore(af, env, seed=seed, sensors=sensors)
+        self.core = SimCore(af, env, seed=seed, sensors=sensors, sensor_errors=sensor_errors)
         self.core.set_battery_soc(battery_soc)
         self.model = model_by_name(airframe)
         store = ParamStore(all_params())

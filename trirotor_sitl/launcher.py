@@ -123,6 +123,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="Drive the radio from this timeline in simulated seconds (simulator/rc.py; implies --rc) (default: none).")
     add("--rc-port", type=int, default=0, metavar="PORT", help="Live transmitter frames on this UDP port + N, "
         "ArduPilot SITL's RC input format (implies --rc) (default: none).")
+    add("--sensor-errors", action="store_true", help="An uncalibrated board (offsets, scale, misalignment, hard and "
+        "soft iron, a tilted mounting; docs/calibration.md): with a fresh data folder arming is refused until the "
+        "sensors are calibrated, as on a new flight board (default: calibrated sensors).")
+    add("--bench-port", type=int, default=0, metavar="PORT", help="Bench mode: the vehicle held by hand, moved by "
+        "JSON commands on this UDP port + N (simulator/app/bench_link.py) (default: none).")
     add("--hil-loss", type=number(0.0, 1.0, hi_open=True), default=0.0, metavar="P",
         help="Share of HIL datagrams the simulator drops, 0..1 (default: 0).")
     add("--no-lockstep", action="store_true", help="Free-running: the simulator does not wait for the "
@@ -318,6 +323,8 @@ def child_commands(a: argparse.Namespace, inst: Instance, ready: Path) -> tuple[
           "--params-file", str(inst.params_file), "--data-dir", str(inst.data_dir), "--ready-file", str(ready)]
     if not any(p.split("=", 1)[0].strip() == "MAV_SYS_ID" for p in a.param):
         ap += ["--param", f"MAV_SYS_ID={inst.sysid}"]
+    if a.sensor_errors:  # a fresh board: each sensor without a calibration in the data folder starts at id 0
+        ap += [f"--param={k}=0" for k in uncalibrated_ids(inst.params_file)]
     for item in a.param:
         ap += ["--param", item]
     if a.auto_takeoff > 0:
@@ -347,6 +354,10 @@ def child_commands(a: argparse.Namespace, inst: Instance, ready: Path) -> tuple[
             "--mass-scale", str(a.mass_scale), "--inertia-scale", str(a.inertia_scale)]
     for f in a.fault:
         sim += ["--fault", f]
+    if a.sensor_errors:
+        sim.append("--sensor-errors")
+    if a.bench_port:
+        sim += ["--bench-port", str(a.bench_port + inst.n)]
     if a.rc:
         sim.append("--rc")
     if a.rc_script:
@@ -356,6 +367,18 @@ def child_commands(a: argparse.Namespace, inst: Instance, ready: Path) -> tuple[
     if a.no_lockstep:
         sim.append("--no-lockstep")
     return sim, ap
+
+
+def uncalibrated_ids(params_file: Path) -> list[str]:
+    """The CAL_*_ID parameters of the sensors the data folder holds no calibration for (a fitted offset is never
+    exactly its default, so a calibrated sensor always leaves one in the file)."""
+    try:
+        saved = json.loads(Path(params_file).read_text())
+    except (OSError, ValueError):
+        saved = {}
+    saved = saved if isinstance(saved, dict) else {}
+    return [ident for ident, off in (("CAL_GYRO0_ID", "CAL_GYRO0_XOFF"), ("CAL_ACC0_ID", "CAL_ACC0_XOFF"),
+                                     ("CAL_MAG0_ID", "CAL_MAG0_XOFF")) if off not in saved]
 
 
 def _wait_ready(inst: Instance, ready: Path) -> dict:

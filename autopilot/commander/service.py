@@ -12,8 +12,11 @@ them from MAV_CMD_DO_MOTOR_TEST, MAV_CMD_ACTUATOR_TEST, MAV_CMD_DO_SET_ACTUATOR 
 * **Gyro calibration**: the mean gyro over CAL_SAMPLES IMU samples with the vehicle still (every sample's rate
   below CAL_STILL_RAD_S once the mean is taken out) becomes the gyro bias; motion restarts the average, and after
   CAL_TIMEOUT_S of motion the calibration fails.
-* **Level calibration**: the mean accelerometer over the same window gives the board's roll and pitch offsets
-  [rad] (the attitude the mounting adds); the vehicle stores them as SENS_BOARD_X_OFF / SENS_BOARD_Y_OFF.
+* **Level calibration**: the mean (calibrated) accelerometer over the same window gives the board's roll and pitch
+  offsets [rad] (the attitude the mounting adds); the vehicle stores them as SENS_BOARD_X_OFF / SENS_BOARD_Y_OFF.
+* **Accelerometer and magnetometer calibrations**: PX4's six sides (commander/calibration.py): the vehicle held
+  still on each side (accelerometer), or turned about the vertical on each (magnetometer); the fit becomes the
+  CAL_ACC0_* / CAL_MAG0_* values. A person has SIX_SIDE_TIMEOUT_S for all six.
 
 Events use PX4's "[cal] …" wording, which QGroundControl parses. No I/O, no clock: times come from the samples.
 """
@@ -24,7 +27,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Final, NamedTuple
 
-from autopilot.core.cycle import ImuSample
+from autopilot.commander.calibration import AccelFit, MagFit, SixSide, fit_accel, fit_mag
+from autopilot.core.cycle import ImuSample, MagSample
 from autopilot.core.events import EventQueue
 from autopilot.core.params import ParamDef
 from autopilot.core.rotation import Vec3
@@ -41,6 +45,7 @@ MAX_TEST_FRACTION: Final = 0.5  # [-] of the rotor's speed range
 CAL_SAMPLES: Final = 250  # 1 s at 250 Hz
 CAL_STILL_RAD_S: Final = 0.05  # [rad/s] per-sample deviation from the mean that counts as motion
 CAL_TIMEOUT_S: Final = 10.0  # [s]
+SIX_SIDE_TIMEOUT_S: Final = 180.0  # [s] for all six sides
 
 
 class ServiceOutput(NamedTuple):
@@ -51,9 +56,11 @@ class ServiceOutput(NamedTuple):
 
 
 class CalibrationResult(NamedTuple):
-    kind: str  # "gyro" or "level"
+    kind: str  # "gyro", "level", "accel" or "mag"
     gyro_bias_frd: Vec3  # [rad/s] (gyro)
     board_roll_pitch: tuple[float, float]  # [rad] (level)
+    accel: AccelFit | None = None
+    mag: MagFit | None = None
 
 
 @dataclass
@@ -75,6 +82,8 @@ class GroundService:
         self._servo = math.nan
         self._servo_end_us: int | None = None  # [µs] an actuator test's end (None: held until released)
         self._cal: _Calibration | None = None
+        self._six: SixSide | None = None
+        self._six_started_us = 0
         self._result: CalibrationResult | None = None  # the last finished calibration, until the vehicle takes it
         self.events = events if events is not None else EventQueue()
 
@@ -88,6 +97,8 @@ class GroundService:
         """What is running ("" = nothing): arming is refused meanwhile, as PX4 refuses it during a calibration."""
         if self._cal is not None:
             return f"{self._cal.kind} calibration"
+        if self._six is not None:
+            return ("accelerometer" if self._six.kind == "accel" else "magnetometer") + " calibration"
         return "motor test" if self._motor is not None else ""
 
     def motor_test(self, rotor: int, fraction: float, timeout_s: float, now_us: int) -> str:
@@ -135,10 +146,17 @@ class GroundService:
         return ""
 
     def start_calibration(self, kind: str, now_us: int) -> str:
-        if kind not in ("gyro", "level"):
+        if kind not in ("gyro", "level", "accel", "mag"):
             return f"calibration {kind!r} not supported"
-        self._cal = _Calibration(kind, now_us)
+        if self.busy:
+            return f"calibration refused: {self.busy} in progress"
         self.events.say(f"[cal] calibration started: 2 {kind}", Severity.INFO)
+        if kind in ("accel", "mag"):
+            self._six, self._six_started_us = SixSide(kind), now_us
+            self.events.say(self._six.pending(), Severity.INFO)
+            self.events.say("[cal] hold vehicle still on a pending side", Severity.INFO)
+        else:
+            self._cal = _Calibration(kind, now_us)
         return ""
 
     def stop_outputs(self) -> None:
@@ -149,9 +167,49 @@ class GroundService:
         """Arming (or a reset) ends every test; a calibration in progress fails."""
         if self._cal is not None:
             self.events.say(f"[cal] calibration failed: {self._cal.kind} (cancelled)", Severity.ERROR)
-        self._cal, self._motor, self._servo, self._servo_end_us = None, None, math.nan, None
+        if self._six is not None:
+            self.events.say(f"[cal] calibration failed: {self._six.kind} (cancelled)", Severity.ERROR)
+        self._cal, self._six, self._motor, self._servo, self._servo_end_us = None, None, None, math.nan, None
 
-    def on_imu(self, s: ImuSample) -> None:
+    def cancel_calibration(self) -> bool:
+        """A person cancelled (an all-zero PREFLIGHT_CALIBRATION, MAVSDK's cancel): the running calibration ends,
+        nothing is stored. True when one was running."""
+        if self._cal is None and self._six is None:
+            return False
+        self._cal = self._six = None
+        self.events.say("[cal] calibration cancelled", Severity.INFO)
+        return True
+
+    def on_six_side(self, raw: ImuSample, mag: MagSample | None, dt_s: float) -> None:
+        """A raw IMU sample (and the raw magnetometer's, when one came) for a six-side calibration."""
+        six = self._six
+        if six is None:
+            return
+        if raw.time_us - self._six_started_us > SIX_SIDE_TIMEOUT_S * 1e6:
+            self.events.say(f"[cal] calibration failed: {six.kind} (timed out: "
+                            f"{len(six.side_data)} of 6 sides in {SIX_SIDE_TIMEOUT_S:g} s)", Severity.ERROR)
+            self._six = None
+            return
+        for text in six.update(raw.accel_frd, raw.gyro_frd, mag.field_frd_gauss if mag is not None else None,
+                               dt_s):
+            self.events.say(text, Severity.INFO)
+        if not six.done:
+            return
+        self._six = None
+        try:
+            if six.kind == "accel":
+                self._result = CalibrationResult("accel", (0.0, 0.0, 0.0), (0.0, 0.0), accel=fit_accel(six.side_data))
+            else:
+                self._result = CalibrationResult("mag", (0.0, 0.0, 0.0), (0.0, 0.0),
+                                                 mag=fit_mag([m for v in six.side_data.values() for m in v]))
+        except (ValueError, ArithmeticError) as e:
+            self.events.say(f"[cal] calibration failed: {six.kind} ({e})", Severity.ERROR)
+            return
+        self.events.say(f"[cal] calibration done: {six.kind}", Severity.INFO)
+
+    def on_imu(self, s: ImuSample, corrected_accel: Vec3 | None = None) -> None:
+        """A raw IMU sample for the gyro calibration; the level calibration averages ``corrected_accel`` (the
+        accelerometer after its own calibration; the raw one when None)."""
         c = self._cal
         if c is None:
             return
@@ -162,7 +220,7 @@ class GroundService:
         c.samples.append(s.gyro_frd)
         for k in range(3):
             c.gyro[k] += s.gyro_frd[k]
-            c.accel[k] += s.accel_frd[k]
+            c.accel[k] += (corrected_accel if corrected_accel is not None else s.accel_frd)[k]
         c.n += 1
         if c.n < CAL_SAMPLES:
             return

@@ -94,6 +94,13 @@ class Estimator:
         """One GPS fix (arrival time s.time_us; it measures the vehicle gps_delay_s earlier)."""
         self._gps.fuse(s)
 
+    def realign(self) -> None:
+        """A sensor calibration changed what the samples mean: the attitude starts over from the still vehicle,
+        as at start-up (position, origin and counters stay)."""
+        self._core.att.reset()
+        self._core.still.clear()
+        self._convergence.reset()
+
     def set_gyro_bias(self, bias_frd: tuple[float, float, float]) -> None:
         """A gyro calibration's result [rad/s, FRD]: the bias estimate starts from it (if the attitude exists)."""
         att = self._core.att

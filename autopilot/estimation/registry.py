@@ -28,6 +28,8 @@ class StateEstimator(Protocol):
     def reset(self) -> None: ...
     def set_gyro_bias(self, bias_frd: tuple[float, float, float]) -> None: ...  # a gyro calibration [rad/s]
 
+    def realign(self) -> None: ...  # a sensor calibration changed: the attitude starts over from the still vehicle
+
     @property
     def rejected(self) -> dict[str, int]: ...
 

@@ -30,24 +30,30 @@ def reboot(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]:
 
 
 def calibration(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]:
-    """MAV_CMD_PREFLIGHT_CALIBRATION: param1 1 = gyro, param5 2 = level horizon, param4 1 = RC (until an all-zero
-    command ends it, as PX4); the other calibrations this simulated vehicle does not need (its magnetometer,
-    barometer and accelerometer are calibrated by construction, it has no ESCs or airspeed sensor) and are
-    UNSUPPORTED with that reason."""
+    """MAV_CMD_PREFLIGHT_CALIBRATION: param1 1 = gyro, param2 1 = magnetometer, param5 1 = accelerometer (six
+    sides), param5 2 = level horizon, param4 1 = RC (until an all-zero command ends it, as PX4); the others
+    (ground pressure, ESC, airspeed, compass-motor) are UNSUPPORTED with the reason: the barometer needs no
+    calibration here and the vehicle has no ESC telemetry or airspeed sensor."""
     vals = [0.0 if math.isnan(x) else x for x in p]
     if vals[0] == 1.0 and not any(vals[1:]):
         return v.requests.calibrate("gyro"), "", ""
     if vals[4] == 2.0 and not any(vals[:4]) and not any(vals[5:]):
         return v.requests.calibrate("level"), "", ""
+    if vals[4] == 1.0 and not any(vals[:4]) and not any(vals[5:]):
+        return v.requests.calibrate("accel"), "", ""
+    if vals[1] == 1.0 and vals[0] == 0.0 and not any(vals[2:]):
+        return v.requests.calibrate("mag"), "", ""
     if vals[3] == 1.0 and not any(vals[:3]) and not any(vals[4:]):
         return v.requests.rc_calibration(True), "", ""
-    if not any(vals):  # all zero: ends an RC calibration (PX4), else nothing to do
+    if not any(vals):  # all zero: cancels a sensor calibration, ends an RC calibration (PX4)
+        v.requests.cancel_calibration()
         return v.requests.rc_calibration(False), "", ""
     names = ("gyro", "magnetometer", "ground pressure", "RC", "accelerometer", "compass-motor / airspeed",
              "ESC / barometer")
     asked = [f"{names[i]} ({vals[i]:g})" for i in range(7) if vals[i]]
     return Result.UNSUPPORTED, ("calibration not supported: " + ", ".join(asked) +
-                                " (gyro: param1 = 1, RC: param4 = 1, level horizon: param5 = 2)"), ""
+                                " (gyro: param1 = 1, magnetometer: param2 = 1, RC: param4 = 1, accelerometer: param5 = 1, "
+                                "level horizon: param5 = 2)"), ""
 
 
 def motor_test(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]:

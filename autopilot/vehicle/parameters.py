@@ -4,6 +4,7 @@ module that uses it; ``docs/parameters.md`` is generated from this list (``pytho
 from __future__ import annotations
 
 from autopilot.commander import params as commander_params
+from autopilot.commander.calibration import PARAMS as CAL_PARAMS
 from autopilot.commander.failsafe_policy import FAILSAFE_PARAMS
 from autopilot.commander.radio import PARAMS as RADIO_PARAMS
 from autopilot.commander.service import PARAMS as SERVICE_PARAMS
@@ -29,6 +30,7 @@ GROUPS = (("Attitude controller selection", "autopilot/control/registry.py", reg
           ("Estimator", "autopilot/estimation/params.py", ESTIMATOR_PARAMS),
           ("Battery estimator", "autopilot/estimation/battery.py", BATTERY_PARAMS),
           ("Sensor board mounting (level calibration)", "autopilot/commander/service.py", SERVICE_PARAMS),
+          ("Sensor calibration", "autopilot/commander/calibration.py", CAL_PARAMS),
           ("MAVLink identity", "autopilot/mavlink/identity.py", LINK_PARAMS),
           ("Flight log", "autopilot/logger/ulog_topics.py", LOG_PARAMS))
 

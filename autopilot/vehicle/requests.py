@@ -322,6 +322,10 @@ class VehicleRequests:
         why = self._service.start_calibration(kind, max(self._vehicle.time_us, 0))
         return self._result(why, Result.DENIED)
 
+    def cancel_calibration(self) -> None:
+        """An all-zero PREFLIGHT_CALIBRATION: a sensor calibration in progress is cancelled, old values kept."""
+        self._service.cancel_calibration()
+
     def rc_calibration(self, start: bool) -> CommandResult:
         """PREFLIGHT_CALIBRATION param4 = 1 starts RC calibration, as PX4: the ground station reads RC_CHANNELS while
         the person moves every stick and switch, then writes RCn_* and RC_MAP_*; the sticks and switches (but the

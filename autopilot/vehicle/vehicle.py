@@ -23,6 +23,7 @@ import math
 from typing import Final
 
 from autopilot.commander import params as cparams
+from autopilot.commander import calibration as cal
 from autopilot.commander.checks import prearm_failures
 from autopilot.commander.commander import Commander
 from autopilot.commander.failsafe import FailsafeMonitor
@@ -84,6 +85,7 @@ FENCE_MARGIN_M: Final = 1.0  # [m] the geofence acts when stopping from here wou
 MAX_TASK_PASSES: Final = 16  # a task's requests applied and the task updated again at most this often a cycle
 _OFFBOARD: Final = Mode.OFFBOARD  # compared every cycle: a static, no enum lookup (docs/performance.md §2)
 ZERO3 = (0.0, 0.0, 0.0)
+REALIGN_STILL_RAD_S: Final = 0.05  # [rad/s] a calibrated vehicle is realigned once its rate is below this
 
 
 class Vehicle:
@@ -111,6 +113,8 @@ class Vehicle:
         self._manual: ManualInput | None = None
         self._sticks = StickMovement()
         self._radio = RadioInput()
+        self._sensor_cal = cal.sensor_cal(params.values)
+        self._realign = False  # a sensor calibration finished: the attitude starts over once the vehicle is still
         self._follow = TargetEstimator()  # the follow-me target
         self._imu: ImuSample | None = None
         self._mag: MagSample | None = None
@@ -171,7 +175,7 @@ class Vehicle:
             ok, why = fence.home_inside()
             if not ok:
                 out.append(f"home is outside the geofence ({why})")
-        return out + self._radio.prearm_failures()
+        return out + cal.uncalibrated(v) + self._radio.prearm_failures()
 
     def home_ned(self) -> Vec3:
         """[m] home in the local frame (the origin until home is known)."""
@@ -235,6 +239,7 @@ class Vehicle:
         self._landed.configure(LandDetectorParams(z_vel_max=v["LNDMC_Z_VEL_MAX"], trig_time_s=v["LNDMC_TRIG_TIME"]))
         self._failsafe.configure(v)
         self._radio.configure(v)
+        self._sensor_cal = cal.sensor_cal(v)
         self._nav = nav_params(v)
         self._navigator.set_limits(v["MPC_XY_VEL_MAX"], v["POS_K"], v["POS_V_MAX"])
 
@@ -360,9 +365,15 @@ class Vehicle:
         if e is None:
             return StepResult(ActuatorCommand(t_us, ZERO3, 0.0, False), self._events.take(t_us),
                               self.take_state_change())
-        self._service.on_imu(inp.imu)  # calibrations average the raw sensor
+        imu, mag = self._corrected(inp.imu, inp.mag)  # CAL_*: the sensors' own calibration
+        self._service.on_imu(inp.imu, imu.accel_frd)  # calibrations average the raw sensor
+        self._service.on_six_side(inp.imu, inp.mag, inp.dt_s)
         self._apply_calibration()
-        imu, mag = self._on_board(inp.imu, inp.mag)
+        if self._realign and max(abs(w) for w in imu.gyro_frd) < REALIGN_STILL_RAD_S and not self._service.busy:
+            self._realign = False
+            e.realign()
+            self._events.say("estimator: attitude realigned after the calibration")
+        imu, mag = self._on_board(imu, mag)
         e.push_imu(imu)
         self._imu = imu
         self._vibration.update(imu.accel_frd, inp.dt_s)
@@ -429,6 +440,15 @@ class Vehicle:
             res = self.requests.set_home_from_item(r.item)
             self._events.say("mission: home set" if res.result == 0 else f"mission: {res.reason}")
 
+    def _corrected(self, imu: ImuSample, mag: MagSample | None) -> tuple[ImuSample, MagSample | None]:
+        """The sensors' calibration (CAL_ACC0_*, CAL_GYRO0_*, CAL_MAG0_*) applied to raw samples."""
+        c = self._sensor_cal
+        if c.identity:
+            return imu, mag
+        a, g = cal.correct_imu(c, imu.accel_frd, imu.gyro_frd)
+        return ImuSample(imu.time_us, a, g), (MagSample(mag.time_us, cal.correct_mag(c, mag.field_frd_gauss))
+                                             if mag is not None else None)
+
     def _on_board(self, imu: ImuSample, mag: MagSample | None) -> tuple[ImuSample, MagSample | None]:
         """Take the board's mounting (SENS_BOARD_X_OFF / _Y_OFF) out of the IMU and magnetometer samples."""
         v = self._params.values
@@ -447,14 +467,38 @@ class Vehicle:
         r = self._service.take_result()
         if r is None:
             return
-        if r.kind == "gyro" and self._estimator is not None:
-            self._estimator.set_gyro_bias(r.gyro_bias_frd)
+        p = self._params
+        if r.kind == "gyro":
+            for axis, b in zip("XYZ", r.gyro_bias_frd):
+                p.set(f"CAL_GYRO0_{axis}OFF", b)
+            p.set("CAL_GYRO0_ID", cal.GYRO_DEVICE_ID)
+            if self._estimator is not None:  # the offsets now come out of every sample: the estimate starts at 0
+                self._estimator.set_gyro_bias((0.0, 0.0, 0.0))
             self._events.say("[cal] gyro bias {:+.4f} {:+.4f} {:+.4f} rad/s".format(*r.gyro_bias_frd))
+        elif r.kind == "accel" and r.accel is not None:
+            for axis, o, k in zip("XYZ", r.accel.offset, r.accel.scale):
+                p.set(f"CAL_ACC0_{axis}OFF", o)
+                p.set(f"CAL_ACC0_{axis}SCALE", k)
+            p.set("CAL_ACC0_ID", cal.ACCEL_DEVICE_ID)
+            self._events.say("[cal] accel offsets {:+.3f} {:+.3f} {:+.3f} m/s^2".format(*r.accel.offset))
+        elif r.kind == "mag" and r.mag is not None:
+            w = r.mag.matrix
+            for axis, o in zip("XYZ", r.mag.offset):
+                p.set(f"CAL_MAG0_{axis}OFF", o)
+            for name, val in (("XSCALE", w[0][0]), ("YSCALE", w[1][1]), ("ZSCALE", w[2][2]), ("XODIAG", w[0][1]),
+                              ("YODIAG", w[0][2]), ("ZODIAG", w[1][2])):
+                p.set(f"CAL_MAG0_{name}", val)
+            p.set("CAL_MAG0_ID", cal.MAG_DEVICE_ID)
+            self._events.say(f"[cal] mag offsets {r.mag.offset[0]:+.3f} {r.mag.offset[1]:+.3f} "
+                             f"{r.mag.offset[2]:+.3f} gauss, fit residual {100 * r.mag.residual:.1f} %")
+
         elif r.kind == "level":
             roll, pitch = (math.degrees(a) for a in r.board_roll_pitch)
             self._params.set("SENS_BOARD_X_OFF", max(-45.0, min(45.0, roll)))
             self._params.set("SENS_BOARD_Y_OFF", max(-45.0, min(45.0, pitch)))
             self._events.say(f"[cal] level: board offsets roll {roll:+.2f} deg, pitch {pitch:+.2f} deg")
+        if r.kind in ("accel", "mag", "level"):
+            self._realign = True
 
     def _control(self, t_us: int, est: VehicleEstimate, sp: FlightSetpoint, wants_air: bool,
                  dt_s: float) -> ActuatorCommand:

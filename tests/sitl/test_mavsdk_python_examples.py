@@ -10,10 +10,13 @@ SITL runs in real time with its MAVSDK link on 14540, as PX4 SITL's instance 0. 
 """
 from __future__ import annotations
 
+import json
 import math
 import signal
+import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -51,8 +54,8 @@ def grpc_python(tmp_path_factory) -> Path:
 class Example:
     """One example against a fresh real-time SITL whose MAVSDK link is on 14540."""
 
-    def __init__(self, sitl_factory, python: Path, name: str) -> None:
-        self.sitl = sitl_factory("--api-port", "14540")
+    def __init__(self, sitl_factory, python: Path, name: str, *extra: str) -> None:
+        self.sitl = sitl_factory("--api-port", "14540", *extra)
         assert self.sitl.api_url.endswith(":14540"), self.sitl.api_url
         self.proc = subprocess.Popen([str(python), str(EXAMPLES / f"{name}.py")], cwd=EXAMPLES,
                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -283,4 +286,100 @@ def test_offboard_velocity_ned(sitl_factory, grpc_python, record_property):
                                   f"{max(holds.values()):.1f} s of 4 s (shortest: {shortest}); transient peak "
                                   f"{peak:.2f} m/s in the 180° yaw turns (asked 2 m/s)")
     finally:
+        ex.stop()
+
+
+class BenchHolder(threading.Thread):
+    """A person with the vehicle in hand, props off, following the "[cal]" messages as QGroundControl shows them:
+    a pending side is held still (the one it is on, if pending), and for the magnetometer a detected side is turned
+    about the vertical; after each calibration the vehicle is put back level. It moves the simulator's bench over
+    its UDP port (simulator/app/bench_link.py) and reads STATUSTEXT on the ground-station link."""
+
+    def __init__(self, gcs_port: int, bench_port: int) -> None:
+        super().__init__(daemon=True)
+        from tests.sitl.gcs_client import PymavlinkGcs
+        self.gcs = PymavlinkGcs(gcs_port)
+        self.bench = ("127.0.0.1", bench_port)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.kind = ""
+        self.side = "down"
+        self.stop = threading.Event()
+        self.seen: list[str] = []
+
+    def send(self, cmd: dict) -> None:
+        self.sock.sendto(json.dumps(cmd).encode(), self.bench)
+
+    def on_text(self, t: str) -> None:
+        from autopilot.commander.calibration import SIDE_AXIS
+        self.seen.append(t)
+        if t.startswith("[cal] calibration started: 2 "):
+            self.kind = t.rsplit(" ", 1)[1]
+        elif t.startswith("[cal] pending:"):
+            pending = t.split(":", 1)[1].split()
+            if self.side not in pending:
+                self.side = pending[0]
+            self.send({"side": self.side})
+        elif t.endswith("side interrupted: hold it again"):
+            self.send({"side": self.side})
+        elif t.endswith(" orientation detected") and self.kind == "mag":
+            rate = [0.0, 0.0, 0.0]
+            rate[SIDE_AXIS[t.split()[1]][0]] = 90.0
+            self.send({"spin_deg_s": rate})
+        elif t.startswith(("[cal] calibration done", "[cal] calibration failed", "[cal] calibration cancelled")):
+            self.side = "down"
+            self.send({"side": "down"})
+
+    def run(self) -> None:
+        while not self.stop.is_set():
+            if self.gcs.vehicle is not None and not self.seen:
+                self.gcs.heartbeat()
+            n = len(self.gcs.texts)
+            self.gcs.recv(0.05)
+            for t in self.gcs.texts[n:]:
+                self.on_text(t)
+
+    def close(self) -> None:
+        self.stop.set()
+        self.join(2.0)
+        self.gcs.close()
+        self.sock.close()
+
+
+def test_calibration(sitl_factory, grpc_python, record_property):
+    # GIVEN a board with sensor errors and a fresh data folder (uncalibrated: arming refused), held by a person
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        bench_port = s.getsockname()[1]
+    ex = Example(sitl_factory, grpc_python, "calibration", "--sensor-errors", "--bench-port", str(bench_port))
+    holder = BenchHolder(ex.sitl.gcs_port, bench_port)
+    holder.start()
+    try:
+        # WHEN the example calibrates the gyro, the accelerometer, the magnetometer and the level horizon
+        # THEN it ends by itself, every calibration finished
+        assert ex.wait(240.0) == 0, ex.output[-3000:]
+        for what in ("Gyroscope", "Accelerometer", "Magnetometer", "Board level"):
+            assert f"-- {what} calibration finished" in ex.output, ex.output[-3000:]
+        assert "calibration done: mag" in " ".join(holder.seen) and not any("failed" in t for t in holder.seen)
+        # AND the data folder holds the calibration, whose residuals against the injected errors are within
+        # docs/calibration.md's bounds; arming is then allowed
+        from simulator.sensors.errors import SensorErrors
+        err = SensorErrors.draw(np.random.default_rng([2, 0xCA1]))  # the suite's seed (tests/sitl/conftest.py)
+        time.sleep(1.0)  # the parameter file is written by a thread
+        saved = json.loads((ex.sitl.log_dir.parent / "params.json").read_text())
+        acc = max(abs(saved[f"CAL_ACC0_{a}OFF"] - err.accel_offset[i]) for i, a in enumerate("XYZ"))
+        hard = max(abs(saved[f"CAL_MAG0_{a}OFF"] - err.mag_hard_iron[i]) for i, a in enumerate("XYZ"))
+        assert acc < 0.1 and hard < 0.01, (acc, hard)
+        holder.send({"release": True})
+        arm = None
+        for _ in range(20):
+            acks, _ = holder.gcs.command(400, 1, 0, 0, 0, 0, 0, 0)  # MAV_CMD_COMPONENT_ARM_DISARM
+            arm = acks[0].result if acks else None
+            if arm == 0:
+                break
+            time.sleep(1.0)
+        assert arm == 0, holder.gcs.texts[-5:]
+        record_property("figure", f"4 calibrations; accel offsets within {acc:.3f} m/s2, hard iron within "
+                                  f"{hard:.4f} G of the injected; armed after")
+    finally:
+        holder.close()
         ex.stop()

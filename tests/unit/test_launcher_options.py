@@ -88,3 +88,15 @@ def test_help_has_whole_sentences_and_a_default_for_every_option(name):
         if action.option_strings and action.nargs != 0 and action.dest not in ("mission", "offboard_script",
                                                                                    "fault", "param"):
             assert "(default:" in action.help, (name, action.option_strings)
+
+
+def test_a_fresh_data_folder_with_sensor_errors_starts_each_uncalibrated_sensor_at_id_zero(tmp_path):
+    from trirotor_sitl.launcher import uncalibrated_ids
+    # GIVEN no parameter file (a fresh board) / THEN all three sensors start uncalibrated
+    assert uncalibrated_ids(tmp_path / "params.json") == ["CAL_GYRO0_ID", "CAL_ACC0_ID", "CAL_MAG0_ID"]
+    # WHEN the folder holds a gyro and an accelerometer calibration / THEN only the magnetometer is left
+    (tmp_path / "params.json").write_text('{"CAL_GYRO0_XOFF": 0.01, "CAL_ACC0_XOFF": -0.2}')
+    assert uncalibrated_ids(tmp_path / "params.json") == ["CAL_MAG0_ID"]
+    # AND an unreadable file counts as none
+    (tmp_path / "params.json").write_text("{not json")
+    assert len(uncalibrated_ids(tmp_path / "params.json")) == 3

@@ -49,14 +49,15 @@ def test_gyro_calibration_sets_the_bias_from_a_still_second(ground):
     # WHEN a gyro calibration is asked
     out = h.handle(cmd(m.MAV_CMD_PREFLIGHT_CALIBRATION, 1, 0, 0, 0, 0, 0, 0), 0.0)
     assert out.result == m.MAV_RESULT_ACCEPTED and any("[cal] calibration started: 2 gyro" in t for t in texts(out))
-    # THEN arming waits for it, and after a second of samples it is done and the bias is the true gyro bias
+    # THEN arming waits for it, and after a second of samples it is done: CAL_GYRO0_*OFF hold the true gyro bias
+    # and the estimator's own bias estimate starts again from zero
     assert "calibration in progress" in v.requests.arm(False).reason
-    s.run(1.5)
-    assert any("[cal] calibration done: gyro" in e.text for e in s.events)
+    assert s.run_until(lambda s: any("[cal] calibration done: gyro" in e.text for e in s.events), 10.0)
     # (250 samples of 0.014 rad/s white noise average to 0.001 rad/s; the simulated turn-on bias is ~0.009 rad/s)
-    est_b = v.snapshot().estimate.gyro_bias_frd
+    cal_b = [v.params[f"CAL_GYRO0_{a}OFF"] for a in "XYZ"]
     true_b = s.core.imu.gyro_bias_frd
-    assert max(abs(a - b) for a, b in zip(est_b, true_b)) < 0.003, (est_b, true_b)
+    assert max(abs(a - b) for a, b in zip(cal_b, true_b)) < 0.003, (cal_b, true_b)
+    assert max(abs(b) for b in v.snapshot().estimate.gyro_bias_frd) < 0.003
     assert any("[cal] gyro bias" in e.text for e in s.events)
 
 
@@ -72,8 +73,10 @@ def test_level_calibration_stores_board_offsets_near_zero_on_a_level_vehicle(gro
 
 def test_the_other_calibrations_are_unsupported_with_a_reason(ground):
     _, h = ground
-    out = h.handle(cmd(m.MAV_CMD_PREFLIGHT_CALIBRATION, 0, 1, 0, 0, 0, 0, 0), 0.0)
-    assert out.result == m.MAV_RESULT_UNSUPPORTED and "magnetometer" in out.reason and "param1 = 1" in out.reason
+    out = h.handle(cmd(m.MAV_CMD_PREFLIGHT_CALIBRATION, 0, 0, 1, 0, 0, 0, 0), 0.0)
+    assert out.result == m.MAV_RESULT_UNSUPPORTED and "ground pressure" in out.reason and "param1 = 1" in out.reason
+    out = h.handle(cmd(m.MAV_CMD_PREFLIGHT_CALIBRATION, 0, 0, 0, 0, 0, 0, 1), 0.0)
+    assert out.result == m.MAV_RESULT_UNSUPPORTED and "ESC" in out.reason
 
 
 def test_motor_test_spins_one_rotor_for_its_timeout_then_stops(ground):
