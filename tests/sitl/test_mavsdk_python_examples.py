@@ -54,8 +54,8 @@ def grpc_python(tmp_path_factory) -> Path:
 class Example:
     """One example against a fresh real-time SITL whose MAVSDK link is on 14540."""
 
-    def __init__(self, sitl_factory, python: Path, name: str, *extra: str) -> None:
-        self.sitl = sitl_factory("--api-port", "14540", *extra)
+    def __init__(self, sitl_factory, python: Path, name: str, *extra: str, speed: float = 1.0) -> None:
+        self.sitl = sitl_factory("--api-port", "14540", *extra, speed=speed)
         assert self.sitl.api_url.endswith(":14540"), self.sitl.api_url
         self.proc = subprocess.Popen([str(python), str(EXAMPLES / f"{name}.py")], cwd=EXAMPLES,
                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -350,7 +350,9 @@ def test_calibration(sitl_factory, grpc_python, record_property):
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         bench_port = s.getsockname()[1]
-    ex = Example(sitl_factory, grpc_python, "calibration", "--sensor-errors", "--bench-port", str(bench_port))
+    # (the example has no waits of its own, only MAVSDK's generous timeouts: the SITL runs at twice real time)
+    ex = Example(sitl_factory, grpc_python, "calibration", "--sensor-errors", "--bench-port", str(bench_port),
+                 speed=2.0)
     holder = BenchHolder(ex.sitl.gcs_port, bench_port)
     holder.start()
     try:
