@@ -112,6 +112,7 @@ class SimCore:
         # its own stream, so that turning the errors on changes no other random number
         self.errors = SensorErrors.draw(np.random.default_rng([seed, 0xCA1])) if sensor_errors else None
         self.bench: BenchHold | None = None  # bench mode: held in a person's hands (simulator/bench.py)
+        self.battery_connected = True  # a person can unplug it on the bench: no power, no readings
         self.faults = FaultState()
         self.time_us = 0
         self.command: Command = (0.0, 0.0, 0.0, 0.0)
@@ -214,6 +215,8 @@ class SimCore:
 
     def advance(self, command: Command, dt_us: int) -> None:
         """Hold ``command`` (clamped to the hardware) for dt_us [µs] of physics; no sensor sampling."""
+        if not self.battery_connected:  # no power: the ESCs cannot turn the rotors
+            command = (0.0, 0.0, 0.0, command[3])
         if self.bench is not None:
             self._advance_bench(dt_us)
             return

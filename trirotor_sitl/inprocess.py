@@ -103,7 +103,7 @@ class InProcessSitl:
         sensor = self._to_autopilot(HIL_SENSOR, self._encoder.fields(frame))
         gps = gps_fields(frame)
         extra = [] if gps is None else self._to_autopilot(HIL_GPS, gps)
-        if self._k % BATTERY_EVERY == 0:
+        if self._k % BATTERY_EVERY == 0 and core.battery_connected:
             extra += self._to_autopilot(BATTERY_STATUS, battery_fields(core.battery))
         if self.radio is not None and self._k % RC_EVERY == 0:
             pulses = self.radio.frame(core.time_us)

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from typing import Final, NamedTuple
 
 from autopilot.commander.calibration import AccelFit, MagFit, SixSide, fit_accel, fit_mag
+from autopilot.commander.esc_calibration import EscCalibration
 from autopilot.core.cycle import ImuSample, MagSample
 from autopilot.core.events import EventQueue
 from autopilot.core.params import ParamDef
@@ -83,6 +84,7 @@ class GroundService:
         self._servo_end_us: int | None = None  # [µs] an actuator test's end (None: held until released)
         self._cal: _Calibration | None = None
         self._six: SixSide | None = None
+        self._esc: EscCalibration | None = None
         self._six_started_us = 0
         self._result: CalibrationResult | None = None  # the last finished calibration, until the vehicle takes it
         self.events = events if events is not None else EventQueue()
@@ -99,6 +101,8 @@ class GroundService:
             return f"{self._cal.kind} calibration"
         if self._six is not None:
             return ("accelerometer" if self._six.kind == "accel" else "magnetometer") + " calibration"
+        if self._esc is not None:
+            return "ESC calibration"
         return "motor test" if self._motor is not None else ""
 
     def motor_test(self, rotor: int, fraction: float, timeout_s: float, now_us: int) -> str:
@@ -159,9 +163,31 @@ class GroundService:
             self._cal = _Calibration(kind, now_us)
         return ""
 
+    def start_esc_calibration(self, now_us: int, battery_connected: bool) -> str:
+        """PX4's ESC calibration (commander/esc_calibration.py): '' or why refused."""
+        if self.busy:
+            return f"calibration refused: {self.busy} in progress"
+        self._esc = EscCalibration(now_us, battery_connected)
+        self.on_battery(now_us, battery_connected)
+        return ""
+
+    def on_battery(self, now_us: int, connected: bool) -> None:
+        """Once a cycle: whether a battery is connected (the ESC calibration waits for it)."""
+        e = self._esc
+        if e is None:
+            return
+        for text in e.update(now_us, connected):
+            self.events.say(text, Severity.ERROR if "failed" in text else Severity.INFO)
+        if e.finished:
+            self._esc = None
+
     def stop_outputs(self) -> None:
-        """The kill switch: motor and servo tests end; a calibration goes on (it moves nothing)."""
+        """The kill switch: motor and servo tests end, an ESC calibration fails; a sensor calibration goes on
+        (it moves nothing)."""
         self._motor, self._servo, self._servo_end_us = None, math.nan, None
+        if self._esc is not None:
+            self._esc = None
+            self.events.say("[cal] calibration failed: esc (kill switch)", Severity.ERROR)
 
     def cancel(self) -> None:
         """Arming (or a reset) ends every test; a calibration in progress fails."""
@@ -169,14 +195,17 @@ class GroundService:
             self.events.say(f"[cal] calibration failed: {self._cal.kind} (cancelled)", Severity.ERROR)
         if self._six is not None:
             self.events.say(f"[cal] calibration failed: {self._six.kind} (cancelled)", Severity.ERROR)
+        if self._esc is not None:
+            self.events.say("[cal] calibration failed: esc (cancelled)", Severity.ERROR)
+        self._esc = None
         self._cal, self._six, self._motor, self._servo, self._servo_end_us = None, None, None, math.nan, None
 
     def cancel_calibration(self) -> bool:
         """A person cancelled (an all-zero PREFLIGHT_CALIBRATION, MAVSDK's cancel): the running calibration ends,
         nothing is stored. True when one was running."""
-        if self._cal is None and self._six is None:
+        if self._cal is None and self._six is None and self._esc is None:
             return False
-        self._cal = self._six = None
+        self._cal = self._six = self._esc = None
         self.events.say("[cal] calibration cancelled", Severity.INFO)
         return True
 
@@ -244,6 +273,9 @@ class GroundService:
         if end is not None and now_us >= end:
             self.events.say("actuator test: tail servo released", Severity.INFO)
             self._servo, self._servo_end_us = math.nan, None
+        if self._esc is not None:  # every motor at the calibration's maximum or minimum, the servo centred
+            f = self._esc.output(now_us)
+            return ServiceOutput((f, f, f), 0.0)
         if m is None and math.isnan(self._servo):
             return None
         rot = [math.nan, math.nan, math.nan]

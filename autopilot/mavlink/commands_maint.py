@@ -31,9 +31,9 @@ def reboot(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]:
 
 def calibration(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]:
     """MAV_CMD_PREFLIGHT_CALIBRATION: param1 1 = gyro, param2 1 = magnetometer, param5 1 = accelerometer (six
-    sides), param5 2 = level horizon, param4 1 = RC (until an all-zero command ends it, as PX4); the others
-    (ground pressure, ESC, airspeed, compass-motor) are UNSUPPORTED with the reason: the barometer needs no
-    calibration here and the vehicle has no ESC telemetry or airspeed sensor."""
+    sides), param5 2 = level horizon, param4 1 = RC (until an all-zero command ends it, as PX4), param7 1 = ESC;
+    the others (ground pressure, airspeed, compass-motor) are UNSUPPORTED with the reason: the barometer needs no
+    calibration here and the vehicle has no airspeed sensor."""
     vals = [0.0 if math.isnan(x) else x for x in p]
     if vals[0] == 1.0 and not any(vals[1:]):
         return v.requests.calibrate("gyro"), "", ""
@@ -43,6 +43,8 @@ def calibration(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]
         return v.requests.calibrate("accel"), "", ""
     if vals[1] == 1.0 and vals[0] == 0.0 and not any(vals[2:]):
         return v.requests.calibrate("mag"), "", ""
+    if vals[6] == 1.0 and not any(vals[:6]):
+        return v.requests.esc_calibration(), "", ""
     if vals[3] == 1.0 and not any(vals[:3]) and not any(vals[4:]):
         return v.requests.rc_calibration(True), "", ""
     if not any(vals):  # all zero: cancels a sensor calibration, ends an RC calibration (PX4)
@@ -53,7 +55,7 @@ def calibration(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]
     asked = [f"{names[i]} ({vals[i]:g})" for i in range(7) if vals[i]]
     return Result.UNSUPPORTED, ("calibration not supported: " + ", ".join(asked) +
                                 " (gyro: param1 = 1, magnetometer: param2 = 1, RC: param4 = 1, accelerometer: param5 = 1, "
-                                "level horizon: param5 = 2)"), ""
+                                "level horizon: param5 = 2, ESC: param7 = 1)"), ""
 
 
 def motor_test(v, p: tuple[float, ...]) -> tuple[CommandResult | int, str, str]:

@@ -322,6 +322,14 @@ class VehicleRequests:
         why = self._service.start_calibration(kind, max(self._vehicle.time_us, 0))
         return self._result(why, Result.DENIED)
 
+    def esc_calibration(self) -> CommandResult:
+        """PREFLIGHT_CALIBRATION param7 = 1: PX4's ESC calibration, props off and the battery disconnected."""
+        why = self._service_refusal("ESC calibration")
+        if why:
+            return self._result(why, Result.DENIED)
+        why = self._service.start_esc_calibration(max(self._vehicle.time_us, 0), self._vehicle.battery_connected())
+        return self._result(why, Result.DENIED)
+
     def cancel_calibration(self) -> None:
         """An all-zero PREFLIGHT_CALIBRATION: a sensor calibration in progress is cancelled, old values kept."""
         self._service.cancel_calibration()

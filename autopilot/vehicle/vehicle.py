@@ -85,6 +85,7 @@ FENCE_MARGIN_M: Final = 1.0  # [m] the geofence acts when stopping from here wou
 MAX_TASK_PASSES: Final = 16  # a task's requests applied and the task updated again at most this often a cycle
 _OFFBOARD: Final = Mode.OFFBOARD  # compared every cycle: a static, no enum lookup (docs/performance.md §2)
 ZERO3 = (0.0, 0.0, 0.0)
+BATTERY_SEEN_S: Final = 1.5  # [s] a battery is connected while its readings are this recent
 REALIGN_STILL_RAD_S: Final = 0.05  # [rad/s] a calibrated vehicle is realigned once its rate is below this
 
 
@@ -115,6 +116,8 @@ class Vehicle:
         self._radio = RadioInput()
         self._sensor_cal = cal.sensor_cal(params.values)
         self._realign = False  # a sensor calibration finished: the attitude starts over once the vehicle is still
+        self._gcs_age_s: float | None = None  # [s, wall] since the last ground-station heartbeat (None: never)
+        self._battery_seen_us: int | None = None  # [µs] the last power-monitor reading (a battery is connected)
         self._follow = TargetEstimator()  # the follow-me target
         self._imu: ImuSample | None = None
         self._mag: MagSample | None = None
@@ -175,6 +178,8 @@ class Vehicle:
             ok, why = fence.home_inside()
             if not ok:
                 out.append(f"home is outside the geofence ({why})")
+        if int(v["NAV_DLL_ACT"]) and (self._gcs_age_s is None or self._gcs_age_s > v["COM_DL_LOSS_T"]):
+            out.append(f"no connection to the ground station (NAV_DLL_ACT {int(v['NAV_DLL_ACT'])} needs one)")
         return out + cal.uncalibrated(v) + self._radio.prearm_failures()
 
     def home_ned(self) -> Vec3:
@@ -269,6 +274,7 @@ class Vehicle:
     def on_battery(self, b: BatteryState) -> None:
         """A power-monitor reading: the onboard estimator turns voltage and current into the state of charge (the
         reading's own ``remaining``, the simulator's truth, is never used)."""
+        self._battery_seen_us = b.time_us
         e = self._battery_est.update(b.voltage_v, b.current_a, b.time_us, armed=self._commander.armed)
         self.battery_estimate = e
         self._navigator.set_battery_time(e.time_remaining_s)
@@ -346,6 +352,10 @@ class Vehicle:
         if why and self._follow.refused == 1:  # once per run of refusals
             self._events.say(why, Severity.WARNING)
 
+    def battery_connected(self) -> bool:
+        """A power-monitor reading within the last BATTERY_SEEN_S (BATTERY_STATUS comes at 2 Hz)."""
+        return self._fresh(self._battery_seen_us, BATTERY_SEEN_S)
+
     def _fresh(self, t_us: int | None, timeout_s: float) -> bool:
         return t_us is not None and self._time_us - t_us <= timeout_s * 1e6
 
@@ -366,6 +376,8 @@ class Vehicle:
             return StepResult(ActuatorCommand(t_us, ZERO3, 0.0, False), self._events.take(t_us),
                               self.take_state_change())
         imu, mag = self._corrected(inp.imu, inp.mag)  # CAL_*: the sensors' own calibration
+        self._gcs_age_s = inp.gcs_age_s
+        self._service.on_battery(t_us, self.battery_connected())
         self._service.on_imu(inp.imu, imu.accel_frd)  # calibrations average the raw sensor
         self._service.on_six_side(inp.imu, inp.mag, inp.dt_s)
         self._apply_calibration()

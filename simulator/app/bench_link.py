@@ -5,7 +5,9 @@ of 127.0.0.1, one JSON object per datagram:
   back) at a hand's pace and hold it still;
 * ``{"attitude_deg": [roll, pitch, yaw]}``: turn to that attitude and hold it;
 * ``{"spin_deg_s": [x, y, z]}``: spin about the body axes (FRD) at that rate, until told otherwise;
-* ``{"release": true}``: put the vehicle down level on the ground at its heading; the physics takes over again.
+* ``{"release": true}``: put the vehicle down level on the ground at its heading; the physics takes over again;
+* ``{"battery": false}`` / ``{"battery": true}``: unplug or plug in the battery (no power, no readings: the
+  ESC calibration's procedure).
 
 A datagram that is not one of these is counted, logged once, and changes nothing."""
 from __future__ import annotations
@@ -24,6 +26,9 @@ def apply_command(core: SimCore, cmd: object) -> str:
     """One bench command (above) applied to the core; what it did, or ValueError with the reason."""
     if not isinstance(cmd, dict) or len(cmd) == 0:
         raise ValueError("a bench command is a JSON object")
+    if "battery" in cmd and isinstance(cmd["battery"], bool):
+        core.battery_connected = cmd["battery"]
+        return "battery " + ("connected" if core.battery_connected else "disconnected")
     b = core.bench if core.bench is not None else core.start_bench()
     if "side" in cmd:
         b.hold_side(str(cmd["side"]), math.radians(float(cmd.get("yaw_deg", 0.0))))

@@ -273,7 +273,7 @@ class Simulation:
                     out.append(msg)
                 if self.truth_log is not None:
                     self.truth_log.write(truth, self.armed, core.disturbance_torque(), core.plant.wind_ned)
-            if k % self.battery_every == 0:
+            if k % self.battery_every == 0 and core.battery_connected:
                 msg = encode_battery(core.battery, self.writer)
                 if not self._lost():
                     out.append(msg)

@@ -144,3 +144,44 @@ def test_bad_calibration_requests_keep_the_old_calibration():
     assert s2.vehicle.requests.arm(False).result == 0
     r = s2.vehicle.requests.calibrate("accel")
     assert r.result != 0 and "armed" in r.reason
+
+
+@pytest.mark.slow
+def test_esc_calibration_holds_maximum_until_the_battery_is_connected_then_minimum():
+    # GIVEN a calibrated vehicle on the bench (props off)
+    s = InProcessSitl(seed=2)
+    assert s.run_until(lambda s: not s.vehicle.prearm_failures(), 30.0)
+    v, h = s.vehicle, Holder(s)
+    w_max = s.model.omega_max
+    def ask() -> None:  # as a ground station gets it: the answer, and what the vehicle said with it
+        r = v.requests.esc_calibration()
+        assert r.result == 0, r.reason
+        s.events.extend(r.events)
+    # WHEN an ESC calibration is asked with the battery connected / THEN PX4's refusal
+    ask()
+    assert h.wait_for("[cal] calibration failed: Disconnect battery and try again", 0.1)
+    # WHEN the battery is unplugged and the calibration asked again / THEN every motor at its maximum, asking for it
+    s.core.battery_connected = False
+    s.run(2.0)
+    ask()
+    assert h.wait_for("[cal] Connect battery now", 0.1)
+    s.run(2.0)
+    assert s.last.actuators.armed and s.last.actuators.rotor_speed_cmd == (w_max, w_max, w_max)
+    assert "ESC calibration in progress" in v.requests.arm(False).reason
+    # WHEN it is plugged in / THEN maximum for 3 s more, then minimum, then done; outputs off after
+    s.core.battery_connected = True
+    assert h.wait_for("[cal] Battery connected", 1.0)
+    t_on = s.time_us
+    s.run(2.5)
+    assert s.last.actuators.rotor_speed_cmd == (w_max, w_max, w_max)
+    s.run(1.0)
+    assert s.last.actuators.rotor_speed_cmd == (0.0, 0.0, 0.0)
+    assert h.wait_for("[cal] calibration done: esc", 4.0)
+    assert 5.9 < (s.time_us - t_on) * 1e-6 < 6.6
+    s.run(0.1)
+    assert not s.last.actuators.armed
+    # AND without a battery within 20 s it fails with PX4's message
+    s.core.battery_connected = False
+    s.run(2.0)
+    ask()
+    assert h.wait_for("[cal] calibration failed: Timeout waiting for battery", 21.0)

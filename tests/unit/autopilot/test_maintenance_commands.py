@@ -75,8 +75,8 @@ def test_the_other_calibrations_are_unsupported_with_a_reason(ground):
     _, h = ground
     out = h.handle(cmd(m.MAV_CMD_PREFLIGHT_CALIBRATION, 0, 0, 1, 0, 0, 0, 0), 0.0)
     assert out.result == m.MAV_RESULT_UNSUPPORTED and "ground pressure" in out.reason and "param1 = 1" in out.reason
-    out = h.handle(cmd(m.MAV_CMD_PREFLIGHT_CALIBRATION, 0, 0, 0, 0, 0, 0, 1), 0.0)
-    assert out.result == m.MAV_RESULT_UNSUPPORTED and "ESC" in out.reason
+    out = h.handle(cmd(m.MAV_CMD_PREFLIGHT_CALIBRATION, 0, 0, 0, 0, 0, 1, 0), 0.0)
+    assert out.result == m.MAV_RESULT_UNSUPPORTED and "compass-motor" in out.reason
 
 
 def test_motor_test_spins_one_rotor_for_its_timeout_then_stops(ground):
