@@ -100,3 +100,25 @@ def test_rc_signal_loss_takes_nav_rcl_act(action, mode):
     assert v.snapshot().mode is mode and 0.5 <= took_s, took_s
     assert any("manual control lost" in e.text for e in s.events)
     assert took_s < 0.5 + 0.1, took_s
+
+
+@pytest.mark.slow
+def test_the_example_radio_script_flies_as_its_readme_says():
+    # GIVEN examples/rc/arm_climb_kill.json and the mapping its README gives
+    from pathlib import Path
+
+    from simulator.rc import load_script
+    script = load_script(Path(__file__).resolve().parents[2] / "examples" / "rc" / "arm_climb_kill.json")
+    params = {"RC_MAP_ROLL": 1, "RC_MAP_PITCH": 2, "RC_MAP_THROTTLE": 3, "RC_MAP_YAW": 4, "RC3_TRIM": 1000,
+              "RC_MAP_KILL_SW": 5, "RC_MAP_ARM_SW": 6, "RC_MAP_FLTMODE": 7, "COM_FLTMODE1": 2}
+    s = InProcessSitl(seed=1, params=params, radio=RcRadio(script))
+    peak = 0.0
+    for _ in range(40 * 250):
+        s.step()
+        peak = max(peak, -s.core.truth().pos_ned[2])
+    texts = [e.text for e in s.events]
+    # THEN it arms in Position mode, climbs to about 3 m, is killed at 28 s and disarms 5 s later, on the ground
+    assert "armed in posctl" in texts and "airborne" in texts and "Kill-switch engaged" in texts
+    assert "disarmed: kill switch engaged for 5 s" in texts and not s.vehicle.snapshot().armed
+    assert 2.0 < peak < 5.0, peak
+    assert s.core.truth().pos_ned[2] > -0.1
