@@ -30,10 +30,12 @@ PWM_MAX_US: Final = 2200
 MODE_SLOTS: Final = 6
 RC_SOURCE: Final = (0, 0)  # ManualInput.source of the RC receiver (MAVLink senders carry their (sysid, compid))
 
-# COM_FLTMODEn values (PX4's commander mode numbers) → this vehicle's modes; -1 unassigned
-FLTMODE_VALUES: Final = {1: Mode.ALTCTL, 2: Mode.POSCTL, 3: Mode.MISSION, 4: Mode.HOLD, 5: Mode.RTL, 7: Mode.OFFBOARD,
-                         8: Mode.STABILIZED, 10: Mode.TAKEOFF, 11: Mode.LAND, 12: Mode.FOLLOW}
-FLTMODE_NOT_BUILT: Final = {0: "Manual", 6: "Acro", 13: "Precision land"}
+# COM_FLTMODEn values (PX4's commander mode numbers) → this vehicle's modes; -1 unassigned. A multicopter flies
+# PX4's Manual (0) as Stabilized (its attitude is always stabilised).
+FLTMODE_VALUES: Final = {0: Mode.STABILIZED, 1: Mode.ALTCTL, 2: Mode.POSCTL, 3: Mode.MISSION, 4: Mode.HOLD,
+                         5: Mode.RTL, 7: Mode.OFFBOARD, 8: Mode.STABILIZED, 10: Mode.TAKEOFF, 11: Mode.LAND,
+                         12: Mode.FOLLOW}
+FLTMODE_NOT_BUILT: Final = {6: "Acro"}
 
 STICKS: Final = ("RC_MAP_ROLL", "RC_MAP_PITCH", "RC_MAP_YAW", "RC_MAP_THROTTLE")
 SWITCHES: Final = ("RC_MAP_KILL_SW", "RC_MAP_ARM_SW", "RC_MAP_FLTMODE")
@@ -72,8 +74,8 @@ PARAMS: Final = [
     ParamDef("COM_ARM_SWISBTN", 0, 0, 1, "", "Arm switch is a momentary button: 0 a switch (ON arms, OFF "
              "disarms), 1 a button (press toggles)", INT32),
     ParamDef("COM_KILL_DISARM", 5.0, 0.0, 30.0, "s", "Disarm after the kill switch has been engaged this long"),
-    *[ParamDef(f"COM_FLTMODE{k}", -1, -1, 12, "", f"Flight mode of slot {k} (PX4's numbers: 1 Altitude, 2 Position, "
-               "3 Mission, 4 Hold, 5 Return, 7 Offboard, 8 Stabilized, 10 Takeoff, 11 Land, 12 Follow; -1 none)",
+    *[ParamDef(f"COM_FLTMODE{k}", -1, -1, 12, "", f"Flight mode of slot {k} (PX4's numbers: 0 Manual, 1 Altitude, "
+               "2 Position, 3 Mission, 4 Hold, 5 Return, 7 Offboard, 8 Stabilized, 10 Takeoff, 11 Land, 12 Follow; -1 none)",
                INT32) for k in range(1, MODE_SLOTS + 1)],
     *_channel_params(),
 ]

@@ -177,8 +177,9 @@ def test_a_mapped_channel_the_receiver_does_not_send_is_a_prearm_failure():
     ({"RC2_TRIM": 2100, "RC2_MAX": 2000}, "RC2_TRIM 2100 us must lie within"),
     ({"RC_CHAN_CNT": 8, "RC_MAP_ARM_SW": 9}, "calibrated with 8 channels"),
     ({"RC1_REV": 0.5}, "RC1_REV must be -1"),
-    ({"COM_FLTMODE2": 0}, "(Manual) is not a mode of this vehicle"),
-], ids=["kill on throttle", "min above max", "trim outside", "missing channel", "half reversed", "manual mode"])
+    ({"COM_FLTMODE2": 6}, "(Acro) is not a mode of this vehicle"),
+    ({"COM_FLTMODE2": 9}, "is not a PX4 mode number this vehicle flies"),
+], ids=["kill on throttle", "min above max", "trim outside", "missing channel", "half reversed", "acro", "nine"])
 def test_radio_parameters_that_cannot_work_are_refused_with_the_reason(change, why):
     with pytest.raises(ValueError, match=None) as e:
         check_params(MAPPED | change)
