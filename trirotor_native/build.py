@@ -139,6 +139,8 @@ def build(package: str, root: Path | None = None, private_cache: bool = False) -
     clean(package, root)
     modules = [f"{package}.{m}" for m in names]
     files = [module_source(root / package, package, m) for m in modules]
+    # the sources as they are when the compiler reads them: an edit during the build leaves the build outdated
+    digests = {m: sha256(f) for m, f in zip(modules, files)}
     with tempfile.TemporaryDirectory(prefix=f"native-{package}-") as d:
         script = _setup_script(package, files, Path(d), Path(d) / "mypy" if private_cache else None)
         r = subprocess.run([sys.executable, "-c", script], cwd=root, capture_output=True, text=True)
@@ -147,7 +149,7 @@ def build(package: str, root: Path | None = None, private_cache: bool = False) -
         tail = "\n".join((r.stdout + r.stderr).strip().splitlines()[-15:])
         return False, f"{package}: build failed, running pure Python:\n{tail}"
     (root / package / MANIFEST).write_text(json.dumps(
-        {"python": sys.implementation.cache_tag, "modules": {m: sha256(f) for m, f in zip(modules, files)}},
+        {"python": sys.implementation.cache_tag, "modules": digests},
         indent=1) + "\n")
     return True, f"{package}: {len(modules)} modules compiled"
 
