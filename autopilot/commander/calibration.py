@@ -168,7 +168,7 @@ class SixSide:
             self._samples.append(accel)
             finished = len(self._samples) >= ACCEL_SIDE_SAMPLES
         else:
-            axis, sign = SIDE_AXIS[cur]
+            axis = SIDE_AXIS[cur][0]
             self._turned += abs(gyro[axis]) * dt_s
             if mag is not None:
                 self._samples.append(mag)

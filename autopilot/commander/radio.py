@@ -131,6 +131,7 @@ class RadioMapper:
 
     def __init__(self) -> None:
         self._p: dict[str, float] = {}
+        self._cal: list[tuple[float, float, float, float, float]] = []  # per channel: MIN, TRIM, MAX, REV, DZ
         self._prev: Switches = NO_SWITCHES
         self.switches: Switches = NO_SWITCHES  # the debounced positions
         self.last: RcFrame | None = None  # the last frame, good or not (telemetry)
@@ -138,14 +139,15 @@ class RadioMapper:
 
     def configure(self, values: Mapping[str, float]) -> None:
         self._p = {k: float(v) for k, v in values.items() if k.startswith(("RC", "COM_FLTMODE"))}
+        self._cal = [tuple(self._p[f"RC{n}_{x}"] for x in ("MIN", "TRIM", "MAX", "REV", "DZ"))  # type: ignore[misc]
+                     for n in range(1, MAX_CHANNELS + 1)]
 
     def _value(self, frame: RcFrame, channel: int) -> float | None:
         """The calibrated value of a 1-based channel (None: unassigned, or the receiver does not send it)."""
         if channel <= 0 or channel > len(frame.channels_us) or frame.channels_us[channel - 1] == 0:
             return None
-        p, n = self._p, channel
-        return calibrated(frame.channels_us[n - 1], p[f"RC{n}_MIN"], p[f"RC{n}_TRIM"], p[f"RC{n}_MAX"],
-                          p[f"RC{n}_REV"], p[f"RC{n}_DZ"])
+        lo, trim, hi, rev, dz = self._cal[channel - 1]
+        return calibrated(frame.channels_us[channel - 1], lo, trim, hi, rev, dz)
 
     def signal_ok(self, frame: RcFrame) -> bool:
         """At least four channels and no receiver failsafe (RC_FAILS_THR on the failsafe or throttle channel)."""
@@ -189,9 +191,9 @@ class RadioMapper:
 
     def _throttle(self, frame: RcFrame) -> float:
         n = int(self._p["RC_MAP_THROTTLE"])
-        lo, hi = self._p[f"RC{n}_MIN"], self._p[f"RC{n}_MAX"]
+        lo, _, hi, rev, _ = self._cal[n - 1]
         x = (min(max(float(frame.channels_us[n - 1]), lo), hi) - lo) / (hi - lo)
-        return 1.0 - x if self._p[f"RC{n}_REV"] < 0.0 else x
+        return 1.0 - x if rev < 0.0 else x
 
     def missing(self) -> list[str]:
         """Mapped functions whose channel the receiver does not send (pre-arm failures, with the last frame)."""

@@ -314,7 +314,8 @@ class VehicleRequests:
         return self._result(self._service.set_servo(value), Result.DENIED)
 
     def calibrate(self, kind: str) -> CommandResult:
-        """PREFLIGHT_CALIBRATION of the gyro or the level horizon: on the ground, disarmed, kept still for 1 s."""
+        """PREFLIGHT_CALIBRATION of a sensor ("gyro", "level": still for 1 s; "accel", "mag": six sides held by a
+        person, commander/calibration.py), on the ground and disarmed."""
         why = self._service_refusal(f"{kind} calibration") or (
             "calibration refused: no IMU data yet" if self._home.est is None else "")
         if why:
