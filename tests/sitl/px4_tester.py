@@ -232,6 +232,10 @@ class Px4Tester:
     async def set_param_int(self, name: str, value: int) -> None:
         await self.param.set_param_int(name, value)
 
+    async def set_height_source(self, source: int) -> None:
+        """PX4's set_height_source: EKF2_HGT_REF (0 baro, 1 GNSS)."""
+        await self.set_param_int("EKF2_HGT_REF", source)
+
     async def set_rc_loss_exception(self, bit: int) -> None:
         """PX4's set_rc_loss_exception: COM_RCL_EXCEPT = 1 << bit (0 mission, 1 hold, 2 offboard)."""
         await self.set_param_int("COM_RCL_EXCEPT", 1 << bit)
@@ -382,6 +386,35 @@ class Px4Tester:
         async def reached() -> bool:
             return (await self.mission_raw.mission_progress()).current >= sequence_number
         await self.poll(reached, timeout_s, f"mission item {sequence_number} reached")
+
+    async def start_and_wait_for_mission_sequence(self, sequence_number: int) -> None:
+        """PX4's start_and_wait_for_mission_sequence: start the mission, then its progress reaches
+        ``sequence_number`` within 60 s."""
+        await self.mission.start_mission()
+
+        async def reached() -> bool:
+            return (await self.mission.mission_progress()).current >= sequence_number
+        await self.poll(reached, 60.0, f"mission sequence {sequence_number}")
+
+    async def execute_mission_and_fail(self, unit, ftype, must_finish: bool) -> dict:
+        """PX4's execute_mission_and_lose_gps / _lose_mag / _lose_baro / _get_mag_stuck / _get_baro_stuck:
+        SYS_FAILURE_EN 1, start and wait for sequence 1, inject the failure (a CHECK that it succeeded); for the
+        continue cases the mission then finishes within 90 s. Returns when the failure went in and how long the
+        mission took after it [s, vehicle time]."""
+        await self.set_param_int("SYS_FAILURE_EN", 1)
+        await self.start_and_wait_for_mission_sequence(1)
+        result = await self.inject_failure(unit, ftype, 0)
+        self.check(result == FailureResult.SUCCESS, f"failure injection returned {result}")
+        out = {"inject_s": self.now_s()}
+        if must_finish:  # "We except the mission to continue without ... just fine."
+            async def finished() -> bool:
+                try:
+                    return await self.mission.is_mission_finished()
+                except MissionError:
+                    return False
+            await self.poll(finished, 90.0, "mission finished")
+            out["finished_s"] = self.now_s() - out["inject_s"]
+        return out
 
     def send_set_current_mission_item(self, index: int) -> None:
         """One MISSION_SET_CURRENT, as PX4's tester sends it through MAVLink direct (MAVSDK's own would re-send

@@ -1,79 +1,29 @@
-"""PX4's ``test/mavsdk_tests/test_multicopter_failsafe.cpp``, ported case for case with PX4's criteria and time
-limits (issue 22's conformance suite; one test per TEST_CASE, named after it), flown with MAVSDK against
-trirotor-sitl in real time, as PX4 runs them (its waits are wall-clock).
+"""PX4's ``test/mavsdk_tests/test_multicopter_failsafe.cpp``, ported case for case with PX4's steps, criteria and
+time limits (issue 22's conformance suite; one test per TEST_CASE, named after it), flown with MAVSDK through PX4's
+tester (tests/sitl/px4_tester.py: its timeouts and sleeps in vehicle time, as PX4's ``poll_condition_with_timeout``
+keeps them) at a speed factor.
 
-The tester's steps, from PX4's ``autopilot_tester.cpp``: set the height source (EKF2_HGT_REF), wait until ready
-(health all ok), upload the square mission (waypoints 20 m north, 20 m north-east, 20 m east of home at 10 m
-relative altitude, RTL after the mission), arm, start the mission, wait until it is on sequence 1, set
-SYS_FAILURE_EN=1 and inject the failure; then the case's criterion (the mission finishes within 90 s, or the
-vehicle lands), and finally "disarmed within" the case's timeout.
+Each case: set the height source (EKF2_HGT_REF) where the case names one, wait until ready, upload the square
+mission (20 m legs at 10 m, RTL at the end), arm, then the tester's ``execute_mission_and_...``: SYS_FAILURE_EN 1,
+start and wait for sequence 1, inject the failure; the continue cases require the mission to finish within 90 s;
+the GPS cases descend blind. Last, disarmed within the case's timeout. Judged afterwards on the simulator's truth
+too: the vehicle ended on the ground.
 """
 from __future__ import annotations
 
 import asyncio
-import time
 
+import numpy as np
 import pytest
-from mavsdk.asyncio.plugins.action import ActionAsync
-from mavsdk.asyncio.plugins.failure import FailureAsync, FailureType, FailureUnit
-from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
-from mavsdk.asyncio.plugins.param import ParamAsync
-from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+from mavsdk.asyncio.plugins.failure import FailureType, FailureUnit
 
-from ground.common import connect, offset_to_lat_lon, wait_for
+from tests.sitl.px4_tester import MissionOptions, Px4Tester, run_case
+from trirotor_sitl.logs import read_csv
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
-LEG_M, ALT_M = 20.0, 10.0  # PX4's MissionOptions defaults
-
-
-async def _poll(pred, timeout_s: float, what: str) -> None:
-    """PX4's poll_condition_with_timeout: pred() every 0.1 s until true, else fail after timeout_s [s, wall]."""
-    end = time.monotonic() + timeout_s
-    while not await pred():
-        assert time.monotonic() < end, f"timed out after {timeout_s:g} s: {what}"
-        await asyncio.sleep(0.1)
-
-
-async def _case(url: str, height_source: int | None, unit: FailureUnit, ftype: FailureType,
-                mission_must_finish: bool, disarmed_within_s: float) -> dict:
-    mavsdk, system = await connect(url, timeout_s=60.0)
-    try:
-        tel, action, mission = TelemetryAsync(system), ActionAsync(system), MissionAsync(system)
-        param, failure = ParamAsync(system), FailureAsync(system)
-        if height_source is not None:  # tester.set_height_source(Baro | Gps)
-            await param.set_param_int("EKF2_HGT_REF", height_source)
-        await wait_for(tel.subscribe_health_all_ok(), bool, 30.0, "ready (health all ok)")  # wait_until_ready
-        home = await wait_for(tel.subscribe_home(), lambda h: h.latitude_deg == h.latitude_deg, 30.0, "home")
-        items = []
-        for n, e in ((LEG_M, 0.0), (LEG_M, LEG_M), (0.0, LEG_M)):  # prepare_square_mission
-            lat, lon = offset_to_lat_lon(home.latitude_deg, home.longitude_deg, n, e)
-            items.append(MissionItem(latitude_deg=lat, longitude_deg=lon, relative_altitude_m=ALT_M,
-                                     is_fly_through=False))
-        await mission.set_return_to_launch_after_mission(True)
-        await mission.upload_mission(MissionPlan(items))
-        await asyncio.sleep(1.0)  # "PX4 needs time to realize that it now has a mission available"
-        await action.arm()
-        await param.set_param_int("SYS_FAILURE_EN", 1)
-        await mission.start_mission()  # start_and_wait_for_mission_sequence(1)
-        await wait_for(mission.subscribe_mission_progress(), lambda p: p.current >= 1, 60.0, "mission sequence 1")
-        await failure.inject(unit, ftype, 0)
-        t_inject = time.monotonic()
-        out = {"finished": False}
-        if mission_must_finish:  # "We except the mission to continue ... just fine."
-            async def finished() -> bool:
-                return await mission.is_mission_finished()
-            await _poll(finished, 90.0, "mission finished")
-            out["finished"] = True
-            out["finished_s"] = time.monotonic() - t_inject
-        t_wait = time.monotonic()
-        await wait_for(tel.subscribe_armed(), lambda a: not a, disarmed_within_s, "disarmed")  # wait_until_disarmed
-        out["disarmed_s"] = time.monotonic() - t_wait
-        return out
-    finally:
-        mavsdk.destroy()
-
-
-BARO, GPS = 0, 1  # EKF2_HGT_REF
+SPEED = 4.0  # lockstep speed factor (PX4's tester keeps vehicle time)
+BARO, GPS = 0, 1  # AutopilotTester::HeightSource as EKF2_HGT_REF
+# case -> (height source or None, failure unit, failure type, the mission must finish, disarmed within [s])
 CASES = {
     "Land on GPS lost during mission (baro height mode)": (BARO, FailureUnit.SENSOR_GPS, FailureType.OFF, False, 30.0),
     "Land on GPS lost during mission (GPS height mode)": (GPS, FailureUnit.SENSOR_GPS, FailureType.OFF, False, 30.0),
@@ -90,12 +40,33 @@ CASES = {
 }
 
 
+def _body(case: str):
+    source, unit, ftype, must_finish, disarmed_within_s = CASES[case]
+
+    async def body(t: Px4Tester) -> dict:
+        if source is not None:
+            await t.set_height_source(source)
+        await t.wait_until_ready()
+        await t.prepare_square_mission(MissionOptions(rtl_at_end=True))
+        await t.arm()
+        out = await t.execute_mission_and_fail(unit, ftype, must_finish)
+        t_wait = t.now_s()
+        await t.wait_until_disarmed(disarmed_within_s)
+        out["disarmed_s"] = t.now_s() - t_wait
+        return out
+    return body
+
+
 @pytest.mark.parametrize("case", list(CASES), ids=list(CASES))
 def test_px4_multicopter_failsafe(sitl_factory, record_property, case):
-    # GIVEN a fresh SITL in real time WHEN PX4's case is flown THEN it meets PX4's criteria and time limits
-    sitl = sitl_factory()
-    out = asyncio.run(_case(sitl.api_url, *CASES[case]))
-    assert out["finished"] or not CASES[case][3], out
+    # GIVEN a fresh SITL WHEN PX4's case is flown THEN it meets PX4's criteria and time limits
+    sitl = sitl_factory(speed=SPEED)
+    out = asyncio.run(run_case(sitl, _body(case), connect=True))
+    sitl.stop()
+    # AND in truth the vehicle ended on the ground (the mission's RTL, or the blind descent, touched down)
+    cols, _ = read_csv(sitl.log_dir / "truth.csv")
+    i = min(int(np.searchsorted(cols["time_us"], out["end_s"] * 1e6)), len(cols["time_us"]) - 1)
+    assert cols["pos_d"][i] > -0.2, (cols["pos_d"][i], out)
     limit = CASES[case][4]
-    done = f"mission finished {out['finished_s']:.0f} s after the failure (limit 90 s), " if out["finished"] else ""
-    record_property("figure", f"{done}disarmed {out['disarmed_s']:.0f} s later (limit {limit:g} s)")
+    done = f"mission finished {out['finished_s']:.0f} s after the failure (limit 90 s), " if "finished_s" in out else ""
+    record_property("figure", f"{done}disarmed {out['disarmed_s']:.0f} s later (limit {limit:g} s; vehicle time)")

@@ -38,18 +38,25 @@ async def _wait_then_arm(url: str) -> tuple[float, str]:
         mavsdk.destroy()
 
 
+async def _pair(urls: list[str]) -> list[tuple[float, str]]:
+    """The pattern against each vehicle of one launch at once (each its own MAVSDK, its own fresh start)."""
+    return list(await asyncio.gather(*(_wait_then_arm(u) for u in urls)))
+
+
 def test_wait_for_position_and_home_then_arm_succeeds_from_every_fresh_start(trirotor_sitl):
     # GIVEN 20 fresh SITL starts, each with its own noise seed, in real time: the race is between the vehicle's
     # clock and MAVSDK's wall-clock health updates, so a speed factor would hide it (measured before the fix:
-    # 6 of 6 starts refused at speed 1, 1 of 20 at speed 2)
+    # 6 of 6 starts refused at speed 1, 1 of 20 at speed 2). They start two at a time (``--count 2``: two
+    # vehicles, each its own simulator, autopilot and seed, started at the same instant), which only adds load
     outcomes = []
-    for seed in range(FRESH_STARTS):
-        sitl = trirotor_sitl(seed=seed, speed=1.0)
+    for seed in range(0, FRESH_STARTS, 2):
+        sitl = trirotor_sitl(seed=seed, speed=1.0, count=2)
         try:
             # WHEN a script waits for a global position and home, then arms at once
-            outcomes.append(asyncio.run(_wait_then_arm(sitl.api_url)))
+            outcomes += asyncio.run(_pair([v.api_url for v in sitl.vehicles]))
         finally:
             sitl.stop()
     # THEN every start armed at the first try
+    assert len(outcomes) == FRESH_STARTS
     refused = [(i, r) for i, (_, r) in enumerate(outcomes) if r != "ok"]
     assert not refused, refused
