@@ -7,8 +7,9 @@ Results follow one rule (docs/mavlink.md §6; only codes MAVSDK can take, 0–6)
 * valid but not now (arming with failed checks, takeoff while disarmed, disarm in the air) →
   TEMPORARILY_REJECTED; FAILED where PX4 uses it (a mission item that does not exist).
 Every refusal carries a reason, sent as a STATUSTEXT. Commands for another system or component get no ACK and have
-no effect. A repeat of a command already answered (MAVSDK resends when an ACK is lost) is answered again from a
-1 s cache and not executed twice. COMMAND_INT's x/y are degE7 (INT32_MAX, or INT32_MIN as a cast NaN gives, mean
+no effect. A repeat of a command already executed (MAVSDK resends when an ACK is lost) is answered again from a
+1 s cache and not executed twice; a repeat of a refused command is judged again (it changed nothing, and what
+refused it may have changed: a client asking again a moment later gets the current answer, as PX4 gives it). COMMAND_INT's x/y are degE7 (INT32_MAX, or INT32_MIN as a cast NaN gives, mean
 "not set" = NaN) and its z goes to param7 unchanged, as PX4 does.
 """
 from __future__ import annotations
@@ -27,6 +28,7 @@ from autopilot.mavlink import modes
 from autopilot.vehicle import Vehicle
 
 ACCEPTED, DENIED, UNSUPPORTED = Result.ACCEPTED, Result.DENIED, Result.UNSUPPORTED
+IN_PROGRESS = Result.IN_PROGRESS
 INJECTABLE_UNITS = {0, 1, 2, 3, 4, 100, 101, 102, 105}  # see simulator/faults.py
 FORCE_MAGIC = maint.FORCE_MAGIC  # ARM_DISARM param2 for force (PX4, ArduPilot)
 DUPLICATE_WINDOW_S = 1.0
@@ -152,7 +154,7 @@ class CommandHandler:
         # parameters are NaN (MAVSDK's default) is recognised as the same command
         key = (cmd.source, cmd.command, struct.pack("<7d", *cmd.params), cmd.is_int)
         hit = self._recent.get(key)
-        if hit is not None and now_s - hit[0] <= DUPLICATE_WINDOW_S:
+        if hit is not None and now_s - hit[0] <= DUPLICATE_WINDOW_S and hit[1].result in (ACCEPTED, IN_PROGRESS):
             self.counts["duplicates"] += 1
             h = hit[1]
             return CommandOutcome(h.result, h.reason, h.send_messages, duplicate=True, messages=h.messages)

@@ -142,6 +142,18 @@ def test_a_repeated_command_is_answered_again_but_executed_once(healthy):
     assert not c.duplicate
 
 
+def test_a_refused_command_asked_again_is_judged_again(healthy):
+    # GIVEN a disarmed vehicle: takeoff is refused
+    v, h = _vehicle(healthy)
+    take = cmd(m.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 489.0)
+    assert h.handle(take, 10.0).result == m.MAV_RESULT_TEMPORARILY_REJECTED
+    # WHEN the vehicle is armed and the same takeoff arrives again within the duplicate window
+    assert h.handle(cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 1.0), 10.1).result == m.MAV_RESULT_ACCEPTED
+    again = h.handle(take, 10.3)
+    # THEN it is judged on the state now (the refusal changed nothing, so nothing runs twice): it takes off
+    assert again.result == m.MAV_RESULT_ACCEPTED and not again.duplicate
+
+
 def test_a_takeoff_altitude_below_the_minimum_is_raised_to_it_as_px4_does(healthy):
     # GIVEN an armed vehicle and NAV_TAKEOFF param7 = 5 m (AMSL for a PX4 vehicle: far below home at 488 m)
     v, h = _vehicle(healthy)
