@@ -15,10 +15,12 @@ class ModeInputs(Record):
     """What the mode requirements are checked against (built every cycle: a compiled Record, core/record.py)."""
 
     _fields: ClassVar[tuple[str, ...]] = ("armed", "landed", "attitude_ok", "height_ok", "position_ok", "home",
-                                          "mission", "offboard", "offboard_position", "manual", "terminated")
+                                          "mission", "offboard", "offboard_position", "manual", "terminated",
+                                          "throttle_low")
 
     def __init__(self, armed: bool, landed: bool, attitude_ok: bool, height_ok: bool, position_ok: bool, home: bool,
-                 mission: bool, offboard: bool, offboard_position: bool, manual: bool, terminated: bool) -> None:
+                 mission: bool, offboard: bool, offboard_position: bool, manual: bool, terminated: bool,
+                 throttle_low: bool = False) -> None:
         self.armed = armed
         self.landed = landed
         self.attitude_ok = attitude_ok
@@ -30,6 +32,7 @@ class ModeInputs(Record):
         self.offboard_position = offboard_position  # ... and it needs a position estimate (pos / vel / acc setpoints)
         self.manual = manual  # manual control (sticks) is alive (within COM_RC_LOSS_T)
         self.terminated = terminated
+        self.throttle_low = throttle_low  # the fresh throttle stick is below COM_MAN_THR_MIN
 
 
 _POS = ("attitude", "height", "position")
@@ -86,6 +89,9 @@ def refusal(current: Mode, requested: Mode, i: ModeInputs) -> str:
     missing = _missing(requested, i)
     if missing:
         return f"{requested.value} refused: " + ", ".join(_WHY[n] for n in missing)
+    if requested is Mode.STABILIZED and i.throttle_low and not i.landed:
+        # a takeover into manual thrust with the stick low would drop the vehicle (PX4's COM_MAN_THR_MIN)
+        return f"{requested.value} refused: throttle stick below COM_MAN_THR_MIN (raise it first)"
     return ""
 
 

@@ -21,6 +21,8 @@ PARAMS = [
              "need sticks, else hold), 3 return, 4 land, 5 hold, 6 terminate", INT32),
     ParamDef("COM_MOT_TEST_EN", 1, 0, 1, "", "Motor and actuator tests (DO_MOTOR_TEST, ACTUATOR_TEST) allowed while "
              "disarmed on the ground (1) or refused (0)", INT32),
+    ParamDef("COM_MAN_THR_MIN", -1.0, -1.0, 1.0, "", "In the air, switching into Stabilized (manual thrust) "
+             "is refused while the throttle stick (-1 down, 0 centre, 1 up) is below this; -1 never refuses"),
     ParamDef("COM_IDLE_FRAC", 0.15, 0.0, 0.4, "", "Rotor idle speed when armed on the ground, fraction of max"),
 ]
 

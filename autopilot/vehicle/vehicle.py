@@ -562,13 +562,18 @@ class Vehicle:
     def mode_inputs(self) -> ModeInputs:
         e = self._est
         h = e.health if e is not None else None
+        sticks = self._manual
+        manual = sticks is not None and self._fresh(sticks.time_us, self._params["COM_RC_LOSS_T"])
+        # PX4's throttle stick runs -1 (down) .. 1 (up); MANUAL_CONTROL's z here 0 .. 1
+        throttle_low = (sticks is not None and manual
+                        and 2.0 * sticks.throttle - 1.0 < self._params["COM_MAN_THR_MIN"])
         return ModeInputs(
             armed=self._commander.armed, landed=self._landed.landed, attitude_ok=bool(h and h.attitude_ok),
             height_ok=bool(h and h.height_ok), position_ok=bool(h and h.position_ok),
             home=self._home.home is not None, mission=bool(self._plans.plan(0).items),
             offboard=self._offboard_fresh(), offboard_position=self._offboard_needs_position,
-            manual=self._fresh(self._manual and self._manual.time_us, self._params["COM_RC_LOSS_T"]),
-            terminated=self._commander.terminated)
+            manual=manual, terminated=self._commander.terminated,
+            throttle_low=throttle_low)
 
     def _offboard_fresh(self) -> bool:
         o = self._offboard

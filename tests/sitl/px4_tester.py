@@ -12,6 +12,7 @@ the vehicle serves like any ground station's.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import math
 import socket
 import threading
@@ -29,7 +30,7 @@ from mavsdk.asyncio.plugins.mission_raw import MissionItem as RawItem
 from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync, MissionRawError
 from mavsdk.asyncio.plugins.offboard import OffboardAsync, OffboardError, PositionNedYaw, VelocityNedYaw
 from mavsdk.asyncio.plugins.param import ParamAsync
-from mavsdk.asyncio.plugins.telemetry import LandedState, TelemetryAsync
+from mavsdk.asyncio.plugins.telemetry import FlightMode, LandedState, TelemetryAsync
 from pymavlink.dialects.v20 import common as m
 
 from ground.common import connect, offset_to_lat_lon
@@ -116,6 +117,22 @@ class Passthrough:
             self.acks.clear()
         msg = m.MAVLink_command_int_message(1, 1, m.MAV_FRAME_GLOBAL_INT, cmd, 0, 0, *params, x, y, z)
         self.sock.sendto(msg.pack(self.mav), self.vehicle)
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            with self._lock:
+                hit = [a for a in self.acks if a.command == cmd]
+            if hit:
+                return hit[0].result
+            time.sleep(0.01)
+        return None
+
+    def command_long(self, cmd: int, params: tuple[float, ...], timeout_s: float = 3.0) -> int | None:
+        """Send COMMAND_LONG (param1..7, missing ones 0) and return its ACK's result (None: no ACK within
+        timeout_s of wall time)."""
+        with self._lock:
+            self.acks.clear()
+        p = (tuple(params) + (0.0,) * 7)[:7]
+        self.send(m.MAVLink_command_long_message(1, 1, cmd, 0, *p))
         end = time.monotonic() + timeout_s
         while time.monotonic() < end:
             with self._lock:
@@ -232,6 +249,9 @@ class Px4Tester:
     async def set_param_int(self, name: str, value: int) -> None:
         await self.param.set_param_int(name, value)
 
+    async def set_param_float(self, name: str, value: float) -> None:
+        await self.param.set_param_float(name, value)
+
     async def set_height_source(self, source: int) -> None:
         """PX4's set_height_source: EKF2_HGT_REF (0 baro, 1 GNSS)."""
         await self.set_param_int("EKF2_HGT_REF", source)
@@ -281,6 +301,38 @@ class Px4Tester:
             await self.sleep_for(0.02)
             if until is not None and await until():
                 return
+
+    @contextlib.asynccontextmanager
+    async def manual_control_stream(self, x: float, y: float, z: float, r: float):
+        """PX4's manual_control_stream: MANUAL_CONTROL sent continuously (50 Hz of vehicle time, paced on the
+        wall clock at the run's speed factor) from a background task while the block runs; it yields the setter
+        for new stick values."""
+        sticks = [x, y, z, r]
+        period_s = 0.02 / max(self.sitl.speed, 1.0)
+
+        async def stream() -> None:
+            while True:
+                await self.manual.set_manual_control_input(*sticks)
+                await asyncio.sleep(period_s)
+
+        def set_sticks(x: float, y: float, z: float, r: float) -> None:
+            sticks[:] = [x, y, z, r]
+        task = asyncio.ensure_future(stream())
+        try:
+            yield set_sticks
+        finally:
+            task.cancel()
+
+    async def send_command_long(self, cmd: int, *params: float,
+                                expected_result: int = m.MAV_RESULT_ACCEPTED) -> None:
+        """PX4's send_command_long: COMMAND_LONG through MAVLink direct; REQUIRE the ACK's result."""
+        r = await asyncio.to_thread(self._pass().command_long, cmd, params)
+        assert r == expected_result, f"command {cmd} answered {r}, expected {expected_result}"
+
+    async def wait_for_flight_mode(self, mode: FlightMode, timeout_s: float) -> None:
+        async def there() -> bool:
+            return await self.tel.flight_mode() == mode
+        await self.poll(there, timeout_s, f"flight mode {mode.name}")
 
     async def inject_failure(self, unit, ftype, instance: int) -> FailureResult:
         try:

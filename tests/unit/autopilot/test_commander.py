@@ -38,6 +38,9 @@ def texts(c: Commander) -> list[str]:
     (Mode.POSCTL, {"manual": False}, "no manual control input"),
     (Mode.STABILIZED, {"position_ok": False, "height_ok": False}, ""),
     (Mode.LAND, {"position_ok": False, "height_ok": False, "attitude_ok": False}, ""),  # always allowed
+    (Mode.STABILIZED, {"throttle_low": True}, "throttle stick below COM_MAN_THR_MIN"),  # would drop it
+    (Mode.STABILIZED, {"throttle_low": True, "landed": True}, ""),  # on the ground a low stick is just idle
+    (Mode.ALTCTL, {"throttle_low": True}, ""),  # the stick is a climb rate there, not thrust
     (Mode.TERMINATION, {}, "DO_FLIGHTTERMINATION"),
     (Mode.HOLD, {"terminated": True}, "flight terminated"),
 ])
