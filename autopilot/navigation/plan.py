@@ -65,6 +65,8 @@ NAV_LAND, NAV_TAKEOFF, NAV_DELAY, CONDITION_DELAY, CONDITION_YAW = 21, 22, 93, 1
 DO_JUMP, DO_CHANGE_SPEED, DO_SET_HOME, DO_SET_ROI_LOCATION, DO_SET_ROI_NONE = 177, 178, 179, 195, 197
 DO_SET_CAM_TRIGG_DIST, DO_GIMBAL_MANAGER_PITCHYAW, DO_GIMBAL_MANAGER_CONFIGURE = 206, 1000, 1001
 IMAGE_START_CAPTURE, IMAGE_STOP_CAPTURE, VIDEO_START_CAPTURE, VIDEO_STOP_CAPTURE = 2000, 2001, 2500, 2501
+COMPONENT_ARM_DISARM = 400
+ARM_DISARM_FORCE = 21196.0  # param2 of COMPONENT_ARM_DISARM: force (PX4's magic number)
 NAV_FENCE_RETURN_POINT = 5000
 FENCE_POLYGON_INCLUSION, FENCE_POLYGON_EXCLUSION = 5001, 5002
 FENCE_CIRCLE_INCLUSION, FENCE_CIRCLE_EXCLUSION = 5003, 5004
@@ -105,6 +107,8 @@ SPECS: dict[int, _Spec] = {
     DO_SET_HOME: _Spec("DO_SET_HOME", MISSION, True, need=(1,), unused=(2, 3)),  # positional unless param1 = 1 (current position)
     DO_SET_ROI_LOCATION: _Spec("DO_SET_ROI_LOCATION", MISSION, True, unused=(2, 3, 4)),
     DO_SET_ROI_NONE: _Spec("DO_SET_ROI_NONE", MISSION, False, unused=(2, 3, 4, 5, 6, 7)),
+    # PX4 takes it in MAV_FRAME_MISSION or a global frame (where x/y/z are a location it ignores)
+    COMPONENT_ARM_DISARM: _Spec("COMPONENT_ARM_DISARM", MISSION, False, need=(1,), unused=(3, 4, 5, 6, 7)),
     DO_SET_CAM_TRIGG_DIST: _Spec("DO_SET_CAM_TRIGG_DIST", MISSION, False, checked=False),
     DO_GIMBAL_MANAGER_PITCHYAW: _Spec("DO_GIMBAL_MANAGER_PITCHYAW", MISSION, False, checked=False),
     DO_GIMBAL_MANAGER_CONFIGURE: _Spec("DO_GIMBAL_MANAGER_CONFIGURE", MISSION, False, checked=False),
@@ -162,6 +166,11 @@ def _command_ranges(item: MissionItem) -> tuple[int, str]:
             return INVALID_PARAM1, f"jump target {p1} is not a sequence number"
         if not _is_int(p2) or p2 < 0:
             return INVALID_PARAM2, f"repeat count {p2} is not a count ≥ 0"
+    elif c == COMPONENT_ARM_DISARM:
+        if p1 not in (0.0, 1.0):
+            return INVALID_PARAM1, f"arm {p1:g} not 0 (disarm) or 1 (arm)"
+        if p2 not in (0.0, ARM_DISARM_FORCE) and not math.isnan(p2):
+            return INVALID_PARAM2, f"force {p2:g} not 0 or {ARM_DISARM_FORCE:g}"
     elif c == DO_SET_HOME and p1 not in (0.0, 1.0):
         return INVALID_PARAM1, f"use-current {p1} not 0 or 1"
     elif c in FENCE_POLYGONS and not 3 <= vertex_count(p1) <= MAX_ITEMS[FENCE]:

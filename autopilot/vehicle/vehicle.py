@@ -71,7 +71,8 @@ from autopilot.estimation.vibration import VibrationMonitor
 from autopilot.navigation.follow_target import TargetEstimator, valid_global
 from autopilot.navigation.navigator import Navigator, NavOutput
 from autopilot.navigation.params import NavParams, check_rtl_type, nav_params
-from autopilot.navigation.tasks.base import SetHome, TaskContext, TaskRequest
+from autopilot.navigation.plan import ARM_DISARM_FORCE
+from autopilot.navigation.tasks.base import ArmDisarm, SetHome, TaskContext, TaskRequest
 from autopilot.navigation.trajectory import stopping_distance
 from autopilot.vehicle.home import HomeFrame
 from autopilot.vehicle.plans import PlanBook
@@ -470,6 +471,11 @@ class Vehicle:
         if isinstance(r, SetHome):
             res = self.requests.set_home_from_item(r.item)
             self._events.say("mission: home set" if res.result == 0 else f"mission: {res.reason}")
+        elif isinstance(r, ArmDisarm):
+            force = r.item.param2 == ARM_DISARM_FORCE
+            res = self.requests.arm(force) if r.item.param1 == 1.0 else self.requests.disarm(force)
+            if res.result != 0:
+                self._events.say(f"mission item {r.item.seq}: {res.reason}", Severity.WARNING)
 
     def _corrected(self, imu: ImuSample, mag: MagSample | None) -> tuple[ImuSample, MagSample | None]:
         """The sensors' calibration (CAL_ACC0_*, CAL_GYRO0_*, CAL_MAG0_*) applied to raw samples."""

@@ -56,3 +56,30 @@ def test_a_missions_do_set_home_says_where_home_now_is():
     assert s.run_until(lambda s: "mission: home set" in _texts(s), 60.0), _texts(s)
     # THEN the vehicle also says where home now is (the event of the request itself, not only the mission's)
     assert any(t.startswith("home set to ") for t in _texts(s)), _texts(s)
+
+
+def test_a_missions_arm_item_is_a_no_op_when_armed_and_its_disarm_in_the_air_is_refused_with_the_reason():
+    # GIVEN a mission: take off to 3 m, COMPONENT_ARM_DISARM arm (global frame, x/y unset, as PX4's test sends it),
+    # then COMPONENT_ARM_DISARM disarm without force, then land
+    s = InProcessSitl(seed=3)
+    assert s.run_until(lambda s: s.vehicle.time_us > 0 and not s.vehicle.prearm_failures(), 30.0)
+    v = s.vehicle
+    home = v.snapshot().home
+    lat, lon = FlatEarth(home[0], home[1]).to_geodetic(0.0, 0.0)
+    unset = 2 ** 31 - 1
+
+    def item(seq, cmd, p1=NAN, alt=0.0, frame=6, x=None, y=None):
+        return MissionItem(seq, frame, cmd, int(seq == 0), 1, p1, NAN, NAN, NAN,
+                           round(lat * 1e7) if x is None else x, round(lon * 1e7) if y is None else y, alt, 0)
+
+    plan = [item(0, 22, alt=3.0), item(1, 400, 1.0, alt=NAN, frame=3, x=unset, y=unset),
+            item(2, 400, 0.0, frame=2, x=0, y=0), item(3, 21)]
+    assert v.requests.commit_plan(make_plan(0, plan)) == (0, "") and v.requests.mission_start(0).result == 0
+    # WHEN it flies the two items
+    assert s.run_until(lambda s: any(t.startswith("mission item 2:") for t in _texts(s)), 60.0), _texts(s)
+    # THEN the arm item changed nothing (it was armed) and the unforced disarm in the air was refused, by name
+    refusal = next(t for t in _texts(s) if t.startswith("mission item 2:"))
+    assert "disarm refused: vehicle is in the air" in refusal, refusal
+    assert v.snapshot().armed and not any(t.startswith("mission item 1:") for t in _texts(s))
+    # AND the mission went on and landed
+    assert s.run_until(lambda s: "landed" in _texts(s), 60.0), _texts(s)

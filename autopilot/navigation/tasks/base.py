@@ -71,7 +71,14 @@ class SetHome(NamedTuple):
     item: MissionItem
 
 
-TaskRequest = SetHome  # (a union once there is more than one kind)
+class ArmDisarm(NamedTuple):
+    """A task's request: a mission's COMPONENT_ARM_DISARM item (param1 1 arm, 0 disarm; param2 21196 force), handed
+    to the commander as the command would be (a disarm in the air is refused unless forced)."""
+
+    item: MissionItem
+
+
+TaskRequest = SetHome | ArmDisarm
 
 
 class SetYaw(NamedTuple):

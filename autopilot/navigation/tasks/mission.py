@@ -19,13 +19,14 @@ from autopilot.core.rotation import wrap_pi
 from autopilot.core.topics import MissionItem, MissionStatus, Mode
 from autopilot.core.types import Vec3
 from autopilot.navigation.params import NavParams
-from autopilot.navigation.plan import (CONDITION_DELAY, CONDITION_YAW, DO_CHANGE_SPEED, DO_JUMP, DO_SET_HOME,
+from autopilot.navigation.plan import (COMPONENT_ARM_DISARM, CONDITION_DELAY, CONDITION_YAW, DO_CHANGE_SPEED, DO_JUMP,
+                                       DO_SET_HOME,
                                        DO_SET_ROI_LOCATION, DO_SET_ROI_NONE, MISSION_STATE_ACTIVE,
                                        MISSION_STATE_COMPLETE, MISSION_STATE_NONE, MISSION_STATE_NOT_STARTED,
                                        MISSION_STATE_PAUSED, NAV_DELAY, NAV_LAND, NAV_LOITER_TIME, NAV_LOITER_UNLIM,
                                        NAV_RETURN_TO_LAUNCH, NAV_TAKEOFF, NAV_WAYPOINT)
 from autopilot.navigation.tasks.auto import LandTask, Leg
-from autopilot.navigation.tasks.base import (NAN, SetHome, TaskCommand, TaskContext, TaskOutput, TaskRequest, YawSlew,
+from autopilot.navigation.tasks.base import (NAN, ArmDisarm, SetHome, TaskCommand, TaskContext, TaskOutput, TaskRequest, YawSlew,
                                              heading_to)
 
 WAYPOINT, LOITER_UNLIM, LOITER_TIME, RTL, LAND, TAKEOFF, DELAY = (NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TIME,
@@ -234,6 +235,8 @@ class MissionTask:
             self.roi = self.to_ned(it)
         elif c == DO_SET_ROI_NONE:
             self.roi = None
+        elif c == COMPONENT_ARM_DISARM:
+            self._requests.append(ArmDisarm(it))
         self._mark_reached()
         self._advance(ctx)
         return False

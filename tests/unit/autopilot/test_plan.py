@@ -82,7 +82,8 @@ def test_the_local_constants_are_the_mavlink_ones():
              "NAV_FENCE_POLYGON_VERTEX_INCLUSION": pl.FENCE_POLYGON_INCLUSION,
              "NAV_FENCE_POLYGON_VERTEX_EXCLUSION": pl.FENCE_POLYGON_EXCLUSION,
              "NAV_FENCE_CIRCLE_INCLUSION": pl.FENCE_CIRCLE_INCLUSION,
-             "NAV_FENCE_CIRCLE_EXCLUSION": pl.FENCE_CIRCLE_EXCLUSION, "NAV_RALLY_POINT": pl.NAV_RALLY_POINT}
+             "NAV_FENCE_CIRCLE_EXCLUSION": pl.FENCE_CIRCLE_EXCLUSION, "NAV_RALLY_POINT": pl.NAV_RALLY_POINT,
+             "COMPONENT_ARM_DISARM": pl.COMPONENT_ARM_DISARM}
     assert {n: getattr(m, "MAV_CMD_" + n) for n in names} == names
     assert {c: s.name for c, s in pl.SPECS.items()} == {c: m.enums["MAV_CMD"][c].name[8:] for c in pl.SPECS}
     assert (pl.OPERATION_CANCELLED, pl.INVALID_PARAM7, pl.NO_SPACE) == (
@@ -199,6 +200,12 @@ RALLY = item(5100, 3, (0.0, 0.0, 0.0, 0.0), mission_type=2)
     (item(pl.DO_JUMP, 2, (0.0, 1.0, NAN, NAN), x=0, y=0, z=3.0), pl.INVALID_PARAM7, "param7 = 3"),
     (item(pl.NAV_TAKEOFF, 5, (NAN, 5.0, NAN, NAN)), pl.INVALID_PARAM2, "param2 = 5 is not used"),
     (item(pl.NAV_TAKEOFF, 5, (15.0, 0.0, 0.0, NAN)), pl.INVALID_PARAM1, "param1 = 15"),  # a plane's pitch
+    # COMPONENT_ARM_DISARM in a global frame, x/y unset, z NaN (PX4's test_mission_global_frame_arm_disarm)
+    (item(pl.COMPONENT_ARM_DISARM, 6, (1.0, NAN, NAN, NAN), x=pl.UNSET_INT, y=pl.UNSET_INT, z=NAN), pl.ACCEPTED, ""),
+    (item(pl.COMPONENT_ARM_DISARM, 2, (0.0, 21196.0, NAN, NAN), x=0, y=0, z=0.0), pl.ACCEPTED, ""),
+    (item(pl.COMPONENT_ARM_DISARM, 2, (2.0, NAN, NAN, NAN), x=0, y=0, z=0.0), pl.INVALID_PARAM1, "arm 2"),
+    (item(pl.COMPONENT_ARM_DISARM, 2, (1.0, 5.0, NAN, NAN), x=0, y=0, z=0.0), pl.INVALID_PARAM2, "force 5"),
+    (item(pl.COMPONENT_ARM_DISARM, 2, (NAN, NAN, NAN, NAN), x=0, y=0, z=0.0), pl.INVALID_PARAM1, "param1 nan"),
 ])
 def test_validate_item_answers_the_mav_mission_result_of_the_first_problem(it, code, needle):
     # GIVEN one item WHEN it is validated THEN the code is the one for its problem, and the reason names it
