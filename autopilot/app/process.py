@@ -109,6 +109,23 @@ def _load_params(args: argparse.Namespace) -> tuple[ParamStore, ParamFile | None
     return params, pfile
 
 
+class _ParamFiles:
+    """``@PARAM/param.pck`` for the FTP servers: the parameter protocol's packed file; an upload's refusal is
+    said to people (STATUSTEXT) as a PARAM_SET's is."""
+
+    def __init__(self, ap: Autopilot) -> None:
+        self._ap = ap
+
+    def pack(self, with_defaults: bool) -> bytes:
+        return self._ap.param_proto.pack(with_defaults)
+
+    def load(self, data: bytes) -> str:
+        why = self._ap.param_proto.load(data)
+        if why:
+            self._ap.publish((Event(max(self._ap.vehicle.time_us, 0), Severity.WARNING, why),))
+        return why
+
+
 class Autopilot:
     def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
@@ -177,7 +194,7 @@ class Autopilot:
             files = RootedFileStore(self.data_dir, writable=None, logs="log")
             logs = DirectoryLogStore(self.data_dir / "log")
             for link in self.gcs:  # one FTP server and one log server per link, as PX4 has per MAVLink instance
-                link.ftp = FtpServer(files, target=(sysid, compid))
+                link.ftp = FtpServer(files, target=(sysid, compid), params=_ParamFiles(self))
                 link.logs = LogTransfer(logs, target=(sysid, compid))
         self.recorder: FlightRecorder | None = None
         if self.data_dir is not None and int(self.params["SDLOG_MODE"]) >= 0:

@@ -18,8 +18,12 @@ Wire format and semantics: mavlink-devguide ``services/ftp.md`` and the newest P
 * Write opcodes (both Rename paths) only strictly inside the store's writable subtree, else FileProtected;
   CreateFile truncates (spec); WriteFile answers the bytes written (PX4); nothing beyond :data:`MAX_WRITE_BYTES`.
 * Paths are C strings (they end at the first NUL; MAVSDK sends one), relative to the store's root (leading ``/``,
-  ``.`` and empty components dropped); ``..`` is FileProtected. ``@PARAM/...`` is FileNotFound (QGroundControl and
-  MAVSDK then use the parameter protocol); ``@MAV_LOG[/...]`` is the store's log folder.
+  ``.`` and empty components dropped); ``..`` is FileProtected. ``@MAV_LOG[/...]`` is the store's log folder.
+* ``@PARAM/param.pck`` (PX4, 2026; with ``?withdefaults=1`` the defaults too): every parameter in the packed
+  format (mavlink/param_pack.py), built when the file is opened (reads and CRCs see that snapshot). A packed file
+  written to ``@PARAM/param.pck`` (MAVSDK's upload into ``@PARAM``) sets its parameters when the session ends:
+  all or none, the refusal a NAK (Fail) with the reason said by the vehicle. Any other ``@PARAM`` path is
+  FileNotFound, as is the whole folder without a parameter host (clients then use the parameter protocol).
 """
 from __future__ import annotations
 
@@ -40,6 +44,7 @@ MAX_DATA = 239  # [bytes] data per FTP payload (251 − 12 header bytes)
 BURST_BYTES = 35_000  # [bytes] a burst ends once it has sent this much (PX4's empirical chunk)
 MAX_CRC_BYTES = 64 * 2**20  # [bytes] largest file whose CRC is computed (synchronously)
 MAX_WRITE_BYTES = 64 * 2**20  # [bytes] no write may end beyond this file offset
+MAX_PARAM_FILE = 2**20  # [bytes] largest param.pck upload held in memory
 CRC_CHUNK = 2**20  # [bytes] read size while computing a CRC
 REPLY_CACHE_CLIENTS = 16  # clients whose last reply is kept for re-sending
 _HEADER = struct.Struct("<HBBBBBxI")  # seq, session, opcode, size, req_opcode, burst_complete, padding, offset
@@ -156,6 +161,16 @@ class FileStore(Protocol):
     def rename(self, src: str, dst: str) -> None: ...
 
 
+class ParamFiles(Protocol):
+    """The vehicle's parameters as the ``@PARAM/param.pck`` file."""
+
+    def pack(self, with_defaults: bool) -> bytes: ...  # every parameter, packed
+    def load(self, data: bytes) -> str: ...  # set the packed file's parameters (all or none): "" or the refusal
+
+
+PARAM_DIR, PARAM_FILE = "@PARAM", "param.pck"
+
+
 def parse_path(data: bytes) -> str:
     """The normalised path a request's data carries (up to the first NUL); FileProtected if it climbs (``..``)."""
     text = data.split(b"\0", 1)[0].decode("utf-8", "surrogateescape")
@@ -183,6 +198,7 @@ class _Session:
     writable: bool
     last_s: float  # [s] last request or burst packet
     burst: _Burst | None = None
+    data: bytearray | None = None  # a virtual file's bytes (@PARAM/param.pck), else the store's file
 
 
 class FtpServer:
@@ -195,12 +211,14 @@ class FtpServer:
         packets_per_tick: most burst packets one :meth:`handle` or :meth:`tick` call emits.
         packets_per_s: [1/s] refill rate of that budget, i.e. the sustained burst rate.
         target: (sysid, compid) of this vehicle; if given, requests addressed elsewhere are ignored.
+        params: the parameters as ``@PARAM/param.pck`` (None: ``@PARAM`` is FileNotFound).
     """
 
     def __init__(self, fs: FileStore, max_sessions: int = 3, session_idle_s: float = 30.0,
                  packets_per_tick: int = 20, packets_per_s: float = 1000.0,
-                 target: tuple[int, int] | None = None) -> None:
+                 target: tuple[int, int] | None = None, params: ParamFiles | None = None) -> None:
         self.fs, self.max_sessions, self.session_idle_s = fs, max_sessions, session_idle_s
+        self.params = params
         self.packets_per_tick, self.packets_per_s, self.target = packets_per_tick, packets_per_s, target
         self.counts: Counter[str] = Counter()  # diagnostics: requests, naks by name, repeats, expired, ...
         self._sessions: dict[int, _Session] = {}
@@ -305,8 +323,12 @@ class FtpServer:
     def _resolve(self, data: bytes, writable: bool = False) -> str:
         path = parse_path(data)
         head, _, rest = path.partition("/")
-        if head == "@PARAM":
-            raise FtpError(Err.FILE_NOT_FOUND)
+        if head == PARAM_DIR:
+            if self.params is None or rest.partition("?")[0] != PARAM_FILE:
+                raise FtpError(Err.FILE_NOT_FOUND)
+            if writable:
+                raise FtpError(Err.FILE_PROTECTED)  # written only by an upload session (CreateFile, WriteFile)
+            return path  # the virtual file: the callers that serve it look for PARAM_DIR
         if head == "@MAV_LOG":
             logs = self.fs.log_dir()
             if logs is None:
@@ -337,8 +359,30 @@ class FtpServer:
 
     # ------------------------------------------------------------------------------------------------ commands
     def _terminate(self, req: Payload, client: tuple[int, int], now_s: float) -> Payload:
-        del self._sessions[self._own(req, client, now_s).sid]
+        s = self._own(req, client, now_s)
+        del self._sessions[s.sid]
+        if s.writable and s.data is not None and self.params is not None:  # an uploaded param.pck: apply it
+            why = self.params.load(bytes(s.data))
+            if why:
+                self.counts["param_upload_refused"] += 1
+                log.warning("ftp: %s from %s refused: %s", s.path, client, why)
+                raise FtpError(Err.FAIL)
+            self.counts["param_uploads"] += 1
         return self._ack(req)
+
+    @staticmethod
+    def _virtual(path: str) -> bool:
+        return path.partition("/")[0] == PARAM_DIR
+
+    def _pack(self, path: str) -> bytes:
+        assert self.params is not None
+        return self.params.pack(with_defaults="withdefaults=1" in path.partition("?")[2].split("&"))
+
+    def _bytes(self, s: _Session, offset: int, count: int) -> bytes:
+        """``count`` bytes of the session's file from ``offset``."""
+        if s.data is not None:
+            return bytes(s.data[offset:offset + count])
+        return self.fs.read(s.path, offset, count)
 
     def _reset(self, req: Payload) -> Payload:
         self._sessions.clear()
@@ -367,6 +411,11 @@ class FtpServer:
 
     def _open_ro(self, req: Payload, client: tuple[int, int], now_s: float) -> Payload:
         path = self._resolve(req.data)
+        if self._virtual(path):
+            data = self._pack(path)
+            sid = self._new_session(client, path, len(data), False, now_s)
+            self._sessions[sid].data = bytearray(data)
+            return self._ack(req, _U32.pack(len(data)), sid)
         size = self.fs.size(path)
         if size > 0xFFFFFFFF:
             raise FtpError(Err.FAIL)
@@ -377,7 +426,7 @@ class FtpServer:
         if req.offset >= s.size:
             raise FtpError(Err.EOF)
         count = min(req.size or MAX_DATA, MAX_DATA, s.size - req.offset)
-        data = self.fs.read(s.path, req.offset, count)[:count]
+        data = self._bytes(s, req.offset, count)[:count]
         if not data:
             raise FtpError(Err.EOF)
         return self._ack(req, data)
@@ -393,6 +442,8 @@ class FtpServer:
 
     def _crc(self, req: Payload, client: tuple[int, int], now_s: float) -> Payload:
         path = self._resolve(req.data)
+        if self._virtual(path):
+            return self._ack(req, _U32.pack(crc32_mavlink(self._pack(path))))
         size = self.fs.size(path)
         if size > MAX_CRC_BYTES:
             raise FtpError(Err.FAIL)
@@ -405,6 +456,11 @@ class FtpServer:
         return self._ack(req, _U32.pack(crc))
 
     def _open_w(self, req: Payload, client: tuple[int, int], now_s: float, truncate: bool) -> Payload:
+        path = self._resolve(req.data)
+        if self._virtual(path):  # an upload of param.pck: collected, applied when the session ends
+            sid = self._new_session(client, path, 0, True, now_s)
+            self._sessions[sid].data = bytearray()
+            return self._ack(req, _U32.pack(0), sid)
         path = self._resolve(req.data, writable=True)
         if len(self._sessions) >= self.max_sessions:
             raise FtpError(Err.NO_SESSIONS_AVAILABLE)  # before touching the file
@@ -415,10 +471,19 @@ class FtpServer:
         s = self._own(req, client, now_s, writable=True)
         if req.offset + req.size > MAX_WRITE_BYTES:
             raise FtpError(Err.FAIL_ERRNO, errnos.EFBIG)
+        if s.data is not None:
+            if req.offset + req.size > MAX_PARAM_FILE:
+                raise FtpError(Err.FAIL_ERRNO, errnos.EFBIG)
+            if len(s.data) < req.offset:
+                s.data.extend(bytes(req.offset - len(s.data)))
+            s.data[req.offset:req.offset + req.size] = req.data
+            return self._ack(req, _U32.pack(req.size))
         n = self.fs.write(s.path, req.offset, req.data)
         return self._ack(req, _U32.pack(n))
 
     def _path_op(self, req: Payload, op: Callable[[str], None]) -> Payload:
+        if self._virtual(parse_path(req.data)):
+            raise FtpError(Err.FILE_PROTECTED)
         op(self._resolve(req.data, writable=True))
         return self._ack(req)
 
@@ -457,7 +522,7 @@ class FtpServer:
         s.last_s = now_s
         req = Payload(b.seq - 1, s.sid, Op.BURST_READ_FILE, 0, 0, 0, b.offset, b"")
         try:
-            data = self.fs.read(s.path, b.offset, min(b.chunk, s.size - b.offset))
+            data = self._bytes(s, b.offset, min(b.chunk, s.size - b.offset))
         except FtpError as e:
             s.burst = None
             return self._nak(req, e, seq=b.seq)

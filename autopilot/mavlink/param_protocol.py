@@ -29,6 +29,7 @@ from typing import Callable
 from pymavlink.dialects.v20 import common as m
 
 from autopilot.core.params import INT32, ParamError, ParamStore
+from autopilot.mavlink import param_pack
 
 TYPE_OF = {"REAL32": m.MAV_PARAM_TYPE_REAL32, "INT32": m.MAV_PARAM_TYPE_INT32}
 HASH_NAME = "_HASH_CHECK"
@@ -126,6 +127,43 @@ class ParamProtocol:
         if name not in self.store.defs:
             return [], f"param read: unknown parameter {name!r}"
         return [self.value_msg(name)], ""
+
+    # ------------------------------------------------------------------ @PARAM/param.pck (MAVLink FTP)
+    def pack(self, with_defaults: bool) -> bytes:
+        """Every parameter as the packed file (mavlink/param_pack.py), in the protocol's index order."""
+        entries = []
+        for name in self.store.order:
+            d = self.store.defs[name]
+            entries.append(param_pack.PackedParam(name, param_pack.INT32 if d.type == INT32 else param_pack.FLOAT,
+                                                  float(self.store[name]), float(d.default)))
+        return param_pack.pack(entries, len(self.store), with_defaults)
+
+    def load(self, data: bytes) -> str:
+        """Set the parameters of an uploaded packed file: every one is checked as a PARAM_SET would be (known
+        name, matching type, range and cross-parameter rules, armed-ness) before any is set; "" or the refusal
+        (nothing set). Each one set is announced once more to every link, as a PARAM_SET's is."""
+        try:
+            entries = param_pack.unpack(data)
+        except param_pack.PackError as e:
+            return f"param.pck refused: {e}"
+        checked: list[tuple[str, float]] = []
+        for e in entries:
+            d = self.store.defs.get(e.name)
+            if d is None:
+                return f"param.pck refused: unknown parameter {e.name!r}"
+            if (d.type == INT32) != (e.type != param_pack.FLOAT):
+                return f"param.pck refused: {e.name} is {d.type}, the file has type {e.type}"
+            try:
+                value = self.check(e.name, e.value)
+            except ParamError as err:
+                return f"param.pck refused: {err}"
+            checked.append((e.name, float(int(value)) if d.type == INT32 else value))
+        for name, value in checked:
+            self.store.set(name, value, armed=False)  # armed-ness was checked by self.check
+            i = self.store.order.index(name)
+            if i not in self._queue:
+                self._queue.append(i)
+        return ""
 
     def set(self, msg) -> tuple[list, str]:
         """(messages, refusal reason or "")."""

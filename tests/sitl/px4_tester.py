@@ -212,6 +212,7 @@ class Px4Tester:
     # ------------------------------------------------------------------ connection and readiness
     async def connect(self) -> None:
         self._mavsdk, system = await connect(self.sitl.api_url, timeout_s=25.0)
+        self.system = system  # for plugins a case makes itself (PX4's get_system())
         self.tel, self.action = TelemetryAsync(system), ActionAsync(system)
         self.mission, self.param = MissionAsync(system), ParamAsync(system)
         self.mission_raw = MissionRawAsync(system)
