@@ -33,20 +33,22 @@ PORTS = {
     "test_px4_multicopter_missed_waypoint": "test_multicopter_missed_waypoint.cpp",
     "test_px4_multicopter_goto": "test_multicopter_goto.cpp",
     "test_px4_multicopter_offboard": "test_multicopter_offboard.cpp",
-    "test_px4_multicopter_manual": "test_multicopter_manual.cpp",
+    "test_px4_multicopter_manual": "test_multicopter_manual.cpp, .py",
     "test_px4_multicopter_failure_injection": "test_multicopter_failure_injection.py",
     "test_px4_multicopter_failsafe": "test_multicopter_failsafe.cpp",
     "test_px4_multicopter_follow_me": "test_multicopter_follow_me.py",
     "test_px4_multicopter_rtl": "test_multicopter_rtl.py",
     "test_px4_fence_upload": "test_fence_upload.py",
     "test_px4_mavlink_param_validation": "test_mavlink_param_validation.py",
+    "test_px4_mission_raw_items": "test_mission_raw_items.py",
+    "test_px4_param_ftp": "test_param_ftp.cpp",
 }
 
 # PX4 cases not (yet) run here: (PX4 file, case, why)
 NOT_PORTED: list[tuple[str, str, str]] = [
-    ("test_multicopter_manual.py", "test_low_throttle_rtl_to_stabilized_is_rejected", "not ported yet"),
     ("test_multicopter_failure_injection.py", "test_hold_altitude_through_imu_failure[gyro|accel]",
-     "not ported yet (its DRIFT failure type is newer than MAVSDK's FailureType)"),
+     ("not ported yet: PX4's IMU bias, noise and drift failures (WRONG, GARBAGE, DRIFT 8) at its SYS_FAIL_* "
+      "magnitudes, whose names and defaults were not found in the sources at hand; here GARBAGE is NaN fields")),
     ("test_multicopter_failure_injection.py", "motor failure cases", ("a trirotor has no spare rotor: "
      "losing one of three leaves it uncontrollable (PX4 runs these on its SIH hexarotor)")),
     ("test_multicopter_control_allocation.cpp", "(all five)", "a hexarotor's motor failures: as above"),
@@ -56,7 +58,8 @@ NOT_PORTED: list[tuple[str, str, str]] = [
     ("test_multicopter_rtl_with_geofence.cpp", "(all)", "not ported yet"),
     (("test_fence_levels.py, test_multicopter_contingency_geofence.py, test_multicopter_emergency_geofence.py"),
      "(all)", "not ported yet"),
-    (("test_mission_raw_items.py, test_param_ftp.cpp"), "(all)", "not ported yet"),
+    ("test_mission_raw_items.py", "test_mission_set_actuator_scaling", ("routes DO_SET_ACTUATOR to a spare PWM "
+     "output: a trirotor's four outputs (three ESCs, the tail servo) are all in use")),
     ("test_command_int.py", "test_command_int_set_actuator_single_unset_param", ("routes actuator sets to spare PWM "
      "outputs: a trirotor's four outputs (three ESCs, the tail servo) are all in use")),
     ("test_mavlink_battery_status.py", "test_mavlink_batteries_keep_ids_and_instances", ("forwards external "
@@ -128,7 +131,7 @@ def render(runs: list[Run], when: str) -> tuple[str, str]:
     doc = ["# Conformance: PX4's own acceptance cases against trirotor-sitl", "",
            "PX4's `test/mavsdk_tests` multicopter cases, ported to Python with PX4's steps, criteria and limits",
            "(`tests/sitl/test_px4_*.py`, PX4's tester in `tests/sitl/px4_tester.py`: its timeouts run on the",
-           "vehicle's clock, as PX4's do, so the cases fly at a speed factor; the failsafe cases at real time), each",
+           "vehicle's clock, as PX4's do, so the cases fly at a speed factor), each",
            "also judged on the simulator's truth. They run in CI with the rest of the suite. This page is written by",
            "`python scripts/gen_conformance.py` (`--repeat N`: N fresh starts per case).", "",
            "MAVSDK-Python's own examples (`tests/ecosystem/mavsdk_python_examples/`, vendored unmodified) run as",

@@ -38,18 +38,23 @@ def test_a_scripted_takeoff_and_landing_say_what_they_did_and_announce_the_state
     assert heartbeats >= 4, heartbeats
 
 
-def test_a_missions_do_set_home_says_where_home_now_is():
-    # GIVEN a mission: take off to 3 m, DO_SET_HOME at the current position, land
-    s = InProcessSitl(seed=3)
+def _ready(seed: int):
+    """A vehicle ready to arm, and a maker of mission items at home: (sitl, vehicle, item)."""
+    s = InProcessSitl(seed=seed)
     assert s.run_until(lambda s: s.vehicle.time_us > 0 and not s.vehicle.prearm_failures(), 30.0)
     v = s.vehicle
     home = v.snapshot().home
     lat, lon = FlatEarth(home[0], home[1]).to_geodetic(0.0, 0.0)
 
-    def item(seq, cmd, p1=NAN, alt=0.0, frame=6):
-        return MissionItem(seq, frame, cmd, int(seq == 0), 1, p1, NAN, NAN, NAN, round(lat * 1e7), round(lon * 1e7),
-                           alt, 0)
+    def item(seq, cmd, p1=NAN, alt=0.0, frame=6, x=None, y=None):
+        return MissionItem(seq, frame, cmd, int(seq == 0), 1, p1, NAN, NAN, NAN,
+                           round(lat * 1e7) if x is None else x, round(lon * 1e7) if y is None else y, alt, 0)
+    return s, v, item
 
+
+def test_a_missions_do_set_home_says_where_home_now_is():
+    # GIVEN a mission: take off to 3 m, DO_SET_HOME at the current position, land
+    s, v, item = _ready(3)
     plan = [item(0, 22, alt=3.0), item(1, 179, 1.0, frame=2), item(2, 21)]
     assert v.requests.commit_plan(make_plan(0, plan)) == (0, "") and v.requests.mission_start(0).result == 0
     # WHEN it flies the DO_SET_HOME item
@@ -61,17 +66,8 @@ def test_a_missions_do_set_home_says_where_home_now_is():
 def test_a_missions_arm_item_is_a_no_op_when_armed_and_its_disarm_in_the_air_is_refused_with_the_reason():
     # GIVEN a mission: take off to 3 m, COMPONENT_ARM_DISARM arm (global frame, x/y unset, as PX4's test sends it),
     # then COMPONENT_ARM_DISARM disarm without force, then land
-    s = InProcessSitl(seed=3)
-    assert s.run_until(lambda s: s.vehicle.time_us > 0 and not s.vehicle.prearm_failures(), 30.0)
-    v = s.vehicle
-    home = v.snapshot().home
-    lat, lon = FlatEarth(home[0], home[1]).to_geodetic(0.0, 0.0)
+    s, v, item = _ready(3)
     unset = 2 ** 31 - 1
-
-    def item(seq, cmd, p1=NAN, alt=0.0, frame=6, x=None, y=None):
-        return MissionItem(seq, frame, cmd, int(seq == 0), 1, p1, NAN, NAN, NAN,
-                           round(lat * 1e7) if x is None else x, round(lon * 1e7) if y is None else y, alt, 0)
-
     plan = [item(0, 22, alt=3.0), item(1, 400, 1.0, alt=NAN, frame=3, x=unset, y=unset),
             item(2, 400, 0.0, frame=2, x=0, y=0), item(3, 21)]
     assert v.requests.commit_plan(make_plan(0, plan)) == (0, "") and v.requests.mission_start(0).result == 0

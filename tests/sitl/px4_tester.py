@@ -117,6 +117,10 @@ class Passthrough:
             self.acks.clear()
         msg = m.MAVLink_command_int_message(1, 1, m.MAV_FRAME_GLOBAL_INT, cmd, 0, 0, *params, x, y, z)
         self.sock.sendto(msg.pack(self.mav), self.vehicle)
+        return self._ack_of(cmd, timeout_s)
+
+    def _ack_of(self, cmd: int, timeout_s: float) -> int | None:
+        """The result of the first COMMAND_ACK for ``cmd`` within timeout_s of wall time (None: none came)."""
         end = time.monotonic() + timeout_s
         while time.monotonic() < end:
             with self._lock:
@@ -133,14 +137,7 @@ class Passthrough:
             self.acks.clear()
         p = (tuple(params) + (0.0,) * 7)[:7]
         self.send(m.MAVLink_command_long_message(1, 1, cmd, 0, *p))
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end:
-            with self._lock:
-                hit = [a for a in self.acks if a.command == cmd]
-            if hit:
-                return hit[0].result
-            time.sleep(0.01)
-        return None
+        return self._ack_of(cmd, timeout_s)
 
     def send(self, msg) -> None:
         """Send one message to the vehicle (once it has been heard)."""
