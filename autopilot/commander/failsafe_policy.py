@@ -53,6 +53,16 @@ class GfAction(IntEnum):
     LAND = 5
 
 
+class GfContAction(IntEnum):
+    """GF_CONT_ACTION: the contingency geofence action (PX4's GF_ACTION numbers; no termination: 4 is unused)."""
+
+    NONE = 0
+    WARNING = 1
+    HOLD = 2
+    RETURN = 3
+    LAND = 5
+
+
 class PosFsAct(IntEnum):
     """COM_POS_FS_ACT: the position (GPS) loss action in the position modes (this vehicle's parameter; hold and
     return need the position that is lost, so the commander lands instead)."""
@@ -81,6 +91,10 @@ RCL_ACTIONS: Final[dict[int, Action]] = {RclAct.HOLD: Action.HOLD, RclAct.RETURN
                       RclAct.TERMINATE: Action.TERMINATE}
 GF_ACTIONS: Final[dict[int, Action]] = {GfAction.NONE: Action.NONE, GfAction.WARNING: Action.WARN, GfAction.HOLD: Action.HOLD,
                      GfAction.RETURN: Action.RTL, GfAction.TERMINATE: Action.TERMINATE, GfAction.LAND: Action.LAND}
+# GF_CONT_ACTION 4 (terminate in GF_ACTION) names no action here: it holds
+GF_CONT_ACTIONS: Final[dict[int, Action]] = {GfContAction.NONE: Action.NONE, GfContAction.WARNING: Action.WARN,
+                                             GfContAction.HOLD: Action.HOLD, GfContAction.RETURN: Action.RTL,
+                                             GfContAction.LAND: Action.LAND}
 POS_FS_ACTIONS: Final[dict[int, Action]] = {PosFsAct.HOLD: Action.HOLD, PosFsAct.RETURN: Action.RTL, PosFsAct.LAND: Action.LAND,
                          PosFsAct.TERMINATE: Action.TERMINATE}
 # the mode of each COM_OBL_RC_ACT (TERMINATE has none: the flight is terminated)
@@ -111,6 +125,10 @@ FAILSAFE_PARAMS = [
     ParamDef("GF_MAX_VER_DIST", 0.0, 0.0, 10000.0, "m", "Geofence: height above home (0 = off)"),
     ParamDef("GF_ACTION", 2, 0, 5, "", "Geofence action, taken before the breach: 0 none, 1 warning, 2 hold, "
              "3 return, 4 terminate, 5 land", INT32),
+    ParamDef("GF_CONT_H_MARGIN", 0.0, 0.0, 10000.0, "m", "Contingency geofence: GF_CONT_ACTION within this "
+             "horizontal distance of GF_MAX_HOR_DIST or of a fence polygon or circle (0 = off)"),
+    ParamDef("GF_CONT_ACTION", 2, 0, 5, "", "Contingency geofence action: 0 none, 1 warning, 2 hold, 3 return, "
+             "5 land (4 is unused: hold)", INT32),
     ParamDef("COM_POS_FS_ACT", 4, 2, 5, "", "Position (GPS) loss action in position modes: 4 land, 5 terminate "
              "(2 hold and 3 return need the lost position: they land)", INT32),
 ]
@@ -144,6 +162,17 @@ def manual_control_lost(mode: Mode, alive: bool, seen: bool, rcl_except: int) ->
         return False
     bit = _RCL_EXCEPTED.get(mode)
     return bit is None or not (rcl_except & bit)
+
+
+def geofence_cont_action(value: float) -> Action:
+    """The action of a GF_CONT_ACTION value (``GfContAction``; 4, unused, holds)."""
+    return GF_CONT_ACTIONS.get(int(value), Action.HOLD)
+
+
+def geofence_cont_restricts(value: float) -> bool:
+    """Whether GF_CONT_ACTION ``value`` keeps arming, missions and commanded targets out of the margin, as PX4's:
+    hold, return and land do; warning and none only report."""
+    return geofence_cont_action(value) > Action.WARN
 
 
 def offboard_loss_mode(act: int, manual_alive: bool) -> Mode | None:
@@ -191,6 +220,10 @@ class FailsafePolicy:
                 act = GF_ACTIONS.get(int(p["GF_ACTION"]), Action.HOLD)
                 if act is not Action.NONE:
                     out.append((act, f"geofence: {i.geofence_breach}"))
+            if i.geofence_cont_breach:  # within the margin: applied once as it begins, as every condition
+                act = geofence_cont_action(p["GF_CONT_ACTION"])
+                if act is not Action.NONE:
+                    out.append((act, f"contingency geofence: {i.geofence_cont_breach}"))
         if i.battery_remaining is not None:
             level = (Action.LAND if i.battery_remaining < p["BAT_CRIT_THR"] else
                      Action.WARN if i.battery_remaining < p["BAT_LOW_THR"] else Action.NONE)

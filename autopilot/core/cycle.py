@@ -195,11 +195,12 @@ class FailsafeInputs(Record):
 
     _fields: ClassVar[tuple[str, ...]] = ("t_s", "armed", "airborne", "position_invalid", "estimator_invalid",
                                           "gcs_age_s", "battery_remaining", "tilt_rad", "rate_rad_s",
-                                          "geofence_breach", "manual_control_lost")
+                                          "geofence_breach", "manual_control_lost", "geofence_cont_breach")
 
     def __init__(self, t_s: float, armed: bool, airborne: bool, position_invalid: bool, estimator_invalid: bool,
                  gcs_age_s: float | None, battery_remaining: float | None, tilt_rad: float, rate_rad_s: float,
-                 geofence_breach: str = "", manual_control_lost: bool = False) -> None:
+                 geofence_breach: str = "", manual_control_lost: bool = False,
+                 geofence_cont_breach: str = "") -> None:
         self.t_s = t_s  # [s] vehicle time
         self.armed = armed
         self.airborne = airborne
@@ -213,6 +214,8 @@ class FailsafeInputs(Record):
         # a geofence breach, predicted (stopping from here would cross it) or actual: its reason ("" = none)
         self.geofence_breach = geofence_breach
         self.manual_control_lost = manual_control_lost  # a pilot lost (failsafe_policy.manual_control_lost)
+        # within GF_CONT_H_MARGIN of the geofence (the contingency geofence, navigation/geofence.py): its reason
+        self.geofence_cont_breach = geofence_cont_breach
 
 
 class FailsafeDecision(Record):

@@ -10,6 +10,11 @@ The navigator asks ``clip_segment`` how far a goto or a leg may fly, and the fai
 cycle whether stopping from here would still keep the margin (PX4 only reacts after the breach). Positions are
 local NE [m] of the estimator's origin (the ``FlatEarth`` given) and h [m] is the height above home, positive up.
 Fences across the ±180° meridian are not supported (the flat-earth map is only good within ~10 km anyway).
+
+The contingency geofence (PX4 2026, docs/geofence-contingency.md): with GF_CONT_H_MARGIN > 0 the horizontal part
+of that region (polygons, circles, GF_MAX_HOR_DIST; not GF_MAX_VER_DIST) shrunk by the margin. ``contingency_breach``
+says whether a position is closer than the margin to it; ``contingency_path`` whether a straight leg keeps the margin
+all along (the mission and target checks).
 """
 from __future__ import annotations
 
@@ -30,6 +35,9 @@ MISSION_TYPE_FENCE = pl.FENCE
 MIN_POLYGON_AREA_M2 = 1.0  # [m²] smaller polygons are refused as zero-area (degE7 rounding is ~1 cm)
 ON_EDGE_M = 1e-9  # [m] a point this close to an edge is on it
 EPS_M = 1e-6  # [m] slack of the start-in-the-margin rule (clip_segment, predict_breach)
+# [m above home] the height the horizontal-only (contingency) queries evaluate at: so far below any GF_MAX_VER_DIST
+# that the ceiling never binds, finite so that the segment walk stays finite
+NO_CEILING_H = -1e9
 
 PointNEH = tuple[float, float, float]  # (north [m], east [m], height above home [m, up])
 _Edge = tuple[float, float, float, float, float]  # (a_n, a_e, d_n, d_e, 1/|d|²): from a to a + d [m]
@@ -234,15 +242,19 @@ class Geofence:
     ``plan``: a fence Plan (mission_type 1) of items 5000-5004 in any of the GLOBAL(_INT) / GLOBAL_RELATIVE_ALT(_INT)
     frames; ``origin``: the flat-earth map of the local frame; ``home_ne`` [m] home in that frame and ``home_alt_m``
     [m AMSL]; ``max_hor_dist_m`` / ``max_ver_dist_m`` [m]: GF_MAX_HOR_DIST / GF_MAX_VER_DIST (≤ 0 = off). Raises
-    ValueError with ``check_fence``'s reason for a plan the vehicle must refuse. Names in reasons are
-    "inclusion polygon k", "exclusion circle k", …: k counts the fences of that kind from 0 in plan order."""
+    ValueError with ``check_fence``'s reason for a plan the vehicle must refuse. ``cont_margin_m`` [m]:
+    GF_CONT_H_MARGIN, the contingency geofence's horizontal margin (≤ 0 = no contingency geofence). Names in
+    reasons are "inclusion polygon k", "exclusion circle k", …: k counts the fences of that kind from 0 in plan
+    order."""
 
     def __init__(self, plan: Plan, origin: FlatEarth, home_ne: tuple[float, float] = (0.0, 0.0),
-                 home_alt_m: float = 0.0, max_hor_dist_m: float = 0.0, max_ver_dist_m: float = 0.0) -> None:
+                 home_alt_m: float = 0.0, max_hor_dist_m: float = 0.0, max_ver_dist_m: float = 0.0,
+                 cont_margin_m: float = 0.0) -> None:
         if plan.mission_type != MISSION_TYPE_FENCE:
             raise ValueError(f"not a fence plan (mission_type {plan.mission_type})")
-        if not all(math.isfinite(v) for v in (*home_ne, home_alt_m, max_hor_dist_m, max_ver_dist_m)):
-            raise ValueError("home and GF_MAX_*_DIST must be finite")
+        if not all(math.isfinite(v) for v in (*home_ne, home_alt_m, max_hor_dist_m, max_ver_dist_m,
+                                              cont_margin_m)):
+            raise ValueError("home, GF_MAX_*_DIST and GF_CONT_H_MARGIN must be finite")
         why = check_fence(plan.items)
         if why:
             raise ValueError(why)
@@ -268,6 +280,10 @@ class Geofence:
         self.exclusion_circles_ne = tuple(c[1:] for c in self._excl_circles)
         self.enabled = bool(self._n_incl or self._excl_polys or self._excl_circles or self.max_hor_dist_m > 0.0
                             or self.max_ver_dist_m > 0.0)
+        self.cont_margin_m = max(float(cont_margin_m), 0.0)
+        # a margin needs something horizontal to keep it from: a polygon, a circle or GF_MAX_HOR_DIST
+        self.contingency_enabled = self.cont_margin_m > 0.0 and bool(
+            self._n_incl or self._excl_polys or self._excl_circles or self.max_hor_dist_m > 0.0)
 
     def height_above_home(self, alt_amsl_m: float) -> float:
         """[m] the h this fence takes, of an altitude AMSL [m] (a global goto's)."""
@@ -346,6 +362,42 @@ class Geofence:
             if s < best:
                 best, name = s, cname
         return best, name
+
+    # -------------------------------------------------------------------------------- contingency geofence
+    def horizontal_clearance(self, n: float, e: float) -> tuple[float, str]:
+        """[m] signed horizontal distance from (n, e) [m, local NE] to the nearest polygon, circle or
+        GF_MAX_HOR_DIST boundary (positive inside; inf: none), and that constraint's name. GF_MAX_VER_DIST is left
+        out: the contingency geofence is horizontal only."""
+        return self._evaluate(n, e, NO_CEILING_H)
+
+    def contingency_breach(self, n: float, e: float) -> str:
+        """Why (n, e) [m, local NE] is outside the contingency geofence ("within GF_CONT_H_MARGIN 40 m of
+        inclusion polygon 0"), "" when it keeps the margin or there is no contingency geofence. On the margin's
+        line counts as within it, so that a margin as wide as GF_MAX_HOR_DIST leaves no room (as PX4's)."""
+        if not self.contingency_enabled:
+            return ""
+        sd, name = self.horizontal_clearance(n, e)
+        if sd > self.cont_margin_m:
+            return ""
+        return f"within GF_CONT_H_MARGIN {self.cont_margin_m:g} m of {name}"
+
+    def contingency_path(self, start_ne: tuple[float, float], end_ne: tuple[float, float]) -> str:
+        """Why the straight horizontal leg start → end [m, local NE] comes within the margin somewhere (the
+        ``contingency_breach`` reason at the first such point), "" when it keeps the margin all the way (or there
+        is no contingency geofence). Exact: the leg is walked over the parameters where a constraint crosses the
+        margin, as ``clip_segment`` walks it."""
+        if not self.contingency_enabled:
+            return ""
+        why = self.contingency_breach(*start_ne)
+        if why:
+            return why
+        m = self.cont_margin_m
+        a, b = (start_ne[0], start_ne[1], NO_CEILING_H), (end_ne[0], end_ne[1], NO_CEILING_H)
+        bad = self._walk(a, b, m, m)[1]
+        if bad is None:
+            return ""
+        n, e = a[0] + bad * (b[0] - a[0]), a[1] + bad * (b[1] - a[1])
+        return self.contingency_breach(n, e) or f"within GF_CONT_H_MARGIN {m:g} m"
 
     # -------------------------------------------------------------------------------- enforcement
     def clip_segment(self, start_ne_h: PointNEH, end_ne_h: PointNEH, margin_m: float) -> tuple[PointNEH, bool]:

@@ -78,10 +78,32 @@ class PlanBook:
         home = self._home.home_ned()
         try:
             self.fence = Geofence(self._plans[pl.FENCE], origin, (home[0], home[1]), self._home.home_alt(),
-                                  self._params["GF_MAX_HOR_DIST"], self._params["GF_MAX_VER_DIST"])
+                                  self._params["GF_MAX_HOR_DIST"], self._params["GF_MAX_VER_DIST"],
+                                  self._params["GF_CONT_H_MARGIN"])
         except ValueError as e:
             self.fence = None
             self._events.say(f"geofence not applied: {e}", Severity.WARNING)
+
+    def mission_cont_problem(self) -> str:
+        """Why the uploaded mission leads into the contingency geofence margin ("mission item 2: within
+        GF_CONT_H_MARGIN 10 m of inclusion polygon 0"), "" when every position item and every straight leg between
+        them keeps the margin (or there is no contingency geofence). PX4's mission feasibility check against it;
+        the caller asks when a mission is about to be flown, so a mission in flight keeps its verdict."""
+        f = self.fence
+        if f is None or not f.contingency_enabled:
+            return ""
+        prev: tuple[float, float] | None = None
+        for it in self._plans[pl.MISSION].items:
+            if not pl.is_positional(it) or it.command >= 100:  # NAV_* only: DO_SET_ROI / DO_SET_HOME aren't flown to
+                continue
+            p = self._home.item_ned(it)
+            if not (math.isfinite(p[0]) and math.isfinite(p[1])):
+                continue  # "here": where the vehicle is, checked by arming and by the failsafe
+            why = f.contingency_path(prev, (p[0], p[1])) if prev is not None else f.contingency_breach(p[0], p[1])
+            if why:
+                return f"mission item {it.seq}: {why}"
+            prev = (p[0], p[1])
+        return ""
 
     def rebuild_rally(self) -> None:
         if self._home.origin is None:

@@ -18,6 +18,7 @@ import math
 from typing import Protocol
 
 from autopilot.commander.commander import Commander
+from autopilot.commander.failsafe_policy import geofence_cont_restricts
 from autopilot.commander.land_detector import LandDetector
 from autopilot.commander.modes import ModeInputs
 from autopilot.commander.service import GroundService
@@ -119,7 +120,21 @@ class VehicleRequests:
         if mode is Mode.GOTO and self._commander.mode is not Mode.GOTO:
             return self._result("goto refused: start it with MAV_CMD_DO_REPOSITION (change-mode flag)",
                                 Result.DENIED)
+        if mode is Mode.MISSION and self._commander.armed and self._commander.mode is not Mode.MISSION:
+            why = self._mission_cont_refusal()
+            if why:
+                return self._result(why)
         return self._result(self._commander.request_mode(mode, self._vehicle.mode_inputs()))
+
+    def _cont_restricts(self) -> bool:
+        """The contingency geofence is in force and GF_CONT_ACTION keeps missions and targets out of its margin."""
+        f = self._plans.fence
+        return f is not None and f.contingency_enabled and geofence_cont_restricts(self._params["GF_CONT_ACTION"])
+
+    def _mission_cont_refusal(self) -> str:
+        """Why the mission may not be started: it leads into the contingency geofence margin ("" = it may)."""
+        why = self._plans.mission_cont_problem() if self._cont_restricts() else ""
+        return f"mission refused: it leads outside the contingency geofence ({why})" if why else ""
 
     def terminate(self) -> CommandResult:
         """DO_FLIGHTTERMINATION: motors off now, final (PX4 denies it while disarmed)."""
@@ -167,6 +182,10 @@ class VehicleRequests:
         here = e.pos_ned
         target = (t[0] if math.isfinite(t[0]) else here[0], t[1] if math.isfinite(t[1]) else here[1],
                   t[2] if math.isfinite(t[2]) else here[2])
+        if self._cont_restricts():  # PX4: a target within GF_CONT_H_MARGIN is refused (not clipped)
+            why = self._plans.fence.contingency_breach(target[0], target[1])  # type: ignore[union-attr]
+            if why:
+                return self._result(f"reposition refused: target outside the contingency geofence ({why})")
         target = self._clip(here, target, "reposition")
         cruise = speed if speed > 0.0 else None
         mode = self._commander.mode
@@ -265,6 +284,9 @@ class VehicleRequests:
         """MAV_CMD_MISSION_START: from item ``first`` (−1: the current one), arming if needed (as PX4)."""
         if not self._plans.plan(0).items:
             return self._result("mission start refused: no mission uploaded", Result.DENIED)
+        why = self._mission_cont_refusal()
+        if why and self._commander.mode is not Mode.MISSION:
+            return self._result(why)
         if first >= 0:
             r = self.set_mission_current(first)
             if r.result:

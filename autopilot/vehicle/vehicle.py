@@ -27,7 +27,7 @@ from autopilot.commander import calibration as cal
 from autopilot.commander.checks import prearm_failures
 from autopilot.commander.commander import Commander
 from autopilot.commander.failsafe import FailsafeMonitor
-from autopilot.commander.failsafe_policy import manual_control_lost, offboard_loss_mode
+from autopilot.commander.failsafe_policy import geofence_cont_restricts, manual_control_lost, offboard_loss_mode
 from autopilot.commander.stick_override import OverrideBits, StickMovement, overrides
 from autopilot.commander.land_detector import LandDetector, LandDetectorParams
 from autopilot.commander.modes import ModeInputs, cannot_run
@@ -181,6 +181,7 @@ class Vehicle:
             ok, why = fence.home_inside()
             if not ok:
                 out.append(f"home is outside the geofence ({why})")
+        out.extend(self._cont_geofence_prearm())
         if int(v["NAV_DLL_ACT"]) and (self._gcs_age_s is None or self._gcs_age_s > v["COM_DL_LOSS_T"]):
             out.append(f"no connection to the ground station (NAV_DLL_ACT {int(v['NAV_DLL_ACT'])} needs one)")
         if self._rt_refused:
@@ -190,6 +191,24 @@ class Vehicle:
         if jit is not None and v["COM_JITTER_MAX"] > 0 and jit > v["COM_JITTER_MAX"]:
             out.append(f"control loop jitter: wake-up p99 {jit:.0f} us over COM_JITTER_MAX {v['COM_JITTER_MAX']:.0f} us")
         return out + cal.uncalibrated(v) + self._radio.prearm_failures()
+
+    def _cont_geofence_prearm(self) -> list[str]:
+        """PX4's contingency geofence at arming (GF_CONT_ACTION hold, return or land): denied within the margin,
+        and in Mission mode for a mission that leads into it."""
+        fence = self._plans.fence
+        if fence is None or not fence.contingency_enabled or self._est is None \
+                or not geofence_cont_restricts(self._params["GF_CONT_ACTION"]):
+            return []
+        out = []
+        p = self._est.pos_ned
+        why = fence.contingency_breach(p[0], p[1])
+        if why:
+            out.append(f"vehicle is outside the contingency geofence ({why})")
+        if self._commander.mode is Mode.MISSION:
+            why = self._plans.mission_cont_problem()
+            if why:
+                out.append(f"mission leads outside the contingency geofence ({why})")
+        return out
 
     def set_board_failures(self, failures: tuple[str, ...]) -> None:
         """--board: each unhealthy chip by name ("imu icm42688p: no answer"), for the arming check."""
@@ -603,6 +622,8 @@ class Vehicle:
         b = self._battery
         airborne = cmdr.armed and not self._landed.landed
         self._fence_reason = self._fence_check(est) if airborne else ""
+        fence = self._plans.fence
+        cont = fence.contingency_breach(est.pos_ned[0], est.pos_ned[1]) if airborne and fence is not None else ""
         manual_lost = manual_control_lost(cmdr.mode, self.mode_inputs().manual, self._manual is not None,
                                           int(self._params["COM_RCL_EXCEPT"]))
         h = est.health
@@ -611,7 +632,7 @@ class Vehicle:
             estimator_invalid=not (h.attitude_ok and h.height_ok), gcs_age_s=gcs_age_s,
             battery_remaining=b.remaining if b is not None else None, tilt_rad=max(abs(roll), abs(pitch)),
             rate_rad_s=math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]), geofence_breach=self._fence_reason,
-            manual_control_lost=manual_lost)
+            manual_control_lost=manual_lost, geofence_cont_breach=cont)
 
     def _fence_check(self, est: VehicleEstimate) -> str:
         """The geofence reason when stopping from here (with the auto limits) would cross it; "" otherwise."""
