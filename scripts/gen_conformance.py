@@ -39,6 +39,7 @@ PORTS = {
     "test_px4_multicopter_follow_me": "test_multicopter_follow_me.py",
     "test_px4_multicopter_rtl": "test_multicopter_rtl.py",
     "test_px4_fence_upload": "test_fence_upload.py",
+    "test_px4_multicopter_contingency_geofence": "test_multicopter_contingency_geofence.py",
     "test_px4_mavlink_param_validation": "test_mavlink_param_validation.py",
 }
 
@@ -54,8 +55,10 @@ NOT_PORTED: list[tuple[str, str, str]] = [
      "need redundant IMUs and estimator instances"),
     ("test_multicopter_gnss_failover.cpp", "(all)", "need a second GNSS receiver"),
     ("test_multicopter_rtl_with_geofence.cpp", "(all)", "not ported yet"),
-    (("test_fence_levels.py, test_multicopter_contingency_geofence.py, test_multicopter_emergency_geofence.py"),
-     "(all)", "not ported yet"),
+    ("test_multicopter_contingency_geofence.py",
+     "test_pilot_is_held_at_contingency_geofence_area_and_lands_at_emergency_geofence",
+     "contingency geofence areas (fence levels) are not built; the margin is"),
+    (("test_fence_levels.py, test_multicopter_emergency_geofence.py"), "(all)", "not ported yet"),
     (("test_mission_raw_items.py, test_param_ftp.cpp"), "(all)", "not ported yet"),
     ("test_command_int.py", "test_command_int_set_actuator_single_unset_param", ("routes actuator sets to spare PWM "
      "outputs: a trirotor's four outputs (three ESCs, the tail servo) are all in use")),
