@@ -132,10 +132,15 @@ class Commander:
                 self._event("auto-disarmed: no takeoff")
 
     def _apply_failsafe(self, d: FailsafeDecision, inputs: ModeInputs) -> None:
-        """Announce the monitor's events and apply a new, more severe action once (termination is final)."""
+        """Announce the monitor's events and apply a new, more severe action once (termination is final). The
+        condition that ranks first applies its action again when it has just begun at the severity already in
+        force (as PX4, where each breach acts as it begins): a pilot who took over from a contingency geofence
+        Hold is held again at the geofence itself, while a lasting condition never takes the vehicle back."""
         for ev in d.events:
             self._event(ev, Severity.NOTICE if "cleared" in ev else Severity.CRITICAL)
-        if d.action <= self._failsafe:
+        began = bool(d.reasons) and f"failsafe: {d.reasons[0]}" in d.events
+        again = d.action == self._failsafe and began
+        if d.action is FailsafeAction.NONE or (d.action <= self._failsafe and not again):
             if d.action is FailsafeAction.NONE:
                 self._failsafe = FailsafeAction.NONE
             return

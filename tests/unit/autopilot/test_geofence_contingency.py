@@ -139,6 +139,26 @@ def test_the_emergency_geofence_action_wins_when_it_is_more_severe():
     assert d.action is Action.LAND and d.reasons[0] == "geofence: outside inclusion polygon 0"
 
 
+def test_a_pilot_who_took_over_in_the_margin_is_held_again_at_the_fence_not_before():
+    # GIVEN GF_ACTION and GF_CONT_ACTION Hold, and a commander flying in Position mode
+    from autopilot.commander.commander import Commander
+    from tests.unit.autopilot.test_commander import READY
+    c, mon = Commander(), FailsafeMonitor(DEFAULTS)
+    c.arm(0, [])
+    c.mode = Mode.POSCTL
+    # WHEN the vehicle enters the margin THEN it holds
+    c.update(1, READY, mon.update(FLYING._replace(geofence_cont_breach=WITHIN)))
+    assert c.mode is Mode.HOLD
+    # WHEN the pilot takes over and flies on within the margin THEN the lasting condition does not hold it again
+    c.mode = Mode.POSCTL
+    c.update(2, READY, mon.update(FLYING._replace(geofence_cont_breach=WITHIN)))
+    assert c.mode is Mode.POSCTL
+    # WHEN the geofence itself is about to be breached THEN that new condition holds it again
+    c.update(3, READY, mon.update(FLYING._replace(geofence_cont_breach=WITHIN,
+                                                  geofence_breach="approaching inclusion polygon 0")))
+    assert c.mode is Mode.HOLD
+
+
 # ---------------------------------------------------------------------------------------------------- the vehicle
 @pytest.fixture
 def sitl() -> InProcessSitl:
