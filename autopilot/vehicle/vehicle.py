@@ -199,7 +199,7 @@ class Vehicle:
         if fence is None or not fence.contingency_enabled or self._est is None \
                 or not geofence_cont_restricts(self._params["GF_CONT_ACTION"]):
             return []
-        out = []
+        out: list[str] = []
         p = self._est.pos_ned
         why = fence.contingency_breach(p[0], p[1])
         if why:
