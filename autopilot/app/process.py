@@ -43,7 +43,7 @@ from autopilot.logger.csvlog import FlightLog
 from autopilot.logger.tlog import TlogWriter
 from autopilot.logger.ulog_recorder import FlightRecorder, params_for_log
 from autopilot.logger.ulog_topics import loop_timing_record
-from autopilot.mavlink import streams_sensors, telemetry
+from autopilot.mavlink import component_metadata, streams_sensors, telemetry
 from autopilot.mavlink.commands import (Command, CommandHandler, from_command_int, from_command_long, from_set_mode,
                                        guided_waypoint)
 from autopilot.mavlink.ftp import FtpServer
@@ -67,6 +67,7 @@ from autopilot.storage.logstore import DirectoryLogStore
 from autopilot.storage.paramfile import ParamFile
 from autopilot.storage.planfile import PlanFile
 from autopilot.vehicle import Vehicle
+from autopilot.vehicle.parameters import GROUPS as PARAM_GROUPS
 from autopilot.vehicle.parameters import all_params
 from mavwire import FrameParser, open_transport, simbus
 
@@ -193,8 +194,10 @@ class Autopilot:
             (self.data_dir / "log").mkdir(parents=True, exist_ok=True)
             files = RootedFileStore(self.data_dir, writable=None, logs="log")
             logs = DirectoryLogStore(self.data_dir / "log")
+            meta = component_metadata.build([(title, defs) for title, _, defs in PARAM_GROUPS], compid)
+            self.commands.metadata = meta  # COMPONENT_METADATA points into every link's FTP server
             for link in self.gcs:  # one FTP server and one log server per link, as PX4 has per MAVLink instance
-                link.ftp = FtpServer(files, target=(sysid, compid), params=_ParamFiles(self))
+                link.ftp = FtpServer(files, target=(sysid, compid), params=_ParamFiles(self), extras=meta.files)
                 link.logs = LogTransfer(logs, target=(sysid, compid))
         self.recorder: FlightRecorder | None = None
         if self.data_dir is not None and int(self.params["SDLOG_MODE"]) >= 0:

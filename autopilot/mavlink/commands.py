@@ -25,6 +25,7 @@ from autopilot.core.topics import CommandResult, Mode
 from autopilot.core.types import Event, Result, Severity
 from autopilot.mavlink import commands_maint as maint
 from autopilot.mavlink import modes
+from autopilot.mavlink.component_metadata import MSG_ID_COMPONENT_METADATA, MetadataFiles
 from autopilot.vehicle import Vehicle
 
 ACCEPTED, DENIED, UNSUPPORTED = Result.ACCEPTED, Result.DENIED, Result.UNSUPPORTED
@@ -124,6 +125,7 @@ class CommandHandler:
         self.v = vehicle
         self.scheduler = scheduler
         self.px4 = px4_identity  # NAV_TAKEOFF param7 is AMSL for PX4, relative to home for GENERIC clients
+        self.metadata: MetadataFiles | None = None  # what COMPONENT_METADATA points to (None: not served)
         self._recent: dict[tuple, tuple[float, CommandOutcome]] = {}
         self.counts = {"commands": 0, "duplicates": 0}
         self._table = {
@@ -259,6 +261,9 @@ class CommandHandler:
             if not msgs:
                 return self._deny(f"AVAILABLE_MODES: no mode with index {index} (1..{len(modes.AVAILABLE)})")
             return CommandOutcome(ACCEPTED, messages=msgs)
+        if int(mid) == MSG_ID_COMPONENT_METADATA and self.metadata is not None:
+            boot_ms = max(self.v.snapshot().time_us, 0) // 1000
+            return CommandOutcome(ACCEPTED, messages=(self.metadata.message(boot_ms),))
         if int(mid) == m.MAVLINK_MSG_ID_CURRENT_MODE:
             return CommandOutcome(ACCEPTED, messages=(modes.current_mode(self.v.snapshot().mode, px4=self.px4),))
         if not self.scheduler.supported(int(mid)):

@@ -24,6 +24,9 @@ Wire format and semantics: mavlink-devguide ``services/ftp.md`` and the newest P
   written to ``@PARAM/param.pck`` (MAVSDK's upload into ``@PARAM``) sets its parameters when the session ends:
   all or none, the refusal a NAK (Fail) with the reason said by the vehicle. Any other ``@PARAM`` path is
   FileNotFound, as is the whole folder without a parameter host (clients then use the parameter protocol).
+* ``extras``: read-only virtual files at fixed paths (the component metadata, ``etc/extras/...``): they shadow the
+  store's files of the same path, are opened, read and CRC'd as files, never written, renamed or removed
+  (FileProtected), and are not listed.
 """
 from __future__ import annotations
 
@@ -212,13 +215,16 @@ class FtpServer:
         packets_per_s: [1/s] refill rate of that budget, i.e. the sustained burst rate.
         target: (sysid, compid) of this vehicle; if given, requests addressed elsewhere are ignored.
         params: the parameters as ``@PARAM/param.pck`` (None: ``@PARAM`` is FileNotFound).
+        extras: read-only virtual files, normalised path (no leading ``/``) → content.
     """
 
     def __init__(self, fs: FileStore, max_sessions: int = 3, session_idle_s: float = 30.0,
                  packets_per_tick: int = 20, packets_per_s: float = 1000.0,
-                 target: tuple[int, int] | None = None, params: ParamFiles | None = None) -> None:
+                 target: tuple[int, int] | None = None, params: ParamFiles | None = None,
+                 extras: dict[str, bytes] | None = None) -> None:
         self.fs, self.max_sessions, self.session_idle_s = fs, max_sessions, session_idle_s
         self.params = params
+        self.extras: dict[str, bytes] = dict(extras or {})
         self.packets_per_tick, self.packets_per_s, self.target = packets_per_tick, packets_per_s, target
         self.counts: Counter[str] = Counter()  # diagnostics: requests, naks by name, repeats, expired, ...
         self._sessions: dict[int, _Session] = {}
@@ -322,6 +328,10 @@ class FtpServer:
 
     def _resolve(self, data: bytes, writable: bool = False) -> str:
         path = parse_path(data)
+        if path in self.extras:
+            if writable:
+                raise FtpError(Err.FILE_PROTECTED)
+            return path
         head, _, rest = path.partition("/")
         if head == PARAM_DIR:
             if self.params is None or rest.partition("?")[0] != PARAM_FILE:
@@ -370,11 +380,13 @@ class FtpServer:
             self.counts["param_uploads"] += 1
         return self._ack(req)
 
-    @staticmethod
-    def _virtual(path: str) -> bool:
-        return path.partition("/")[0] == PARAM_DIR
+    def _virtual(self, path: str) -> bool:
+        return path in self.extras or path.partition("/")[0] == PARAM_DIR
 
     def _pack(self, path: str) -> bytes:
+        """A virtual file's content (an extra, or ``@PARAM/param.pck`` packed now)."""
+        if path in self.extras:
+            return self.extras[path]
         assert self.params is not None
         return self.params.pack(with_defaults="withdefaults=1" in path.partition("?")[2].split("&"))
 
@@ -456,7 +468,7 @@ class FtpServer:
         return self._ack(req, _U32.pack(crc))
 
     def _open_w(self, req: Payload, client: tuple[int, int], now_s: float, truncate: bool) -> Payload:
-        path = self._resolve(req.data)
+        path = self._resolve(req.data, writable=parse_path(req.data) in self.extras)
         if self._virtual(path):  # an upload of param.pck: collected, applied when the session ends
             sid = self._new_session(client, path, 0, True, now_s)
             self._sessions[sid].data = bytearray()
