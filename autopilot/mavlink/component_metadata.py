@@ -14,7 +14,7 @@ A client (QGroundControl, MAVSDK's ComponentMetadata plugin) asks MAV_CMD_REQUES
   default, min, max, group (the declaring module's title).
 
 The parameter file is ``.xz`` as PX4's (8 times smaller: it matters on a telemetry radio); the GENERAL file is
-plain JSON (115 bytes; both clients inflate only names ending in ``.xz`` / ``.lzma`` and take the others as they
+plain JSON (118 bytes; both clients inflate only names ending in ``.xz`` / ``.lzma`` and take the others as they
 are). Every CRC is :func:`autopilot.mavlink.ftp.crc32_mavlink` of the exact bytes served, so the CRC in
 COMPONENT_METADATA is what a client's CalcFileCRC32 of the GENERAL file answers. (PX4 differs in one detail: its
 message CRC is over the uncompressed GENERAL file while it serves the ``.xz``; clients use the CRC only as a cache
@@ -216,7 +216,7 @@ def xz(data: bytes) -> bytes:
 
 def build(groups: Iterable[tuple[str, Sequence[ParamDef]]], compid: int, compress: bool = True) -> MetadataFiles:
     """Every metadata file of this vehicle (component ``compid``), from its parameter declarations; with
-    ``compress`` the parameter file is served as ``.xz`` (57 kB of JSON → 7 kB for 243 parameters)."""
+    ``compress`` the parameter file is served as ``.xz`` (54 kB of JSON → 6.8 kB for 243 parameters)."""
     params = parameter_json(groups)
     params_path = PARAMETER_FILE + XZ if compress else PARAMETER_FILE
     if compress:
