@@ -73,10 +73,12 @@ def truth_estimate(x: list[float], t_s: float) -> VehicleEstimate:
                            origin_alt_m=NAN, health=HEALTH_ALL_OK)
 
 
-# The paper's design (docs/model.md §6.2, §6.3, §6.5): no velocity integrals, a 20° tilt limit, the PID on the error.
+# The paper's design (docs/model.md §6.2, §6.3, §6.5): no velocity integrals, a 20° tilt limit, the PID on the error,
+# no drag feed-forward (its plant has no drag).
 # The SITL's defaults add PX4's velocity integrals and 45°, and attitude reference shaping; the paper's scenario flies
 # the paper's values.
-PAPER_VALUES = {"MPC_TILTMAX_AIR": 20.0, "MPC_XY_VEL_I_ACC": 0.0, "MPC_Z_VEL_I_ACC": 0.0, "ATT_REF_2DOF": 0}
+PAPER_VALUES = {"MPC_TILTMAX_AIR": 20.0, "MPC_XY_VEL_I_ACC": 0.0, "MPC_Z_VEL_I_ACC": 0.0, "ATT_REF_2DOF": 0,
+                "EKF2_MCOEF": 0.0}
 
 
 def run(sc: Scenario) -> Trace:

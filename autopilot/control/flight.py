@@ -23,7 +23,9 @@ class FlightController:
 
     def __init__(self, model: VehicleModel, attitude: AttitudeController,
                  altitude_gains: AltitudeGains = AltitudeGains(),
-                 position_gains: PositionGains = PositionGains()) -> None:
+                 position_gains: PositionGains = PositionGains(), drag_per_mass: float = 0.0) -> None:
+        """drag_per_mass [1/s]: the airframe's linear drag per unit mass k (a = −k v_air, EKF2_MCOEF); the
+        altitude loop's feed-forward then includes the drag the reference climb rate meets (:meth:`set_drag`)."""
         self.model = model.validate()
         self.allocator = Allocator(model)
         beta = math.atan(self.allocator.hover_side_force_ratio())
@@ -33,6 +35,21 @@ class FlightController:
         self.position = PositionLoop(model.gravity, self.trim_roll, position_gains)
         self.faults = 0
         self._last: FlightOutput | None = None
+        self._drag = 0.0
+        self.set_drag(drag_per_mass)
+
+    @property
+    def drag_per_mass(self) -> float:
+        return self._drag
+
+    def set_drag(self, drag_per_mass: float) -> None:
+        """The linear drag per unit mass k [1/s] (>= 0; 0: no drag feed-forward, the paper's law). A climb at ḣ_r
+        meets the drag −k ḣ_r in still air, so the vertical feed-forward is ḧ_r + k ḣ_r: without it the climb-rate
+        integral (MPC_Z_VEL_I_ACC) has to learn the drag during every climb and still holds it when the climb
+        stops, which lifts the vehicle above its target (7 cm after a 1.5 m/s takeoff, issue 22)."""
+        if not (math.isfinite(drag_per_mass) and drag_per_mass >= 0.0):
+            raise ValueError(f"drag_per_mass = {drag_per_mass} must be a finite number >= 0")
+        self._drag = drag_per_mass
 
     def reset(self) -> None:
         self.attitude.reset()
@@ -70,8 +87,9 @@ class FlightController:
         if sp.thrust == sp.thrust:  # a commanded collective thrust (not NaN)
             thrust = sp.thrust
         else:
-            thrust = self.altitude.update(-sp.pos_ned[2], -est.pos_ned[2], -est.vel_ned[2], eta[0], eta[1],
-                                          -sp.vel_ned[2], -sp.accel_ned[2], dt_s)
+            h_dot_ref = -sv[2]  # the reference's climb rate and, below, its upward acceleration plus the drag
+            thrust = self.altitude.update(-sp_pos[2], -p[2], -v[2], eta[0], eta[1], h_dot_ref,
+                                          self._drag * h_dot_ref - sa[2], dt_s)
         moment = self.attitude.update(eta_ref, est.q_ned_frd, eta, est.omega_frd, dt_s, sp.yaw_rate,
                                       direct_tilt=sp.tilt is not None)
         alloc = self.allocator.allocate(thrust, moment)

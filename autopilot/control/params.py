@@ -38,8 +38,9 @@ PARAMS = [  # ATT_CTRL, which selects the law, is declared with the controller t
     ParamDef("MPC_Z_VEL_I_ACC", 2.0, 0.0, 3.0, "1/s^2", "Climb-rate error integral gain (PX4's name and default: "
              "removes the steady climb-rate error that drag and thrust-model errors leave; the paper's PD has none)"),
     ParamDef("EKF2_MCOEF", 0.37, 0.0, 2.0, "1/s", "Linear drag per unit mass, a = −k v_air (PX4's momentum drag "
-             "coefficient, default 0.15 for its x500): turns the velocity integral into the wind estimate of WIND_COV; "
-             "0.37 is this airframe's 0.3 N s/m over 0.81 kg"),
+             "coefficient, default 0.15 for its x500): turns the velocity integral into the wind estimate of WIND_COV, "
+             "and gives the altitude loop the drag a climb meets as feed-forward (k times the reference climb rate; "
+             "0 leaves it to the climb-rate integral); 0.37 is this airframe's 0.3 N s/m over 0.81 kg"),
     ParamDef("MPC_XY_VEL_I_ACC", 2.0, 0.0, 5.0, "1/s^2", "Velocity-error integral gain, holds against wind (PX4's "
              "default is 0.4; this airframe's drag in a 5 m/s crosswind needs 2.0 to keep a 200 m leg within 1 m; "
              "the paper's law has none)"),
@@ -67,6 +68,11 @@ def cascade_gains(v: Mapping[str, float]) -> CascadeGains:
 
 def altitude_gains(v: Mapping[str, float]) -> AltitudeGains:
     return AltitudeGains(kp=v["ALT_KP"], kd=v["ALT_KD"], accel_limit_g=v["ALT_ACC_LIM"], ki=v["MPC_Z_VEL_I_ACC"])
+
+
+def drag_per_mass(v: Mapping[str, float]) -> float:
+    """[1/s] the airframe's linear drag per unit mass (EKF2_MCOEF), the altitude loop's drag feed-forward."""
+    return v["EKF2_MCOEF"]
 
 
 def position_gains(v: Mapping[str, float]) -> PositionGains:

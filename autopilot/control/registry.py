@@ -98,7 +98,8 @@ def make_attitude_controller(key: str | int, model: VehicleModel, values: Values
 def make_flight_controller(key: str | int, model: VehicleModel, values: Values | None = None) -> FlightController:
     """The whole flight controller around the registered attitude law ``key``, gains from ``values``."""
     v = default_values() if values is None else values
-    return FlightController(model, entry(key).make(model, v), p.altitude_gains(v), p.position_gains(v))
+    return FlightController(model, entry(key).make(model, v), p.altitude_gains(v), p.position_gains(v),
+                            p.drag_per_mass(v))
 
 
 def retune(fc: FlightController, key: str | int, values: Values) -> None:
@@ -106,3 +107,4 @@ def retune(fc: FlightController, key: str | int, values: Values) -> None:
     entry(key).retune(fc.attitude, values)
     fc.altitude.set_gains(p.altitude_gains(values))
     fc.position.set_gains(p.position_gains(values))
+    fc.set_drag(p.drag_per_mass(values))

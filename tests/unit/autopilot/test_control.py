@@ -13,9 +13,10 @@ from autopilot.control.gains import AltitudeGains, BksGains, CascadeGains, GainE
 from autopilot.control.model import table1
 from autopilot.control.ndo import DisturbanceObserver
 from autopilot.control.registry import NAMES as CONTROLLERS
-from autopilot.control.registry import make_attitude_controller, make_flight_controller
+from autopilot.control.registry import default_values, make_attitude_controller, make_flight_controller, retune
 from autopilot.core.cycle import HEALTH_ALL_OK, FlightSetpoint, VehicleEstimate
 from autopilot.core.rotation import wrap_pi
+from autopilot.navigation.trajectory import Limits, LineTrajectory
 
 
 def test_ndo_converges_to_constant_disturbance_at_its_gain_rate():
@@ -162,6 +163,68 @@ def test_flight_controller_holds_on_nan_state():
     out = fc.update(bad, sp, 0.002)
     # THEN the actuators keep the last safe command and the fault is counted
     assert out.rotor_speed_cmd == first.rotor_speed_cmd and out.tilt_cmd == first.tilt_cmd and fc.faults == 1
+
+
+def _climb_and_stop(drag_ff: float) -> tuple[float, float]:
+    """A vertical point mass with the SITL's linear drag (0.3 N s/m on 0.81 kg: 0.37 /s) flown by the flight
+    controller up the takeoff's jerk-limited 1.5 m/s trajectory to 10 m and held there 15 s: (peak above 10 m [m],
+    the climb-rate integral at the end of the climb [m/s²])."""
+    k, dt = 0.3 / 0.81, 0.004
+    model = table1()
+    fc = make_flight_controller("ndo_pid", model)
+    fc.set_drag(drag_ff)
+    traj = LineTrajectory((0.0, 0.0, 0.0), (0.0, 0.0, -10.0), Limits(v_up=1.5, a_z=3.0, j=4.0))  # the takeoff's
+    h = hd = 0.0
+    peak, i_climb = 0.0, math.nan
+    z = (0.0, 0.0, 0.0)
+    for n in range(round(25.0 / dt)):
+        p = traj.step(dt)
+        if p.done and math.isnan(i_climb):
+            i_climb = fc.altitude._int
+        est = VehicleEstimate(n * 4000, (0.0, 0.0, -h), (0.0, 0.0, -hd), (1.0, 0.0, 0.0, 0.0), z, z, z, math.nan,
+                              math.nan, math.nan, HEALTH_ALL_OK)
+        out = fc.update(est, FlightSetpoint(pos_ned=p.pos_ned, vel_ned=p.vel_ned, accel_ned=p.accel_ned), dt)
+        # level: the rotors' vertical force is the thrust demand (the law's tilt factor is cos β, as the force's)
+        hd += (out.thrust_demand / model.mass - model.gravity - k * hd) * dt
+        h += hd * dt
+        peak = max(peak, h - 10.0)
+    return peak, i_climb
+
+
+def test_the_drag_feed_forward_keeps_a_climb_from_overshooting_its_end():
+    # GIVEN the takeoff's 1.5 m/s climb to 10 m against the SITL's linear drag, PX4's climb-rate integral on
+    # WHEN it is flown without the drag feed-forward (EKF2_MCOEF 0) and with it (EKF2_MCOEF 0.37 /s, the drag)
+    peak_without, integral_without = _climb_and_stop(0.0)
+    peak_with, integral_with = _climb_and_stop(0.3 / 0.81)
+    # THEN without it the integral has learnt most of the drag k ḣ_r = 0.56 m/s² by the end of the climb, still
+    # holds it when the climb stops, and lifts the vehicle 7 cm above 10 m while it unwinds (issue 22) ...
+    assert integral_without > 0.6 * 0.3 / 0.81 * 1.5 and peak_without > 0.05, (peak_without, integral_without)
+    # ... and with it the integral has nothing to learn and the vehicle stops within 5 mm of 10 m
+    assert abs(integral_with) < 0.02 and peak_with < 0.005, (peak_with, integral_with)
+
+
+def test_the_drag_feed_forward_is_the_drag_of_the_reference_climb_rate_and_follows_ekf2_mcoef():
+    # GIVEN two flight controllers from the same parameters but EKF2_MCOEF (0.37 /s and 0) and a level estimate
+    v = default_values()
+    with_drag, without = make_flight_controller("ndo_pid", table1(), v), \
+        make_flight_controller("ndo_pid", table1(), {**v, "EKF2_MCOEF": 0.0})
+    m, z = table1().mass, (0.0, 0.0, 0.0)
+    for climb in (1.5, -0.7):
+        est = VehicleEstimate(0, (0.0, 0.0, -5.0), (0.0, 0.0, -climb), (1.0, 0.0, 0.0, 0.0), z, z, z, math.nan,
+                              math.nan, math.nan, HEALTH_ALL_OK)  # on the reference: the feedback terms are 0
+        sp = FlightSetpoint(pos_ned=(0.0, 0.0, -5.0), vel_ned=(0.0, 0.0, -climb))
+        # WHEN each flies one step of a climb (or a descent) at the reference rate
+        t_with = with_drag.update(est, sp, 0.004).thrust_demand
+        t_without = without.update(est, sp, 0.004).thrust_demand
+        with_drag.reset()
+        without.reset()
+        # THEN the thrusts differ by the drag m k ḣ_r the reference climb rate meets (up climbing, down descending)
+        assert t_with - t_without == pytest.approx(m * 0.37 * climb, rel=1e-9)
+    # AND EKF2_MCOEF retunes it in flight; a negative value is refused
+    retune(with_drag, "ndo_pid", {**v, "EKF2_MCOEF": 0.2})
+    assert with_drag.drag_per_mass == 0.2
+    with pytest.raises(ValueError, match="drag_per_mass"):
+        with_drag.set_drag(-0.1)
 
 
 def test_euler_model_inversion_is_exact(rng):
