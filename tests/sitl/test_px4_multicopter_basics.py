@@ -2,9 +2,9 @@
 and limits (tests/sitl/px4_tester.py, timeouts in vehicle time) and flown over MAVLink with MAVSDK at a speed
 factor. PX4's limit is 0.25 m of altitude deviation over the 60 s hold, on the vehicle's own position, measured
 from where it was when the check began (just after it came within 0.35 m of 10 m); the true altitude (truth.csv)
-must stay within the same 0.25 m of 10 m. Issue 22 asks for a margin (0.15 m): not met on every seed yet (worst
-0.19 m, seed 4: a 7–10 cm takeoff overshoot and ±5 cm of gusts and barometer noise), so it is reported by
-docs/conformance.md's figure, not asserted."""
+must stay within the same 0.25 m of 10 m. Issue 22 asks for a margin: within 0.15 m on the vehicle's position
+(asserted here on this suite's seed, and over seeds 0..5 in process: tests/integration/test_takeoff_hold_inprocess.py;
+the altitude loop's drag feed-forward took the worst of 20 seeds from 0.18 m to 0.13 m, docs/model.md §6.3)."""
 from __future__ import annotations
 
 import asyncio
@@ -18,6 +18,7 @@ from trirotor_sitl.logs import read_csv
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 SPEED = 4.0
 TAKEOFF_ALT_M, ALT_TOL_M, DELAY_S = 10.0, 0.25, 60.0  # PX4's takeoff_altitude, altitude_tolerance, delay_seconds
+MARGIN_M = 0.15  # issue 22: PX4's limit with a margin
 
 
 async def _takeoff_and_hold(t: Px4Tester) -> dict:
@@ -49,9 +50,9 @@ def test_px4_multicopter_basics(sitl_factory, record_property, case):
     sitl = sitl_factory(speed=SPEED)
     out = asyncio.run(_run(sitl, case))
     sitl.stop()
-    record_property("figure", f"altitude within {out['worst_m']:.2f} m over 60 s (limit 0.25 m)")
-    # THEN PX4's CHECKs held (0.25 m: Px4Tester.finish)
-    assert out["worst_m"] <= ALT_TOL_M, out
+    record_property("figure", f"altitude within {out['worst_m']:.2f} m over 60 s (limit 0.25 m; margin 0.15 m)")
+    # THEN PX4's CHECKs held (0.25 m: Px4Tester.finish), with issue 22's margin
+    assert out["worst_m"] <= MARGIN_M, out
     # AND in truth the altitude stayed within 0.25 m of 10 m over the window
     cols, _ = read_csv(sitl.log_dir / "truth.csv")
     t0, t1 = out["window_s"]
