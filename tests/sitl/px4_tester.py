@@ -630,11 +630,12 @@ class Px4Tester:
         await self.poll(matches, timeout_s, f"nav state {main}/{sub} (last custom_mode {p.custom_mode:#x})")
 
 
-async def run_case(sitl: SitlRun, case: Callable, connect: bool = False) -> dict:
-    """One PX4 case with its own tester: ``await case(tester)`` (after ``connect`` when asked), the tester closed
-    whatever happens, then every CHECK must have held (``finish``, PX4's end of a TEST_CASE). The case's result
-    dict, with ``end_s``, the vehicle time [s] when the case ended."""
-    t = Px4Tester(sitl)
+async def run_case(sitl: SitlRun, case: Callable, connect: bool = False, tester: type = Px4Tester) -> dict:
+    """One PX4 case with its own tester (``tester``: Px4Tester or a subclass such as the geofence tester):
+    ``await case(tester)`` (after ``connect`` when asked), the tester closed whatever happens, then every CHECK must
+    have held (``finish``, PX4's end of a TEST_CASE). The case's result dict, with ``end_s``, the vehicle time [s]
+    when the case ended."""
+    t = tester(sitl)
     try:
         if connect:
             await t.connect()

@@ -16,7 +16,7 @@ import math
 import pytest
 from mavsdk.asyncio.plugins.telemetry import FlightMode
 
-from tests.sitl.px4_tester import Local, MissionOptions
+from tests.sitl.px4_tester import Local, MissionOptions, run_case
 from tests.sitl.px4_tester_geofence import ACTION_RETURN, Px4TesterGeofence
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
@@ -36,15 +36,7 @@ def _dist(pv, c: Local) -> float:
 
 async def _run(sitl, body) -> dict:
     """run_case with the geofence tester: connected, the case, closed whatever happens, every CHECK held."""
-    t = Px4TesterGeofence(sitl)
-    try:
-        await t.connect()
-        out = await body(t)
-        out["end_s"] = t.now_s()
-    finally:
-        await t.close()
-    t.finish()
-    return out
+    return await run_case(sitl, body, connect=True, tester=Px4TesterGeofence)
 
 
 async def pilot_is_held_at_contingency_geofence_margin(t: Px4TesterGeofence) -> dict:
