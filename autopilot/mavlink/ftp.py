@@ -5,7 +5,8 @@ Wire format and semantics: mavlink-devguide ``services/ftp.md`` and the newest P
 
 * Replies (seq = request seq + 1) go to the sender's sysid/compid. A request identical to the client's previous
   one (its reply was lost) gets the cached reply again, except NoSessionsAvailable (a retry must be able to open).
-* Sessions: lowest free id first (MAVSDK always uses session 0), bound to the opener's (sysid, compid), closed
+* Sessions: the id the opening request carries if it is free (ArduPilot's server takes it; MAVProxy routes its
+  replies by it), else the lowest free one (MAVSDK always sends 0), bound to the opener's (sysid, compid), closed
   after ``session_idle_s`` without a request; ResetSessions closes all of them (spec, PX4).
 * OpenFileRO fixes the size it answers: reads stop there. BurstReadFile streams through a packet budget shared
   round robin by all bursts; the packet reaching the end of file or :data:`BURST_BYTES` has burst_complete 1, a
@@ -359,13 +360,16 @@ class FtpServer:
         s.last_s = now_s
         return s
 
-    def _new_session(self, client: tuple[int, int], path: str, size: int, writable: bool, now_s: float) -> int:
-        free = [i for i in range(self.max_sessions) if i not in self._sessions]
-        if not free:
+    def _new_session(self, client: tuple[int, int], path: str, size: int, writable: bool, now_s: float,
+                     wanted: int) -> int:
+        """A new session: the id the opening request carries when it is free (ArduPilot's server takes the
+        client's id, and MAVProxy routes the replies by it), else the lowest free one (MAVSDK sends 0)."""
+        if len(self._sessions) >= self.max_sessions:
             raise FtpError(Err.NO_SESSIONS_AVAILABLE)
-        self._sessions[free[0]] = _Session(free[0], client, path, size, writable, now_s)
-        log.debug("ftp: session %d opened by %s for %r", free[0], client, path)
-        return free[0]
+        sid = wanted if wanted not in self._sessions else min(i for i in range(256) if i not in self._sessions)
+        self._sessions[sid] = _Session(sid, client, path, size, writable, now_s)
+        log.debug("ftp: session %d opened by %s for %r", sid, client, path)
+        return sid
 
     # ------------------------------------------------------------------------------------------------ commands
     def _terminate(self, req: Payload, client: tuple[int, int], now_s: float) -> Payload:
@@ -425,13 +429,13 @@ class FtpServer:
         path = self._resolve(req.data)
         if self._virtual(path):
             data = self._pack(path)
-            sid = self._new_session(client, path, len(data), False, now_s)
+            sid = self._new_session(client, path, len(data), False, now_s, req.session)
             self._sessions[sid].data = bytearray(data)
             return self._ack(req, _U32.pack(len(data)), sid)
         size = self.fs.size(path)
         if size > 0xFFFFFFFF:
             raise FtpError(Err.FAIL)
-        return self._ack(req, _U32.pack(size), self._new_session(client, path, size, False, now_s))
+        return self._ack(req, _U32.pack(size), self._new_session(client, path, size, False, now_s, req.session))
 
     def _read(self, req: Payload, client: tuple[int, int], now_s: float) -> Payload:
         s = self._own(req, client, now_s, writable=False)
@@ -470,14 +474,14 @@ class FtpServer:
     def _open_w(self, req: Payload, client: tuple[int, int], now_s: float, truncate: bool) -> Payload:
         path = self._resolve(req.data, writable=parse_path(req.data) in self.extras)
         if self._virtual(path):  # an upload of param.pck: collected, applied when the session ends
-            sid = self._new_session(client, path, 0, True, now_s)
+            sid = self._new_session(client, path, 0, True, now_s, req.session)
             self._sessions[sid].data = bytearray()
             return self._ack(req, _U32.pack(0), sid)
         path = self._resolve(req.data, writable=True)
         if len(self._sessions) >= self.max_sessions:
             raise FtpError(Err.NO_SESSIONS_AVAILABLE)  # before touching the file
         size = self.fs.create(path, truncate)
-        return self._ack(req, _U32.pack(min(size, 0xFFFFFFFF)), self._new_session(client, path, size, True, now_s))
+        return self._ack(req, _U32.pack(min(size, 0xFFFFFFFF)), self._new_session(client, path, size, True, now_s, req.session))
 
     def _write(self, req: Payload, client: tuple[int, int], now_s: float) -> Payload:
         s = self._own(req, client, now_s, writable=True)

@@ -140,8 +140,10 @@ class ParamProtocol:
 
     def load(self, data: bytes) -> str:
         """Set the parameters of an uploaded packed file: every one is checked as a PARAM_SET would be (known
-        name, matching type, range and cross-parameter rules, armed-ness) before any is set; "" or the refusal
-        (nothing set). Each one set is announced once more to every link, as a PARAM_SET's is."""
+        name, range and cross-parameter rules, armed-ness) before any is set; "" or the refusal (nothing set).
+        The file's type need not be the parameter's: an integer type carries a float parameter's value exactly
+        (MAVProxy's ``param ftpload`` packs 12.0 as an int8), and a float one an integer parameter's when it is
+        integral. Each one set is announced once more to every link, as a PARAM_SET's is."""
         try:
             entries = param_pack.unpack(data)
         except param_pack.PackError as e:
@@ -151,8 +153,8 @@ class ParamProtocol:
             d = self.store.defs.get(e.name)
             if d is None:
                 return f"param.pck refused: unknown parameter {e.name!r}"
-            if (d.type == INT32) != (e.type != param_pack.FLOAT):
-                return f"param.pck refused: {e.name} is {d.type}, the file has type {e.type}"
+            if d.type == INT32 and e.value != int(e.value):
+                return f"param.pck refused: {e.name} is an integer parameter, the file has {e.value:g}"
             try:
                 value = self.check(e.name, e.value)
             except ParamError as err:

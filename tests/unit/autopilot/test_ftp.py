@@ -453,3 +453,18 @@ def test_bursts_take_turns_even_when_the_budget_is_one_packet_a_call(tree):
     # WHEN the loop ticks THEN the packets alternate between the clients
     order = [msg.target_system for k in range(1, 11) for msg in server.tick(1.0 + k * 0.025)]
     assert len(order) >= 9 and all(x != y for x, y in itertools.pairwise(order)), order
+
+
+def test_an_open_takes_the_session_id_the_client_proposes_when_it_is_free(server, tree):
+    # GIVEN MAVProxy's FTP client, which picks its own session id (62) and routes the replies by it (ArduPilot's
+    # server takes it); before, every open answered the lowest free id, 0, and MAVProxy timed out
+    mavproxy, other = Client(server, 255, 230), Client(server, 246, 190)
+    # WHEN it opens a file proposing session 62
+    r = mavproxy.one(Op.OPEN_FILE_RO, b"hello.txt\0", session=62)
+    # THEN the session is 62, and reads on it work
+    assert r.opcode == Op.ACK and r.session == 62, nak(r)
+    assert mavproxy.one(Op.READ_FILE, session=62, size=5).data == b"hello"
+    # AND another client proposing the same id while it is open gets a free one instead
+    r2 = other.one(Op.OPEN_FILE_RO, b"hello.txt\0", session=62)
+    assert r2.opcode == Op.ACK and r2.session not in (62,)
+    assert mavproxy.one(Op.TERMINATE_SESSION, session=62).opcode == Op.ACK

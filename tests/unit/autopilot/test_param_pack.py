@@ -155,12 +155,15 @@ def test_an_uploaded_file_sets_its_parameters_and_announces_them(vehicle):
     assert {v.param_id for v in proto.pending(10)} >= {"MPC_XY_VEL_MAX", "NAV_RCL_ACT"}
     # AND PX4's own hand-built upload (third field = length) works too
     assert upload(gcs, one_float("MPC_XY_CRUISE", 6.0)).opcode == Op.ACK and store["MPC_XY_CRUISE"] == 6.0
+    # AND MAVProxy's (param ftpload: the smallest type that holds the value, a float 11.0 as int8, an int as float)
+    data = pp.pack([pp.PackedParam("MPC_XY_VEL_MAX", pp.INT8, 11.0), pp.PackedParam("NAV_RCL_ACT", pp.FLOAT, 1.0)])
+    assert upload(gcs, data).opcode == Op.ACK and store["MPC_XY_VEL_MAX"] == 11.0 and store["NAV_RCL_ACT"] == 1.0
 
 
 @pytest.mark.parametrize("entries,needle", [
     ([("MPC_XY_VEL_MAX", pp.FLOAT, 30.0)], "outside"),
     ([("NO_SUCH_PARAM", pp.FLOAT, 1.0)], "unknown parameter"),
-    ([("NAV_RCL_ACT", pp.FLOAT, 1.0)], "is INT32"),
+    ([("NAV_RCL_ACT", pp.FLOAT, 1.5)], "integer parameter"),
     ([("SYS_FAILURE_EN", pp.INT32, 1.0), ("MPC_XY_CRUISE", pp.FLOAT, 15.0)], "above MPC_XY_VEL_MAX"),
 ])
 def test_a_bad_upload_sets_nothing_and_is_naked_with_the_reason(vehicle, entries, needle):
