@@ -123,8 +123,10 @@ FAILSAFE_PARAMS = [
     ParamDef("FD_FAIL_TIME", 0.3, 0.02, 5.0, "s", "... or the angle limit, for this long terminates the flight"),
     ParamDef("GF_MAX_HOR_DIST", 0.0, 0.0, 10000.0, "m", "Geofence: horizontal distance from home (0 = off)"),
     ParamDef("GF_MAX_VER_DIST", 0.0, 0.0, 10000.0, "m", "Geofence: height above home (0 = off)"),
-    ParamDef("GF_ACTION", 2, 0, 5, "", "Geofence action, taken before the breach: 0 none, 1 warning, 2 hold, "
+    ParamDef("GF_ACTION", 2, 0, 5, "", "Geofence action, taken at the breach: 0 none, 1 warning, 2 hold, "
              "3 return, 4 terminate, 5 land", INT32),
+    ParamDef("GF_SOURCE", 0, 0, 1, "", "Geofence breach checked on: 0 the position estimate, 1 the GNSS receiver "
+             "(the estimate while it has no fresh 3D fix)", INT32),
     ParamDef("GF_CONT_H_MARGIN", 0.0, 0.0, 10000.0, "m", "Contingency geofence: GF_CONT_ACTION within this "
              "horizontal distance of GF_MAX_HOR_DIST or of a fence polygon or circle (0 = off)"),
     ParamDef("GF_CONT_ACTION", 2, 0, 5, "", "Contingency geofence action: 0 none, 1 warning, 2 hold, 3 return, "
@@ -167,6 +169,12 @@ def manual_control_lost(mode: Mode, alive: bool, seen: bool, rcl_except: int) ->
 def geofence_cont_action(value: float) -> Action:
     """The action of a GF_CONT_ACTION value (``GfContAction``; 4, unused, holds)."""
     return GF_CONT_ACTIONS.get(int(value), Action.HOLD)
+
+
+def geofence_restricts(value: float) -> bool:
+    """Whether GF_ACTION ``value`` keeps missions and commanded targets inside the fence, as PX4's Navigator
+    (geofence_allows_position): every action but none and warning."""
+    return GF_ACTIONS.get(int(value), Action.HOLD) > Action.WARN
 
 
 def geofence_cont_restricts(value: float) -> bool:
@@ -219,7 +227,7 @@ class FailsafePolicy:
             if i.geofence_breach:
                 act = GF_ACTIONS.get(int(p["GF_ACTION"]), Action.HOLD)
                 if act is not Action.NONE:
-                    out.append((act, f"geofence: {i.geofence_breach}"))
+                    out.append((act, f"emergency geofence breach ({i.geofence_breach})"))
             if i.geofence_cont_breach:  # within the margin: applied once as it begins, as every condition
                 act = geofence_cont_action(p["GF_CONT_ACTION"])
                 if act is not Action.NONE:

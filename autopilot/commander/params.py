@@ -23,6 +23,8 @@ PARAMS = [
              "disarmed on the ground (1) or refused (0)", INT32),
     ParamDef("COM_MAN_THR_MIN", -1.0, -1.0, 1.0, "", "In the air, switching into Stabilized (manual thrust) "
              "is refused while the throttle stick (-1 down, 0 centre, 1 up) is below this; -1 never refuses"),
+    ParamDef("COM_FAIL_ACT_T", 0.0, 0.0, 0.0, "s", "Failsafe action delay: PX4 holds this long before a failsafe's "
+             "Return or Land (its default 5 s); this vehicle acts at once, so only 0 is accepted"),
     ParamDef("COM_IDLE_FRAC", 0.15, 0.0, 0.4, "", "Rotor idle speed when armed on the ground, fraction of max"),
 ]
 

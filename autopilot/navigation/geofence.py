@@ -1,4 +1,4 @@
-"""Geofence (pure): the fence plan and PX4's home cylinder as one allowed region, enforced *before* a breach.
+"""Geofence (pure): the fence plan and PX4's home cylinder as one allowed region; its breach is acted on.
 
 The region (MAVLink fence protocol, with the inclusion group always 0 as MAVSDK and QGC send it): the vehicle must
 be inside the *union* of the inclusion polygons and circles (when there are any), outside *every* exclusion
@@ -6,9 +6,9 @@ polygon and circle, within GF_MAX_HOR_DIST of home horizontally and no higher th
 (each 0 = off). Fences are vertical prisms: their items carry no altitude. The region is closed: a point on an
 inclusion edge, or on an exclusion edge, is inside the allowed region.
 
-The navigator asks ``clip_segment`` how far a goto or a leg may fly, and the failsafe asks ``predict_breach`` every
-cycle whether stopping from here would still keep the margin (PX4 only reacts after the breach). Positions are
-local NE [m] of the estimator's origin (the ``FlatEarth`` given) and h [m] is the height above home, positive up.
+As PX4's (2026): the failsafe asks ``contains`` every cycle and GF_ACTION acts once the vehicle is outside;
+missions and Go-to targets are checked against the region before they are flown (``path_breach``, ``contains``).
+Positions are local NE [m] of the estimator's origin (the ``FlatEarth`` given) and h [m] is the height above home, positive up.
 Fences across the ±180° meridian are not supported (the flat-earth map is only good within ~10 km anyway).
 
 The contingency geofence (PX4 2026, docs/geofence-contingency.md): with GF_CONT_H_MARGIN > 0 the horizontal part
@@ -34,7 +34,6 @@ GLOBAL_FRAMES = pl.GLOBAL_FRAMES
 MISSION_TYPE_FENCE = pl.FENCE
 MIN_POLYGON_AREA_M2 = 1.0  # [m²] smaller polygons are refused as zero-area (degE7 rounding is ~1 cm)
 ON_EDGE_M = 1e-9  # [m] a point this close to an edge is on it
-EPS_M = 1e-6  # [m] slack of the start-in-the-margin rule (clip_segment, predict_breach)
 # [m above home] the height the horizontal-only (contingency) queries evaluate at: so far below any GF_MAX_VER_DIST
 # that the ceiling never binds, finite so that the segment walk stays finite
 NO_CEILING_H = -1e9
@@ -385,7 +384,7 @@ class Geofence:
         """Why the straight horizontal leg start → end [m, local NE] comes within the margin somewhere (the
         ``contingency_breach`` reason at the first such point), "" when it keeps the margin all the way (or there
         is no contingency geofence). Exact: the leg is walked over the parameters where a constraint crosses the
-        margin, as ``clip_segment`` walks it."""
+        margin (``_walk``)."""
         if not self.contingency_enabled:
             return ""
         why = self.contingency_breach(*start_ne)
@@ -399,72 +398,21 @@ class Geofence:
         n, e = a[0] + bad * (b[0] - a[0]), a[1] + bad * (b[1] - a[1])
         return self.contingency_breach(n, e) or f"within GF_CONT_H_MARGIN {m:g} m"
 
-    # -------------------------------------------------------------------------------- enforcement
-    def clip_segment(self, start_ne_h: PointNEH, end_ne_h: PointNEH, margin_m: float) -> tuple[PointNEH, bool]:
-        """The last point of the straight segment start → end (n, e [m], h [m above home]) before it first comes
-        closer than ``margin_m`` [m] to a boundary, and whether it was clipped: ``(end, False)`` when the whole
-        segment keeps the margin. The navigator flies up to the point and holds there.
-
-        A start already within the margin (a vehicle holding at a clipped point) keeps its own distance as the
-        margin until the segment has left the margin band: it may move along or away from the boundary, never
-        closer. A start outside the region gives ``(start, True)``: the breach failsafe is in charge there."""
-        if not self.enabled:
-            return end_ne_h, False
-        sd0 = self._evaluate(*start_ne_h)[0]
-        if not sd0 >= 0.0:  # outside, or NaN
-            return start_ne_h, True
-        floor = max(min(margin_m, sd0 - EPS_M), 0.0)
-        t_ok, bad = self._walk(start_ne_h, end_ne_h, margin_m, floor)
-        if bad is None:
-            return end_ne_h, False
-        (sn, se, sh), (en, ee, eh) = start_ne_h, end_ne_h
-        return (sn + t_ok * (en - sn), se + t_ok * (ee - se), sh + t_ok * (eh - sh)), True
-
-    def predict_breach(self, pos_ne_h: PointNEH, vel_ne_h: PointNEH, stop_distance_m: float, margin_m: float,
-                       stop_distance_v_m: float = 0.0) -> str:
-        """Empty when stopping from ``pos_ne_h`` (n, e [m], h [m above home]) keeps ``margin_m`` [m] to every
-        boundary, else why not ("approaching inclusion polygon 0", "approaching GF_MAX_VER_DIST 10 m"; the contains
-        reason when already outside). The stop path runs ``stop_distance_m`` [m] along the horizontal velocity of
-        ``vel_ne_h`` (n, e [m/s], climb rate [m/s, up]) and ``stop_distance_v_m`` [m] with the sign of the climb
-        rate; the caller computes both braking distances from its limits. The whole path is checked (a concave
-        corner cut on the way counts). A start within the margin keeps its own distance as the margin (as in
-        ``clip_segment``): use a smaller margin here than for clipping, so holding at a clipped point is quiet."""
+    # -------------------------------------------------------------------------------- plans and targets
+    def path_breach(self, start_ne_h: PointNEH, end_ne_h: PointNEH) -> str:
+        """Why the straight segment start → end (n, e [m], h [m above home]) leaves the allowed region somewhere
+        (the ``contains`` reason at the first such point), "" when all of it is inside (PX4's mission feasibility
+        check of a leg, which rejects a leg across an exclusion whose two waypoints are allowed)."""
         if not self.enabled:
             return ""
-        n, e, h = pos_ne_h
-        sd0 = self._evaluate(n, e, h)[0]
-        if not sd0 >= 0.0:  # outside, or NaN
-            return self.contains(n, e, h)[1] or "position is not finite"
-        lvl = max(min(margin_m, sd0 - EPS_M), EPS_M)
-        vn, ve, vh = vel_ne_h
-        speed = math.hypot(vn, ve)
-        k = stop_distance_m / speed if speed > 1e-9 else 0.0
-        un, ue = vn * k, ve * k
-        h1 = h + (math.copysign(stop_distance_v_m, vh) if vh != 0.0 else 0.0)
-        n1, e1 = n + un, e + ue
-        r = self.max_hor_dist_m
-        if r > 0.0 and math.hypot(n1 - self.home_ne[0], e1 - self.home_ne[1]) > r - lvl:
-            return "approaching " + self._hor_name
-        if self.max_ver_dist_m > 0.0 and h1 > self.max_ver_dist_m - lvl:
-            return "approaching " + self._ver_name
-        path = (n, e, un, ue, 1.0 / (un * un + ue * ue) if k else 0.0)
-        box = (min(n, n1) - lvl, max(n, n1) + lvl, min(e, e1) - lvl, max(e, e1) + lvl)
-        if self._n_incl and not (  # the path in one inclusion with the margin (the start is in one: sd0 > 0)
-                any((self._n_incl == 1 or p.inside(n, e)) and p.clear_of(path, box, lvl) for p in self._incl_polys)
-                or any(math.hypot(n - cn, e - ce) <= cr - lvl and math.hypot(n1 - cn, e1 - ce) <= cr - lvl
-                       for _, cn, ce, cr in self._incl_circles)):
-            if self._n_incl == 1:
-                return "approaching " + (self._incl_polys[0].name if self._incl_polys else self._incl_circles[0][0])
-            bad = self._walk(pos_ne_h, (n1, e1, h1), lvl, lvl)[1]  # it may pass from one into another
-            return "" if bad is None else \
-                "approaching " + self._evaluate(n + bad * un, e + bad * ue, h + bad * (h1 - h))[1]
-        for p in self._excl_polys:
-            if not p.clear_of(path, box, lvl):
-                return "approaching " + p.name
-        for name, cn, ce, cr in self._excl_circles:
-            if _edge_dist2(path, cn, ce) < (cr + lvl) ** 2:
-                return "approaching " + name
-        return ""
+        ok, why = self.contains(*start_ne_h)
+        if not ok:
+            return why
+        bad = self._walk(start_ne_h, end_ne_h, 0.0, 0.0)[1]
+        if bad is None:
+            return ""
+        (sn, se, sh), (en, ee, eh) = start_ne_h, end_ne_h
+        return self.contains(sn + bad * (en - sn), se + bad * (ee - se), sh + bad * (eh - sh))[1] or "leaves the fence"
 
     def _walk(self, start: PointNEH, end: PointNEH, margin: float, floor: float) -> tuple[float, float | None]:
         """Walk start → end over the parameters where some constraint crosses ``margin`` or ``floor`` [m]: the

@@ -216,6 +216,19 @@ class Navigator:
         if self._task_mode is Mode.GOTO:
             self._task = None
 
+    def target_ned(self) -> Vec3 | None:
+        """[m, NED] where the flight task is going or holds (PX4's position setpoint triplet's current, which
+        POSITION_TARGET_GLOBAL_INT reports): a Hold's centre (its goto target while it flies one), a Goto's or a
+        takeoff's target; else the last setpoint's position; None while disarmed."""
+        task = self._task
+        if isinstance(task, HoldTask):
+            return task.point
+        if isinstance(task, GotoTask) and task.target is not None:
+            return task.target
+        if isinstance(task, TakeoffTask):
+            return task.target
+        return self._last.pos_ned if self._last is not None and task is not None else None
+
     # ------------------------------------------------------------------ the cycle
     def update(self, ctx: TaskContext, mode: Mode, armed: bool) -> NavOutput:
         """One cycle (or, after the vehicle applied a task's requests, the rest of it)."""

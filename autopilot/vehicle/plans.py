@@ -105,6 +105,28 @@ class PlanBook:
             prev = (p[0], p[1])
         return ""
 
+    def mission_fence_problem(self) -> str:
+        """Why the uploaded mission leaves the (emergency) geofence ("mission item 2: inside exclusion polygon 0"),
+        "" when every position item and every straight leg between them stays inside (or there is no fence). PX4's
+        mission feasibility check: a leg across an exclusion is refused although both its waypoints are allowed."""
+        f = self.fence
+        if f is None or not f.enabled:
+            return ""
+        home_d = self._home.home_ned()[2]
+        prev: tuple[float, float, float] | None = None
+        for it in self._plans[pl.MISSION].items:
+            if not pl.is_positional(it) or it.command >= 100:  # NAV_* only, as mission_cont_problem
+                continue
+            p = self._home.item_ned(it)
+            if not (math.isfinite(p[0]) and math.isfinite(p[1])):
+                continue
+            here = (p[0], p[1], home_d - p[2] if math.isfinite(p[2]) else (prev[2] if prev is not None else 0.0))
+            why = f.path_breach(prev, here) if prev is not None else (f.contains(*here)[1])
+            if why:
+                return f"mission item {it.seq}: {why}"
+            prev = here
+        return ""
+
     def rebuild_rally(self) -> None:
         if self._home.origin is None:
             return

@@ -18,7 +18,7 @@ import math
 from typing import Protocol
 
 from autopilot.commander.commander import Commander
-from autopilot.commander.failsafe_policy import geofence_cont_restricts
+from autopilot.commander.failsafe_policy import geofence_cont_restricts, geofence_restricts
 from autopilot.commander.land_detector import LandDetector
 from autopilot.commander.modes import ModeInputs
 from autopilot.commander.service import GroundService
@@ -26,7 +26,7 @@ from autopilot.core.events import EventQueue
 from autopilot.core.params import ParamStore
 from autopilot.core.rotation import euler_from_quat, wrap_pi
 from autopilot.core.topics import CommandResult, MissionItem, Mode, Plan
-from autopilot.core.types import Result, Severity, Vec3
+from autopilot.core.types import Result, Severity
 from autopilot.navigation.navigator import Navigator, OrbitRequest
 from autopilot.navigation.params import NavParams
 from autopilot.navigation.plan import item_position
@@ -131,8 +131,17 @@ class VehicleRequests:
         f = self._plans.fence
         return f is not None and f.contingency_enabled and geofence_cont_restricts(self._params["GF_CONT_ACTION"])
 
+    def _fence_restricts(self) -> bool:
+        """A geofence is in force and GF_ACTION keeps missions and targets inside it (PX4: not none or warning)."""
+        f = self._plans.fence
+        return f is not None and f.enabled and geofence_restricts(self._params["GF_ACTION"])
+
     def _mission_cont_refusal(self) -> str:
-        """Why the mission may not be started: it leads into the contingency geofence margin ("" = it may)."""
+        """Why the mission may not be started: it leaves the geofence or leads into the contingency geofence
+        margin ("" = it may)."""
+        why = self._plans.mission_fence_problem() if self._fence_restricts() else ""
+        if why:
+            return f"mission refused: it leads outside the geofence ({why})"
         why = self._plans.mission_cont_problem() if self._cont_restricts() else ""
         return f"mission refused: it leads outside the contingency geofence ({why})" if why else ""
 
@@ -168,8 +177,9 @@ class VehicleRequests:
     # ------------------------------------------------------------------ navigation commands
     def reposition(self, lat_deg: float, lon_deg: float, alt_amsl_m: float, speed: float, yaw_rad: float,
                    change_mode: bool) -> CommandResult:
-        """DO_REPOSITION (MAVSDK goto_location): NaN lat/lon/alt keep the current ones; the target is clipped at the
-        geofence (the vehicle stops before it). As PX4's multicopter (docs/mavlink.md, Goto mode): with
+        """DO_REPOSITION (MAVSDK goto_location): NaN lat/lon/alt keep the current ones. A target outside the geofence
+        (GF_ACTION hold, return, terminate or land) is acknowledged and ignored with a STATUSTEXT, as PX4's Navigator
+        does; one within the contingency margin is refused. As PX4's multicopter (docs/mavlink.md, Goto mode): with
         ``change_mode`` and a position the vehicle switches to GOTO, flies there at ``speed`` [m/s] (≤ 0:
         MPC_XY_CRUISE) and holds; in GOTO a new target replaces the old; in HOLD without ``change_mode`` (or with it
         and only an altitude) HOLD flies there itself and stays HOLD."""
@@ -186,7 +196,12 @@ class VehicleRequests:
             why = self._plans.fence.contingency_breach(target[0], target[1])  # type: ignore[union-attr]
             if why:
                 return self._result(f"reposition refused: target outside the contingency geofence ({why})")
-        target = self._clip(here, target, "reposition")
+        f = self._plans.fence
+        if f is not None and self._fence_restricts():  # PX4's Navigator: accepted, then ignored with a message
+            ok, why = f.contains(target[0], target[1], self._home.home_ned()[2] - target[2])
+            if not ok:
+                self._events.say(f"Reposition is outside geofence ({why})", Severity.CRITICAL)
+                return self._result("")
         cruise = speed if speed > 0.0 else None
         mode = self._commander.mode
         if (change_mode and math.isfinite(lat_deg) and math.isfinite(lon_deg)) or mode is Mode.GOTO:
@@ -202,18 +217,6 @@ class VehicleRequests:
             self._navigator.reposition(target, cruise, yaw_rad)
             return self._result("")
         return self._result("reposition refused: switch to hold or set the change-mode flag", Result.UNSUPPORTED)
-
-    def _clip(self, start: Vec3, target: Vec3, what: str) -> Vec3:
-        f = self._plans.fence
-        if f is None or not f.enabled:
-            return target
-        home = self._home.home_ned()
-        p, clipped = f.clip_segment((start[0], start[1], home[2] - start[2]),
-                                    (target[0], target[1], home[2] - target[2]), 2.0)
-        if clipped:
-            self._events.say(f"{what} stops at the geofence", Severity.WARNING)
-            return (p[0], p[1], home[2] - p[2])
-        return target
 
     def orbit(self, radius_m: float, speed: float, yaw_behaviour: float, lat_deg: float, lon_deg: float,
               alt_amsl_m: float) -> CommandResult:

@@ -46,3 +46,4 @@ class VehicleSnapshot(NamedTuple):
     battery_est: object = None  # the onboard battery estimate (estimation.battery.BatteryEstimate) or None
     battery_cells: int = 3  # BAT1_N_CELLS
     rc: "RcFrame | None" = None  # the RC receiver's last frame (commander/radio.py)
+    target_ned: Vec3 | None = None  # [m] the navigator's target (a Hold's centre; POSITION_TARGET_GLOBAL_INT)

@@ -27,7 +27,8 @@ from autopilot.commander import calibration as cal
 from autopilot.commander.checks import prearm_failures
 from autopilot.commander.commander import Commander
 from autopilot.commander.failsafe import FailsafeMonitor
-from autopilot.commander.failsafe_policy import geofence_cont_restricts, manual_control_lost, offboard_loss_mode
+from autopilot.commander.failsafe_policy import (geofence_cont_restricts, geofence_restricts, manual_control_lost,
+                                                 offboard_loss_mode)
 from autopilot.commander.stick_override import OverrideBits, StickMovement, overrides
 from autopilot.commander.land_detector import LandDetector, LandDetectorParams
 from autopilot.commander.modes import ModeInputs, cannot_run
@@ -73,7 +74,6 @@ from autopilot.navigation.navigator import Navigator, NavOutput
 from autopilot.navigation.params import NavParams, check_rtl_type, nav_params
 from autopilot.navigation.plan import ARM_DISARM_FORCE
 from autopilot.navigation.tasks.base import ArmDisarm, SetHome, TaskContext, TaskRequest
-from autopilot.navigation.trajectory import stopping_distance
 from autopilot.vehicle.home import HomeFrame
 from autopilot.vehicle.plans import PlanBook
 from autopilot.vehicle.radio_input import RadioInput
@@ -82,7 +82,8 @@ from autopilot.vehicle.snapshot import VehicleSnapshot
 
 FAILSAFE_DECIMATION: Final = 5  # failsafe monitor every 5th 250 Hz control step (50 Hz): +20 ms worst-case latency
 ESTIMATOR: Final = "complementary"  # the estimator flown (autopilot.estimation.registry)
-FENCE_MARGIN_M: Final = 1.0  # [m] the geofence acts when stopping from here would come closer than this to it
+GF_SOURCE_GNSS: Final = 1  # GF_SOURCE: the breach check on the GNSS receiver's position, not the estimate
+GNSS_FRESH_US: Final = 1_000_000  # [µs] with GF_SOURCE GNSS, an older (or no 3D) fix falls back to the estimate
 MAX_TASK_PASSES: Final = 16  # a task's requests applied and the task updated again at most this often a cycle
 _OFFBOARD: Final = Mode.OFFBOARD  # compared every cycle: a static, no enum lookup (docs/performance.md §2)
 ZERO3 = (0.0, 0.0, 0.0)
@@ -182,6 +183,13 @@ class Vehicle:
             ok, why = fence.home_inside()
             if not ok:
                 out.append(f"home is outside the geofence ({why})")
+            why = self._fence_check(self._est)
+            if why:  # PX4: "Emergency geofence breach" denies arming (e.g. after a Land action outside)
+                out.append(f"emergency geofence breach ({why})")
+            if self._commander.mode is Mode.MISSION and geofence_restricts(v["GF_ACTION"]):
+                why = self._plans.mission_fence_problem()
+                if why:
+                    out.append(f"mission leads outside the geofence ({why})")
         out.extend(self._cont_geofence_prearm())
         if int(v["NAV_DLL_ACT"]) and (self._gcs_age_s is None or self._gcs_age_s > v["COM_DL_LOSS_T"]):
             out.append(f"no connection to the ground station (NAV_DLL_ACT {int(v['NAV_DLL_ACT'])} needs one)")
@@ -237,7 +245,8 @@ class Vehicle:
             maybe_landed=self._landed.maybe_landed, wants_air=self._wants_air, imu=self._imu, mag=self._mag,
             baro=self._baro, vibration=self._vibration.levels, clipping=(clip[0], clip[1], clip[2]),
             wind_ned=self._wind_ned(), limits=self._limits, battery_est=self.battery_estimate,
-            battery_cells=int(self._params["BAT1_N_CELLS"]), rc=self._radio.last)
+            battery_cells=int(self._params["BAT1_N_CELLS"]), rc=self._radio.last,
+            target_ned=self._navigator.target_ned() if c.armed else None)
 
     def _wind_ned(self) -> Vec3 | None:
         """[m/s] wind from the velocity loop's integral: in steady flight the integral a_i [m/s², NED] holds the
@@ -646,16 +655,21 @@ class Vehicle:
             manual_control_lost=manual_lost, geofence_cont_breach=cont)
 
     def _fence_check(self, est: VehicleEstimate) -> str:
-        """The geofence reason when stopping from here (with the auto limits) would cross it; "" otherwise."""
+        """The emergency geofence reason when the vehicle is outside the fence now, "" otherwise. As PX4 (2026, whose
+        pre-emptive GF_PREDICT is gone): the breach is of the position itself, the estimate's or (GF_SOURCE 1) the
+        GNSS receiver's while it has a fresh 3D fix; GF_ACTION then acts where the vehicle is, past the fence by
+        its braking distance. Stopping before the fence is the contingency geofence's job (GF_CONT_H_MARGIN)."""
         f = self._plans.fence
         if f is None or not f.enabled:
             return ""
         home = self.home_ned()
-        p, v = est.pos_ned, est.vel_ned
-        h = home[2] - p[2]
-        speed = math.hypot(v[0], v[1])
-        stop = stopping_distance(speed, 0.0, self._nav.acc_xy, self._nav.jerk)
-        return f.predict_breach((p[0], p[1], h), (v[0], v[1], -v[2]), stop, FENCE_MARGIN_M)
+        n, e, d = est.pos_ned
+        g = self._gps
+        if int(self._params["GF_SOURCE"]) == GF_SOURCE_GNSS and g is not None and g.fix_type >= 3 \
+                and self._time_us - g.time_us <= GNSS_FRESH_US:
+            n, e, d = self._home.to_ned(g.lat_deg, g.lon_deg, g.alt_m)
+        ok, why = f.contains(n, e, home[2] - d)
+        return "" if ok else why
 
     def _run_script(self, t_us: int) -> None:
         s = self._script

@@ -311,28 +311,31 @@ async def _fence(sitl) -> dict:
         await action.takeoff()
         await wait_for(tel.subscribe_flight_mode(), lambda f: f == FlightMode.HOLD, 60.0, "HOLD after the takeoff")
         lat, lon = offset_to_lat_lon(home.latitude_deg, home.longitude_deg, 40.0, 0.0)  # 20 m beyond the fence
-        await action.goto_location(lat, lon, home.absolute_altitude_m + 5.0, float("nan"))
+        await action.goto_location(lat, lon, home.absolute_altitude_m + 5.0, float("nan"))  # PX4: ACCEPTED
+        await asyncio.sleep(5.0 / SPEED)  # ... and ignored
+        await action.return_to_launch()
         await wait_for(tel.subscribe_armed(), lambda a: not a, 180.0, "back home, landed and disarmed")
     finally:
         mavsdk.destroy()
     return out
 
 
-def test_a_goto_outside_an_inclusion_fence_stops_before_it_and_a_cut_upload_keeps_the_old_fence(sitl_factory):
+def test_a_goto_outside_an_inclusion_fence_is_ignored_and_a_cut_upload_keeps_the_old_fence(sitl_factory):
     sitl = sitl_factory(speed=SPEED)
     r = asyncio.run(_fence(sitl))
     sitl.stop()
     # THEN the cut-off upload got no ACCEPTED and the old fence came back on download
     assert r["cut_ack"] is None or r["cut_ack"].type != m.MAV_MISSION_ACCEPTED
     assert r["kept"] == r["fence_points"], r
-    # AND the vehicle never crossed the fence (truth), and it flew home and landed there
+    # AND the Go-to beyond the fence was ignored with PX4's message (the vehicle stayed within 2 m of home, truth),
+    # and it returned and landed at home
     truth, ne, _, _ = _track(sitl.log_dir)
     _, _, _, events = _track(sitl.log_dir, "flight.csv")
-    assert ne[:, 0].max() < 20.0, ne[:, 0].max()
+    assert np.hypot(ne[:, 0], ne[:, 1]).max() < 2.0, np.hypot(ne[:, 0], ne[:, 1]).max()
     last = np.flatnonzero(truth["armed"] == 1)[-1]
     assert math.hypot(*ne[last]) <= 1.0
     texts = [t for _, t in events]
-    assert any("geofence" in t for t in texts), texts
+    assert any(t.startswith("Reposition is outside geofence") for t in texts), texts
 
 
 async def _download_and_import(sitl, plan_path: str) -> tuple[list, list]:

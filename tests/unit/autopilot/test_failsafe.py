@@ -87,11 +87,14 @@ def test_a_short_excursion_does_not_terminate():
 @pytest.mark.parametrize("change,over,expected,reason", [
     ({"position_invalid": True}, {}, Action.LAND, "position lost (no GPS)"),
     ({"estimator_invalid": True}, {}, Action.LAND, "estimator unhealthy"),
-    ({"geofence_breach": "approaching inclusion polygon 0"}, {}, Action.HOLD, "geofence: approaching inclusion polygon 0"),
-    ({"geofence_breach": "above GF_MAX_VER_DIST 10 m"}, {"GF_ACTION": 3}, Action.RTL, "geofence: above GF_MAX_VER_DIST 10 m"),
+    ({"geofence_breach": "outside inclusion polygon 0"}, {}, Action.HOLD,
+     "emergency geofence breach (outside inclusion polygon 0)"),
+    ({"geofence_breach": "above GF_MAX_VER_DIST 10 m"}, {"GF_ACTION": 3}, Action.RTL,
+     "emergency geofence breach (above GF_MAX_VER_DIST 10 m)"),
     ({"geofence_breach": "beyond GF_MAX_HOR_DIST 20 m"}, {"GF_ACTION": 4}, Action.TERMINATE,
-     "geofence: beyond GF_MAX_HOR_DIST 20 m"),
-    ({"geofence_breach": "beyond GF_MAX_HOR_DIST 20 m"}, {"GF_ACTION": 5}, Action.LAND, "geofence: beyond GF_MAX_HOR_DIST 20 m"),
+     "emergency geofence breach (beyond GF_MAX_HOR_DIST 20 m)"),
+    ({"geofence_breach": "beyond GF_MAX_HOR_DIST 20 m"}, {"GF_ACTION": 5}, Action.LAND,
+     "emergency geofence breach (beyond GF_MAX_HOR_DIST 20 m)"),
     ({"manual_control_lost": True}, {}, Action.RTL, "manual control lost"),
     ({"manual_control_lost": True}, {"NAV_RCL_ACT": 3}, Action.LAND, "manual control lost"),
 ])

@@ -1,9 +1,7 @@
-"""Geofence (pure): the allowed region of a fence plan and the home cylinder, clipping and breach prediction
-(GIVEN / WHEN / THEN)."""
+"""Geofence (pure): the allowed region of a fence plan and the home cylinder (GIVEN / WHEN / THEN)."""
 from __future__ import annotations
 
 import math
-import time
 
 import pytest
 
@@ -53,8 +51,7 @@ def test_an_empty_plan_without_distances_is_no_fence():
     assert not g.enabled
     assert g.contains(1e4, -1e4, 500.0) == (True, "")
     assert g.distance_to_boundary(0.0, 0.0, 0.0) == math.inf
-    assert g.clip_segment((0.0, 0.0, 5.0), (1e4, 0.0, 5.0), 2.0) == ((1e4, 0.0, 5.0), False)
-    assert g.predict_breach((0.0, 0.0, 5.0), (20.0, 0.0, 0.0), 50.0, 2.0) == ""
+    assert g.path_breach((0.0, 0.0, 5.0), (1e4, 0.0, 5.0)) == ""
     assert g.home_inside() == (True, "")
 
 
@@ -210,122 +207,9 @@ def test_arming_is_refused_with_home_outside_an_inclusion_or_inside_an_exclusion
 
 
 # ---------------------------------------------------------------------------------------------------- clipping
-def test_a_segment_inside_is_not_clipped():
-    g = fence((INC_POLY, square(20.0)))
-    assert g.clip_segment((0.0, 0.0, 5.0), (10.0, 10.0, 8.0), 2.0) == ((10.0, 10.0, 8.0), False)
-
-
-def test_a_goto_outside_stops_the_margin_short_of_the_edge():
-    # GIVEN a 40 m square, WHEN a goto runs from the centre to 30 m north with a 2 m margin
-    g = fence((INC_POLY, square(20.0)))
-    (n, e, h), clipped = g.clip_segment((0.0, 0.0, 5.0), (30.0, 0.0, 5.0), 2.0)
-    # THEN it stops 2 m short of the north edge, on the segment, with the margin kept
-    assert clipped and n == pytest.approx(18.0, abs=0.01) and e == 0.0 and h == 5.0
-    assert g.distance_to_boundary(n, e, h) == pytest.approx(2.0, abs=1e-6)
-    # a slanted leg: the margin is kept to the nearest edge along the way
-    (n, e, h), clipped = g.clip_segment((0.0, 0.0, 5.0), (40.0, 30.0, 25.0), 3.0)
-    assert clipped and g.distance_to_boundary(n, e, h) == pytest.approx(3.0, abs=1e-6)
-    assert e / n == pytest.approx(30.0 / 40.0) and (h - 5.0) / n == pytest.approx(20.0 / 40.0)
-
-
-def test_a_segment_that_exits_and_re_enters_stops_at_the_first_exit():
-    # GIVEN the L-shaped fence, WHEN a leg goes from the east arm to the north arm straight across the notch
-    g = fence((INC_POLY, L_SHAPE))
-    (n, e, _), clipped = g.clip_segment((10.0, 35.0, 5.0), (35.0, 10.0, 5.0), 1.0)
-    # THEN it stops 1 m before the first notch edge it meets (n = 20), although it would re-enter beyond it
-    assert clipped and n < 20.0 and g.distance_to_boundary(n, e, 5.0) == pytest.approx(1.0, abs=1e-6)
-    assert n == pytest.approx(19.0, abs=0.02) and e == pytest.approx(26.0, abs=0.02)
-
-
-def test_an_exclusion_circle_and_the_ceiling_clip_a_leg():
-    g = fence((INC_POLY, square(50.0)), (EXC_CIRCLE, (20.0, 0.0), 5.0), max_ver_dist_m=30.0)
-    (n, e, h), clipped = g.clip_segment((0.0, 0.0, 5.0), (40.0, 0.0, 5.0), 2.0)
-    assert clipped and n == pytest.approx(13.0, abs=0.02)
-    (n, e, h), clipped = g.clip_segment((0.0, -20.0, 5.0), (0.0, -20.0, 50.0), 2.0)
-    assert clipped and h == pytest.approx(28.0, abs=1e-9) and (n, e) == (0.0, -20.0)
-
-
-def test_a_start_within_the_margin_may_move_away_but_not_closer():
-    # GIVEN a vehicle holding 1 m from the north edge (inside a 3 m margin)
-    g = fence((INC_POLY, square(20.0)))
-    start = (19.0, 0.0, 5.0)
-    # WHEN it is sent back south THEN the leg is not clipped; WHEN sent north THEN it does not move
-    assert g.clip_segment(start, (-10.0, 0.0, 5.0), 3.0) == ((-10.0, 0.0, 5.0), False)
-    assert g.clip_segment(start, (30.0, 0.0, 5.0), 3.0)[0][0] == pytest.approx(19.0, abs=1e-5)
-    # along the edge it may slide, but a leg that then leaves the band keeps the full margin again
-    (n, e, _), clipped = g.clip_segment(start, (-30.0, 0.0, 5.0), 3.0)
-    assert clipped and n == pytest.approx(-17.0, abs=0.01)
-    # a start outside stays where it is (the breach failsafe acts)
-    assert g.clip_segment((25.0, 0.0, 5.0), (0.0, 0.0, 5.0), 3.0) == ((25.0, 0.0, 5.0), True)
-
-
-# ---------------------------------------------------------------------------------------------------- prediction
-def test_prediction_fires_when_the_stop_point_would_leave_and_not_when_it_stays_inside():
-    g = fence((INC_POLY, square(20.0)))
-    # GIVEN 10 m from the north edge flying north, with a 2 m margin
-    pos, north = (10.0, 0.0, 5.0), (5.0, 0.0, 0.0)
-    assert g.predict_breach(pos, north, 7.9, 2.0) == ""
-    assert g.predict_breach(pos, north, 8.1, 2.0) == "approaching inclusion polygon 0"
-    # flying south (away) with the same stop distance is fine; hovering too
-    assert g.predict_breach(pos, (-5.0, 0.0, 0.0), 8.1, 2.0) == ""
-    assert g.predict_breach(pos, (0.0, 0.0, 0.0), 8.1, 2.0) == ""
-    # already outside: the breach itself
-    assert g.predict_breach((21.0, 0.0, 5.0), north, 1.0, 2.0) == "outside inclusion polygon 0"
-
-
-def test_prediction_sees_a_concave_corner_cut_on_the_stop_path():
-    # GIVEN the L-shaped fence and a stop path from the east arm across the notch that ends in the north arm
-    g = fence((INC_POLY, L_SHAPE))
-    pos, vel = (10.0, 35.0, 5.0), (3.0, -3.0, 0.0)
-    assert g.contains(10.0 + 25.0, 35.0 - 25.0, 5.0)[0]  # the stop point itself is inside
-    assert g.predict_breach(pos, vel, 25.0 * math.sqrt(2.0), 1.0) == "approaching inclusion polygon 0"
-    assert g.predict_breach(pos, vel, 5.0, 1.0) == ""
-
-
-def test_prediction_of_exclusions_circles_the_cylinder_and_the_ceiling():
-    g = fence((EXC_CIRCLE, (20.0, 0.0), 5.0), (EXC_POLY, square(5.0, 0.0, 30.0)), home_ne=(0.0, 0.0),
-              max_hor_dist_m=50.0, max_ver_dist_m=20.0)
-    pos = (0.0, 0.0, 5.0)
-    assert g.predict_breach(pos, (4.0, 0.0, 0.0), 13.1, 2.0) == "approaching exclusion circle 0"
-    assert g.predict_breach(pos, (4.0, 0.0, 0.0), 12.9, 2.0) == ""
-    assert g.predict_breach(pos, (4.0, 0.5, 0.0), 40.0, 2.0) == "approaching exclusion circle 0"  # passes through
-    assert g.predict_breach(pos, (0.0, 4.0, 0.0), 24.0, 2.0) == "approaching exclusion polygon 0"
-    assert g.predict_breach(pos, (0.0, 4.0, 0.0), 22.0, 2.0) == ""
-    assert g.predict_breach(pos, (-4.0, 0.0, 0.0), 49.0, 2.0) == "approaching GF_MAX_HOR_DIST 50 m"
-    assert g.predict_breach(pos, (0.0, 0.0, 2.0), 0.0, 2.0, stop_distance_v_m=14.0) == \
-        "approaching GF_MAX_VER_DIST 20 m"
-    assert g.predict_breach(pos, (0.0, 0.0, 2.0), 0.0, 2.0, stop_distance_v_m=12.0) == ""
-
-
-def test_prediction_over_a_union_of_inclusions():
-    # GIVEN two overlapping squares (a 60 m × 20 m corridor out of two 40 m × 20 m pieces)
-    a = [(-10.0, 0.0), (-10.0, 40.0), (10.0, 40.0), (10.0, 0.0)]
-    b = [(-10.0, 20.0), (-10.0, 60.0), (10.0, 60.0), (10.0, 20.0)]
-    g = fence((INC_POLY, a), (INC_POLY, b))
-    # THEN flying east along the corridor from one piece into the other is fine up to the far end
-    assert g.predict_breach((0.0, 5.0, 5.0), (0.0, 5.0, 0.0), 50.0, 2.0) == ""
-    assert g.predict_breach((0.0, 5.0, 5.0), (0.0, 5.0, 0.0), 54.0, 2.0) == "approaching inclusion polygon 1"
-    assert g.predict_breach((0.0, 30.0, 5.0), (5.0, 0.0, 0.0), 9.0, 2.0).startswith("approaching inclusion")
-    (n, e, _), clipped = g.clip_segment((0.0, 5.0, 5.0), (0.0, 80.0, 5.0), 2.0)
-    assert clipped and e == pytest.approx(58.0, abs=0.02)
-
-
-def test_a_vehicle_holding_at_a_clipped_point_does_not_trigger_the_prediction():
-    # GIVEN a goto clipped with a 3 m margin and the vehicle holding there (with a little position error)
-    g = fence((INC_POLY, square(20.0)))
-    (n, e, h), _ = g.clip_segment((0.0, 0.0, 5.0), (40.0, 0.0, 5.0), 3.0)
-    for dn in (-0.2, 0.0, 0.2):
-        # THEN a prediction with a smaller margin and a short stop distance stays quiet, whichever way it drifts
-        for vel in ((0.1, 0.0, 0.0), (-0.1, 0.0, 0.0), (0.0, 0.1, 0.0)):
-            assert g.predict_breach((n + dn, e, h), vel, 0.5, 1.0) == ""
-    # and a new goto back inside from there is not clipped
-    assert g.clip_segment((n + 0.2, e, h), (0.0, 5.0, 5.0), 3.0) == ((0.0, 5.0, 5.0), False)
-
-
 def test_a_position_that_is_not_finite_is_never_let_through():
     g = fence((INC_POLY, square(20.0)))
-    assert g.predict_breach((math.nan, 0.0, 5.0), (1.0, 0.0, 0.0), 2.0, 1.0) != ""
-    assert g.clip_segment((math.nan, 0.0, 5.0), (0.0, 0.0, 5.0), 1.0)[1]
+    assert not g.contains(math.nan, 0.0, 5.0)[0]
     with pytest.raises(ValueError, match="finite"):
         fence((INC_POLY, square(20.0)), max_hor_dist_m=math.nan)
 
@@ -336,53 +220,10 @@ MIXED = ((INC_POLY, L_SHAPE), (INC_CIRCLE, (45.0, 45.0), 12.0), (EXC_POLY, squar
 
 
 @pytest.mark.parametrize("fences", [MIXED[:1] + MIXED[2:], MIXED], ids=["one inclusion", "two inclusions"])
-def test_contains_distance_clip_and_prediction_agree_on_random_cases(fences, rng):
+def test_contains_and_the_distance_agree_on_random_cases(fences, rng):
     # GIVEN a concave inclusion with a hole and an exclusion circle (and, second, a second inclusion), a cylinder
     g = fence(*fences, home_ne=(10.0, 10.0), max_hor_dist_m=55.0, max_ver_dist_m=30.0)
-    margin = 1.5
     for _ in range(300):
         p = (*rng.uniform(-10.0, 60.0, 2), rng.uniform(0.0, 35.0))
         # THEN contains agrees with the sign of the distance
         assert g.contains(*p)[0] == (g.distance_to_boundary(*p) >= 0.0)
-        if g.distance_to_boundary(*p) < margin:
-            continue
-        q = (*rng.uniform(-20.0, 70.0, 2), rng.uniform(0.0, 40.0))
-        # THEN the clipped segment keeps the margin everywhere and ends on it (when clipped)
-        end, clipped = g.clip_segment(p, q, margin)
-        along = [tuple(a + k / 200 * (b - a) for a, b in zip(p, end)) for k in range(201)]
-        assert min(g.distance_to_boundary(*x) for x in along) >= margin - 1e-6
-        if clipped:
-            assert g.distance_to_boundary(*end) == pytest.approx(margin, abs=1e-6)
-        # THEN the prediction fires exactly when a dense sample of the stop path comes inside the margin
-        vel, stop = (*rng.normal(0.0, 3.0, 2), 0.0), rng.uniform(0.0, 25.0)
-        speed = math.hypot(vel[0], vel[1])
-        path = [(p[0] + k / 400 * stop * vel[0] / speed, p[1] + k / 400 * stop * vel[1] / speed, p[2])
-                for k in range(401)]
-        worst = min(g.distance_to_boundary(*x) for x in path)
-        if worst > margin + 0.05:
-            assert g.predict_breach(p, vel, stop, margin) == ""
-        elif worst < margin - 0.05:
-            assert g.predict_breach(p, vel, stop, margin).startswith("approaching ")
-
-
-# ---------------------------------------------------------------------------------------------------- timing
-def test_contains_and_predict_breach_are_fast_on_a_ten_vertex_polygon():
-    # GIVEN a 10-vertex star-ish polygon of 100 m and a point inside flying towards its rim
-    verts = [((60.0 if k % 2 else 100.0) * math.cos(k * math.pi / 5), (60.0 if k % 2 else 100.0) *
-              math.sin(k * math.pi / 5)) for k in range(10)]
-    g = fence((INC_POLY, verts), max_hor_dist_m=500.0, max_ver_dist_m=100.0)
-    pos, vel = (10.0, 5.0, 20.0), (5.0, 2.0, 0.5)
-
-    def best_us(f, reps: int = 2000) -> float:
-        out = math.inf
-        for _ in range(5):
-            t0 = time.perf_counter()
-            for _ in range(reps):
-                f()
-            out = min(out, (time.perf_counter() - t0) / reps * 1e6)
-        return out
-    t_contains = best_us(lambda: g.contains(10.0, 5.0, 20.0))
-    t_predict = best_us(lambda: g.predict_breach(pos, vel, 8.0, 2.0))
-    print(f"contains {t_contains:.1f} µs, predict_breach {t_predict:.1f} µs")
-    assert g.contains(10.0, 5.0, 20.0)[0] and g.predict_breach(pos, vel, 8.0, 2.0) == ""
-    assert t_contains < 100.0 and t_predict < 100.0  # target < 20 µs; loose here against loaded test machines

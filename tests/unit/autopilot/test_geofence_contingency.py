@@ -136,7 +136,7 @@ def test_the_emergency_geofence_action_wins_when_it_is_more_severe():
     # GIVEN GF_ACTION Land and GF_CONT_ACTION Hold WHEN both are breached THEN Land
     d = FailsafeMonitor({**DEFAULTS, "GF_ACTION": 5}).update(
         FLYING._replace(geofence_cont_breach=WITHIN, geofence_breach="outside inclusion polygon 0"))
-    assert d.action is Action.LAND and d.reasons[0] == "geofence: outside inclusion polygon 0"
+    assert d.action is Action.LAND and d.reasons[0] == "emergency geofence breach (outside inclusion polygon 0)"
 
 
 def test_a_pilot_who_took_over_in_the_margin_is_held_again_at_the_fence_not_before():
