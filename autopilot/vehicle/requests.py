@@ -178,8 +178,8 @@ class VehicleRequests:
     def reposition(self, lat_deg: float, lon_deg: float, alt_amsl_m: float, speed: float, yaw_rad: float,
                    change_mode: bool) -> CommandResult:
         """DO_REPOSITION (MAVSDK goto_location): NaN lat/lon/alt keep the current ones. A target outside the geofence
-        (GF_ACTION hold, return, terminate or land) is acknowledged and ignored with a STATUSTEXT, as PX4's Navigator
-        does; one within the contingency margin is refused. As PX4's multicopter (docs/mavlink.md, Goto mode): with
+        (GF_ACTION hold, return, terminate or land) or within the contingency margin (GF_CONT_ACTION hold, return or
+        land) is acknowledged and ignored with a STATUSTEXT, as PX4's Navigator does. As PX4's multicopter (docs/mavlink.md, Goto mode): with
         ``change_mode`` and a position the vehicle switches to GOTO, flies there at ``speed`` [m/s] (≤ 0:
         MPC_XY_CRUISE) and holds; in GOTO a new target replaces the old; in HOLD without ``change_mode`` (or with it
         and only an altitude) HOLD flies there itself and stays HOLD."""
@@ -192,15 +192,18 @@ class VehicleRequests:
         here = e.pos_ned
         target = (t[0] if math.isfinite(t[0]) else here[0], t[1] if math.isfinite(t[1]) else here[1],
                   t[2] if math.isfinite(t[2]) else here[2])
-        if self._cont_restricts():  # PX4: a target within GF_CONT_H_MARGIN is refused (not clipped)
-            why = self._plans.fence.contingency_breach(target[0], target[1])  # type: ignore[union-attr]
-            if why:
-                return self._result(f"reposition refused: target outside the contingency geofence ({why})")
+        # PX4's Navigator: the Commander has accepted the Go-to; a target outside the geofence, or within the
+        # contingency margin, is then ignored with a message (the vehicle keeps what it was doing)
         f = self._plans.fence
-        if f is not None and self._fence_restricts():  # PX4's Navigator: accepted, then ignored with a message
+        if f is not None and self._fence_restricts():
             ok, why = f.contains(target[0], target[1], self._home.home_ned()[2] - target[2])
             if not ok:
                 self._events.say(f"Reposition is outside geofence ({why})", Severity.CRITICAL)
+                return self._result("")
+        if f is not None and self._cont_restricts():
+            why = f.contingency_breach(target[0], target[1])
+            if why:
+                self._events.say(f"Reposition is outside contingency geofence ({why})", Severity.CRITICAL)
                 return self._result("")
         cruise = speed if speed > 0.0 else None
         mode = self._commander.mode

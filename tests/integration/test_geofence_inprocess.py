@@ -151,3 +151,17 @@ def test_gf_action_land_lands_outside_and_arming_there_is_denied():
     assert v.requests.set_mode(Mode.HOLD).result == Result.ACCEPTED
     r = v.requests.arm(False)
     assert r.result != Result.ACCEPTED and "emergency geofence breach (outside inclusion polygon 0)" in r.reason, r
+
+
+def test_a_goto_target_in_the_contingency_margin_is_acknowledged_and_ignored():
+    # GIVEN a 10 m contingency margin inside the ±30 m square
+    s = hovering_in_a_fence([(INC_POLY, rect(-FENCE_M, FENCE_M, -FENCE_M, FENCE_M))], GF_CONT_H_MARGIN=10.0)
+    v = s.vehicle
+    centre = v.snapshot().target_ned
+    # WHEN a Go-to 25 m north (inside the fence, in the margin) THEN ACCEPTED, said why, and the Hold is kept
+    r = reposition(s, 25.0, 0.0)
+    assert r.result == Result.ACCEPTED
+    assert any(e.text.startswith("Reposition is outside contingency geofence (within GF_CONT_H_MARGIN 10 m")
+               for e in r.events), r.events
+    s.run(3.0)
+    assert v.snapshot().mode is Mode.HOLD and v.snapshot().target_ned == centre

@@ -114,15 +114,27 @@ class Px4TesterGeofence(Px4Tester):
                                      float(PX4_CUSTOM_MAIN_MODE_AUTO), float(PX4_CUSTOM_SUB_MODE_AUTO_MISSION))
         assert r == m.MAV_RESULT_ACCEPTED, f"mission mode answered {r}"
 
-    async def check_reposition_rejected(self, target: Local, rel_alt_m: float) -> int | None:
-        """A Go-to (DO_REPOSITION, change mode) that must be refused. PX4's Commander accepts it and Navigator
-        then rejects it with an event; ours refuses it in its ACK (TEMPORARILY_REJECTED) with the reason."""
-        lat, lon = self._global(target)
-        r = await asyncio.to_thread(self._pass().command_int, m.MAV_CMD_DO_REPOSITION,
-                                    (-1.0, float(m.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE), 0.0, math.nan),
-                                    round(lat * 1e7), round(lon * 1e7), self.home.absolute_altitude_m + rel_alt_m)
-        assert r is not None and r != m.MAV_RESULT_ACCEPTED, f"reposition to {target} answered {r}"
-        return r
+    async def check_reposition_rejected(self, target: Local, rel_alt_m: float,
+                                        reason: str = "Reposition is outside contingency geofence") -> str:
+        """PX4's check_reposition_rejected: the Go-to is ACCEPTED by the Commander (command_reposition checks that)
+        and Navigator then rejects it. PX4 names the event (navigator_reposition_outside_cont_geofence); ours is
+        the STATUSTEXT starting with ``reason``, which must come within 5 s (vehicle time). Returns its text."""
+        texts: list[str] = []
+        p = self._pass()
+        before = p.on_message
+
+        def seen(x) -> None:
+            if before is not None:
+                before(x)
+            if x.get_type() == "STATUSTEXT":
+                texts.append(x.text)
+        p.on_message = seen
+        try:
+            await self.command_reposition(target, rel_alt_m)
+            await self.poll(lambda: any(t.startswith(reason) for t in texts), 5.0, f"STATUSTEXT {reason!r}")
+        finally:
+            p.on_message = before
+        return next(t for t in texts if t.startswith(reason))
 
     # ------------------------------------------------------------------ flight modes and the sticks
     async def wait_for_flight_mode(self, mode: FlightMode, timeout_s: float) -> None:

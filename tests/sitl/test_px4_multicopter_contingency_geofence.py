@@ -155,7 +155,7 @@ async def contingency_geofence_refuses_arming_missions_and_targets(t: Px4TesterG
     await t.wait_for_position_ned(lambda pv: _dist(pv, Local(-15.0, 0.0)) < 2.0, 30.0)
     out["closest_m"] = t.current_fence_distance_m()
     out["figure"] = (f"arming denied within the margin and for a mission 5 m from the fence; a Go-to into the margin "
-                     f"refused (MAV_RESULT {out['refused_with']}), held within {out['stayed_within_m']:.1f} m; "
+                     f"ignored ({out['refused_with']!r}), held within {out['stayed_within_m']:.1f} m; "
                      "one out of it flown")
     return out
 
