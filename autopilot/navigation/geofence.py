@@ -398,6 +398,14 @@ class Geofence:
         n, e = a[0] + bad * (b[0] - a[0]), a[1] + bad * (b[1] - a[1])
         return self.contingency_breach(n, e) or f"within GF_CONT_H_MARGIN {m:g} m"
 
+    def horizontal_leg_keeps(self, a_ne: tuple[float, float], b_ne: tuple[float, float], clearance_m: float) -> bool:
+        """Whether the straight horizontal leg a → b [m, NE] keeps at least ``clearance_m`` [m] from every
+        horizontal boundary all along (exact: walked over the parameters where a constraint crosses it)."""
+        a, b = (a_ne[0], a_ne[1], NO_CEILING_H), (b_ne[0], b_ne[1], NO_CEILING_H)
+        if not self._evaluate(*a)[0] >= clearance_m:
+            return False
+        return self._walk(a, b, clearance_m, clearance_m)[1] is None
+
     # -------------------------------------------------------------------------------- plans and targets
     def path_breach(self, start_ne_h: PointNEH, end_ne_h: PointNEH) -> str:
         """Why the straight segment start → end (n, e [m], h [m above home]) leaves the allowed region somewhere

@@ -27,7 +27,7 @@ from autopilot.navigation.tasks.mission import MissionTask
 from autopilot.navigation.tasks.offboard import OffboardTask
 from autopilot.navigation.tasks.follow import FollowTask
 from autopilot.navigation.tasks.orbit import OrbitTask
-from autopilot.navigation.tasks.rtl import RtlTask
+from autopilot.navigation.tasks.rtl import Router, RtlTask
 
 # the modes the per-cycle path compares with, as module constants: compiled, ``Mode.X`` is a lookup on the
 # enum class (~400 instructions), a Final a static (docs/performance.md)
@@ -68,7 +68,7 @@ def _mission(n: Navigator, ctx: TaskContext) -> FlightTask | None:
 
 
 def _rtl(n: Navigator, ctx: TaskContext) -> FlightTask | None:
-    return RtlTask(ctx.home_ned, list(n.rally), n.battery_time_s)
+    return RtlTask(ctx.home_ned, list(n.rally), n.battery_time_s, n.return_router)
 
 
 def _land(n: Navigator, ctx: TaskContext) -> FlightTask | None:
@@ -129,6 +129,7 @@ class Navigator:
         self.mission_plan = Plan(0)
         self.rally: tuple[Vec3, ...] = ()  # rally points, local NED
         self.battery_time_s = math.nan  # [s] the battery's remaining time (NaN: unknown), for RTL_TYPE 6
+        self.return_router: Router | None = None  # the return's route round the geofence (None: no fence)
         self._task: FlightTask | None = None  # the flight task of the mode (TASKS)
         self._task_mode: Mode | None = None
         self._armed = False
@@ -202,6 +203,11 @@ class Navigator:
         self.orbit = orbit
         if self._task_mode is Mode.ORBIT:
             self._task = None
+
+    def set_return_router(self, router: Router | None) -> None:
+        """How the next return routes round the geofence (fence_route.route_around on the fence in force; None:
+        no fence, straight)."""
+        self.return_router = router
 
     def reposition(self, target: Vec3, cruise: float | None, yaw: float) -> None:
         """Fly to ``target`` and hold there (in HOLD); applied at once if HOLD is flying."""

@@ -49,6 +49,8 @@ PARAMS = [
     ParamDef("RTL_TYPE", 0, 0, 6, "", "Return destination: 0 closest of home and rally points, 1 a rally point "
              "before home, 3 as 0 (no mission landings here), 5 rally points only, 6 home if the battery allows, "
              "else a rally point (2, 4: mission-path returns, not built: refused)", INT32),
+    ParamDef("RTL_APPR_FORCE", 0, 0, 0, "", "Return only to points with a landing approach (PX4: fixed-wing "
+             "approaches of rally points, none here: only 0)", INT32),
     ParamDef("RTL_TIME_FACTOR", 1.1, 1.0, 2.0, "", "Return time estimate safety factor (RTL_TYPE 6)"),
     ParamDef("RTL_TIME_MARGIN", 100, 0, 3600, "s", "Return time estimate safety margin (RTL_TYPE 6)", INT32),
     ParamDef("MC_ORBIT_RAD_MAX", 1000.0, 1.0, 10000.0, "m", "Largest orbit radius"),

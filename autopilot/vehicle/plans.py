@@ -9,12 +9,14 @@ force. The fence and the rally points are rebuilt when home moves or a GF_* para
 from __future__ import annotations
 
 import math
+from functools import partial
 
 from autopilot.core.events import EventQueue
 from autopilot.core.params import ParamStore
 from autopilot.core.topics import Plan
 from autopilot.core.types import Severity
 from autopilot.navigation import plan as pl
+from autopilot.navigation.fence_route import route_around
 from autopilot.navigation.geofence import Geofence
 from autopilot.navigation.navigator import Navigator
 from autopilot.navigation.tasks.mission import MissionTask
@@ -69,6 +71,7 @@ class PlanBook:
     def reset(self) -> None:
         """The local frame is gone (the simulator's reset): no fence until the next home."""
         self.fence = None
+        self._navigator.set_return_router(None)
 
     def rebuild_fence(self) -> None:
         """The fence plan with home and GF_MAX_*_DIST as they are now (none without an origin yet)."""
@@ -83,6 +86,8 @@ class PlanBook:
         except ValueError as e:
             self.fence = None
             self._events.say(f"geofence not applied: {e}", Severity.WARNING)
+        f = self.fence
+        self._navigator.set_return_router(partial(route_around, f) if f is not None and f.enabled else None)
 
     def mission_cont_problem(self) -> str:
         """Why the uploaded mission leads into the contingency geofence margin ("mission item 2: within

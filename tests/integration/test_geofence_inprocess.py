@@ -165,3 +165,31 @@ def test_a_goto_target_in_the_contingency_margin_is_acknowledged_and_ignored():
                for e in r.events), r.events
     s.run(3.0)
     assert v.snapshot().mode is Mode.HOLD and v.snapshot().target_ned == centre
+
+
+def test_a_return_goes_round_an_exclusion_on_the_straight_way_home_and_lands_at_home():
+    # GIVEN a 40 m exclusion square 100 m north of home, GF_ACTION warning (as PX4's RTL-with-geofence case), and
+    # a vehicle taken round it by two Go-tos to 200 m north, where the straight way home crosses the square
+    exclusion = rect(80.0, 120.0, -20.0, 20.0)
+    s = hovering_in_a_fence([(EXC_POLY, exclusion)], GF_ACTION=1, RTL_RETURN_ALT=15.0)
+    v = s.vehicle
+    for n, e in ((0.0, 60.0), (200.0, 60.0), (200.0, 0.0)):
+        assert reposition(s, n, e).result == Result.ACCEPTED
+        assert s.run_until(lambda s: math.hypot(ne(s)[0] - n, ne(s)[1] - e) < 2.0, 90.0), ne(s)
+    # WHEN it returns
+    assert v.requests.set_mode(Mode.RTL).result == Result.ACCEPTED
+    s.step()
+    inside = 0
+    closest = math.inf
+    while v.snapshot().armed and s.time_us < 400e6:
+        s.step()
+        n, e = ne(s)
+        d = max(80.0 - n, n - 120.0, -20.0 - e, e - 20.0)  # > 0 outside the square: the distance to it (sides)
+        closest = min(closest, d)
+        inside += d < 0.0
+    # THEN it said it routes round the fence, never entered the square (truth), kept most of the 5 m margin, and
+    # landed within 1 m of home
+    assert any("return route round the geofence" in e.text for e in s.events)
+    assert inside == 0 and closest > 2.0, closest
+    print(f"closest to the square {closest:.2f} m")
+    assert not v.snapshot().armed and math.hypot(*ne(s)) < 1.0, ne(s)

@@ -13,10 +13,16 @@ Return altitude above the destination (PX4's cone rule): within RTL_MIN_DIST hor
 otherwise the lower of RTL_RETURN_ALT and the height of the RTL_CONE_ANG cone at the vehicle's distance (a cone of
 half-angle α about the vertical through the destination reaches d / tan α at distance d; 0° = always
 RTL_RETURN_ALT), never below the current altitude.
+
+Route (PX4's 2026 RTL_DIRECT geofence avoidance, navigation/fence_route.py): with a geofence, when the straight
+line to the destination leaves it, the return flies through the corner points of the shortest route round it,
+one straight leg after another at the return altitude; without a route, straight (and says so).
 """
 from __future__ import annotations
 
 import math
+
+from typing import Callable
 
 from autopilot.core.cycle import FlightSetpoint
 from autopilot.core.types import Vec3
@@ -25,6 +31,8 @@ from autopilot.navigation.params import NavParams
 from autopilot.navigation.tasks.base import TaskCommand, TaskContext, TaskOutput, YawSlew
 
 CLIMB, RETURN, DESCEND, LOITER, LAND = "climb", "return", "descend", "loiter", "land"
+# (start NE, destination NE) [m] → the corner points between them ([] straight, None: no route found)
+Router = Callable[[tuple[float, float], tuple[float, float]], "list[tuple[float, float]] | None"]
 MIN_DIST_THRESHOLD = 2.0  # [m] a rally point must be this much closer than home to be chosen (PX4's)
 
 
@@ -76,14 +84,19 @@ def choose_destination(rtl_type: int, pos_ned: Vec3, home_ned: Vec3, rally: list
 
 
 class RtlTask:
-    def __init__(self, home_ned: Vec3, rally: list[Vec3], battery_time_s: float = math.nan) -> None:
+    def __init__(self, home_ned: Vec3, rally: list[Vec3], battery_time_s: float = math.nan,
+                 router: Router | None = None) -> None:
         """home_ned and the rally points [m] local NED, the battery's remaining time [s] (NaN: unknown); the
-        destination is chosen by RTL_TYPE when the return begins."""
+        destination is chosen by RTL_TYPE when the return begins; ``router`` plans the route round the geofence
+        (None: straight)."""
         self.home_ned, self.rally, self.battery_time_s = home_ned, rally, battery_time_s
+        self.router = router
+        self.route: list[tuple[float, float]] = []  # [m] NE: the corner points still to fly through
         self.phase = CLIMB
         self._leg: Leg | None = None
         self._land: LandTask | None = None
         self._loiter_until_us: int | None = None
+        self._to_dest = True  # the RETURN leg flown ends at the destination (not at a corner point)
         self.events: list[str] = []
 
     def apply(self, command: TaskCommand) -> bool:
@@ -103,6 +116,14 @@ class RtlTask:
         self._land = None
         self._loiter_until_us = None
         self.events = [f"returning to {self.dest_name} at {self.cruise_h:.1f} m"]
+        self.route = []
+        if self.router is not None:
+            r = self.router((p[0], p[1]), (self.dest[0], self.dest[1]))
+            if r is None:
+                self.events.append("no return route round the geofence found: returning straight")
+            elif r:
+                self.route = list(r)
+                self.events.append(f"return route round the geofence: {len(r)} corner point(s)")
         self._start_phase(ctx, CLIMB)
 
     def _start_phase(self, ctx: TaskContext, phase: str) -> None:
@@ -111,8 +132,10 @@ class RtlTask:
         if phase == CLIMB:
             z = min(p[2], d[2] - self.cruise_h)  # never descend to "climb"
             self._leg = Leg(ctx, p, (p[0], p[1], z), yaw=ctx.yaw, yaw_slew=self.slew)
-        elif phase == RETURN:
-            self._leg = Leg(ctx, p, (d[0], d[1], p[2]), yaw_slew=self.slew)
+        elif phase == RETURN:  # to the next corner point of the route, else to the destination
+            n, e = self.route.pop(0) if self.route else (d[0], d[1])
+            self._leg = Leg(ctx, p, (n, e, p[2]), yaw_slew=self.slew)
+            self._to_dest = (n, e) == (d[0], d[1])
         elif phase == DESCEND:
             z = max(p[2], d[2] - ctx.nav.rtl_descend_alt)  # descend only, to RTL_DESCEND_ALT
             self._leg = Leg(ctx, p, (d[0], d[1], z), yaw=self.slew.yaw, yaw_slew=self.slew)
@@ -140,7 +163,9 @@ class RtlTask:
                               events=self._take())
         sp = self._leg.update(ctx)
         if self._leg.done:
-            self._start_phase(ctx, {CLIMB: RETURN, RETURN: DESCEND, DESCEND: LOITER}[self.phase])
+            at_corner = self.phase == RETURN and not self._to_dest
+            nxt = RETURN if at_corner else {CLIMB: RETURN, RETURN: DESCEND, DESCEND: LOITER}[self.phase]
+            self._start_phase(ctx, nxt)
         return TaskOutput(sp, wants_air=False, events=self._take())
 
     def _take(self) -> tuple[str, ...]:
