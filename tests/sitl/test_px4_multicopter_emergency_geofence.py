@@ -56,8 +56,8 @@ async def prepare(t: Px4TesterGeofence, action: int) -> None:
     await t.wait_until_ready()
     await t.store_home()
     await t.set_param_int("GF_ACTION", action)
-    # PX4 sets COM_FAIL_ACT_T 0 here ("Return and Land start at the breach, without the default 5 s Hold before
-    # them"). This vehicle has no COM_FAIL_ACT_T: its failsafes act at once (docs/mavlink.md), as PX4's do with 0.
+    # PX4's: "Return and Land start at the breach, without the default 5 s Hold before them."
+    await t.set_param_float("COM_FAIL_ACT_T", 0.0)
 
 
 async def upload_inclusion(t: Px4TesterGeofence) -> None:
