@@ -410,7 +410,9 @@ class Px4TesterGeofence(Px4Tester):
     async def recover_with_reposition(self, target: Local | tuple[float, float], rel_alt_m: float) -> None:
         """PX4's recover_with_reposition: a multicopter outside the fence sent back inside with a Go-to; Hold keeps
         the Go-to target, also once the vehicle is back inside; then it is RECOVERED_DEPTH_M inside (truth)."""
-        assert self.current_fence_distance_m() < 0.0, "Recovery must start outside the fence"
+        start_m = self.current_fence_distance_m()
+        assert start_m < 0.0, f"Recovery must start outside the fence (truth clearance {start_m:+.2f} m at " \
+                              f"t={self.now_s():.2f} s)"
         async with self.keep_manual_control_alive():
             await self.command_reposition(Local(*target), rel_alt_m)
             await self.wait_for_flight_mode(FlightMode.HOLD, 5.0)
