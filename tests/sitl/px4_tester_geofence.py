@@ -426,7 +426,7 @@ class Px4TesterGeofence(Px4Tester):
     async def wait_for_flight_mode(self, mode: FlightMode, timeout_s: float) -> None:
         async def there() -> bool:
             return await self.tel.flight_mode() == mode
-        await self.poll(there, timeout_s, f"flight mode {mode}")
+        await self.poll(there, timeout_s, f"flight mode {mode.name}")
 
     async def check_flight_mode_for(self, mode: FlightMode, seconds: float) -> None:
         """The flight mode stays ``mode`` for ``seconds`` of vehicle time (a REQUIRE)."""
