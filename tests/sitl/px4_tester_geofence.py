@@ -272,23 +272,12 @@ class Px4TesterGeofence(Px4Tester):
                                         reason: str = "Reposition is outside contingency geofence") -> str:
         """PX4's check_reposition_rejected: the Go-to is ACCEPTED by the Commander (command_reposition checks that)
         and Navigator then rejects it. PX4 names the event (navigator_reposition_outside_cont_geofence); ours is
-        the STATUSTEXT starting with ``reason``, which must come within 5 s (vehicle time). Returns its text."""
-        texts: list[str] = []
-        p = self._pass()
-        before = p.on_message
-
-        def seen(x) -> None:
-            if before is not None:
-                before(x)
-            if x.get_type() == "STATUSTEXT":
-                texts.append(x.text)
-        p.on_message = seen
-        try:
+        the STATUSTEXT containing ``reason`` (observe_event), which must come within 5 s (vehicle time). Returns
+        its text."""
+        with self.observe_event(reason) as rejected:
             await self.command_reposition(target, rel_alt_m)
-            await self.poll(lambda: any(t.startswith(reason) for t in texts), 5.0, f"STATUSTEXT {reason!r}")
-        finally:
-            p.on_message = before
-        return next(t for t in texts if t.startswith(reason))
+            await self.poll(rejected.is_set, 5.0, f"STATUSTEXT {reason!r}")
+        return rejected.text
 
     async def command_reposition(self, target: Local, rel_alt_m: float, change_mode: bool = True) -> None:
         """PX4's command_reposition (a Go-to, DO_REPOSITION as COMMAND_INT): its ACK must be ACCEPTED (a REQUIRE;
