@@ -162,7 +162,8 @@ class EventObserver:
 
     def __init__(self, substrings: tuple[str, ...]) -> None:
         self.substrings = substrings
-        self.text: str | None = None
+        self.text: str | None = None  # the first matching text
+        self.texts: list[str] = []  # every matching text, in order
         self._set = threading.Event()
         self._chunks: dict[int, list[str]] = {}
 
@@ -181,7 +182,9 @@ class EventObserver:
                 return
             text = "".join(self._chunks.pop(x.id))
         if all(s in text for s in self.substrings):
-            self.text = text
+            self.texts.append(text)
+            if self.text is None:
+                self.text = text
             self._set.set()
 
 

@@ -237,10 +237,11 @@ async def emergency_geofence_refuses_missions_and_targets_it_would_breach(t: Px4
     await t.command_reposition(allowed_target, TAKEOFF_ALTITUDE_M)
     async with t.monitor_hold_position(expected_center=allowed_target):
         await t.wait_for_position_ned(lambda pv: _dist(pv, allowed_target) < 3.0, 30.0)
-    return {"ignored_text": ignored.text,
+    said = "; ".join(f"\"{x}\"" for x in ignored.texts)
+    return {"ignored_texts": ignored.texts,
             "figure": "a mission across the exclusion refused (arming denied), one short of it flown; Go-tos into the "
                       "exclusion and out of the inclusion accepted and ignored (Hold centre unchanged"
-                      + (f", \"{ignored.text}\"" if ignored.text else "") + "); one to (−15, 0) flown"}
+                      + (f"; {said}" if said else "") + "); one to (−15, 0) flown"}
 
 
 CASES = {
