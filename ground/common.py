@@ -97,7 +97,7 @@ class VehicleClock:
 
 class VehicleMessages:
     """The vehicle's STATUSTEXT lines as they arrive (MAVSDK's ``Telemetry.status_text``), so that a refused
-    command can say the vehicle's own reason ("arming refused: battery low ...") instead of COMMAND_DENIED."""
+    command can say the vehicle's own reason ("Arming denied: battery low ...") instead of COMMAND_DENIED."""
 
     def __init__(self, telemetry) -> None:
         self._tel = telemetry

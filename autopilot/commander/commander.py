@@ -72,9 +72,9 @@ class Commander:
         if self.armed:
             return ""
         if self.terminated:
-            return "arming refused: flight terminated (reboot required)"
+            return "Arming denied: flight terminated (reboot required)"
         if checks_failed and not force:
-            return "arming refused: " + "; ".join(checks_failed)
+            return "Arming denied: " + "; ".join(checks_failed)
         self.armed, self._armed_at_us, self._flew = True, now_us, False
         self._event(f"armed in {self.mode.value}")
         return ""

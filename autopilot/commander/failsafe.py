@@ -1,6 +1,6 @@
 """Failsafe engine (pure; PX4's commander/failsafe/framework): of the actions the policy proposes, the most severe
-wins (NONE < WARN < HOLD < RTL < LAND < TERMINATE), and each condition is announced when it begins and when it
-clears. What each condition proposes is the policy's (``failsafe_policy.py``); applying the decision — a new, more
+wins (NONE < WARN < HOLD < RTL < LAND < TERMINATE), and each condition is announced when it begins ("failsafe: …",
+or "failsafe warning: …" when it only warns) and when it clears. What each condition proposes is the policy's (``failsafe_policy.py``); applying the decision — a new, more
 severe action once, termination final — is the commander's. Unit-tested table by table with injected time.
 """
 # trirotor-native: compile  (the per-step path: compiled with mypyc, docs/performance.md)
@@ -19,7 +19,9 @@ class FailsafeEngine:
         """The decision of this failsafe cycle from the policy's (action, reason) proposals."""
         ranked = sorted(proposals, key=lambda c: -c[0])
         names = {n for _, n in ranked}
-        events = [f"failsafe: {n}" for n in sorted(names - self._active)]
+        warn_only = {n for a, n in ranked if a <= Action.WARN} - {n for a, n in ranked if a > Action.WARN}
+        # a condition whose action only warns is announced as a warning (PX4's "Failsafe warning: …")
+        events = [f"failsafe warning: {n}" if n in warn_only else f"failsafe: {n}" for n in sorted(names - self._active)]
         events += [f"failsafe cleared: {n}" for n in sorted(self._active - names)]
         self._active = names
         return FailsafeDecision(ranked[0][0] if ranked else Action.NONE, tuple(n for _, n in ranked), tuple(events))

@@ -83,9 +83,9 @@ class VehicleRequests:
         if self._commander.armed:
             return self._result("")
         if self._home.est is None:  # what is missing, by name (a board's chip that does not answer, for one)
-            return self._result("arming refused: " + "; ".join(self._vehicle.prearm_failures()))
+            return self._result("Arming denied: " + "; ".join(self._vehicle.prearm_failures()))
         if self._service.busy:
-            return self._result(f"arming refused: {self._service.busy} in progress")
+            return self._result(f"Arming denied: {self._service.busy} in progress")
         checks = [] if force else self._vehicle.prearm_failures()
         return self._result(self._commander.arm(self._vehicle.time_us, checks, force=force))
 

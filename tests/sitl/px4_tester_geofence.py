@@ -158,7 +158,8 @@ class _TruthTail:
 
 
 class EventObserver:
-    """Set once a STATUSTEXT containing all of ``substrings`` has arrived (PX4's observe_event gives an event)."""
+    """Set once a STATUSTEXT containing all of ``substrings`` (in any case) has arrived (PX4's observe_event gives an
+    event, whose message has PX4's capitals; the STATUSTEXT is ours)."""
 
     def __init__(self, substrings: tuple[str, ...]) -> None:
         self.substrings = substrings
@@ -181,7 +182,7 @@ class EventObserver:
             if len(text) >= 50:
                 return
             text = "".join(self._chunks.pop(x.id))
-        if all(s in text for s in self.substrings):
+        if all(s.lower() in text.lower() for s in self.substrings):  # PX4's wording, our capitals
             self.texts.append(text)
             if self.text is None:
                 self.text = text

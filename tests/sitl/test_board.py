@@ -28,7 +28,7 @@ def _listen_until(run, gcs: PymavlinkGcs, sim_s: float) -> None:
 def _arm_refusal(gcs: PymavlinkGcs) -> tuple[list, str | None]:
     gcs.texts.clear()
     acks, _ = gcs.command(m.MAV_CMD_COMPONENT_ARM_DISARM, 1, 0, timeout_s=2.0)
-    return acks, gcs.wait_text("arming refused", timeout_s=2.0)
+    return acks, gcs.wait_text("Arming denied", timeout_s=2.0)
 
 
 def test_a_barometer_that_stops_answering_refuses_arming_by_name_and_comes_back(sitl_factory):

@@ -73,7 +73,7 @@ def test_refusals_through_mavsdk(sitl_factory):
     r = asyncio.run(_scenario(sitl))
     denied = ActionResult.COMMAND_DENIED
     # THEN each refusal has the right result and a reason a pilot can read
-    assert r["arm_unhealthy"] == denied and any("arming refused" in t for t in r["arm_unhealthy_text"]), r
+    assert r["arm_unhealthy"] == denied and any("Arming denied" in t for t in r["arm_unhealthy_text"]), r
     assert r["takeoff_disarmed"] == denied, r
     assert r["arm_low_battery"] == denied and any("battery low" in t for t in r["arm_low_battery_text"]), r
     assert r["unknown_cmd"] == [3] and r["other_system"] == [], r  # UNSUPPORTED; no ACK for system 77

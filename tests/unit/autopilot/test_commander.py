@@ -52,7 +52,7 @@ def test_mode_requirements_table(requested, change, refused):
 
 def test_arming_refused_with_reasons_then_accepted():
     c = Commander()
-    assert c.arm(0, ["battery low: 10% < 20%"]) == "arming refused: battery low: 10% < 20%" and not c.armed
+    assert c.arm(0, ["battery low: 10% < 20%"]) == "Arming denied: battery low: 10% < 20%" and not c.armed
     assert c.arm(0, []) == "" and c.armed
 
 

@@ -33,7 +33,8 @@ def test_gcs_loss_acts_at_the_threshold_with_the_configured_action(dll_act, expe
     m = monitor(NAV_DLL_ACT=dll_act, COM_DL_LOSS_T=5.0)
     assert m.update(replace(FLYING, gcs_age_s=4.99)).action is Action.NONE
     d = m.update(replace(FLYING, gcs_age_s=5.0))
-    assert d.action is expected and d.events == ("failsafe: GCS link lost",)
+    assert d.action is expected and d.events == ("failsafe warning: GCS link lost" if dll_act == 0 else
+                                                 "failsafe: GCS link lost",)
     # regained: cleared, with an event
     d = m.update(replace(FLYING, gcs_age_s=0.2))
     assert d.action is Action.NONE and d.events == ("failsafe cleared: GCS link lost",)
@@ -158,7 +159,7 @@ def test_the_engine_ranks_and_announces_begin_and_end_once():
     d = e.decide([(Action.WARN, "battery low"), (Action.LAND, "estimator unhealthy")])
     # THEN the most severe wins, reasons are ranked, and both beginnings are announced once
     assert d.action is Action.LAND and d.reasons == ("estimator unhealthy", "battery low")
-    assert d.events == ("failsafe: battery low", "failsafe: estimator unhealthy")
+    assert d.events == ("failsafe warning: battery low", "failsafe: estimator unhealthy")
     assert e.decide([(Action.WARN, "battery low")]).events == ("failsafe cleared: estimator unhealthy",)
     assert e.decide([(Action.WARN, "battery low")]).events == ()
 
