@@ -105,7 +105,7 @@ def test_battery_critical_lands_and_a_later_gcs_loss_does_not_override(sitl_fact
         # WHEN the GCS goes silent during the battery landing
         gcs.recv(4.0)
         # THEN the GCS loss is noticed but does not replace the landing with a hold; it lands and disarms
-        assert gcs.wait_text("failsafe warning: GCS link lost", 3.0) is not None
+        assert gcs.wait_text("failsafe: GCS link lost", 3.0) is not None
         assert gcs.wait_text("auto-disarmed after landing", 20.0) is not None
         assert not [t for t in gcs.texts if "failsafe action: hold" in t]
     finally:
