@@ -78,3 +78,30 @@ def test_velocity_only_reports_are_ignored_with_a_warning_and_the_vehicle_stays(
     assert math.dist(p, p0) < 1.0, (p, p0)
     texts = [e.text for e in s.events if "follow target" in e.text]
     assert texts == ["follow target: report without a valid position ignored"], texts
+
+
+def test_mavsdks_example_target_far_from_the_vehicle_is_flown_to_within_the_tilt_limit():
+    # GIVEN MAVSDK's follow_me_example: follow-me entered at 2.5 m with FLW_TGT_DST 2 m, FLW_TGT_MAX_VEL 10 m/s,
+    # FLW_TGT_RS 0.02 and a target reporting 480 m AMSL (below home: the vehicle flies at the 1 m floor), its first
+    # location 33 m north of the vehicle, then 43 m west of that
+    s = ready(seed=2, FLW_TGT_DST=2.0, FLW_TGT_FA=0.0, FLW_TGT_RS=0.02, FLW_TGT_ALT_M=2, FLW_TGT_MAX_VEL=10.0)
+    v = s.vehicle
+    assert v.requests.arm(False).result == 0 and v.requests.takeoff(2.5).result == 0
+    s.run(8.0)
+    assert v.requests.set_mode(Mode.FOLLOW).result == 0
+    s.run(8.0)
+    worst_tilt = 0.0
+    for lat, lon in [(47.398039859999997, 8.5455725400000002)] * 2 + [(47.398036222362471, 8.5450146439425509)] * 3:
+        v.follow_target(lat, lon, 480.0, (0.0, 0.0, 0.0))
+        for _ in range(250):
+            s.step()
+            q = s.core.truth().q_ned_frd
+            cos_tilt = 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2])  # R_ned_frd[2][2]
+            worst_tilt = max(worst_tilt, math.degrees(math.acos(max(-1.0, min(1.0, cos_tilt)))))
+    # THEN it flies there within the position controller's tilt limit (MPC_TILTMAX_AIR 45°), never near
+    # FD_FAIL_ANGLE; before, the orbit's 10 m/s feed-forward spun round a 2 m circle while the vehicle was 33 m
+    # out, the tilt reached ~60° and in SITL the flight was terminated for loss of control
+    assert worst_tilt < 45.0, worst_tilt
+    assert not v.snapshot().crashed and v.snapshot().mode is Mode.FOLLOW
+    p = s.core.truth().pos_ned
+    assert math.hypot(p[0], p[1]) > 5.0, p  # and it is on its way

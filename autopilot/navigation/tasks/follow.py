@@ -10,7 +10,8 @@ to the ground: MAVSDK's follow_me_example sends 480 m AMSL with home at 488 m):
   target's velocity, so a steady walk leaves no lag; its course is the velocity's direction once it moves faster
   than ``COURSE_MIN_SPEED`` (kept while it stands still);
 * the follow angle is an orbit around the target: the vehicle's bearing from the target moves toward the asked-for
-  angle at no more than FLW_TGT_MAX_VEL / distance [rad/s] (the shorter way round), so a new angle, or a target
+  angle at no more than FLW_TGT_MAX_VEL / distance [rad/s] (the shorter way round; the distance is the follow
+  distance, or the vehicle's own from the target when that is larger), so a new angle, or a target
   that turns, is reached by flying around the target, not through it; on entry the orbit starts where the vehicle
   is;
 * the setpoint is that point, with the target's velocity plus the orbit's tangential (and the distance's radial)
@@ -94,12 +95,16 @@ class FollowTask:
         if math.hypot(tv[0], tv[1]) > COURSE_MIN_SPEED:
             self.course = math.atan2(tv[1], tv[0])
         dist_before = self._dist(ctx)
-        omega_max = nav.follow_max_vel / dist_before if nav.follow_max_vel > 0.0 else math.inf
+        pn, pe = ctx.est.pos_ned[0] - f[0], ctx.est.pos_ned[1] - f[1]
+        # the bearing turns no faster than the vehicle can follow it at FLW_TGT_MAX_VEL from where it is: a vehicle
+        # still far out (just entered, the target jumped) is not sent a 10 m/s feed-forward spinning round a
+        # 2 m circle, which tilted it past FD_FAIL_ANGLE at 1 m height (MAVSDK's follow_me_example)
+        reach = max(dist_before, math.hypot(pn, pe))
+        omega_max = nav.follow_max_vel / reach if nav.follow_max_vel > 0.0 else math.inf
         self._sticks(ctx, min(ANGLE_ADJUST_RAD_S, omega_max))
         dist = self._dist(ctx)
         dist_rate = (dist - dist_before) / dt
         desired = self.course + nav.follow_angle + self.angle_adj
-        pn, pe = ctx.est.pos_ned[0] - f[0], ctx.est.pos_ned[1] - f[1]
         if self.angle is None:  # the orbit starts where the vehicle is (or at the asked angle, on the target)
             self.angle = math.atan2(pe, pn) if math.hypot(pn, pe) > 1.0 else desired
         step = wrap_pi(desired - self.angle)
