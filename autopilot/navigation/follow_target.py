@@ -8,7 +8,8 @@ noise. What the follow task needs is where the target is *now* and how it moves,
 * a report's position corrects the prediction by ``ALPHA`` of the residual; when the report carries a finite
   velocity (MAVSDK sends one when the app fills it, whatever its estimation-capabilities bits say, and PX4 reads
   it the same way) the velocity moves ``VEL_GAIN`` of the way to it, otherwise the velocity learns from the
-  position residual (``BETA`` / Δt), so a target streaming positions only is still followed without lag;
+  position residual (``BETA`` / Δt, Δt no shorter than ``MIN_DT_S``), so a target streaming positions only is
+  still followed without lag; the velocity is never more than ``MAX_TARGET_SPEED``;
 * a report without a valid position (NaN, or MAVSDK's INT32_MIN stand-in for NaN, latitude beyond ±90°) is
   refused: a velocity alone says nothing about where to go (PX4's test: the vehicle must not move);
 * a report farther than ``JUMP_GATE_M`` + ``MAX_TARGET_SPEED`` · Δt from the prediction is a jump no walker or
@@ -32,6 +33,8 @@ JUMP_GATE_M: Final = 30.0  # [m] a residual beyond this (plus what MAX_TARGET_SP
 MAX_TARGET_SPEED: Final = 30.0  # [m/s] the fastest target followed (a car)
 LOST_S: Final = 5.0  # [s] silent (or only jumping) this long: the target is lost
 MAX_DT_S: Final = 5.0  # [s] the longest report interval the velocity is learnt over
+MIN_DT_S: Final = 0.2  # [s] the shortest: reports closer together are a burst (MAVSDK resends, 10 ms apart), not
+# a measure of speed (a 24 m step over 10 ms learnt 480 m/s and sent the vehicle 470 m away)
 
 
 def valid_global(lat_deg: float, lon_deg: float, alt_m: float) -> bool:
@@ -78,7 +81,11 @@ class TargetEstimator:
             if has_vel:
                 self.vel_ned[i] += VEL_GAIN * (vel_ned[i] - self.vel_ned[i])
             else:
-                self.vel_ned[i] += BETA * res[i] / min(dt, MAX_DT_S)
+                self.vel_ned[i] += BETA * res[i] / min(max(dt, MIN_DT_S), MAX_DT_S)
+        speed = math.hypot(self.vel_ned[0], self.vel_ned[1])
+        if speed > MAX_TARGET_SPEED:  # no target followed is faster
+            for i in range(2):
+                self.vel_ned[i] *= MAX_TARGET_SPEED / speed
         self._accept(now_us)
         return ""
 

@@ -29,6 +29,21 @@ def test_positions_alone_teach_the_estimator_the_velocity():
                                                                                                              abs=0.1)
 
 
+def test_a_burst_of_reports_does_not_teach_a_speed_no_target_has():
+    # GIVEN MAVSDK's follow_me_example: positions only, the target standing 2 s at one place, then two reports
+    # 10 ms apart 24 m apart (MAVSDK resends the last one as it sends a new one)
+    e = ft.TargetEstimator()
+    for k in range(3):
+        assert e.report((33.0, -43.0, 0.0), (NAN, NAN, NAN), k * S) == ""
+    assert e.report((9.6, -43.0, 0.0), (NAN, NAN, NAN), 2 * S + 10_000) == ""
+    # THEN the velocity learnt is what a 24 m step in MIN_DT_S can teach at most, never more than MAX_TARGET_SPEED
+    # (before: 0.2 · 24 m / 0.01 s = 480 m/s, and the follow point ran 470 m away in a second)
+    t = e.target(2 * S + 10_000)
+    assert t is not None
+    speed = math.hypot(t.vel_ned[0], t.vel_ned[1])
+    assert speed <= min(ft.BETA * 24.0 / ft.MIN_DT_S, ft.MAX_TARGET_SPEED) + 1e-9, t.vel_ned
+
+
 @pytest.mark.parametrize("lat,lon", [(NAN, NAN), (-214.7483648, -214.7483648), (0.0, 0.0), (91.0, 8.0)])
 def test_a_report_without_a_valid_position_is_refused(lat, lon):
     # GIVEN MAVSDK's velocity-only report (NaN latitude, sent as INT32_MIN · 1e-7), or no fix at all
