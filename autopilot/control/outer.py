@@ -149,5 +149,10 @@ class PositionLoop:
         acx = self._kp * ex - self._kd * ax + (c * fn + s * fe)
         acy = self._kp * ey - self._kd * ay + (-s * fn + c * fe)
         rx, ry = -acx / self._g, acy / self._g
-        self.saturated = abs(rx) >= self._tilt_max or abs(ry) >= self._tilt_max
-        return (_sat(ry, self._tilt_max) + self._trim_roll, _sat(rx, self._tilt_max))
+        # MPC_TILTMAX_AIR limits the tilt about trim as a whole (PX4: the thrust vector's angle), the direction
+        # kept: per axis, a demand saturating both reached ~62° (45° each) and FD_FAIL_ANGLE in a follow-me turn
+        r = math.hypot(rx, ry)
+        self.saturated = r >= self._tilt_max
+        if self.saturated:
+            rx, ry = rx * self._tilt_max / r, ry * self._tilt_max / r
+        return (ry + self._trim_roll, rx)
