@@ -231,7 +231,7 @@ class FailsafePolicy:
             if i.geofence_cont_breach:  # within the margin: applied once as it begins, as every condition
                 act = geofence_cont_action(p["GF_CONT_ACTION"])
                 if act is not Action.NONE:
-                    out.append((act, f"contingency geofence: {i.geofence_cont_breach}"))
+                    out.append((act, f"contingency geofence ({i.geofence_cont_breach})"))
         if i.battery_remaining is not None:
             level = (Action.LAND if i.battery_remaining < p["BAT_CRIT_THR"] else
                      Action.WARN if i.battery_remaining < p["BAT_LOW_THR"] else Action.NONE)

@@ -164,6 +164,19 @@ def test_the_engine_ranks_and_announces_begin_and_end_once():
     assert e.decide([(Action.WARN, "battery low")]).events == ()
 
 
+def test_a_condition_whose_detail_changes_is_the_same_condition():
+    # GIVEN an emergency geofence breach announced with the fence it is nearest to
+    e = FailsafeEngine()
+    d = e.decide([(Action.HOLD, "emergency geofence breach (outside inclusion polygon 0)")])
+    assert d.events == ("failsafe: emergency geofence breach (outside inclusion polygon 0)",)
+    # WHEN the nearest fence changes while the vehicle is still outside THEN nothing begins again (the commander
+    # would apply the Hold again, over a pilot flying back in), and the reason given is the current one
+    d = e.decide([(Action.HOLD, "emergency geofence breach (beyond GF_MAX_HOR_DIST 80 m)")])
+    assert d.events == () and d.reasons == ("emergency geofence breach (beyond GF_MAX_HOR_DIST 80 m)",)
+    # AND it clears once, under the name it was announced with
+    assert e.decide([]).events == ("failsafe cleared: emergency geofence breach (outside inclusion polygon 0)",)
+
+
 @pytest.mark.parametrize("mode,seen,rcl_except,lost", [
     (Mode.POSCTL, False, 0, True),  # a manual mode without sticks: lost, whatever was seen
     (Mode.STABILIZED, True, 7, True),  # COM_RCL_EXCEPT never excepts a manual mode

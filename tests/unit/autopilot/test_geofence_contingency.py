@@ -124,7 +124,7 @@ def test_gf_cont_action_proposes_its_action_within_the_margin(value, expected):
     assert geofence_cont_action(value) is expected
     assert geofence_cont_restricts(value) == (expected > Action.WARN)
     if expected is not Action.NONE:
-        assert d.reasons == (f"contingency geofence: {WITHIN}",)
+        assert d.reasons == (f"contingency geofence ({WITHIN})",)
 
 
 def test_on_the_ground_the_margin_proposes_nothing():
