@@ -211,7 +211,7 @@ class FailsafeInputs(Record):
         self.battery_remaining = battery_remaining  # [-] 0..1; None = unknown
         self.tilt_rad = tilt_rad  # [rad] max(|roll|, |pitch|)
         self.rate_rad_s = rate_rad_s  # [rad/s] |ω| of the body
-        # a geofence breach, predicted (stopping from here would cross it) or actual: its reason ("" = none)
+        # a geofence breach (the estimate, or with GF_SOURCE the GNSS fix, outside): its reason ("" = none)
         self.geofence_breach = geofence_breach
         self.manual_control_lost = manual_control_lost  # a pilot lost (failsafe_policy.manual_control_lost)
         # within GF_CONT_H_MARGIN of the geofence (the contingency geofence, navigation/geofence.py): its reason

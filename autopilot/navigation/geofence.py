@@ -398,13 +398,50 @@ class Geofence:
         n, e = a[0] + bad * (b[0] - a[0]), a[1] + bad * (b[1] - a[1])
         return self.contingency_breach(n, e) or f"within GF_CONT_H_MARGIN {m:g} m"
 
-    def horizontal_leg_keeps(self, a_ne: tuple[float, float], b_ne: tuple[float, float], clearance_m: float) -> bool:
+    def horizontal_leg_keeps(self, a_ne: tuple[float, float], b_ne: tuple[float, float], clearance_m: float,
+                             floor_m: float | None = None) -> bool:
         """Whether the straight horizontal leg a → b [m, NE] keeps at least ``clearance_m`` [m] from every
-        horizontal boundary all along (exact: walked over the parameters where a constraint crosses it)."""
+        horizontal boundary all along. With ``floor_m`` (≤ ``clearance_m``, negative outside the fence) the leg
+        may start lower: it keeps ``floor_m`` until it first reaches ``clearance_m``, then ``clearance_m``.
+        Exact: a positive clearance without a floor by the distances from the leg to every edge and circle
+        (``_leg_clear``), otherwise walked over the parameters where a constraint crosses a level (``_walk``)."""
+        floor = clearance_m if floor_m is None else min(floor_m, clearance_m)
+        if floor == clearance_m and clearance_m > 0.0:
+            return self._leg_clear(a_ne, b_ne, clearance_m)
+        return self._leg_walk(a_ne, b_ne, clearance_m, floor)
+
+    def _leg_walk(self, a_ne: tuple[float, float], b_ne: tuple[float, float], clearance_m: float,
+                  floor_m: float) -> bool:
         a, b = (a_ne[0], a_ne[1], NO_CEILING_H), (b_ne[0], b_ne[1], NO_CEILING_H)
-        if not self._evaluate(*a)[0] >= clearance_m:
+        if not self._evaluate(*a)[0] >= floor_m:
             return False
-        return self._walk(a, b, clearance_m, clearance_m)[1] is None
+        return self._walk(a, b, clearance_m, floor_m)[1] is None
+
+    def _leg_clear(self, a_ne: tuple[float, float], b_ne: tuple[float, float], m: float) -> bool:
+        """The leg keeps ``m`` > 0 [m]: a does, and no boundary comes within ``m`` of the leg (every polygon edge
+        is ``m`` from it; it stays ``m`` inside or outside every circle), so no constraint changes side along it.
+        Conservative only where inclusion fences overlap (an edge inside another inclusion counts)."""
+        an, ae = a_ne
+        dn, de = b_ne[0] - an, b_ne[1] - ae
+        if not self._evaluate(an, ae, NO_CEILING_H)[0] >= m:
+            return False
+        l2 = dn * dn + de * de
+        if l2 == 0.0:
+            return True
+        path: _Edge = (an, ae, dn, de, 1.0 / l2)
+        box = (min(an, an + dn) - m, max(an, an + dn) + m, min(ae, ae + de) - m, max(ae, ae + de) + m)
+        for p in self._incl_polys + self._excl_polys:
+            if not p.clear_of(path, box, m):
+                return False
+        circles = [(cn, ce, cr) for _, cn, ce, cr in self._incl_circles + self._excl_circles]
+        if self.max_hor_dist_m > 0.0:
+            circles.append((self.home_ne[0], self.home_ne[1], self.max_hor_dist_m))
+        for cn, ce, cr in circles:
+            near = math.sqrt(_edge_dist2(path, cn, ce))
+            far = max(math.hypot(an - cn, ae - ce), math.hypot(an + dn - cn, ae + de - ce))
+            if not (near >= cr + m or far <= cr - m):
+                return False
+        return True
 
     # -------------------------------------------------------------------------------- plans and targets
     def path_breach(self, start_ne_h: PointNEH, end_ne_h: PointNEH) -> str:

@@ -9,14 +9,13 @@ force. The fence and the rally points are rebuilt when home moves or a GF_* para
 from __future__ import annotations
 
 import math
-from functools import partial
 
 from autopilot.core.events import EventQueue
 from autopilot.core.params import ParamStore
 from autopilot.core.topics import Plan
 from autopilot.core.types import Severity
 from autopilot.navigation import plan as pl
-from autopilot.navigation.fence_route import route_around
+from autopilot.navigation.fence_route import ROUTE_MARGIN_M, FenceRouter
 from autopilot.navigation.geofence import Geofence
 from autopilot.navigation.navigator import Navigator
 from autopilot.navigation.tasks.mission import MissionTask
@@ -32,6 +31,7 @@ class PlanBook:
         self._plans: dict[int, Plan] = {pl.MISSION: Plan(pl.MISSION), pl.FENCE: Plan(pl.FENCE),
                                         pl.RALLY: Plan(pl.RALLY)}
         self.fence: Geofence | None = None  # the fence in force (None: no origin yet, or none applies)
+        self._fence_verdict: tuple[Geofence, Plan, str] | None = None  # mission_fence_problem's, for that pair
 
     def plan(self, mission_type: int) -> Plan:
         return self._plans[mission_type]
@@ -87,7 +87,12 @@ class PlanBook:
             self.fence = None
             self._events.say(f"geofence not applied: {e}", Severity.WARNING)
         f = self.fence
-        self._navigator.set_return_router(partial(route_around, f) if f is not None and f.enabled else None)
+        if f is None or not f.enabled:
+            self._navigator.set_return_router(None)
+            return
+        # the route keeps its margin outside the contingency margin too, or GF_CONT_ACTION would stop the return
+        margin_m = ROUTE_MARGIN_M + (f.cont_margin_m if f.contingency_enabled else 0.0)
+        self._navigator.set_return_router(FenceRouter(f, margin_m).route)
 
     def mission_cont_problem(self) -> str:
         """Why the uploaded mission leads into the contingency geofence margin ("mission item 2: within
@@ -117,9 +122,17 @@ class PlanBook:
         f = self.fence
         if f is None or not f.enabled:
             return ""
+        mission = self._plans[pl.MISSION]
+        if self._fence_verdict is not None and self._fence_verdict[0] is f and self._fence_verdict[1] is mission:
+            return self._fence_verdict[2]  # asked with every snapshot: walked once per fence and mission
+        why = self._mission_fence_walk(f, mission)
+        self._fence_verdict = (f, mission, why)
+        return why
+
+    def _mission_fence_walk(self, f: Geofence, mission: Plan) -> str:
         home_d = self._home.home_ned()[2]
         prev: tuple[float, float, float] | None = None
-        for it in self._plans[pl.MISSION].items:
+        for it in mission.items:
             if not pl.is_positional(it) or it.command >= 100:  # NAV_* only, as mission_cont_problem
                 continue
             p = self._home.item_ned(it)
