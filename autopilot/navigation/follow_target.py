@@ -9,7 +9,8 @@ noise. What the follow task needs is where the target is *now* and how it moves,
   velocity (MAVSDK sends one when the app fills it, whatever its estimation-capabilities bits say, and PX4 reads
   it the same way) the velocity moves ``VEL_GAIN`` of the way to it, otherwise the velocity learns from the
   position residual (``BETA`` / Δt, Δt no shorter than ``MIN_DT_S``), so a target streaming positions only is
-  still followed without lag; the velocity is never more than ``MAX_TARGET_SPEED``;
+  still followed without lag; the horizontal velocity is never more than ``MAX_TARGET_SPEED`` (from the first
+  report on);
 * a report without a valid position (NaN, or MAVSDK's INT32_MIN stand-in for NaN, latitude beyond ±90°) is
   refused: a velocity alone says nothing about where to go (PX4's test: the vehicle must not move);
 * a report farther than ``JUMP_GATE_M`` + ``MAX_TARGET_SPEED`` · Δt from the prediction is a jump no walker or
@@ -68,6 +69,7 @@ class TargetEstimator:
         if self.lost(now_us):
             self.pos_ned = list(pos_ned)
             self.vel_ned = list(vel_ned) if has_vel else [0.0, 0.0, 0.0]
+            self._limit_speed()  # a first report's velocity too (100 m/s from a bad app is not followed)
             self._accept(now_us)
             return ""
         assert self.pos_ned is not None
@@ -82,12 +84,16 @@ class TargetEstimator:
                 self.vel_ned[i] += VEL_GAIN * (vel_ned[i] - self.vel_ned[i])
             else:
                 self.vel_ned[i] += BETA * res[i] / min(max(dt, MIN_DT_S), MAX_DT_S)
-        speed = math.hypot(self.vel_ned[0], self.vel_ned[1])
-        if speed > MAX_TARGET_SPEED:  # no target followed is faster
-            for i in range(2):
-                self.vel_ned[i] *= MAX_TARGET_SPEED / speed
+        self._limit_speed()
         self._accept(now_us)
         return ""
+
+    def _limit_speed(self) -> None:
+        """No target followed is faster than MAX_TARGET_SPEED horizontally."""
+        speed = math.hypot(self.vel_ned[0], self.vel_ned[1])
+        if speed > MAX_TARGET_SPEED:
+            for i in range(2):
+                self.vel_ned[i] *= MAX_TARGET_SPEED / speed
 
     def _accept(self, now_us: int) -> None:
         assert self.pos_ned is not None

@@ -44,6 +44,15 @@ def test_a_burst_of_reports_does_not_teach_a_speed_no_target_has():
     assert speed <= min(ft.BETA * 24.0 / ft.MIN_DT_S, ft.MAX_TARGET_SPEED) + 1e-9, t.vel_ned
 
 
+def test_a_first_report_with_a_speed_no_target_has_is_limited_too():
+    # GIVEN no target yet WHEN the first report says 100 m/s north (a bad app) THEN the estimate starts at the
+    # fastest target followed, not at 100 m/s (before: taken as it was, only later reports were limited)
+    e = ft.TargetEstimator()
+    assert e.report((0.0, 0.0, 0.0), (100.0, 0.0, 0.0), S) == ""
+    t = e.target(S)
+    assert t is not None and math.hypot(t.vel_ned[0], t.vel_ned[1]) == pytest.approx(ft.MAX_TARGET_SPEED)
+
+
 @pytest.mark.parametrize("lat,lon", [(NAN, NAN), (-214.7483648, -214.7483648), (0.0, 0.0), (91.0, 8.0)])
 def test_a_report_without_a_valid_position_is_refused(lat, lon):
     # GIVEN MAVSDK's velocity-only report (NaN latitude, sent as INT32_MIN · 1e-7), or no fix at all
