@@ -7,15 +7,23 @@ They are written for the classic gRPC MAVSDK-Python (``mavsdk<4``: ``from mavsdk
 once per session. They connect to ``udpin://0.0.0.0:14540`` and keep wall-clock time (``asyncio.sleep``), so the
 SITL runs in real time with its MAVSDK link on 14540, as PX4 SITL's instance 0. An example that never ends by itself
 (goto) is stopped with Ctrl-C (SIGINT) once the truth shows it did its job, as a person would.
+
+Those ports (14540, and mavsdk_server's gRPC 50051) are the machine's, so the examples take turns: each holds an
+exclusive lock on a file in the temp folder while it runs, whatever pytest-xdist worker it runs on (two at once
+connected to each other's vehicle and server). Each example runs in a session of its own and is stopped with its
+whole process group, so that its mavsdk_server never outlives it and holds 50051 for the next.
 """
 from __future__ import annotations
 
+import fcntl
 import json
 import math
+import os
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -40,6 +48,17 @@ def ne_of(lat: float, lon: float) -> tuple[float, float]:
             math.radians(lon - HOME_LON) * a / den * math.cos(math.radians(HOME_LAT)))
 
 
+@pytest.fixture(autouse=True)
+def machine_ports():
+    """One example at a time on this machine: they all need 14540 and 50051 (see the module docstring)."""
+    with open(Path(tempfile.gettempdir()) / "trirotor-sitl-mavsdk-examples.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
 @pytest.fixture(scope="session")
 def grpc_python(tmp_path_factory) -> Path:
     """A virtualenv with the classic MAVSDK-Python (mavsdk<4, its mavsdk_server included) from PyPI."""
@@ -58,7 +77,8 @@ class Example:
         self.sitl = sitl_factory("--api-port", "14540", *extra, speed=speed)
         assert self.sitl.api_url.endswith(":14540"), self.sitl.api_url
         self.proc = subprocess.Popen([str(python), str(EXAMPLES / f"{name}.py")], cwd=EXAMPLES,
-                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                     start_new_session=True)  # its mavsdk_server in its group: stopped with it
         self.output = ""
 
     def wait(self, timeout_s: float) -> int:
@@ -101,10 +121,18 @@ class Example:
             assert time.monotonic() < end, f"{what}: not within {timeout_s:g} s; output:\n{self.output[-2000:]}"
             time.sleep(1.0)
 
+    def _kill_group(self) -> None:
+        """SIGKILL the example's whole process group (its mavsdk_server too), if any of it is left."""
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
     def stop(self) -> None:
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.communicate()
+        self._kill_group()
         self.sitl.stop()
 
 
