@@ -3,6 +3,7 @@ docs/conformance.md in full, and the summary between the conformance markers of 
 
     python scripts/gen_conformance.py              # run every ported case once (about 10 minutes), write both
     python scripts/gen_conformance.py --repeat 3   # each case from 3 fresh starts: "3/3" in the table
+    python scripts/gen_conformance.py --workers 2  # two cases at a time (the SITLs have their own ports)
     python scripts/gen_conformance.py --from-junit out/conformance-*.xml   # render earlier runs, run nothing
 
 A case passes only when every run of it passed; its figure is the one its test recorded (``record_property``) in the
@@ -163,15 +164,17 @@ def write_readme(block: str, path: Path = ROOT / "README.md") -> None:
     path.write_text(text[:a] + block + text[b:])
 
 
-def run_suite(repeat: int, out: Path) -> list[Path]:
-    """Run the ported cases ``repeat`` times with pytest; the JUnit files."""
+def run_suite(repeat: int, out: Path, workers: int = 1) -> list[Path]:
+    """Run the ported cases ``repeat`` times with pytest (``workers`` > 1: that many at a time, pytest-xdist);
+    the JUnit files."""
     files = []
     tests = [str(ROOT / "tests" / "sitl" / f"{m}.py") for m in (*PORTS, EXAMPLES_MODULE)]
     for i in range(repeat):
         xml = out / f"conformance-{i + 1}.xml"
         LOG.info("run %d of %d: %d test files -> %s", i + 1, repeat, len(tests), xml)
-        subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", f"--junitxml={xml}", *tests],
-                       cwd=ROOT, check=False)
+        par = ["-n", str(workers), "--dist", "worksteal"] if workers > 1 else []
+        subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *par, f"--junitxml={xml}",
+                        *tests], cwd=ROOT, check=False)
         files.append(xml)
     return files
 
@@ -181,13 +184,14 @@ def main(argv: list[str] | None = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=1, help="Fresh starts of each case (default 1).")
     ap.add_argument("--from-junit", nargs="+", type=Path, help="Render these JUnit XML files; run nothing.")
+    ap.add_argument("--workers", type=int, default=1, help="Cases run at a time (pytest-xdist; default 1).")
     ap.add_argument("--out", type=Path, default=ROOT / "out", help="Where the JUnit files go (default out/).")
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     if a.repeat < 1:
         ap.error("--repeat must be at least 1")
     a.out.mkdir(parents=True, exist_ok=True)
-    files = a.from_junit or run_suite(a.repeat, a.out)
+    files = a.from_junit or run_suite(a.repeat, a.out, a.workers)
     runs = [r for f in files for r in parse_junit(f)]
     if not runs:
         LOG.error("no ported case in %s", ", ".join(map(str, files)))
