@@ -18,10 +18,21 @@ __all__ = ["GroundTimeout", "NoAutopilot", "VehicleClock", "connect", "offset_to
            "wait_for", "with_timeout"]
 
 
+# The one log callback this process gives MAVSDK, and the level it filters at (a process-wide resource, so
+# module state): MAVSDK's threads call the callback at any time, and subscribing anew frees the previous one under
+# them (mavsdk.logging keeps only the latest), which crashed a process that connected 20 times (a segfault in
+# c_callback during test_readiness under pytest-xdist). So it is subscribed once and only its level changes.
+_quiet: list[LogLevel | None] = []
+
+
 def quiet_mavsdk(min_level: LogLevel | None = LogLevel.WARN) -> None:
     """Drop MAVSDK's own console messages below min_level (its DEBUG/INFO lines drown a script's output);
     None drops them all (the script says what went wrong in its own words)."""
-    log_subscribe(lambda level, message, file, line: min_level is None or level < min_level)
+    if _quiet:
+        _quiet[0] = min_level
+        return
+    _quiet.append(min_level)
+    log_subscribe(lambda level, message, file, line: _quiet[0] is None or level < _quiet[0])
 
 
 async def connect(url: str = "udpin://127.0.0.1:14540", timeout_s: float = 10.0, quiet: bool = True,
