@@ -14,7 +14,9 @@ Fences across the ±180° meridian are not supported (the flat-earth map is only
 The contingency geofence (PX4 2026, docs/geofence-contingency.md): with GF_CONT_H_MARGIN > 0 the horizontal part
 of that region (polygons, circles, GF_MAX_HOR_DIST; not GF_MAX_VER_DIST) shrunk by the margin. ``contingency_breach``
 says whether a position is closer than the margin to it; ``contingency_path`` whether a straight leg keeps the margin
-all along (the mission and target checks).
+all along (the mission and target checks). A fence plan may carry **contingency geofence areas** instead (items of
+fence level 1, param3): they are not part of the emergency geofence; the contingency geofence is then their region
+(horizontal, home need not be in it), and GF_CONT_H_MARGIN is kept only from GF_MAX_HOR_DIST.
 """
 from __future__ import annotations
 
@@ -43,8 +45,12 @@ _Edge = tuple[float, float, float, float, float]  # (a_n, a_e, d_n, d_e, 1/|d|²
 
 
 # ---------------------------------------------------------------------------------------------------- validation
-def _parse(items: Sequence[MissionItem]) -> tuple[list[tuple[int, tuple[tuple[int, int], ...], float]], str]:
-    """Fence items → [(command, vertices or centre as degE7 (x, y), radius [m])], or a reason to refuse them."""
+_Fence = tuple[int, tuple[tuple[int, int], ...], float, int]
+
+
+def _parse(items: Sequence[MissionItem]) -> tuple[list[_Fence], str]:
+    """Fence items → [(command, vertices or centre as degE7 (x, y), radius [m], fence level)], or a reason to
+    refuse them. The level is param3 (``plan.fence_level``: 0 emergency geofence, 1 contingency geofence area)."""
     for i, it in enumerate(items):
         if it.frame not in GLOBAL_FRAMES:
             return [], f"fence item {i}: unsupported frame {it.frame}"
@@ -57,7 +63,9 @@ def _parse(items: Sequence[MissionItem]) -> tuple[list[tuple[int, tuple[tuple[in
             return [], f"fence item {i}: {'vertex count' if it.command < 5003 else 'circle radius'} is NaN"
         if abs(it.x) > 900_000_000 or abs(it.y) > 1_800_000_000:
             return [], f"fence item {i}: latitude/longitude out of range"
-    fences: list[tuple[int, tuple[tuple[int, int], ...], float]] = []
+        if pl.fence_level(it.param3) < 0:
+            return [], f"fence item {i}: fence level {it.param3:g} is not 0 or 1"
+    fences: list[_Fence] = []
     i = 0
     while i < len(items):
         it = items[i]
@@ -65,7 +73,7 @@ def _parse(items: Sequence[MissionItem]) -> tuple[list[tuple[int, tuple[tuple[in
             if it.param1 < 0.0:
                 return [], f"fence item {i}: circle radius {it.param1:g} m is negative"
             if it.param1 > 0.0:  # radius 0: MAVSDK's "no circle" placeholder, accepted and kept, fences nothing
-                fences.append((it.command, ((int(it.x), int(it.y)),), float(it.param1)))
+                fences.append((it.command, ((int(it.x), int(it.y)),), float(it.param1), pl.fence_level(it.param3)))
         elif it.command in (POLYGON_INCLUSION, POLYGON_EXCLUSION):
             count = int(it.param1)
             if count != it.param1:
@@ -76,13 +84,14 @@ def _parse(items: Sequence[MissionItem]) -> tuple[list[tuple[int, tuple[tuple[in
                 return [], f"fence item {i}: polygon of {count} vertices runs past the end of the plan"
             group = items[i:i + count]
             for j, v in enumerate(group):
-                if v.command != it.command or v.param1 != it.param1:
+                if v.command != it.command or v.param1 != it.param1 or \
+                        pl.fence_level(v.param3) != pl.fence_level(it.param3):
                     return [], f"fence item {i + j}: not vertex {j} of the polygon at item {i}"
             pts = [(int(v.x), int(v.y)) for v in group]
             pts = [p for k, p in enumerate(pts) if p != pts[k - 1]]  # repeated vertices (and first = last) dropped
             if len(pts) < 3:
                 return [], f"fence item {i}: polygon has fewer than 3 distinct vertices"
-            fences.append((it.command, tuple(pts), 0.0))
+            fences.append((it.command, tuple(pts), 0.0, pl.fence_level(it.param3)))
             i += count - 1
         i += 1
     return fences, ""
@@ -131,7 +140,7 @@ def check_fence(items: Sequence[MissionItem]) -> str:
     fewer than 3 (distinct) vertices, one whose count does not match its items, a self-intersecting or zero-area
     polygon, a circle radius ≤ 0."""
     fences, why = _parse(items)
-    for k, (command, pts, _) in enumerate(fences):
+    for k, (command, pts, _, _) in enumerate(fences):
         if not why and command in (POLYGON_INCLUSION, POLYGON_EXCLUSION) and _polygon_problem(pts):
             why = f"fence {k}: {_polygon_problem(pts)}"
     return why
@@ -262,11 +271,31 @@ class Geofence:
         self.max_ver_dist_m = max(float(max_ver_dist_m), 0.0)
         self._hor_name = f"GF_MAX_HOR_DIST {self.max_hor_dist_m:g} m"
         self._ver_name = f"GF_MAX_VER_DIST {self.max_ver_dist_m:g} m"
+        parsed = _parse(plan.items)[0]
+        self._load([f for f in parsed if f[3] == pl.FENCE_LEVEL_EMERGENCY], origin, "")
+        self.cont_margin_m = max(float(cont_margin_m), 0.0)
+        # the contingency geofence areas (fence level 1): a fence of their own, horizontal only, which replaces the
+        # margin for the plan's shapes (GF_MAX_HOR_DIST keeps its margin); None when the plan has none
+        self.cont_areas: Geofence | None = None
+        areas = [f for f in parsed if f[3] == pl.FENCE_LEVEL_CONTINGENCY]
+        if areas:
+            a = Geofence.__new__(Geofence)
+            a.home_ne, a.home_alt_m, a.max_hor_dist_m, a.max_ver_dist_m = self.home_ne, self.home_alt_m, 0.0, 0.0
+            a._hor_name = a._ver_name = ""
+            a._load(areas, origin, "contingency ")
+            a.cont_margin_m, a.cont_areas, a.contingency_enabled = 0.0, None, False
+            self.cont_areas = a
+        # a margin needs something horizontal to keep it from: a polygon, a circle or GF_MAX_HOR_DIST
+        self.contingency_enabled = self.cont_areas is not None or (self.cont_margin_m > 0.0 and bool(
+            self._n_incl or self._excl_polys or self._excl_circles or self.max_hor_dist_m > 0.0))
+
+    def _load(self, fences: Sequence[_Fence], origin: FlatEarth, prefix: str) -> None:
+        """The shapes of ``fences`` in the local frame, named "<prefix>inclusion polygon k" etc."""
         kinds = (POLYGON_INCLUSION, POLYGON_EXCLUSION, CIRCLE_INCLUSION, CIRCLE_EXCLUSION)
         found: dict[int, list] = {c: [] for c in kinds}
-        for command, pts, radius in _parse(plan.items)[0]:
+        for command, pts, radius, _ in fences:
             ne = [origin.to_ne(x * 1e-7, y * 1e-7) for x, y in pts]
-            name = (f"{'inclusion' if command in (POLYGON_INCLUSION, CIRCLE_INCLUSION) else 'exclusion'} "
+            name = (f"{prefix}{'inclusion' if command in (POLYGON_INCLUSION, CIRCLE_INCLUSION) else 'exclusion'} "
                     f"{'polygon' if command < CIRCLE_INCLUSION else 'circle'} {len(found[command])}")
             found[command].append(_Polygon(name, ne) if command < CIRCLE_INCLUSION else (name, *ne[0], radius))
         self._incl_polys, self._excl_polys = tuple(found[POLYGON_INCLUSION]), tuple(found[POLYGON_EXCLUSION])
@@ -279,10 +308,12 @@ class Geofence:
         self.exclusion_circles_ne = tuple(c[1:] for c in self._excl_circles)
         self.enabled = bool(self._n_incl or self._excl_polys or self._excl_circles or self.max_hor_dist_m > 0.0
                             or self.max_ver_dist_m > 0.0)
-        self.cont_margin_m = max(float(cont_margin_m), 0.0)
-        # a margin needs something horizontal to keep it from: a polygon, a circle or GF_MAX_HOR_DIST
-        self.contingency_enabled = self.cont_margin_m > 0.0 and bool(
-            self._n_incl or self._excl_polys or self._excl_circles or self.max_hor_dist_m > 0.0)
+
+    @property
+    def cont_plan_margin_m(self) -> float:
+        """[m] the margin kept from the plan's polygons and circles: GF_CONT_H_MARGIN, 0 when contingency geofence
+        areas replace it (PX4's getContGeofencePlanMargin)."""
+        return 0.0 if self.cont_areas is not None else self.cont_margin_m
 
     def height_above_home(self, alt_amsl_m: float) -> float:
         """[m] the h this fence takes, of an altitude AMSL [m] (a global goto's)."""
@@ -372,8 +403,19 @@ class Geofence:
     def contingency_breach(self, n: float, e: float) -> str:
         """Why (n, e) [m, local NE] is outside the contingency geofence ("within GF_CONT_H_MARGIN 40 m of
         inclusion polygon 0"), "" when it keeps the margin or there is no contingency geofence. On the margin's
-        line counts as within it, so that a margin as wide as GF_MAX_HOR_DIST leaves no room (as PX4's)."""
+        line counts as within it, so that a margin as wide as GF_MAX_HOR_DIST leaves no room (as PX4's). With
+        contingency geofence areas: outside them ("outside contingency inclusion polygon 0"), or within the margin
+        of GF_MAX_HOR_DIST."""
         if not self.contingency_enabled:
+            return ""
+        if self.cont_areas is not None:
+            ok, why = self.cont_areas.contains(n, e, NO_CEILING_H)
+            if not ok:
+                return why
+            m = self.cont_margin_m
+            if m > 0.0 and self.max_hor_dist_m > 0.0 and \
+                    self.max_hor_dist_m - math.hypot(n - self.home_ne[0], e - self.home_ne[1]) <= m:
+                return f"within GF_CONT_H_MARGIN {m:g} m of {self._hor_name}"
             return ""
         sd, name = self.horizontal_clearance(n, e)
         if sd > self.cont_margin_m:
@@ -390,6 +432,9 @@ class Geofence:
         why = self.contingency_breach(*start_ne)
         if why:
             return why
+        if self.cont_areas is not None:  # the areas walked exactly; the home-distance disk is convex: its ends decide
+            why = self.cont_areas.path_breach((*start_ne, NO_CEILING_H), (*end_ne, NO_CEILING_H))
+            return why or self.contingency_breach(*end_ne)
         m = self.cont_margin_m
         a, b = (start_ne[0], start_ne[1], NO_CEILING_H), (end_ne[0], end_ne[1], NO_CEILING_H)
         bad = self._walk(a, b, m, m)[1]

@@ -17,7 +17,11 @@ What this vehicle accepts (results are MAV_MISSION_RESULT codes):
 * fence (type 1): polygon vertices 5001 (inclusion) / 5002 (exclusion) with param1 = the polygon's vertex count
   (3..64 once rounded to the nearest integer, the same on each of its consecutive vertices; stored rounded; a
   malformed polygon is MAV_MISSION_INVALID, as PX4), circles 5003 / 5004 with param1 = radius [m] ≥ 0 (0 is
-  MAVSDK's "no circle" placeholder, which PX4 accepts: stored and returned, it fences nothing).
+  MAVSDK's "no circle" placeholder, which PX4 accepts: stored and returned, it fences nothing), the return point
+  5000. param3 of a fence item is its **fence level** (docs/geofence-contingency.md §3): 0 the emergency geofence,
+  1 a contingency geofence area, NaN (not set) 0, stored as 0; any other value is INVALID_PARAM3, and the vertices
+  of one polygon share one level (else INVALID). Each level holds 64 points (a polygon vertex, a circle; the return
+  point is an emergency point): more is NO_SPACE, as is a plan of more than 128 items.
 * rally (type 2): NAV_RALLY_POINT 5100.
 
 Anything else is UNSUPPORTED (3); a fence or rally command in a mission (or a mission command in a fence or rally
@@ -47,7 +51,10 @@ _INVALID_PARAM = {1: INVALID_PARAM1, 2: INVALID_PARAM2, 3: INVALID_PARAM3, 4: IN
 # MAV_MISSION_TYPE
 MISSION, FENCE, RALLY = 0, 1, 2
 TYPE_NAMES = {MISSION: "mission", FENCE: "fence", RALLY: "rally"}
-MAX_ITEMS = {MISSION: 500, FENCE: 64, RALLY: 32}  # capacity per plan type [items] (PX4 dataman: fence 64, rally 32)
+# capacity per plan type [items] (PX4 dataman: rally 32; fence 64 points at each of its two levels)
+FENCE_POINTS_PER_LEVEL = 64
+FENCE_LEVEL_EMERGENCY, FENCE_LEVEL_CONTINGENCY = 0, 1  # a fence item's param3
+MAX_ITEMS = {MISSION: 500, FENCE: 2 * FENCE_POINTS_PER_LEVEL, RALLY: 32}
 
 # MAV_FRAME
 FRAME_GLOBAL, FRAME_MISSION, FRAME_GLOBAL_RELATIVE_ALT = 0, 2, 3
@@ -120,6 +127,7 @@ SPECS: dict[int, _Spec] = {
     FENCE_POLYGON_EXCLUSION: _Spec("NAV_FENCE_POLYGON_VERTEX_EXCLUSION", FENCE, True, need=(1,), need_alt=False),
     FENCE_CIRCLE_INCLUSION: _Spec("NAV_FENCE_CIRCLE_INCLUSION", FENCE, True, need=(1,), need_alt=False),
     FENCE_CIRCLE_EXCLUSION: _Spec("NAV_FENCE_CIRCLE_EXCLUSION", FENCE, True, need=(1,), need_alt=False),
+    NAV_FENCE_RETURN_POINT: _Spec("NAV_FENCE_RETURN_POINT", FENCE, True, need_alt=False, unused=(1, 2, 4)),
     NAV_RALLY_POINT: _Spec("NAV_RALLY_POINT", RALLY, True),
 }
 
@@ -173,10 +181,13 @@ def _command_ranges(item: MissionItem) -> tuple[int, str]:
             return INVALID_PARAM2, f"force {p2:g} not 0 or {ARM_DISARM_FORCE:g}"
     elif c == DO_SET_HOME and p1 not in (0.0, 1.0):
         return INVALID_PARAM1, f"use-current {p1} not 0 or 1"
-    elif c in FENCE_POLYGONS and not 3 <= vertex_count(p1) <= MAX_ITEMS[FENCE]:
-        return INVALID_PARAM1, f"polygon vertex count {p1:g} not 3..{MAX_ITEMS[FENCE]}"
+    elif c in FENCE_POLYGONS and not 3 <= vertex_count(p1) <= FENCE_POINTS_PER_LEVEL:
+        return INVALID_PARAM1, f"polygon vertex count {p1:g} not 3..{FENCE_POINTS_PER_LEVEL}"
     elif c in FENCE_CIRCLES and not p1 >= 0:  # 0: MAVSDK's placeholder when no circle is wanted (PX4 takes it)
         return INVALID_PARAM1, f"circle radius {p1} m not ≥ 0"
+    if item.mission_type == FENCE and fence_level(p3) < 0:
+        return INVALID_PARAM3, (f"fence level {p3:g} not {FENCE_LEVEL_EMERGENCY} (emergency geofence) or "
+                                f"{FENCE_LEVEL_CONTINGENCY} (contingency geofence area)")
     return ACCEPTED, ""
 
 
@@ -249,6 +260,14 @@ def validate_item(item: MissionItem) -> tuple[int, str]:
     return code, (f"{where}: {spec.name} {why}" if code != ACCEPTED else "")
 
 
+def fence_level(param3: float) -> int:
+    """A fence item's param3 as its fence level: 0 (emergency geofence; also NaN, not set) or 1 (a contingency
+    geofence area); −1 for any other value, which the vehicle refuses."""
+    if math.isnan(param3):
+        return FENCE_LEVEL_EMERGENCY
+    return int(param3) if param3 in (FENCE_LEVEL_EMERGENCY, FENCE_LEVEL_CONTINGENCY) else -1
+
+
 def vertex_count(param1: float) -> int:
     """A fence polygon vertex's param1 as a vertex count, rounded to the nearest integer as PX4 does (2.5 → 3);
     −1 when it is not a finite number."""
@@ -256,29 +275,46 @@ def vertex_count(param1: float) -> int:
 
 
 def _check_polygons(items: tuple[MissionItem, ...]) -> tuple[int, str]:
-    """Each polygon's vertices are consecutive, of one command, and as many as each of them declares (MAV_MISSION_
-    INVALID otherwise, as PX4)."""
+    """Each polygon's vertices are consecutive, of one command and one fence level, and as many as each of them
+    declares (MAV_MISSION_INVALID otherwise, as PX4); then each level's points (a polygon vertex, a circle, the return
+    point at the emergency level) fit its 64 (NO_SPACE otherwise)."""
     i = 0
+    points = {FENCE_LEVEL_EMERGENCY: 0, FENCE_LEVEL_CONTINGENCY: 0}
     while i < len(items):
         first = items[i]
+        level = FENCE_LEVEL_EMERGENCY if first.command == NAV_FENCE_RETURN_POINT else fence_level(first.param3)
         if first.command not in FENCE_POLYGONS:
+            if first.mission_type == FENCE:
+                points[level] += 1
             i += 1
             continue
         n = vertex_count(first.param1)
         group = items[i:i + n]
         if len(group) < n or any(v.command != first.command or vertex_count(v.param1) != n for v in group):
             return INVALID, f"fence polygon at item {i}: {n} vertices declared, the group is incomplete or mixed"
+        if any(fence_level(v.param3) != level for v in group):
+            return INVALID, f"fence polygon at item {i}: its vertices are not all of fence level {level}"
+        points[level] += n
         i += n
+    for level, used in points.items():
+        if used > FENCE_POINTS_PER_LEVEL:
+            what = "emergency geofence" if level == FENCE_LEVEL_EMERGENCY else "contingency geofence areas"
+            return NO_SPACE, f"fence: {used} points in the {what}, at most {FENCE_POINTS_PER_LEVEL}"
     return ACCEPTED, ""
 
 
+def _kept(it: MissionItem) -> MissionItem:
+    if it.command in FENCE_POLYGONS and it.param1 != vertex_count(it.param1):
+        it = it._replace(param1=float(vertex_count(it.param1)))
+    return it._replace(param3=0.0) if math.isnan(it.param3) else it
+
+
 def normalised(plan: Plan) -> Plan:
-    """The plan as the vehicle keeps it: a polygon vertex's count rounded to an integer (PX4 stores it so)."""
-    if plan.mission_type != FENCE or all(it.command not in FENCE_POLYGONS or it.param1 == vertex_count(it.param1)
-                                         for it in plan.items):
+    """The plan as the vehicle keeps it: a polygon vertex's count rounded to an integer (PX4 stores it so), a fence
+    level not set (NaN) stored as the emergency level 0."""
+    if plan.mission_type != FENCE or all(_kept(it) == it for it in plan.items):
         return plan
-    return make_plan(plan.mission_type, (it._replace(param1=float(vertex_count(it.param1)))
-                                         if it.command in FENCE_POLYGONS else it for it in plan.items))
+    return make_plan(plan.mission_type, (_kept(it) for it in plan.items))
 
 
 def validate_plan(plan: Plan) -> tuple[int, str]:

@@ -91,7 +91,7 @@ class PlanBook:
             self._navigator.set_return_router(None)
             return
         # the route keeps its margin outside the contingency margin too, or GF_CONT_ACTION would stop the return
-        margin_m = ROUTE_MARGIN_M + (f.cont_margin_m if f.contingency_enabled else 0.0)
+        margin_m = ROUTE_MARGIN_M + (f.cont_plan_margin_m if f.contingency_enabled else 0.0)
         self._navigator.set_return_router(FenceRouter(f, margin_m).route)
 
     def mission_cont_problem(self) -> str:

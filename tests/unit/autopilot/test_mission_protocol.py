@@ -316,7 +316,7 @@ def test_nan_coordinates_in_float_mode_are_invalid_params(vehicle, gcs):
     assert vehicle.plans[0] == Plan(0)
 
 
-@pytest.mark.parametrize("t,n", [(0, 501), (1, 65), (2, 33), (0, 65535), (1, 65535)])
+@pytest.mark.parametrize("t,n", [(0, 501), (1, 129), (2, 33), (0, 65535), (1, 65535)])  # fence: 2 levels × 64
 def test_more_items_than_the_limit_is_no_space(vehicle, proto, gcs, t, n):
     old = loaded(vehicle, gcs)
     acked(gcs.send(gcs.count(n, t)), pl.NO_SPACE, t)

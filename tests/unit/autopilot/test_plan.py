@@ -88,7 +88,7 @@ def test_the_local_constants_are_the_mavlink_ones():
     assert {c: s.name for c, s in pl.SPECS.items()} == {c: m.enums["MAV_CMD"][c].name[8:] for c in pl.SPECS}
     assert (pl.OPERATION_CANCELLED, pl.INVALID_PARAM7, pl.NO_SPACE) == (
         m.MAV_MISSION_OPERATION_CANCELLED, m.MAV_MISSION_INVALID_PARAM7, m.MAV_MISSION_NO_SPACE)
-    assert pl.MAX_ITEMS == {0: 500, 1: 64, 2: 32}
+    assert pl.MAX_ITEMS == {0: 500, 1: 128, 2: 32} and pl.FENCE_POINTS_PER_LEVEL == 64
 
 
 # ----------------------------------------------------------------------------------------------- validate_item
@@ -232,7 +232,8 @@ def _fence(*groups: tuple[int, float, int]) -> list[MissionItem]:
     (Plan(0), pl.ACCEPTED, ""),
     (Plan(5), pl.INVALID, "mission type 5"),
     (Plan(0, tuple(numbered([WP] * 501))), pl.NO_SPACE, "at most 500"),
-    (Plan(1, tuple(_fence((5001, 3.0, 65)))), pl.NO_SPACE, "at most 64"),
+    (Plan(1, tuple(_fence((5001, 3.0, 66)))), pl.NO_SPACE, "66 points in the emergency geofence, at most 64"),
+    (Plan(1, tuple(_fence((5004, 5.0, 129)))), pl.NO_SPACE, "at most 128"),
     (Plan(2, tuple(numbered([RALLY] * 33))), pl.NO_SPACE, "at most 32"),
     (Plan(0, (WP, WP)), pl.ERROR, "seq 0"),
     (Plan(0, (WP._replace(mission_type=1),)), pl.ERROR, "mission type 1"),
@@ -252,6 +253,48 @@ def test_validate_plan_checks_the_whole_plan(plan, code, needle):
     got, why = pl.validate_plan(plan)
     assert got == code, why
     assert needle in why
+
+
+def _levelled(c: int, p1: float, n: int, level: float) -> list[MissionItem]:
+    return [FENCE_V._replace(command=c, param1=p1, param3=level) for _ in range(n)]
+
+
+@pytest.mark.parametrize("level", [math.inf, -math.inf, -1.0, 0.5, 1.5, 2.0, 256.0])
+def test_a_fence_level_other_than_0_or_1_is_invalid_param3(level):
+    # GIVEN a circle whose param3 (its fence level) is not 0, 1 or NaN WHEN the plan is checked THEN INVALID_PARAM3
+    got, why = pl.validate_plan(Plan(1, tuple(numbered(_levelled(5004, 5.0, 1, level)))))
+    assert got == pl.INVALID_PARAM3, why
+    assert "fence level" in why or "not a number" in why
+
+
+def test_the_vertices_of_a_polygon_share_one_fence_level():
+    # GIVEN a triangle whose second vertex is of the other level WHEN checked THEN INVALID; one level each: accepted
+    tri = _levelled(5001, 3.0, 3, 1.0)
+    mixed = tri[:1] + [tri[1]._replace(param3=0.0)] + tri[2:]
+    got, why = pl.validate_plan(Plan(1, tuple(numbered(mixed))))
+    assert got == pl.INVALID and "fence level" in why
+    assert pl.validate_plan(Plan(1, tuple(numbered(tri + _levelled(5001, 3.0, 3, 0.0)))))[0] == pl.ACCEPTED
+
+
+def test_each_fence_level_holds_64_points_and_the_return_point_is_an_emergency_point():
+    # GIVEN 64 circles at each level (128 items) WHEN checked THEN accepted; one more point at either level (with one
+    # fewer at the other) is NO_SPACE, and a return point takes an emergency geofence point
+    both = _levelled(5004, 5.0, 64, 0.0) + _levelled(5004, 5.0, 64, 1.0)
+    assert pl.validate_plan(Plan(1, tuple(numbered(both))))[0] == pl.ACCEPTED
+    for level in (0.0, 1.0):
+        plan = _levelled(5004, 5.0, 65, level) + _levelled(5004, 5.0, 63, 1.0 - level)
+        got, why = pl.validate_plan(Plan(1, tuple(numbered(plan))))
+        assert got == pl.NO_SPACE and "65 points" in why, why
+    ret = FENCE_V._replace(command=5000, param1=0.0)
+    assert pl.validate_plan(Plan(1, tuple(numbered(_levelled(5004, 5.0, 63, 0.0) + [ret]))))[0] == pl.ACCEPTED
+    got, why = pl.validate_plan(Plan(1, tuple(numbered(_levelled(5004, 5.0, 64, 0.0) + [ret]))))
+    assert got == pl.NO_SPACE and "emergency" in why
+
+
+def test_a_fence_level_not_set_is_kept_as_the_emergency_level():
+    # GIVEN a circle with param3 NaN WHEN the vehicle keeps the plan THEN its param3 is 0 (and 1 stays 1)
+    kept = pl.normalised(pl.make_plan(1, numbered(_levelled(5004, 5.0, 1, NAN) + _levelled(5004, 5.0, 1, 1.0))))
+    assert [it.param3 for it in kept.items] == [0.0, 1.0]
 
 
 # --------------------------------------------------------------------------------------------- crc, make_plan
