@@ -40,6 +40,7 @@ PORTS = {
     "test_px4_multicopter_follow_me": "test_multicopter_follow_me.py",
     "test_px4_multicopter_rtl": "test_multicopter_rtl.py",
     "test_px4_fence_upload": "test_fence_upload.py",
+    "test_px4_fence_levels": "test_fence_levels.py (param3 version)",
     "test_px4_multicopter_contingency_geofence": "test_multicopter_contingency_geofence.py",
     "test_px4_multicopter_emergency_geofence": "test_multicopter_emergency_geofence.py",
     "test_px4_multicopter_rtl_with_geofence": "test_multicopter_rtl_with_geofence.cpp",
@@ -59,11 +60,10 @@ NOT_PORTED: list[tuple[str, str, str]] = [
     ("test_multicopter_ekf_failover.cpp, test_ekf2_selector.cpp", "(all)",
      "need redundant IMUs and estimator instances"),
     ("test_multicopter_gnss_failover.cpp", "(all)", "need a second GNSS receiver"),
-    ("test_multicopter_contingency_geofence.py",
-     "test_pilot_is_held_at_contingency_geofence_area_and_lands_at_emergency_geofence",
-     "contingency geofence areas (fence levels) are not built; the margin is"),
-    ("test_fence_levels.py", "test_fence_levels_upload_and_download", ("MAV_CMD_NAV_FENCE_LEVEL is in neither "
-     "pymavlink 2.4.50's dialects nor the MAVLink definitions at hand: its command number is not known here")),
+    ("test_fence_levels.py (fence-level item versions)", "test_fence_levels_upload_and_download",
+     ("these versions mark an area with a MAV_CMD_NAV_FENCE_LEVEL item, which is in neither pymavlink 2.4.50's "
+      "dialects nor the MAVLink definitions at hand: its command number is not known here. The param3 version "
+      "of the same file is ported and passes")),
     ("test_mission_raw_items.py", "test_mission_set_actuator_scaling", ("routes DO_SET_ACTUATOR to a spare PWM "
      "output: a trirotor's four outputs (three ESCs, the tail servo) are all in use")),
     ("test_command_int.py", "test_command_int_set_actuator_single_unset_param", ("routes actuator sets to spare PWM "

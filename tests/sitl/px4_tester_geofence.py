@@ -67,12 +67,15 @@ def rectangle(north_min_m: float, north_max_m: float, east_min_m: float,
 
 @dataclass(frozen=True)
 class FenceShape:
-    """One fence shape in home-relative (north, east) [m]: a polygon's vertices, or a circle's centre and radius."""
+    """One fence shape in home-relative (north, east) [m]: a polygon's vertices, or a circle's centre and radius;
+    ``contingency``: a contingency geofence area (fence level 1), not part of the emergency geofence whose
+    clearance the tester measures (PX4's ``FenceShape(..., contingency=True)``)."""
 
     kind: FenceKind
     vertices: Sequence[tuple[float, float]] = ()
     center: tuple[float, float] = (0.0, 0.0)
     radius_m: float = 0.0
+    contingency: bool = False
 
     def clearance_m(self, north_m, east_m):
         """[m] signed distance of (north, east) (floats or arrays) from the shape's boundary: positive on the
@@ -211,7 +214,9 @@ class Px4TesterGeofence(Px4Tester):
 
     async def upload_fence(self, shapes: Sequence[FenceShape]) -> None:
         """PX4's upload_fence: the shapes as the fence plan, relative to home (GLOBAL_INT; a polygon's vertices
-        with param1 = its vertex count, a circle's centre with param1 = its radius; the first item current)."""
+        with param1 = its vertex count, a circle's centre with param1 = its radius; param3 the fence level, 1 for a
+        contingency geofence area (the encoding of PX4's param3 version of test_fence_levels.py); the first item
+        current)."""
         if self.home is None:
             await self.store_home()
         items = []
@@ -221,10 +226,11 @@ class Px4TesterGeofence(Px4Tester):
             for n, e in points:
                 lat, lon = self._global_ne(n, e)
                 items.append(RawItem(len(items), m.MAV_FRAME_GLOBAL_INT, int(shape.kind), 1 if not items else 0, 0,
-                                     param1, 0.0, 0.0, 0.0, round(lat * 1e7), round(lon * 1e7), 0.0,
+                                     param1, 0.0, 1.0 if shape.contingency else 0.0, 0.0, round(lat * 1e7),
+                                     round(lon * 1e7), 0.0,
                                      m.MAV_MISSION_TYPE_FENCE))
         await self.mission_raw.upload_geofence(items)
-        self.fence_shapes = list(shapes)
+        self.fence_shapes = [s for s in shapes if not s.contingency]  # the emergency geofence's, measured
         await self.sleep_for(1.0)  # "PX4 needs time to load the fence"
 
     async def upload_inclusion_rectangle(self, north_min_m: float, north_max_m: float, east_min_m: float,
@@ -338,7 +344,8 @@ class Px4TesterGeofence(Px4Tester):
     async def monitor_hold_position(self, expected_center: Local | tuple[float, float] | None = None
                                     ) -> AsyncIterator[tuple[float, float]]:
         """PX4's monitor_hold_position: flight mode HOLD throughout the block, and one unchanged Hold centre, read
-        from POSITION_TARGET_GLOBAL_INT (requested with MAV_CMD_REQUEST_MESSAGE at the start, then the stream).
+        from POSITION_TARGET_GLOBAL_INT (requested with MAV_CMD_REQUEST_MESSAGE at the start, then the stream at
+        10 Hz of wall-clock time).
         With ``expected_center`` (north, east of home [m]) targets elsewhere are skipped until one within 1 m of it
         arrives. Yields the first Hold centre (lat, lon) [deg]; afterwards more than one target must have come."""
         centres: list[tuple[int, int]] = []
@@ -375,6 +382,10 @@ class Px4TesterGeofence(Px4Tester):
         try:
             with self._listening(on_target):
                 check_mode(await self.tel.flight_mode())
+                # PX4's monitor reads MAVSDK's own link, the API port, whose profile streams the target at
+                # 10 Hz; this one reads the ground-station port (1 Hz), so it asks that link for the same rate
+                await self.send_command_long(m.MAV_CMD_SET_MESSAGE_INTERVAL,
+                                             float(m.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT), 1e5)
                 await self.send_command_long(m.MAV_CMD_REQUEST_MESSAGE,
                                              float(m.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT))
                 got = await self.poll_condition_with_timeout(lambda: bool(centres), 5.0)
@@ -466,11 +477,15 @@ class Px4TesterGeofence(Px4Tester):
 
     async def fly_in_position_mode_until_failsafe(self, mode: FlightMode, forward: float = 0.5,
                                                   throttle: float = 0.5, timeout_s: float = 60.0) -> None:
-        """PX4's: the sticks held in Position mode until a failsafe takes over, then its flight mode within 5 s."""
+        """PX4's: the sticks held in Position mode until a failsafe takes over, then its flight mode within 5 s.
+        The wait has the sticks centred at 50 Hz: at a speed factor, the wall-clock latency of that wait is long
+        enough in vehicle time for COM_RC_LOSS_T (0.5 s) to take the pilot for lost before the case's own
+        keep_manual_control_alive begins (PX4's harness, at real time, has the same gap, a few ms long)."""
         async def left() -> bool:
             return await self.tel.flight_mode() != FlightMode.POSCTL
         await self.fly_in_position_mode_until(left, forward, throttle, timeout_s)
-        await self.wait_for_flight_mode(mode, 5.0)
+        async with self.keep_manual_control_alive():
+            await self.wait_for_flight_mode(mode, 5.0)
 
     @contextlib.asynccontextmanager
     async def keep_manual_control_alive(self) -> AsyncIterator[None]:

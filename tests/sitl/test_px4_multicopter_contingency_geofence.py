@@ -5,8 +5,10 @@ its ground truth. The contingency geofence: docs/geofence-contingency.md.
 
 Ported: the pilot held at the margin of an inclusion rectangle (then a Go-to home flown, one into the margin
 refused), a mission held at the margin of GF_MAX_HOR_DIST, the Return of GF_CONT_ACTION that lands at home, and
-(from the earlier version of PX4's file) arming, a mission and a Go-to refused within the margin. Not ported: the
-contingency geofence *areas* of a fence plan (fence levels), which this vehicle does not have.
+(from the earlier version of PX4's file) arming, a mission and a Go-to refused within the margin, and (from its
+newest version) the pilot held at a contingency geofence *area* and landed at the emergency geofence. The area is
+uploaded with its fence level in param3, the encoding of PX4's param3 version of test_fence_levels.py; the newest
+PX4 marks an area with a fence-level item instead, whose command number is known to no source here.
 """
 from __future__ import annotations
 
@@ -17,7 +19,14 @@ import pytest
 from mavsdk.asyncio.plugins.telemetry import FlightMode
 
 from tests.sitl.px4_tester import Local, MissionOptions, run_case
-from tests.sitl.px4_tester_geofence import ACTION_RETURN, Px4TesterGeofence
+from tests.sitl.px4_tester_geofence import (
+    ACTION_LAND,
+    ACTION_RETURN,
+    FenceKind,
+    FenceShape,
+    Px4TesterGeofence,
+    rectangle,
+)
 
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 SPEED = 4.0  # lockstep speed factor (the tester keeps vehicle time)
@@ -160,19 +169,59 @@ async def contingency_geofence_refuses_arming_missions_and_targets(t: Px4TesterG
     return out
 
 
+async def pilot_is_held_at_contingency_geofence_area_and_lands_at_emergency_geofence(t: Px4TesterGeofence) -> dict:
+    """A pilot flies out of a contingency geofence area 30 m inside the emergency geofence: held where it leaves the
+    area, not at GF_CONT_H_MARGIN (which the area replaces); the pilot then flies on, is not held again, and
+    GF_ACTION Land takes over at the emergency geofence of the same plan."""
+    await t.wait_until_ready()
+    await t.store_home()
+    await t.set_param_int("GF_ACTION", ACTION_LAND)
+    await t.set_param_float("COM_FAIL_ACT_T", 0.0)  # Land starts at the breach, without the default Hold before it
+    await t.set_param_float("GF_CONT_H_MARGIN", 70.0)  # not used: 40 m closer to home than the area
+    await t.upload_fence([
+        FenceShape(FenceKind.POLYGON_INCLUSION, rectangle(-80.0, 80.0, -80.0, 80.0)),
+        FenceShape(FenceKind.POLYGON_INCLUSION, rectangle(-50.0, 50.0, -50.0, 50.0), contingency=True)])
+    await t.arm_and_take_off(TAKEOFF_ALTITUDE_M)
+
+    t.start_tracking()
+    await t.fly_in_position_mode_until_failsafe(FlightMode.HOLD)
+    async with t.keep_manual_control_alive(), t.monitor_hold_position():
+        await t.wait_until_speed_lower_than(1.0, 10.0)
+    held_at_m = t.min_fence_distance_m()
+    assert 30.0 - OVERSHOOT_M < held_at_m < 30.0 + POSITION_TOLERANCE_M, \
+        f"held {held_at_m:.1f} m from the emergency geofence, with the area 30 m inside it"
+
+    t.reset_tracking_extremes()
+    await t.fly_in_position_mode_until_failsafe(FlightMode.LAND)
+    async with t.keep_manual_control_alive():
+        await t.wait_until_disarmed(60.0)
+    closest_m = t.min_fence_distance_m()
+    assert -OVERSHOOT_M < closest_m < POSITION_TOLERANCE_M, \
+        f"Land took over {closest_m:.1f} m from the emergency geofence"
+    return {"held_at_m": held_at_m, "closest_m": closest_m,
+            "figure": f"held {held_at_m:.1f} m from the emergency geofence at the area 30 m inside it (truth; limit "
+                      f"10–32 m); flown on, Land took over {closest_m:.1f} m from it (limit −20–2 m)"}
+
+
+# the Hold monitor wants a second POSITION_TARGET_GLOBAL_INT within the braking (about 1 s of vehicle time); the
+# stream is 10 Hz of wall-clock time, so this case flies at half the usual speed factor
+SPEEDS = {"pilot is held at contingency geofence area and lands at emergency geofence": 2.0}
+
 CASES = {
     "pilot is held at contingency geofence margin": pilot_is_held_at_contingency_geofence_margin,
     "mission is held at contingency geofence home distance": mission_is_held_at_contingency_geofence_home_distance,
     "contingency geofence return lands at home": contingency_geofence_return_lands_at_home,
     "contingency geofence refuses arming missions and targets":
         contingency_geofence_refuses_arming_missions_and_targets,
+    "pilot is held at contingency geofence area and lands at emergency geofence":
+        pilot_is_held_at_contingency_geofence_area_and_lands_at_emergency_geofence,
 }
 
 
 @pytest.mark.parametrize("case", list(CASES), ids=list(CASES))
 def test_px4_multicopter_contingency_geofence(sitl_factory, record_property, case):
     # GIVEN a fresh SITL WHEN PX4's case is flown THEN it meets PX4's criteria (on the truth) and time limits
-    sitl = sitl_factory(speed=SPEED)
+    sitl = sitl_factory(speed=SPEEDS.get(case, SPEED))
     out = asyncio.run(_run(sitl, CASES[case]))
     sitl.stop()
     record_property("figure", out["figure"])
