@@ -52,8 +52,9 @@ PORTS = {
 # PX4 cases not (yet) run here: (PX4 file, case, why)
 NOT_PORTED: list[tuple[str, str, str]] = [
     ("test_multicopter_failure_injection.py", "test_hold_altitude_through_imu_failure[gyro|accel]",
-     ("not ported yet: PX4's IMU bias, noise and drift failures (WRONG, GARBAGE, DRIFT 8) at its SYS_FAIL_* "
-      "magnitudes, whose names and defaults were not found in the sources at hand; here GARBAGE is NaN fields")),
+     ("not ported: PX4's IMU bias, noise and drift failures (WRONG, GARBAGE, DRIFT 8) at its SYS_FAIL_{G,A}_* "
+      "magnitudes, whose names and defaults are in no source at hand; the case also needs FailureType.DRIFT, "
+      "which MAVSDK-Python 4.1 does not have. Here an IMU GARBAGE is NaN fields")),
     ("test_multicopter_failure_injection.py", "motor failure cases", ("a trirotor has no spare rotor: "
      "losing one of three leaves it uncontrollable (PX4 runs these on its SIH hexarotor)")),
     ("test_multicopter_control_allocation.cpp", "(all five)", "a hexarotor's motor failures: as above"),
@@ -121,13 +122,13 @@ class Row(NamedTuple):
 
 
 def rows_of(runs: list[Run]) -> list[Row]:
-    """One row per case, in PORTS order, then the order the runs came in."""
+    """One row per case, in PORTS order, then by case name (stable whichever order the runs came in)."""
     by_case: dict[tuple[str, str], list[Run]] = {}
     for r in runs:
         by_case.setdefault((r.module, r.case), []).append(r)
     return [Row(PORTS.get(mod, "MAVSDK-Python examples/"), case, sum(r.passed for r in rs), len(rs),
                 rs[-1].figure or "–")
-            for module in (*PORTS, EXAMPLES_MODULE) for (mod, case), rs in by_case.items() if mod == module]
+            for module in (*PORTS, EXAMPLES_MODULE) for (mod, case), rs in sorted(by_case.items()) if mod == module]
 
 
 def render(runs: list[Run], when: str) -> tuple[str, str]:
