@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 from mavsdk.asyncio.plugins.mission_raw import MissionItem as RawItem
+from mavsdk.asyncio.plugins.mission_raw import MissionRawError, MissionRawResult
 from mavsdk.asyncio.plugins.telemetry import FlightMode
 from pymavlink.dialects.v20 import common as m
 
@@ -63,6 +64,18 @@ def rectangle(north_min_m: float, north_max_m: float, east_min_m: float,
     """The (north, east) [m] corners of a rectangle along north and east, in PX4's order (SW, NW, NE, SE)."""
     return [(north_min_m, east_min_m), (north_max_m, east_min_m), (north_max_m, east_max_m),
             (north_min_m, east_max_m)]
+
+
+@dataclass(frozen=True)
+class FenceItem:
+    """One fence item as PX4's fence-upload tests compare them: command, param1 (vertex count or radius), param3
+    (the fence level) and the position in degE7."""
+
+    command: int
+    param1: float
+    latitude: int
+    longitude: int
+    level: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -232,6 +245,22 @@ class Px4TesterGeofence(Px4Tester):
         await self.mission_raw.upload_geofence(items)
         self.fence_shapes = [s for s in shapes if not s.contingency]  # the emergency geofence's, measured
         await self.sleep_for(1.0)  # "PX4 needs time to load the fence"
+
+    async def upload_fence_items(self, items: Sequence[FenceItem]) -> MissionRawResult:
+        """PX4's upload_fence_items: the items as the fence plan (GLOBAL_INT, autocontinue 0, the first current,
+        as MAVSDK requires); MAVSDK's result (SUCCESS, or the refusal's)."""
+        raw = [RawItem(seq=i, frame=m.MAV_FRAME_GLOBAL_INT, command=it.command, current=1 if i == 0 else 0,
+                       autocontinue=0, param1=it.param1, param2=0.0, param3=it.level, param4=0.0, x=it.latitude,
+                       y=it.longitude, z=0.0, mission_type=m.MAV_MISSION_TYPE_FENCE) for i, it in enumerate(items)]
+        try:
+            await self.mission_raw.upload_geofence(raw)
+            return MissionRawResult.SUCCESS
+        except MissionRawError as e:
+            return e.result
+
+    async def download_fence_items(self) -> list[FenceItem]:
+        """PX4's download_fence_items: the fence plan in force, as FenceItems."""
+        return [FenceItem(i.command, i.param1, i.x, i.y, i.param3) for i in await self.mission_raw.download_geofence()]
 
     async def upload_inclusion_rectangle(self, north_min_m: float, north_max_m: float, east_min_m: float,
                                          east_max_m: float) -> None:

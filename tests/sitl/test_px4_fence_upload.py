@@ -6,29 +6,21 @@ from __future__ import annotations
 
 import asyncio
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import pytest
-from mavsdk.asyncio.plugins.mission_raw import MissionItem as RawItem
-from mavsdk.asyncio.plugins.mission_raw import MissionRawError, MissionRawResult
+from mavsdk.asyncio.plugins.mission_raw import MissionRawResult
 from pymavlink.dialects.v20 import common as m
 
-from tests.sitl.px4_tester import Px4Tester, run_case
+from tests.sitl.px4_tester import run_case
+from tests.sitl.px4_tester_geofence import FenceItem, Px4TesterGeofence
 
 pytestmark = [pytest.mark.sitl]
-STORED_ITEMS = 64  # fence items PX4 stores
+STORED_ITEMS = 64  # PX4's name (the fence items it stored then); here also the points of one fence level
 INCLUSION, EXCLUSION = m.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, m.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION
 
 
-@dataclass(frozen=True)
-class FenceItem:
-    command: int
-    param1: float
-    latitude: int
-    longitude: int
-
-
-async def _case(t: Px4Tester) -> dict:
+async def _case(t: Px4TesterGeofence) -> dict:
     await t.connect()
     await t.wait_until_ready()
     await t.store_home()
@@ -39,18 +31,7 @@ async def _case(t: Px4Tester) -> dict:
         lat, lon = t._global_ne(north_m, east_m)
         return FenceItem(command, param1, round(lat * 1e7), round(lon * 1e7))
 
-    async def upload(items: list[FenceItem]):
-        raw = [RawItem(seq=i, frame=m.MAV_FRAME_GLOBAL_INT, command=it.command, current=1 if i == 0 else 0,
-                       autocontinue=0, param1=it.param1, param2=0.0, param3=0.0, param4=0.0, x=it.latitude,
-                       y=it.longitude, z=0.0, mission_type=m.MAV_MISSION_TYPE_FENCE) for i, it in enumerate(items)]
-        try:
-            await t.mission_raw.upload_geofence(raw)
-            return ok
-        except MissionRawError as e:
-            return e.result
-
-    async def stored() -> list[FenceItem]:
-        return [FenceItem(i.command, i.param1, i.x, i.y) for i in await t.mission_raw.download_geofence()]
+    upload, stored = t.upload_fence_items, t.download_fence_items
 
     checks = 0
 
@@ -86,7 +67,7 @@ async def _case(t: Px4Tester) -> dict:
 
 
 async def _run(sitl) -> dict:
-    return await run_case(sitl, _case)
+    return await run_case(sitl, _case, tester=Px4TesterGeofence)
 
 
 CASES = ["test_fence_upload_rejects_malformed_polygons"]  # PX4's test names (docs/conformance.md)
