@@ -128,7 +128,8 @@ FAILSAFE_PARAMS = [
     ParamDef("GF_SOURCE", 0, 0, 1, "", "Geofence breach checked on: 0 the position estimate, 1 the GNSS receiver "
              "(the estimate while it has no fresh 3D fix)", INT32),
     ParamDef("GF_CONT_H_MARGIN", 0.0, 0.0, 10000.0, "m", "Contingency geofence: GF_CONT_ACTION within this "
-             "horizontal distance of GF_MAX_HOR_DIST or of a fence polygon or circle (0 = off)"),
+             "horizontal distance of GF_MAX_HOR_DIST or of a fence polygon or circle (0 = off); contingency "
+             "geofence areas of the fence plan replace it for the polygons and circles"),
     ParamDef("GF_CONT_ACTION", 2, 0, 5, "", "Contingency geofence action: 0 none, 1 warning, 2 hold, 3 return, "
              "5 land (4 is unused: hold)", INT32),
     ParamDef("COM_POS_FS_ACT", 4, 2, 5, "", "Position (GPS) loss action in position modes: 4 land, 5 terminate "

@@ -248,7 +248,9 @@ class MissionProtocol:
         if u.next_seq < u.count:
             return [self._request(u, now_s)]
         self._upload = None
-        return self._commit(p, pl.make_plan(u.mission_type, u.items))
+        # the plan as the vehicle keeps it (vertex counts rounded, fence levels set), so that the ACK's id is the
+        # one a later download reports and the same upload again is recognised as the plan in force
+        return self._commit(p, pl.normalised(pl.make_plan(u.mission_type, u.items)))
 
     def _commit(self, p: _Partner, plan: Plan) -> list[Outgoing]:
         """Make ``plan`` the vehicle's (unless it is the one it has, as PX4 compares plan ids) and ACK."""

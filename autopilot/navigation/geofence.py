@@ -251,9 +251,10 @@ class Geofence:
     frames; ``origin``: the flat-earth map of the local frame; ``home_ne`` [m] home in that frame and ``home_alt_m``
     [m AMSL]; ``max_hor_dist_m`` / ``max_ver_dist_m`` [m]: GF_MAX_HOR_DIST / GF_MAX_VER_DIST (≤ 0 = off). Raises
     ValueError with ``check_fence``'s reason for a plan the vehicle must refuse. ``cont_margin_m`` [m]:
-    GF_CONT_H_MARGIN, the contingency geofence's horizontal margin (≤ 0 = no contingency geofence). Names in
-    reasons are "inclusion polygon k", "exclusion circle k", …: k counts the fences of that kind from 0 in plan
-    order."""
+    GF_CONT_H_MARGIN, the contingency geofence's horizontal margin (≤ 0 = none; a plan with contingency geofence
+    areas has a contingency geofence without it). Names in reasons are "inclusion polygon k", "exclusion circle
+    k", … ("contingency inclusion polygon k" for an area): k counts the fences of that kind and level from 0 in
+    plan order."""
 
     def __init__(self, plan: Plan, origin: FlatEarth, home_ne: tuple[float, float] = (0.0, 0.0),
                  home_alt_m: float = 0.0, max_hor_dist_m: float = 0.0, max_ver_dist_m: float = 0.0,
@@ -266,28 +267,32 @@ class Geofence:
         why = check_fence(plan.items)
         if why:
             raise ValueError(why)
+        parsed = _parse(plan.items)[0]
+        self._setup([f for f in parsed if f[3] == pl.FENCE_LEVEL_EMERGENCY], origin, home_ne, home_alt_m,
+                    max_hor_dist_m, max_ver_dist_m, cont_margin_m, "")
+        # the contingency geofence areas (fence level 1): a fence of their own, horizontal only, which replaces the
+        # margin for the plan's shapes (GF_MAX_HOR_DIST keeps its margin); None when the plan has none
+        areas = [f for f in parsed if f[3] == pl.FENCE_LEVEL_CONTINGENCY]
+        if areas:
+            a = Geofence.__new__(Geofence)
+            a._setup(areas, origin, home_ne, home_alt_m, 0.0, 0.0, 0.0, "contingency ")
+            self.cont_areas = a
+            self.contingency_enabled = True
+
+    def _setup(self, fences: Sequence[_Fence], origin: FlatEarth, home_ne: tuple[float, float], home_alt_m: float,
+               max_hor_dist_m: float, max_ver_dist_m: float, cont_margin_m: float, prefix: str) -> None:
+        """Every attribute of a fence of these shapes (no contingency areas), names prefixed with ``prefix``."""
         self.home_ne, self.home_alt_m = (float(home_ne[0]), float(home_ne[1])), float(home_alt_m)
         self.max_hor_dist_m = max(float(max_hor_dist_m), 0.0)
         self.max_ver_dist_m = max(float(max_ver_dist_m), 0.0)
         self._hor_name = f"GF_MAX_HOR_DIST {self.max_hor_dist_m:g} m"
         self._ver_name = f"GF_MAX_VER_DIST {self.max_ver_dist_m:g} m"
-        parsed = _parse(plan.items)[0]
-        self._load([f for f in parsed if f[3] == pl.FENCE_LEVEL_EMERGENCY], origin, "")
+        self._load(fences, origin, prefix)
         self.cont_margin_m = max(float(cont_margin_m), 0.0)
-        # the contingency geofence areas (fence level 1): a fence of their own, horizontal only, which replaces the
-        # margin for the plan's shapes (GF_MAX_HOR_DIST keeps its margin); None when the plan has none
         self.cont_areas: Geofence | None = None
-        areas = [f for f in parsed if f[3] == pl.FENCE_LEVEL_CONTINGENCY]
-        if areas:
-            a = Geofence.__new__(Geofence)
-            a.home_ne, a.home_alt_m, a.max_hor_dist_m, a.max_ver_dist_m = self.home_ne, self.home_alt_m, 0.0, 0.0
-            a._hor_name = a._ver_name = ""
-            a._load(areas, origin, "contingency ")
-            a.cont_margin_m, a.cont_areas, a.contingency_enabled = 0.0, None, False
-            self.cont_areas = a
         # a margin needs something horizontal to keep it from: a polygon, a circle or GF_MAX_HOR_DIST
-        self.contingency_enabled = self.cont_areas is not None or (self.cont_margin_m > 0.0 and bool(
-            self._n_incl or self._excl_polys or self._excl_circles or self.max_hor_dist_m > 0.0))
+        self.contingency_enabled = self.cont_margin_m > 0.0 and bool(
+            self._n_incl or self._excl_polys or self._excl_circles or self.max_hor_dist_m > 0.0)
 
     def _load(self, fences: Sequence[_Fence], origin: FlatEarth, prefix: str) -> None:
         """The shapes of ``fences`` in the local frame, named "<prefix>inclusion polygon k" etc."""

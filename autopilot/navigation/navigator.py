@@ -205,8 +205,8 @@ class Navigator:
             self._task = None
 
     def set_return_router(self, router: Router | None) -> None:
-        """How the next return routes round the geofence (fence_route.route_around on the fence in force; None:
-        no fence, straight)."""
+        """How the next return routes round the geofence (``fence_route.FenceRouter.route`` of the fence in force,
+        built when the fence is; None: no fence, straight)."""
         self.return_router = router
 
     def reposition(self, target: Vec3, cruise: float | None, yaw: float) -> None:

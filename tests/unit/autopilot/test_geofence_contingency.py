@@ -229,3 +229,32 @@ def test_a_mission_start_into_the_margin_is_refused_before_arming(sitl):
     r = v.requests.mission_start(0)
     assert r.result == Result.TEMPORARILY_REJECTED and "contingency geofence" in r.reason
     assert not v._commander.armed
+
+
+def _with_area(emergency_half_m: float, area_half_m: float) -> Plan:
+    """An emergency inclusion square and a contingency geofence area (param3 = 1) inside it."""
+    area = [it._replace(seq=it.seq + 4, current=0, param3=1.0) for it in _square_fence(area_half_m).items]
+    return Plan(1, _square_fence(emergency_half_m).items + tuple(area))
+
+
+def test_a_contingency_area_that_excludes_the_vehicle_denies_arming_and_a_mission_out_of_it(sitl):
+    # GIVEN a vehicle at the centre of a ±100 m fence whose contingency area (param3 = 1) is ±30 m, margin 0
+    v = sitl.vehicle
+    ORIGIN_OF["o"] = v._home.origin
+    assert v.requests.commit_plan(_with_area(100.0, 30.0))[0] == pl.ACCEPTED
+    assert v._plans.fence.contingency_enabled and not v.prearm_failures()
+    # WHEN a mission to 50 m north (outside the area, inside the fence) is selected THEN arming is denied by the area
+    assert v.requests.commit_plan(_mission_north(50.0))[0] == pl.ACCEPTED
+    assert v.requests.set_mode(Mode.MISSION).result == Result.ACCEPTED
+    fails = v.prearm_failures()
+    assert any("mission item 1: outside contingency inclusion polygon 0" in f for f in fails), fails
+    # AND one to 20 m north arms
+    assert v.requests.commit_plan(_mission_north(20.0))[0] == pl.ACCEPTED
+    assert not v.prearm_failures()
+    # WHEN the area is ±8 m about a point 20 m east (home outside it) THEN the plan loads and arming is denied
+    far = Plan(1, _square_fence(100.0).items + tuple(
+        it._replace(seq=it.seq + 4, current=0, param3=1.0, y=it.y + round(20.0 / 111_320.0 / math.cos(
+            math.radians(it.x * 1e-7)) * 1e7)) for it in _square_fence(8.0).items))
+    assert v.requests.commit_plan(far)[0] == pl.ACCEPTED
+    assert any("outside the contingency geofence (outside contingency inclusion polygon 0)" in f
+               for f in v.prearm_failures())

@@ -569,3 +569,17 @@ def test_replies_go_back_on_the_link_of_the_request(vehicle, proto):
     g3 = Gcs(proto, link=3)
     assert only(g3.send(g3.count(1)), "MISSION_REQUEST_INT").target_system == 245
     assert all(o.link == 3 for o in proto.tick(g3.now + RETRY_S))
+
+
+def test_a_fence_is_committed_as_the_vehicle_keeps_it_so_the_same_upload_again_changes_nothing(vehicle, gcs):
+    # GIVEN MAVSDK's geofence with its fence levels not set (param3 NaN) and a vertex count of 3.4 on the triangle
+    items = [it._replace(param3=NAN, param1=3.4 if it.command == 5002 else it.param1) for it in mavsdk_geofence()]
+    acked(gcs.upload(items), pl.ACCEPTED, 1)
+    # THEN the committed plan is the kept one (level 0, count 3): its id is what a download reports
+    kept = vehicle.plans[1]
+    assert {it.param3 for it in kept.items} == {0.0} and {it.param1 for it in kept.items if it.command == 5002} == {3.0}
+    assert kept == pl.normalised(kept)
+    # AND the same upload again is the plan in force: nothing is committed a second time
+    n = len(vehicle.commits)
+    acked(gcs.upload(items), pl.ACCEPTED, 1)
+    assert len(vehicle.commits) == n
