@@ -185,11 +185,14 @@ class PositionGains:
     v_max: float = 2.0  # [m/s] limit on the position-error part of the velocity demand
     kp_vel: float = 2.5  # [1/s] velocity error → acceleration
     kd_vel: float = 0.2  # [-] acceleration feedback (damping)
-    tilt_max: float = math.radians(20.0)  # [rad] roll/pitch reference limit about trim
+    tilt_max: float = math.radians(20.0)  # [rad] roll/pitch reference limit about trim (see tilt_whole)
     accel_filter_tau: float = 0.02  # [s] low-pass on the differentiated velocity
     v_total_max: float = 12.0  # [m/s] limit on the whole horizontal velocity demand (feed-forward included)
     ki_vel: float = 0.0  # [1/s²] velocity-error integral → acceleration (a steady wind leaves no offset)
     i_limit: float = 3.0  # [m/s²] |integral term| clamp
+    # True: tilt_max bounds the whole tilt, trim roll included (PX4's MPC_TILTMAX_AIR, the thrust vector's angle);
+    # False: the demand about trim (the paper's law, eq. 33)
+    tilt_whole: bool = False
 
     def __post_init__(self) -> None:
         for name in ("k_pos", "v_max", "kp_vel", "kd_vel", "tilt_max", "accel_filter_tau", "v_total_max", "ki_vel",

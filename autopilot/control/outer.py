@@ -68,7 +68,8 @@ class PositionLoop:
 
     v_d = sat_{|v| <= v_max}(K_pos (p_r − p)) + v_ff, limited to |v_d| <= v_total_max;
     a_c = K_Pv (v_d − v) − K_Dv v̇_f + a_ff + K_Iv ∫(v_d − v) dt   (NED, then rotated into the heading frame),
-    θ_r = sat(−a_c,x / g),  φ_r = sat(a_c,y / g) + φ*.
+    (θ_r, φ_r − φ*) = k·(−a_c,x / g, a_c,y / g), k ≤ 1 the largest with hypot(φ_r, θ_r) ≤ tilt_max (the whole
+    tilt, ``tilt_whole``: PX4's MPC_TILTMAX_AIR) or hypot(φ_r − φ*, θ_r) ≤ tilt_max (about trim, the paper's).
     v̇_f: backward difference of the NED velocity, first-order low-pass with τ = accel_filter_tau. A NaN position
     reference on an axis makes v_ff that axis's velocity target (velocity control). The paper's law is the case
     v_ff = a_ff = 0, K_Iv = 0. The integral is held while a tilt reference is at its limit (anti-windup) and
@@ -90,6 +91,7 @@ class PositionLoop:
         self._k_pos, self._v_max, self._v_total_max = gains.k_pos, gains.v_max, gains.v_total_max
         self._tau, self._ki, self._i_lim = gains.accel_filter_tau, gains.ki_vel, gains.i_limit
         self._kp, self._kd, self._tilt_max = gains.kp_vel, gains.kd_vel, gains.tilt_max
+        self._tilt_trim = self._trim_roll if gains.tilt_whole else 0.0  # the roll the limit counts in
 
     @property
     def gains(self) -> PositionGains:
@@ -149,10 +151,28 @@ class PositionLoop:
         acx = self._kp * ex - self._kd * ax + (c * fn + s * fe)
         acy = self._kp * ey - self._kd * ay + (-s * fn + c * fe)
         rx, ry = -acx / self._g, acy / self._g
-        # MPC_TILTMAX_AIR limits the tilt about trim as a whole (PX4: the thrust vector's angle), the direction
-        # kept: per axis, a demand saturating both reached ~62° (45° each) and FD_FAIL_ANGLE in a follow-me turn
-        r = math.hypot(rx, ry)
-        self.saturated = r >= self._tilt_max
+        # MPC_TILTMAX_AIR limits the whole tilt (PX4: the thrust vector's angle from vertical), trim included: the
+        # demand about trim is scaled back, its direction kept, until hypot(roll, pitch) is the limit (the paper's
+        # law: until hypot(roll − trim, pitch) is). Per axis, a demand saturating both reached ~62°, and a limit
+        # about trim let the tilt reach the limit plus the trim roll (52° in MAVSDK's follow-me example, 57°
+        # flown): both came near FD_FAIL_ANGLE (60°).
+        k = self.tilt_scale(rx, ry)
+        self.saturated = k < 1.0
         if self.saturated:
-            rx, ry = rx * self._tilt_max / r, ry * self._tilt_max / r
+            rx, ry = rx * k, ry * k
         return (ry + self._trim_roll, rx)
+
+    def tilt_scale(self, rx: float, ry: float) -> float:
+        """The largest k in [0, 1] [-] with hypot(k·ry + t, k·rx) ≤ tilt_max: how far a tilt demand (pitch rx,
+        roll ry about trim [rad]) may go, t the trim roll with ``tilt_whole`` (else 0); 0 when the trim alone is at
+        the limit (MPC_TILTMAX_AIR ≥ 20°, the trim roll about 7.5°: not in practice)."""
+        r2 = rx * rx + ry * ry
+        t, lim = self._tilt_trim, self._tilt_max
+        if (ry + t) * (ry + t) + rx * rx <= lim * lim or r2 == 0.0:
+            return 1.0
+        # (k·ry + t)² + (k·rx)² = lim²: the positive root (real and ≥ 0 while |t| ≤ lim)
+        b = ry * t
+        disc = b * b - r2 * (t * t - lim * lim)
+        if t * t >= lim * lim or disc < 0.0:
+            return 0.0
+        return min(1.0, (-b + math.sqrt(disc)) / r2)

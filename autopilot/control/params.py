@@ -32,8 +32,8 @@ PARAMS = [  # ATT_CTRL, which selects the law, is declared with the controller t
     ParamDef("VEL_KP", 2.5, 0.1, 20.0, "1/s", "Velocity error to acceleration gain"),
     ParamDef("VEL_KD", 0.2, 0.0, 5.0, "", "Velocity loop acceleration damping"),
     # POS_TILT_MAX (retired, never reused) was the tilt limit: MPC_TILTMAX_AIR replaces it
-    ParamDef("MPC_TILTMAX_AIR", 45.0, 20.0, 89.0, "deg", "Roll/pitch reference limit about trim in the position "
-             "and velocity modes (the paper's scenario uses 20)"),
+    ParamDef("MPC_TILTMAX_AIR", 45.0, 20.0, 89.0, "deg", "Tilt limit in the position and velocity modes: the whole "
+             "tilt, trim roll included, as PX4's (the paper's scenario limits 20 about trim)"),
     ParamDef("MPC_XY_VEL_MAX", 12.0, 0.5, 20.0, "m/s", "Limit on the whole horizontal velocity demand"),
     ParamDef("MPC_Z_VEL_I_ACC", 2.0, 0.0, 3.0, "1/s^2", "Climb-rate error integral gain (PX4's name and default: "
              "removes the steady climb-rate error that drag and thrust-model errors leave; the paper's PD has none)"),
@@ -78,7 +78,7 @@ def drag_per_mass(v: Mapping[str, float]) -> float:
 def position_gains(v: Mapping[str, float]) -> PositionGains:
     return PositionGains(k_pos=v["POS_K"], v_max=v["POS_V_MAX"], kp_vel=v["VEL_KP"], kd_vel=v["VEL_KD"],
                          tilt_max=math.radians(v["MPC_TILTMAX_AIR"]), v_total_max=v["MPC_XY_VEL_MAX"],
-                         ki_vel=v["MPC_XY_VEL_I_ACC"])
+                         ki_vel=v["MPC_XY_VEL_I_ACC"], tilt_whole=True)
 
 
 def check(v: Mapping[str, float], tau_motor: float) -> None:

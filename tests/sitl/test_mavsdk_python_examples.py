@@ -267,8 +267,13 @@ def test_follow_me_example(sitl_factory, grpc_python, record_property):
         low = (-cols["pos_d"][w]).min()
         assert toward > 2.0, toward  # of the 6 s the example streams its target (the hold's wander: 0.3 m)
         assert low > 0.5, low
-        record_property("figure", f"followed: {toward:.1f} m toward the target, lowest {low:.2f} m (floor 1 m); "
-                                  "landed")
+        # AND (truth) the tilt stays clear of FD_FAIL_ANGLE (60°): the reference is held to MPC_TILTMAX_AIR (45°,
+        # trim included), the attitude loop overshoots a 45° swing of its direction by ~6°; 5° of margin left.
+        # With the limit about trim the reference reached 52° and the vehicle 57°
+        tilt = np.degrees(np.arccos(np.clip(1.0 - 2.0 * (cols["q_x"][w] ** 2 + cols["q_y"][w] ** 2), -1.0, 1.0)))
+        assert tilt.max() < 55.0, tilt.max()
+        record_property("figure", f"followed: {toward:.1f} m toward the target, lowest {low:.2f} m (floor 1 m), "
+                                  f"tilt at most {tilt.max():.1f}° (FD_FAIL_ANGLE 60°); landed")
     finally:
         ex.stop()
 

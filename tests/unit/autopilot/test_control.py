@@ -267,3 +267,39 @@ def test_wrap_pi():
     assert wrap_pi(-math.pi) == pytest.approx(math.pi)
     assert wrap_pi(0.3) == pytest.approx(0.3)
 
+
+
+# ------------------------------------------------------------------------------------------------ the tilt limit
+TRIM = math.radians(-7.5)  # [rad] a trim roll of the size the tail's side force needs
+LIM = math.radians(45.0)
+
+
+def _tilt_demand(whole: bool, east_error_m_s: float, north_error_m_s: float = 0.0) -> tuple[float, float]:
+    """(roll, pitch) [rad] of one position-loop step at yaw 0 for a velocity error [m/s] (velocity control)."""
+    from autopilot.control.outer import PositionLoop
+    loop = PositionLoop(9.81, TRIM, PositionGains(tilt_max=LIM, tilt_whole=whole))
+    nan = math.nan
+    return loop.update((nan, nan), (0.0, 0.0), (0.0, 0.0), 0.0, 0.004, (north_error_m_s, east_error_m_s))
+
+
+@pytest.mark.parametrize("east,north", [(-100.0, 0.0), (100.0, 0.0), (-60.0, 80.0), (0.0, -100.0)])
+def test_mpc_tiltmax_air_bounds_the_whole_tilt_trim_included(east, north):
+    # GIVEN a trim roll of -7.5° and a 45° limit on the whole tilt (PX4's MPC_TILTMAX_AIR)
+    # WHEN the velocity error asks for far more than the limit, in any direction
+    roll, pitch = _tilt_demand(True, east, north)
+    # THEN the tilt (trim included) is at the limit, not past it, and the demand about trim keeps its direction
+    assert math.hypot(roll, pitch) == pytest.approx(LIM, abs=1e-9)
+    free_roll, free_pitch = _tilt_demand(True, east * 1e-3, north * 1e-3)  # unsaturated: the direction
+    cross = (roll - TRIM) * free_pitch - pitch * (free_roll - TRIM)
+    assert abs(cross) < 1e-9 and (roll - TRIM) * (free_roll - TRIM) + pitch * free_pitch > 0.0
+
+
+def test_the_papers_law_limits_the_demand_about_trim_and_small_demands_are_the_same_both_ways():
+    # GIVEN the same demand toward negative roll WHEN limited about trim (the paper's eq. 33) THEN the whole tilt is
+    # the limit plus the trim (52.5°), the case that flew 57° in MAVSDK's follow-me example before the limit counted
+    # the trim
+    roll, pitch = _tilt_demand(False, -100.0)
+    assert math.hypot(roll - TRIM, pitch) == pytest.approx(LIM, abs=1e-9)
+    assert math.degrees(math.hypot(roll, pitch)) == pytest.approx(52.5, abs=1e-6)
+    # AND a demand well inside the limit is not touched by either
+    assert _tilt_demand(False, -1.0, 0.5) == _tilt_demand(True, -1.0, 0.5)
