@@ -43,8 +43,11 @@ def test_hil_link_flies_over_a_serial_line(tmp_path):
     stop, counts = threading.Event(), {}
     th = threading.Thread(target=_relay, args=(ma, mb, stop, counts), daemon=True)
     th.start()
+    # no ground links: PX4's default ports (14550, 14540) are another test's under -n 2 (MAVSDK's examples hold
+    # 14540), whose client commands whatever vehicle answers there (it once sent this one home: RTL in the hover)
     ap = subprocess.Popen([sys.executable, "-m", "autopilot", "--sim", f"serial:{name_b}:921600", "--auto-takeoff", "1.0",
-                           "--log-dir", str(tmp_path)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                           "--gcs", "none", "--log-dir", str(tmp_path)],
+                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         time.sleep(0.5)
         # WHEN the simulator runs 12 simulated seconds in lockstep over the serial line
