@@ -174,7 +174,8 @@ class MissionProtocol:
                 return [self._request(u, now_s)]
         if d is not None and now_s - d.last_rx_s >= TIMEOUT_S:
             self._download = None
-            self.events.append(f"{pl.TYPE_NAMES[d.plan.mission_type]} download timed out")
+            if d.next_seq < len(d.plan.items):  # every item sent and no ACK (MAVProxy's fence module): done
+                self.events.append(f"{pl.TYPE_NAMES[d.plan.mission_type]} download timed out")
         return []
 
     # ------------------------------------------------------------------------------------------------- messages out

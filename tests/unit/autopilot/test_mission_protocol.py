@@ -506,6 +506,17 @@ def test_a_download_is_a_snapshot_and_times_out(vehicle, proto, gcs):
     assert proto.state == "idle" and proto.events == ["mission download timed out"]
 
 
+def test_a_download_of_every_item_without_the_final_ack_ends_quietly(vehicle, proto, gcs):
+    # GIVEN a station that asks for every fence item and never ACKs (MAVProxy's `fence list` does so)
+    acked(gcs.upload(mavsdk_geofence()), pl.ACCEPTED, 1)
+    gcs.send(m.MAVLink_mission_request_list_message(*VEHICLE, 1))
+    for seq in range(len(mavsdk_geofence())):
+        only(gcs.send(m.MAVLink_mission_request_int_message(*VEHICLE, seq, 1)), "MISSION_ITEM_INT")
+    # WHEN the timeout passes THEN the download ends without a "timed out" (the station has the whole plan)
+    gcs.tick(gcs.now + TIMEOUT_S + 0.01)
+    assert proto.state == "idle" and not any("timed out" in e for e in proto.events), proto.events
+
+
 def test_a_second_station_asking_for_a_download_during_one_is_ignored(vehicle, proto, gcs):
     loaded(vehicle, gcs)
     other = Gcs(proto, sysid=246, link=1)
